@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled because CMake's FindHDF5 needs it.
+project(ddem VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DDEM_BUILD_TESTS "Build the test suite" ON)
+option(DDEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+# ---- dependencies (imported targets only) ----
+find_package(MPI REQUIRED COMPONENTS C CXX)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+# PETSc 3.18's pkg-config file carries -std=c++11 among its flags; take only
+# include dirs and libraries from it.
+pkg_check_modules(PETSC_PC REQUIRED PETSc)
+add_library(ddem_petsc INTERFACE)
+target_include_directories(ddem_petsc SYSTEM INTERFACE ${PETSC_PC_INCLUDE_DIRS})
+target_link_directories(ddem_petsc INTERFACE ${PETSC_PC_LIBRARY_DIRS})
+target_link_libraries(ddem_petsc INTERFACE ${PETSC_PC_LIBRARIES})
+add_library(PETSc::PETSc ALIAS ddem_petsc)
+
+set(HDF5_PREFER_PARALLEL TRUE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "ddem needs a parallel (MPI) HDF5; found a serial one at ${HDF5_INCLUDE_DIRS}. "
+                      "On Debian install libhdf5-openmpi-dev (scripts/install-deps.sh).")
+endif()
+find_package(METIS REQUIRED)
+
+# ---- warnings and sanitizers ----
+add_library(ddem_warnings INTERFACE)
+target_compile_options(ddem_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(DDEM_SANITIZE)
+  target_compile_options(ddem_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(ddem_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+# ---- library ----
+file(GLOB_RECURSE DDEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(ddem_core STATIC ${DDEM_SOURCES})
+target_include_directories(ddem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ddem_core
+  PUBLIC MPI::MPI_CXX Eigen3::Eigen
+  PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS ddem_warnings)
+target_link_libraries(ddem_core PUBLIC ddem_warnings)
+
+# ---- programs ----
+add_executable(ddem apps/ddem.cpp)
+target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
+
+find_package(benchmark QUIET)
+add_executable(ddem_bench apps/ddem_bench.cpp)
+target_link_libraries(ddem_bench PRIVATE ddem_core)
+
+if(DDEM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

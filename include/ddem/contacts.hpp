@@ -1,0 +1,52 @@
+#pragma once
+// Per-pair interaction storage with history, keyed by the two global ids in canonical order
+// (lower id first). Holds every Verlet candidate pair of the rank plus every intact bond; a
+// pair shared by two ranks (owned on one, ghost on the other) is stored and updated identically
+// on both, so no force needs sending back.
+#include <cstdint>
+#include <vector>
+
+#include "ddem/laws/contact_laws.hpp"
+#include "ddem/neighbor.hpp"
+#include "ddem/particles.hpp"
+
+namespace ddem {
+
+struct ContactStore {
+  // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
+  std::vector<std::uint32_t> a, b;       ///< local indices, gid[a] < gid[b]
+  std::vector<std::int64_t> gid_a, gid_b;
+  // History, carried across rebuilds by key.
+  std::vector<law::BondState> state;
+  std::vector<double> d0;                ///< bond reference distance, m
+  std::vector<Vec3> f_te;                ///< tangential spring force on a, N (Eq. 13)
+  // Results of the current step.
+  std::vector<Vec3> force;               ///< contact force on a, N (b receives -force)
+  std::vector<double> delta_c;           ///< deformed overlap, m
+  std::vector<std::uint8_t> active;      ///< transmits force this step
+  // Per owned particle, its contacts in order of partner gid (CSR): adjacency of particle p is
+  // adj_contact[adj_offset[p] .. adj_offset[p+1]); adj_is_a tells whether p is the `a` side.
+  // Summing in this order makes every particle's resultant independent of the decomposition.
+  std::vector<std::uint32_t> adj_offset, adj_contact;
+  std::vector<std::uint8_t> adj_is_a;
+
+  std::size_t size() const { return a.size(); }
+
+  /// Replaces the topology by `pairs` plus the intact bonds already held, keeping the history of
+  /// every pair present before and after. Throws std::runtime_error if an intact bond's partner
+  /// is no longer present on this rank (a lost bond is a bug, never silently dropped).
+  void rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs);
+
+  /// Bonds every pair whose gap at the current positions is at most
+  /// gap_tolerance * (rho_a + rho_b) / 2; reference distance = current distance, or
+  /// rho_a + rho_b when `touching_reference`.
+  void create_bonds(const ParticleStore& p, double gap_tolerance, bool touching_reference);
+
+  /// Bytes per stored contact (for the benchmark).
+  static std::size_t bytes_per_contact();
+
+ private:
+  void build_adjacency(const ParticleStore& p);
+};
+
+}  // namespace ddem

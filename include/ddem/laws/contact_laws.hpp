@@ -1,0 +1,112 @@
+#pragma once
+// Stateless contact laws of the standard DEM part (paper Section 2.2, PHYSICS.md conventions).
+//
+// Conventions: the normal n points from particle i to particle j; the overlap delta is positive
+// for interpenetration; normal force scalars are positive in compression; the force vector a law
+// returns is the force on particle i (particle j receives its negative). The relative velocity is
+// that of j's contact point with respect to i's, so v_rn = v_rel.n > 0 means separation.
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "ddem/vec3.hpp"
+
+namespace ddem::law {
+
+/// Stiffness, damping and friction of one contact.
+struct ContactParams {
+  double kn = 0;  ///< normal stiffness k_n, N/m (Eq. 11)
+  double kt = 0;  ///< tangential stiffness k_t, N/m (Eq. 14)
+  double cn = 0;  ///< normal damping coefficient c_n, N s/m (Eq. 15, 17)
+  double ct = 0;  ///< tangential damping coefficient c_t, N s/m (Eq. 16, 18)
+  double mu = 0;  ///< Coulomb friction coefficient once unbonded, -
+};
+
+/// Strength of an intact bond (Eq. 20-21), N. Infinity means unbreakable.
+struct BondStrength {
+  double normal = std::numeric_limits<double>::infinity();  ///< phi_n, tensile
+  double shear = std::numeric_limits<double>::infinity();   ///< phi_t
+};
+
+/// Critical damping of two masses joined by a spring, Eq. 19: 2 sqrt(m_i m_j k / (m_i + m_j)).
+inline double critical_damping(double mi, double mj, double k) {
+  return 2.0 * std::sqrt(mi * mj * k / (mi + mj));
+}
+
+/// Critical damping of a mass on a spring against a rigid wall: 2 sqrt(m k) (Eq. 19 with m_j -> inf).
+inline double critical_damping_wall(double m, double k) { return 2.0 * std::sqrt(m * k); }
+
+/// Interaction state kept per contact between steps.
+enum class BondState : std::uint8_t {
+  none = 0,    ///< never bonded: frictional contact while the deformed overlap is positive
+  intact = 1,  ///< bonded: carries tension, no friction limit
+  broken = 2,  ///< was bonded, broke: behaves as `none` from then on
+};
+
+/// Kinematic input of one contact law evaluation.
+struct ContactKinematics {
+  Vec3 n;             ///< unit normal, i -> j
+  double delta_c = 0; ///< deformed overlap (Eq. 29-31 corrected), m; > 0 compression
+  /// Deformed overlap measured from touching spheres (rho_i + rho_j - distance + deformation);
+  /// equals delta_c for unbonded pairs, and replaces it once a bond with another reference
+  /// distance breaks.
+  double delta_c_free = 0;
+  Vec3 v_rel;         ///< velocity of j's contact point relative to i's, m/s
+  double dt = 0;      ///< time step, s
+};
+
+/// What a law evaluation produced.
+struct ContactForce {
+  Vec3 force_i;        ///< total contact force on i, N (j gets -force_i)
+  double fn = 0;       ///< total normal force, compression positive, N (Eq. 9)
+  double fn_elastic = 0;  ///< k_n delta_c, N (Eq. 31)
+  bool active = false; ///< the contact transmits force this step
+  bool broke = false;  ///< an intact bond failed this step (Eq. 20-21)
+  bool sliding = false;///< the Coulomb limit was reached
+};
+
+/// Rotates the tangential spring force of the previous step into the current contact plane
+/// (Eq. 13): the normal component is removed and the magnitude restored, which is the rotation
+/// taking the old plane to the new one to first order in the (small) per-step rotation.
+inline Vec3 rotate_to_contact_plane(const Vec3& f_old, const Vec3& n) {
+  const double mag2 = norm2(f_old);
+  if (mag2 == 0.0) return {};
+  Vec3 f = f_old - dot(f_old, n) * n;
+  const double new2 = norm2(f);
+  if (new2 == 0.0) return {};
+  return std::sqrt(mag2 / new2) * f;
+}
+
+/// Tangential part of the relative velocity.
+inline Vec3 tangential_part(const Vec3& v, const Vec3& n) { return v - dot(v, n) * n; }
+
+/// Intact bond: linear normal spring in tension and compression (Eq. 11, 31), incremental
+/// tangential spring (Eq. 13-14), Kelvin-Voigt damping (Eq. 15-16). Breaks when the tensile normal
+/// force reaches phi_n or the tangential force magnitude reaches phi_t (Eq. 20-21, total forces
+/// of Eq. 9-10); a bond that breaks is evaluated as a frictional contact in the same step.
+/// `f_te` is the tangential spring force on i carried between steps (in/out).
+ContactForce bonded_contact(const ContactParams& p, const BondStrength& s, const ContactKinematics& k,
+                            Vec3& f_te);
+
+/// Unbonded (never bonded or broken) contact: exists while delta_c > 0; elastic normal force
+/// compression only; viscous normal part not clipped (this keeps the linear spring-dashpot
+/// restitution e = exp(-pi xi / sqrt(1 - xi^2)) exact); tangential spring capped by Coulomb
+/// friction |f_t| <= mu max(f_n, 0), with tangential damping off while sliding. The spring is
+/// reset when the contact opens.
+ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k, Vec3& f_te);
+
+/// Elastic energy stored in a contact: 0.5 k_n delta_c^2 + 0.5 |f_te|^2 / k_t, J.
+inline double contact_elastic_energy(const ContactParams& p, double delta_c, const Vec3& f_te) {
+  double e = 0.5 * p.kn * delta_c * delta_c;
+  if (p.kt > 0) e += 0.5 * norm2(f_te) / p.kt;
+  return e;
+}
+
+/// Cundall non-viscous damping (Eq. 6-7): -alpha |resultant| v/|v|; zero for zero velocity.
+inline Vec3 nonviscous_damping(double alpha, const Vec3& resultant, const Vec3& velocity) {
+  const double vn = norm(velocity);
+  if (alpha == 0.0 || vn == 0.0) return {};
+  return (-alpha * norm(resultant) / vn) * velocity;
+}
+
+}  // namespace ddem::law

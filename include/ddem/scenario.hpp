@@ -1,0 +1,178 @@
+#pragma once
+// The scenario: everything a run needs, read from a YAML file and validated strictly.
+// The key reference (names, units, defaults, ranges) is in README.md, section "Scenario reference";
+// parse_scenario() is the one place that enforces it.
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ddem/vec3.hpp"
+
+namespace ddem {
+
+/// Bad input: a message naming the file, the line, the key and what was expected.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Lattice generator (specimen.lattice).
+struct LatticeSpec {
+  std::string type = "simple_cubic";  ///< simple_cubic | body_centred_cubic | face_centred_cubic
+  std::array<int, 3> counts{1, 1, 1}; ///< cells (simple cubic: particles) along x, y, z, >= 1
+  double radius = 0;                  ///< m, > 0
+  double spacing = 0;                 ///< centre distance of nearest SC neighbours, m; 0 -> 2 radius
+  /// Where the specimen sits: "centred_xy" puts the x-y centre at 0 and the bottom layer at z = 0
+  /// (the paper's Section 5.1 layout, symmetric about x = 0 and y = 0); "origin" puts the first
+  /// particle centre at `origin`.
+  std::string placement = "centred_xy";
+  Vec3 origin{};
+};
+
+struct SpecimenSpec {
+  std::optional<LatticeSpec> lattice;  ///< exactly one of lattice / file
+  std::string file;                    ///< CSV particle file: x,y,z,radius[,id] (m)
+};
+
+struct BondSpec {
+  double normal_strength = kInf;  ///< phi_n, N, > 0 (Eq. 20)
+  double shear_strength = kInf;   ///< phi_t, N, > 0 (Eq. 21)
+  /// Pairs whose gap at t = 0 is at most gap_tolerance * (rho_i + rho_j) / 2 are bonded. >= 0.
+  double gap_tolerance = 1e-6;
+  /// "initial": reference distance = distance at t = 0 (stress-free specimen);
+  /// "touching": reference distance = rho_i + rho_j.
+  std::string reference = "initial";
+  bool enabled = true;  ///< false: no bonds, only frictional contacts
+};
+
+struct MaterialSpec {
+  double density = 0;      ///< kg/m^3, > 0
+  double kn = 0;           ///< normal contact stiffness k_n, N/m, > 0
+  double kt_over_kn = 0;   ///< k_t / k_n, >= 0
+  double xi_n = 0;         ///< normal damping ratio of critical (Eq. 17), >= 0
+  double xi_t = 0;         ///< tangential damping ratio (Eq. 18), >= 0
+  double friction = 0;     ///< Coulomb coefficient mu of unbonded contacts, >= 0
+  BondSpec bond;
+  bool deformable = false; ///< true: DDEM (Section 3); false: rigid particles (standard DEM)
+  double E_p = 0;          ///< particle Young's modulus, Pa, > 0 (required if deformable)
+  double nu_p = 0;         ///< particle Poisson's ratio, in (-1, 0.5)
+};
+
+struct DampingSpec {
+  double alpha_t = 0;  ///< translational non-viscous damping factor (Eq. 6), in [0, 1)
+  double alpha_r = 0;  ///< rotational non-viscous damping factor (Eq. 7), in [0, 1)
+};
+
+/// A geometric predicate selecting particles by their position at t = 0. Exactly one kind.
+struct SetSpec {
+  std::string name;
+  enum class Kind { layer, plane, box, ids, all } kind = Kind::all;
+  int axis = 2;                  ///< layer, plane: 0 = x, 1 = y, 2 = z
+  bool layer_max = true;         ///< layer: top (max) or bottom (min) along axis
+  double value = 0;              ///< plane: coordinate of the plane, m
+  double tolerance = -1;         ///< layer, plane: distance tolerance, m; < 0 -> 0.5 min radius
+  Vec3 box_min{}, box_max{};     ///< box corners, m
+  std::vector<std::int64_t> ids; ///< ids: global ids
+};
+
+struct ConstraintSpec {
+  std::string set;
+  std::uint8_t fix = 0;  ///< FixMask of components held at zero displacement
+};
+
+/// Piecewise-linear load curve: (time s, value) points with strictly increasing times; constant
+/// beyond the last point, and the first value before the first.
+struct LoadCurve {
+  std::vector<std::pair<double, double>> points;
+  double at(double t) const;
+};
+
+struct LoadSpec {
+  std::string set;
+  Vec3 direction{0, 0, -1};  ///< unit vector (normalised on input)
+  LoadCurve curve;           ///< force magnitude per particle, N
+};
+
+/// Rigid planar wall (plate): particles stay on the side its normal points to.
+struct WallSpec {
+  std::string name;
+  Vec3 point{};              ///< a point of the plane at t = 0, m
+  Vec3 normal{0, 0, 1};      ///< unit normal towards the particles (normalised on input)
+  Vec3 velocity{};           ///< prescribed velocity, m/s
+  double kn = 0;             ///< particle-wall normal stiffness, N/m, > 0
+  double kt = 0;             ///< particle-wall tangential stiffness, N/m, >= 0
+  double xi_n = 0;           ///< damping ratio, >= 0
+  double xi_t = 0;
+  double friction = 0;       ///< >= 0
+};
+
+struct TimeSpec {
+  double end = 0;             ///< s, > 0
+  double dt = 0;              ///< s; 0 -> automatic (key value "auto")
+  double safety = 0.8;        ///< factor on the critical time step, in (0, 1]
+  bool force_dt = false;      ///< accept a dt above the critical estimate
+};
+
+struct NeighborSpec {
+  double skin = 0.2;          ///< Verlet skin as a fraction of the smallest radius, > 0
+  double strain_margin = 0.02;///< DDEM strain headroom in the search distance, >= 0
+};
+
+struct OutputSpec {
+  std::string directory = "ddem-out";
+  int snapshot_every = 0;     ///< steps between HDF5 snapshots; 0 -> 20 snapshots per run
+  int series_every = 0;       ///< steps between time-series rows; 0 -> ~1000 rows per run
+  bool progress = true;       ///< progress lines on the terminal (rank 0)
+  double progress_interval = 2.0;  ///< seconds of wall time between progress lines
+};
+
+struct MonitorSpec {
+  std::string top_set;        ///< shortening = mean u_axis(bottom) - mean u_axis(top)
+  std::string bottom_set;
+  int axis = 2;
+  std::optional<std::int64_t> probe_gid;  ///< probe particle by id ...
+  std::optional<Vec3> probe_position;     ///< ... or the particle nearest to this point at t = 0
+};
+
+/// Optional expected values printed by `ddem run` beside the computed ones.
+struct ReferenceSpec {
+  std::optional<double> shortening;     ///< m
+  std::optional<double> probe_ux;       ///< m, x displacement of the probe particle
+  std::string source;                   ///< where the value comes from
+};
+
+struct Scenario {
+  std::string file;           ///< path the scenario was read from
+  std::string title;
+  SpecimenSpec specimen;
+  MaterialSpec material;
+  DampingSpec damping;
+  std::vector<SetSpec> sets;
+  std::vector<ConstraintSpec> constraints;
+  std::vector<LoadSpec> loads;
+  std::vector<WallSpec> walls;
+  TimeSpec time;
+  NeighborSpec neighbor;
+  OutputSpec output;
+  MonitorSpec monitor;
+  ReferenceSpec reference;
+  std::string scheme = "lagged";  ///< lagged (Eq. 37); "converged" is refused until implemented
+  std::string resolved_yaml;      ///< the fully resolved scenario as YAML, written beside the output
+};
+
+/// Reads, applies `overrides` ("path.to.key=value", YAML value syntax), validates and resolves.
+/// Throws InputError naming file, line, key and the expectation on any bad input.
+Scenario parse_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// Same, from YAML text (`name` stands for the file in messages).
+Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
+                             const std::vector<std::string>& overrides = {});
+
+}  // namespace ddem

@@ -1,0 +1,141 @@
+#pragma once
+// The DDEM time loop (paper Sections 2-3): particles, contacts, walls, loads and the lagged
+// nonlocal scheme (Eq. 37). step() reads like the algorithm; each phase is timed.
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "ddem/contacts.hpp"
+#include "ddem/halo.hpp"
+#include "ddem/laws/contact_laws.hpp"
+#include "ddem/laws/deformation.hpp"
+#include "ddem/neighbor.hpp"
+#include "ddem/particles.hpp"
+#include "ddem/partition.hpp"
+#include "ddem/scenario.hpp"
+#include "ddem/timestep.hpp"
+
+namespace ddem {
+
+/// Wall-clock seconds spent per phase, summed over steps (this rank).
+struct PhaseTimes {
+  double integrate = 0;  ///< kicks, drift, constraints
+  double halo = 0;       ///< ghost refreshes
+  double neighbor = 0;   ///< rebuild test, ghost build, cell lists, contact merge
+  double contact = 0;    ///< particle-particle contact laws
+  double wall = 0;       ///< particle-wall contacts
+  double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
+  double strain = 0;     ///< DDEM strains (Eq. 24-26)
+  double loads = 0;      ///< external loads and non-viscous damping
+  double total() const { return integrate + halo + neighbor + contact + wall + gather + strain + loads; }
+};
+
+/// Global quantities for the time series (collective to compute).
+struct Diagnostics {
+  double time = 0;
+  std::int64_t step = 0;
+  double applied_load = 0;   ///< sum of the point loads' magnitudes, N
+  double kinetic = 0;        ///< J
+  double elastic = 0;        ///< contact springs + particle strain energy, J
+  double shortening = 0;     ///< mean u(bottom) - mean u(top) along the monitor axis, m
+  Vec3 probe_u;              ///< probe particle displacement, m
+  std::vector<Vec3> wall_force;     ///< force the particles exert on each wall, N
+  std::vector<double> wall_travel;  ///< wall displacement along its normal, m
+  std::int64_t bonds_intact = 0;
+  std::int64_t bonds_broken = 0;
+  std::int64_t contacts_active = 0;
+  double max_speed = 0;      ///< m/s
+};
+
+class Simulation {
+ public:
+  /// Builds the specimen, decomposition, bonds, boundary conditions and time step.
+  /// Collective over comm. Throws InputError for inconsistent input (e.g. dt above critical).
+  Simulation(MPI_Comm comm, const Scenario& scenario);
+
+  /// Advances one time step. Collective.
+  void step();
+  /// Collective.
+  Diagnostics diagnostics() const;
+
+  /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
+  bool unstable() const { return !instability_.empty(); }
+  const std::string& instability_message() const { return instability_; }
+
+  const ParticleStore& particles() const { return p_; }
+  const ContactStore& contacts() const { return contacts_; }
+  const Scenario& scenario() const { return sc_; }
+  double time() const { return time_; }
+  double dt() const { return dt_; }
+  double critical_dt() const { return dt_critical_; }
+  std::int64_t step_count() const { return step_; }
+  std::int64_t global_particle_count() const { return n_global_; }
+  const PhaseTimes& times() const { return times_; }
+  const PartitionReport& partition_report() const { return partition_; }
+  std::int64_t rebuild_count() const { return rebuilds_; }
+  MPI_Comm comm() const { return comm_; }
+
+  /// Runs the force pass without moving (for tests and the initial state).
+  void compute_forces();
+
+ private:
+  struct WallState {
+    WallSpec spec;
+    Vec3 point;  // current point of the plane
+    std::unordered_map<std::int64_t, Vec3> spring;  // tangential spring per particle gid
+    Vec3 force_on_wall;  // this rank's share, current step
+  };
+  struct LoadState {
+    LoadSpec spec;
+    std::vector<std::uint32_t> local;  // owned local indices in the load set
+    std::int64_t n_global = 0;
+  };
+
+  void kick(double half_dt);
+  void drift();
+  void rebuild_if_needed();
+  void rebuild();
+  void contact_forces();
+  void wall_forces();
+  void gather_resultants();
+  void update_strains();
+  void external_loads_and_damping();
+  double estimate_critical_dt();
+  void check_stability();
+
+  law::ContactParams pair_params(std::size_t i, std::size_t j) const;
+  double ghost_range(double strain_margin) const;
+
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  Scenario sc_;
+  ParticleStore p_;
+  ContactStore contacts_;
+  Halo halo_;
+  VerletTracker tracker_;
+  std::vector<Vec3> contact_normal_;  // unit normal per contact, current step
+  std::vector<WallState> walls_;
+  std::vector<LoadState> loads_;
+  std::vector<std::uint32_t> top_local_, bottom_local_;
+  std::int64_t n_top_ = 0, n_bottom_ = 0;
+  std::int64_t probe_gid_ = -1;
+  PartitionReport partition_;
+  law::ParticleElasticity elasticity_;
+  law::BondStrength strength_;
+  double rho_min_ = 0, rho_max_ = 0;  // over the whole specimen, m
+  double skin_ = 0;                   // m
+  double dt_ = 0, dt_critical_ = 0;
+  double time_ = 0;
+  std::int64_t step_ = 0;
+  std::int64_t n_global_ = 0;
+  std::int64_t rebuilds_ = 0;
+  std::int64_t broken_local_ = 0;  // bonds broken on this rank, counted on the owner of `a`
+  double max_speed_local_ = 0;
+  std::string instability_;
+  PhaseTimes times_;
+};
+
+}  // namespace ddem

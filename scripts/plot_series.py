@@ -1,0 +1,162 @@
+#!/usr/bin/python3
+"""Plot a ddem time series (series.csv) to PNG files.
+
+Writes <out>/series.png with one subplot per column against time, and, when the series has
+both applied_load and shortening columns, <out>/load_shortening.png (load against shortening).
+"""
+import argparse
+import csv
+import math
+import os
+import sys
+
+PROG = os.path.basename(sys.argv[0])
+
+
+def fail(message):
+    sys.exit(f"{PROG}: error: {message}")
+
+
+def find_csv(path):
+    """A CSV file as given, or series.csv inside a run directory."""
+    if os.path.isdir(path):
+        candidate = os.path.join(path, "series.csv")
+        if not os.path.isfile(candidate):
+            fail(f"no series.csv in run directory '{path}'")
+        return candidate
+    if not os.path.isfile(path):
+        fail(f"no such file or directory: '{path}'")
+    return path
+
+
+def read_series(path):
+    """Column names and a list of float columns; rows of the wrong length are reported."""
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as e:
+        fail(f"cannot read '{path}': {e.strerror}")
+    except (UnicodeDecodeError, csv.Error) as e:
+        fail(f"'{path}' is not a CSV text file: {e}")
+    if not rows or not any(name.strip() for name in rows[0]):
+        fail(f"'{path}' is empty (expected a header line of column names)")
+    names = [name.strip() for name in rows[0]]
+    columns = [[] for _ in names]
+    for line_no, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != len(names):
+            # A run stopped mid-write can leave a short last line; anything else is corrupt.
+            if line_no == len(rows):
+                print(f"{PROG}: warning: ignoring incomplete last line {line_no}", file=sys.stderr)
+                break
+            fail(f"{path}:{line_no}: {len(row)} values for {len(names)} columns")
+        try:
+            values = [float(v) for v in row]
+        except ValueError:
+            fail(f"{path}:{line_no}: not a number in {row}")
+        for column, v in zip(columns, values):
+            column.append(v)
+    return names, columns
+
+
+def grid_shape(n):
+    """Rows and columns of a compact subplot grid for n plots (at most 4 across)."""
+    ncols = min(n, 2 if n <= 4 else 3 if n <= 9 else 4)
+    return math.ceil(n / ncols), ncols
+
+
+def main():
+    parser = argparse.ArgumentParser(
+        description="Plot a ddem time-series CSV (first line: column names) to PNG files: "
+        "every column against time in one figure (series.png) and, if the columns "
+        "applied_load and shortening exist, load against shortening (load_shortening.png).",
+        epilog="example: plot_series.py runs/uniaxial --columns applied_load,kinetic_energy",
+    )
+    parser.add_argument("source", metavar="RUN_DIR_OR_CSV",
+                        help="a run directory (its series.csv is read) or a CSV file")
+    parser.add_argument("--out", metavar="DIR",
+                        help="directory for the PNG files (default: the CSV's directory)")
+    parser.add_argument("--columns", metavar="A,B,C",
+                        help="comma-separated columns to plot against time (default: all)")
+    parser.add_argument("--dpi", type=int, default=120, help="resolution of the PNGs (default 120)")
+    args = parser.parse_args()
+
+    path = find_csv(args.source)
+    names, columns = read_series(path)
+    data = dict(zip(names, columns))
+    if len(set(names)) != len(names):
+        fail(f"'{path}' has repeated column names")
+    n_rows = len(columns[0])
+    if n_rows == 0:
+        fail(f"'{path}' has a header but no data rows yet")
+
+    if args.columns:
+        chosen = [c.strip() for c in args.columns.split(",") if c.strip()]
+        unknown = [c for c in chosen if c not in data]
+        if unknown:
+            fail(f"no column {', '.join(unknown)} in '{path}' (columns: {', '.join(names)})")
+    else:
+        chosen = [c for c in names if c != "time"]
+    chosen = [c for c in chosen if c != "time"]
+    if not chosen:
+        fail("nothing to plot besides time")
+
+    if "time" in data:
+        x, x_label = data["time"], "time [s]"
+    else:
+        print(f"{PROG}: warning: no 'time' column, plotting against row number", file=sys.stderr)
+        x, x_label = list(range(n_rows)), "row"
+
+    out_dir = args.out or os.path.dirname(os.path.abspath(path))
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        fail(f"cannot create output directory '{out_dir}': {e.strerror}")
+
+    import matplotlib  # after argument checks, so --help and errors stay fast
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    nrows, ncols = grid_shape(len(chosen))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.8 * ncols, 3.2 * nrows), sharex=True,
+                             squeeze=False)
+    for ax, name in zip(axes.flat, chosen):
+        ax.plot(x, data[name], lw=1.2, marker="." if n_rows < 50 else None)
+        ax.set_title(name, fontsize=10)
+        ax.grid(True, alpha=0.3)
+        # Scientific notation keeps small times and loads from overlapping their neighbours.
+        ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
+    for ax in axes.flat[len(chosen):]:
+        ax.set_visible(False)
+    # Label the bottom plot of each column, even where the grid has an empty last row.
+    for ax in axes.flat[max(0, len(chosen) - ncols):len(chosen)]:
+        ax.set_xlabel(x_label)
+        ax.xaxis.set_tick_params(labelbottom=True)
+    fig.suptitle(os.path.basename(path))
+    fig.tight_layout()
+    written.append(os.path.join(out_dir, "series.png"))
+    fig.savefig(written[-1], dpi=args.dpi)
+    plt.close(fig)
+
+    if "applied_load" in data and "shortening" in data:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        ax.plot(data["shortening"], data["applied_load"], lw=1.5)
+        ax.set_xlabel("shortening")
+        ax.set_ylabel("applied_load")
+        ax.set_title("load vs shortening")
+        ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        written.append(os.path.join(out_dir, "load_shortening.png"))
+        fig.savefig(written[-1], dpi=args.dpi)
+        plt.close(fig)
+
+    for f in written:
+        print(f)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,511 @@
+#include "ddem/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "ddem/boundary.hpp"
+#include "ddem/specimen.hpp"
+
+namespace ddem {
+
+namespace {
+
+// Local index of an owned particle by gid (owned particles are stored in ascending gid order).
+std::int64_t owned_index(const ParticleStore& p, std::int64_t gid) {
+  const auto end = p.gid.begin() + static_cast<std::ptrdiff_t>(p.n_owned);
+  const auto it = std::lower_bound(p.gid.begin(), end, gid);
+  return (it != end && *it == gid) ? it - p.gid.begin() : -1;
+}
+
+std::vector<std::uint32_t> owned_members(const ParticleStore& p, const std::vector<std::int64_t>& ids) {
+  std::vector<std::uint32_t> local;
+  for (auto id : ids)
+    if (const auto k = owned_index(p, id); k >= 0) local.push_back(static_cast<std::uint32_t>(k));
+  return local;
+}
+
+class ScopedTimer {
+ public:
+  explicit ScopedTimer(double& sink) : sink_(sink), start_(MPI_Wtime()) {}
+  ~ScopedTimer() { sink_ += MPI_Wtime() - start_; }
+  ScopedTimer(const ScopedTimer&) = delete;
+  ScopedTimer& operator=(const ScopedTimer&) = delete;
+
+ private:
+  double& sink_;
+  double start_;
+};
+
+}  // namespace
+
+Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
+    : comm_(comm), sc_(scenario), halo_(comm) {
+  MPI_Comm_rank(comm_, &rank_);
+  MPI_Comm_size(comm_, &size_);
+  const MaterialSpec& mat = sc_.material;
+  if (sc_.scheme != "lagged")
+    throw InputError(sc_.file + ": key 'scheme': expected 'lagged', got '" + sc_.scheme + "'");
+  elasticity_ = {mat.E_p, mat.nu_p};
+  strength_ = {mat.bond.normal_strength, mat.bond.shear_strength};
+
+  // Every rank builds the full specimen (deterministic), then keeps the particles it owns.
+  const SpecimenParticles specimen = build_specimen(sc_.specimen);
+  n_global_ = static_cast<std::int64_t>(specimen.size());
+  rho_min_ = *std::min_element(specimen.radius.begin(), specimen.radius.end());
+  rho_max_ = *std::max_element(specimen.radius.begin(), specimen.radius.end());
+  skin_ = sc_.neighbor.skin * rho_min_;
+
+  std::vector<int> owner(specimen.size(), 0);
+  {
+    ParticleStore all;
+    for (std::size_t i = 0; i < specimen.size(); ++i)
+      all.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
+    all.n_owned = all.size();
+    std::vector<CandidatePair> graph;
+    if (size_ > 1) graph = find_candidate_pairs(all, mat.deformable ? sc_.neighbor.strain_margin : 0.0, skin_);
+    owner = partition_particles(comm_, specimen.size(), graph, &partition_);
+  }
+  for (std::size_t i = 0; i < specimen.size(); ++i)
+    if (owner[i] == rank_)
+      p_.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
+  p_.n_owned = p_.size();
+
+  // Boundary conditions, loads and monitors, from sets evaluated at t = 0.
+  for (const auto& c : sc_.constraints) {
+    const auto ids = select_particles(find_set(sc_.sets, c.set, sc_.file), specimen, sc_.file);
+    for (auto k : owned_members(p_, ids)) p_.fix[k] |= c.fix;
+  }
+  for (const auto& l : sc_.loads) {
+    const auto ids = select_particles(find_set(sc_.sets, l.set, sc_.file), specimen, sc_.file);
+    loads_.push_back({l, owned_members(p_, ids), static_cast<std::int64_t>(ids.size())});
+  }
+  if (!sc_.monitor.top_set.empty()) {
+    const auto top = select_particles(find_set(sc_.sets, sc_.monitor.top_set, sc_.file), specimen, sc_.file);
+    const auto bottom =
+        select_particles(find_set(sc_.sets, sc_.monitor.bottom_set, sc_.file), specimen, sc_.file);
+    top_local_ = owned_members(p_, top);
+    bottom_local_ = owned_members(p_, bottom);
+    n_top_ = static_cast<std::int64_t>(top.size());
+    n_bottom_ = static_cast<std::int64_t>(bottom.size());
+  }
+  if (sc_.monitor.probe_gid) {
+    probe_gid_ = *sc_.monitor.probe_gid;
+    if (probe_gid_ >= n_global_)
+      throw InputError(sc_.file + ": key 'monitor.probe.id': expected an id below " +
+                       std::to_string(n_global_) + ", got " + std::to_string(probe_gid_));
+  } else if (sc_.monitor.probe_position) {
+    double best = std::numeric_limits<double>::max();
+    for (std::size_t i = 0; i < specimen.size(); ++i) {
+      const double d2 = norm2(specimen.x[i] - *sc_.monitor.probe_position);
+      if (d2 < best) {
+        best = d2;
+        probe_gid_ = static_cast<std::int64_t>(i);
+      }
+    }
+  }
+  for (const auto& w : sc_.walls) walls_.push_back({w, w.point, {}, {}});
+
+  rebuild();
+  if (mat.bond.enabled)
+    contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
+
+  dt_critical_ = estimate_critical_dt();
+  if (!std::isfinite(dt_critical_))
+    throw InputError(sc_.file + ": key 'time.dt': no contact or wall spring to estimate a time "
+                                "step from; give time.dt explicitly");
+  if (sc_.time.dt == 0.0) {
+    dt_ = sc_.time.safety * dt_critical_;
+  } else {
+    dt_ = sc_.time.dt;
+    if (dt_ > dt_critical_ && !sc_.time.force_dt) {
+      std::ostringstream msg;
+      msg << sc_.file << ": key 'time.dt': expected at most the critical time step " << dt_critical_
+          << " s (central differences with contact damping, PHYSICS.md), got " << dt_
+          << " s; set time.force_dt: true to run anyway";
+      throw InputError(msg.str());
+    }
+  }
+  compute_forces();
+}
+
+double Simulation::ghost_range(double strain_margin) const {
+  return search_distance(rho_max_, rho_max_, strain_margin, skin_);
+}
+
+void Simulation::rebuild() {
+  double margin = 0;
+  if (sc_.material.deformable) {
+    double eps = 0;
+    for (std::size_t i = 0; i < p_.n_owned; ++i) eps = std::max(eps, frobenius(p_.strain[i]));
+    double global = eps;
+    MPI_Allreduce(&eps, &global, 1, MPI_DOUBLE, MPI_MAX, comm_);
+    // Headroom so that a slowly growing strain does not force a rebuild every step.
+    margin = std::max(sc_.neighbor.strain_margin, 1.5 * global);
+  }
+  halo_.build(p_, ghost_range(margin));
+  contacts_.rebuild(p_, find_candidate_pairs(p_, margin, skin_));
+  tracker_.record(p_, skin_, margin);
+  contact_normal_.assign(contacts_.size(), Vec3{});
+  ++rebuilds_;
+}
+
+void Simulation::rebuild_if_needed() {
+  // One small reduction per step: list staleness and instability of the previous step.
+  int flags = tracker_.stale(p_) ? 1 : 0;
+  if (!(max_speed_local_ * dt_ <= 0.5 * rho_min_)) flags |= 2;  // also catches NaN
+  int global = flags;
+  if (size_ > 1) MPI_Allreduce(&flags, &global, 1, MPI_INT, MPI_BOR, comm_);
+  if (global & 2) {
+    check_stability();
+    return;
+  }
+  if (global & 1) rebuild();
+}
+
+void Simulation::check_stability() {
+  // Worst particle over all ranks.
+  struct {
+    double speed;
+    int rank;
+  } local{0.0, rank_}, worst{0.0, 0};
+  std::int64_t gid = -1;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double s = norm(p_.v[i]);
+    if (!(s <= local.speed)) {  // NaN counts as worst
+      local.speed = std::isfinite(s) ? s : std::numeric_limits<double>::max();
+      gid = p_.gid[i];
+    }
+  }
+  MPI_Allreduce(&local, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm_);
+  MPI_Bcast(&gid, 1, MPI_INT64_T, worst.rank, comm_);
+  std::ostringstream msg;
+  msg << "unstable at step " << step_ << " (t = " << time_ << " s): particle " << gid
+      << " moves " << worst.speed * dt_ << " m per step, more than half the smallest radius. ";
+  msg << "Likely causes: the time step (dt = " << dt_ << " s, critical estimate " << dt_critical_
+      << " s)";
+  if (sc_.material.deformable) {
+    const double c = 3.0 * sc_.material.kn / (M_PI * sc_.material.E_p * rho_min_);
+    msg << ", or the lagged DDEM scheme beyond its convergence limit: 3 k_n (1 + nu_p) / (pi E_p "
+           "rho_min) = "
+        << c * (1.0 + sc_.material.nu_p) << " (Eq. B16 needs < 1 for a simple cubic packing)";
+  }
+  instability_ = msg.str();
+}
+
+law::ContactParams Simulation::pair_params(std::size_t i, std::size_t j) const {
+  const MaterialSpec& m = sc_.material;
+  const double kt = m.kn * m.kt_over_kn;
+  return {m.kn, kt, m.xi_n * law::critical_damping(p_.mass[i], p_.mass[j], m.kn),
+          kt > 0 ? m.xi_t * law::critical_damping(p_.mass[i], p_.mass[j], kt) : 0.0, m.friction};
+}
+
+void Simulation::compute_forces() {
+  contact_forces();
+  gather_resultants();
+  wall_forces();
+  update_strains();
+  external_loads_and_damping();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The time step: velocity Verlet (kick-drift-kick) form of central differences.
+void Simulation::step() {
+  if (unstable()) return;
+  {
+    ScopedTimer t(times_.integrate);
+    kick(0.5 * dt_);  // v^{n+1/2} from the forces of step n
+    drift();          // x^{n+1}
+  }
+  {
+    ScopedTimer t(times_.halo);
+    halo_.refresh_motion(p_);  // ghost x, v, w
+  }
+  {
+    ScopedTimer t(times_.neighbor);
+    rebuild_if_needed();
+  }
+  if (unstable()) return;
+  {
+    ScopedTimer t(times_.contact);
+    contact_forces();  // Eq. 8-21 with the deformed overlap (Eq. 29-31) of the lagged strains (Eq. 37)
+  }
+  {
+    ScopedTimer t(times_.gather);
+    gather_resultants();  // Eq. 4, 5 and the particle stress Eq. 22
+  }
+  {
+    ScopedTimer t(times_.wall);
+    wall_forces();
+  }
+  {
+    ScopedTimer t(times_.strain);
+    update_strains();  // Eq. 24-26, used by the next step's contacts
+  }
+  {
+    ScopedTimer t(times_.loads);
+    external_loads_and_damping();  // point loads, Eq. 6-7
+  }
+  {
+    ScopedTimer t(times_.integrate);
+    kick(0.5 * dt_);  // v^{n+1}
+  }
+  ++step_;
+}
+
+void Simulation::kick(double h) {
+  double vmax = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double inv_m = h / p_.mass[i];
+    Vec3& v = p_.v[i];
+    const std::uint8_t fix = p_.fix[i];
+    v.x = (fix & fix_x) ? 0.0 : v.x + inv_m * p_.force[i].x;
+    v.y = (fix & fix_y) ? 0.0 : v.y + inv_m * p_.force[i].y;
+    v.z = (fix & fix_z) ? 0.0 : v.z + inv_m * p_.force[i].z;
+    p_.w[i] += (h / p_.inertia[i]) * p_.torque[i];
+    const double s2 = norm2(v);
+    if (!(s2 <= vmax)) vmax = s2;  // NaN propagates
+  }
+  max_speed_local_ = std::sqrt(vmax);
+}
+
+void Simulation::drift() {
+  for (std::size_t i = 0; i < p_.n_owned; ++i) p_.x[i] += dt_ * p_.v[i];
+  time_ += dt_;
+  for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
+}
+
+void Simulation::contact_forces() {
+  const bool deformable = sc_.material.deformable;
+  ContactStore& c = contacts_;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const std::uint32_t i = c.a[k], j = c.b[k];
+    const Vec3 d = p_.x[j] - p_.x[i];
+    const double dist = norm(d);
+    const Vec3 n = (1.0 / dist) * d;
+    contact_normal_[k] = n;
+    const double ri = p_.radius[i], rj = p_.radius[j];
+    const double deform = deformable ? ri * normal_component(p_.strain[i], n) +
+                                           rj * normal_component(p_.strain[j], n)
+                                     : 0.0;
+    const double delta_free = ri + rj - dist + deform;  // deformed overlap from touching
+    const bool bonded = c.state[k] == law::BondState::intact;
+    if (!bonded && delta_free <= 0.0) {  // open unbonded pair: the common case, no law call
+      c.active[k] = 0;
+      c.f_te[k] = {};
+      c.delta_c[k] = delta_free;
+      continue;
+    }
+    const Vec3 s_i = ri * n, s_j = -rj * n;
+    law::ContactKinematics kin;
+    kin.n = n;
+    kin.delta_c = bonded ? c.d0[k] - dist + deform : delta_free;
+    kin.delta_c_free = delta_free;
+    kin.v_rel = (p_.v[j] + cross(p_.w[j], s_j)) - (p_.v[i] + cross(p_.w[i], s_i));
+    kin.dt = dt_;
+    const law::ContactParams prm = pair_params(i, j);
+    const law::ContactForce f =
+        bonded ? law::bonded_contact(prm, strength_, kin, c.f_te[k]) : law::frictional_contact(prm, kin, c.f_te[k]);
+    if (f.broke) {
+      c.state[k] = law::BondState::broken;
+      if (i < p_.n_owned) {
+        ++broken_local_;
+        ++p_.n_broken[i];
+      }
+      if (j < p_.n_owned) ++p_.n_broken[j];
+    }
+    c.force[k] = f.force_i;
+    c.active[k] = f.active ? 1 : 0;
+    c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
+  }
+}
+
+void Simulation::gather_resultants() {
+  const ContactStore& c = contacts_;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    Vec3 f, t;
+    Sym3 s;
+    std::int32_t n_active = 0;
+    const double rho = p_.radius[i];
+    for (auto e = c.adj_offset[i]; e < c.adj_offset[i + 1]; ++e) {
+      const std::uint32_t k = c.adj_contact[e];
+      if (!c.active[k]) continue;
+      const bool is_a = c.adj_is_a[e];
+      const Vec3 fk = is_a ? c.force[k] : -c.force[k];
+      const Vec3 arm = (is_a ? rho : -rho) * contact_normal_[k];
+      f += fk;
+      t += cross(arm, fk);
+      s += law::stress_contribution(arm, fk);
+      ++n_active;
+    }
+    p_.force[i] = f;
+    p_.torque[i] = t;
+    p_.stress[i] = (1.0 / sphere_volume(rho)) * s;
+    p_.n_contacts[i] = n_active;
+  }
+}
+
+void Simulation::wall_forces() {
+  const bool deformable = sc_.material.deformable;
+  for (auto& w : walls_) {
+    w.force_on_wall = {};
+    const WallSpec& ws = w.spec;
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      const double rho = p_.radius[i];
+      const double gap_dist = dot(p_.x[i] - w.point, ws.normal);
+      const double delta = rho - gap_dist;
+      const double delta_c =
+          deformable ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i]) : delta;
+      if (delta_c <= 0.0) {
+        if (!w.spring.empty()) w.spring.erase(p_.gid[i]);
+        continue;
+      }
+      // The wall plays particle j: the normal points from the particle to the wall.
+      const Vec3 n = -ws.normal;
+      const Vec3 arm = rho * n;
+      law::ContactKinematics kin;
+      kin.n = n;
+      kin.delta_c = delta_c;
+      kin.delta_c_free = delta_c;
+      kin.v_rel = ws.velocity - (p_.v[i] + cross(p_.w[i], arm));
+      kin.dt = dt_;
+      const double m = p_.mass[i];
+      const law::ContactParams prm{ws.kn, ws.kt, ws.xi_n * law::critical_damping_wall(m, ws.kn),
+                                   ws.kt > 0 ? ws.xi_t * law::critical_damping_wall(m, ws.kt) : 0.0,
+                                   ws.friction};
+      Vec3& spring = w.spring[p_.gid[i]];
+      const law::ContactForce f = law::frictional_contact(prm, kin, spring);
+      p_.force[i] += f.force_i;
+      p_.torque[i] += cross(arm, f.force_i);
+      p_.stress[i] += (1.0 / sphere_volume(rho)) * law::stress_contribution(arm, f.force_i);
+      ++p_.n_contacts[i];
+      w.force_on_wall -= f.force_i;
+    }
+  }
+}
+
+void Simulation::update_strains() {
+  if (!sc_.material.deformable) return;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    p_.strain[i] = law::strain_from_stress(p_.stress[i], elasticity_);
+  ScopedTimer t(times_.halo);
+  halo_.refresh_strain(p_);
+}
+
+void Simulation::external_loads_and_damping() {
+  for (const auto& l : loads_) {
+    const Vec3 f = l.spec.curve.at(time_) * l.spec.direction;
+    for (auto i : l.local) p_.force[i] += f;
+  }
+  const DampingSpec& d = sc_.damping;
+  if (d.alpha_t == 0.0 && d.alpha_r == 0.0) return;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    p_.force[i] += law::nonviscous_damping(d.alpha_t, p_.force[i], p_.v[i]);
+    p_.torque[i] += law::nonviscous_damping(d.alpha_r, p_.torque[i], p_.w[i]);
+  }
+}
+
+double Simulation::estimate_critical_dt() {
+  // Element counts: candidate pairs bound the contacts a particle can have until the next
+  // rebuild; each wall may add one.
+  std::vector<int> nc(p_.size(), static_cast<int>(walls_.size()));
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    ++nc[contacts_.a[k]];
+    ++nc[contacts_.b[k]];
+  }
+  CriticalStepBound bound;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const auto i = contacts_.a[k], j = contacts_.b[k];
+    const law::ContactParams prm = pair_params(i, j);
+    bound.add_pair(prm.kn, prm.kt, prm.cn, prm.ct, p_.mass[i], std::max(nc[i], 1), p_.mass[j],
+                   std::max(nc[j], 1));
+  }
+  for (const auto& w : walls_)
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      const double m = p_.mass[i];
+      const WallSpec& ws = w.spec;
+      bound.add_wall(ws.kn, ws.kt, ws.xi_n * law::critical_damping_wall(m, ws.kn),
+                     ws.kt > 0 ? ws.xi_t * law::critical_damping_wall(m, ws.kt) : 0.0, m,
+                     std::max(nc[i], 1));
+    }
+  double local[2] = {bound.lambda_max(), bound.beta_max()}, global[2];
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, comm_);
+  bound.merge(global[0], global[1]);
+  return bound.critical();
+}
+
+Diagnostics Simulation::diagnostics() const {
+  Diagnostics d;
+  d.time = time_;
+  d.step = step_;
+  for (const auto& l : loads_) d.applied_load += std::abs(l.spec.curve.at(time_)) * l.n_global;
+
+  const std::size_t nw = walls_.size();
+  // Sums: kinetic, elastic, u_top, u_bottom, probe u (3), wall forces (3 nw), counts (3).
+  std::vector<double> sum(7 + 3 * nw + 3, 0.0);
+  const MaterialSpec& m = sc_.material;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    sum[0] += 0.5 * p_.mass[i] * norm2(p_.v[i]) + 0.5 * p_.inertia[i] * norm2(p_.w[i]);
+    if (m.deformable)
+      sum[1] += law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
+    if (p_.gid[i] == probe_gid_) {
+      const Vec3 u = p_.x[i] - p_.x0[i];
+      sum[4] = u.x;
+      sum[5] = u.y;
+      sum[6] = u.z;
+    }
+  }
+  const int ax = sc_.monitor.axis;
+  for (auto i : top_local_) sum[2] += p_.x[i][ax] - p_.x0[i][ax];
+  for (auto i : bottom_local_) sum[3] += p_.x[i][ax] - p_.x0[i][ax];
+  const ContactStore& c = contacts_;
+  double intact = 0, active = 0;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    if (c.a[k] >= p_.n_owned) continue;  // each pair counted by the owner of its `a` side
+    if (c.state[k] == law::BondState::intact) intact += 1;
+    if (!c.active[k]) continue;
+    active += 1;
+    const law::ContactParams prm = pair_params(c.a[k], c.b[k]);
+    sum[1] += law::contact_elastic_energy(prm, c.delta_c[k], c.f_te[k]);
+  }
+  for (std::size_t w = 0; w < nw; ++w) {
+    const WallState& ws = walls_[w];
+    sum[7 + 3 * w] = ws.force_on_wall.x;
+    sum[8 + 3 * w] = ws.force_on_wall.y;
+    sum[9 + 3 * w] = ws.force_on_wall.z;
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      const double delta = p_.radius[i] - dot(p_.x[i] - ws.point, ws.spec.normal);
+      const double dc = m.deformable ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i],
+                                                                 p_.strain[i])
+                                     : delta;
+      if (dc <= 0) continue;
+      const auto it = ws.spring.find(p_.gid[i]);
+      const Vec3 spring = it == ws.spring.end() ? Vec3{} : it->second;
+      sum[1] += law::contact_elastic_energy({ws.spec.kn, ws.spec.kt, 0, 0, 0}, dc, spring);
+    }
+  }
+  sum[7 + 3 * nw] = intact;
+  sum[8 + 3 * nw] = static_cast<double>(broken_local_);
+  sum[9 + 3 * nw] = active;
+  std::vector<double> total(sum.size());
+  MPI_Allreduce(sum.data(), total.data(), static_cast<int>(sum.size()), MPI_DOUBLE, MPI_SUM, comm_);
+  double vmax = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) vmax = std::max(vmax, norm(p_.v[i]));
+  MPI_Allreduce(&vmax, &d.max_speed, 1, MPI_DOUBLE, MPI_MAX, comm_);
+
+  d.kinetic = total[0];
+  d.elastic = total[1];
+  if (n_top_ > 0 && n_bottom_ > 0) d.shortening = total[3] / n_bottom_ - total[2] / n_top_;
+  d.probe_u = {total[4], total[5], total[6]};
+  for (std::size_t w = 0; w < nw; ++w) {
+    d.wall_force.push_back({total[7 + 3 * w], total[8 + 3 * w], total[9 + 3 * w]});
+    d.wall_travel.push_back(dot(walls_[w].point - walls_[w].spec.point, walls_[w].spec.normal));
+  }
+  d.bonds_intact = static_cast<std::int64_t>(total[7 + 3 * nw]);
+  d.bonds_broken = static_cast<std::int64_t>(total[8 + 3 * nw]);
+  d.contacts_active = static_cast<std::int64_t>(total[9 + 3 * nw]);
+  return d;
+}
+
+}  // namespace ddem

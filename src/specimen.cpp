@@ -1,0 +1,156 @@
+#include "ddem/specimen.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace ddem {
+
+namespace {
+
+void place(SpecimenParticles& s, const LatticeSpec& spec) {
+  if (s.x.empty()) return;
+  Vec3 lo = s.x[0], hi = s.x[0];
+  for (const auto& x : s.x)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], x[k]);
+      hi[k] = std::max(hi[k], x[k]);
+    }
+  Vec3 shift;
+  if (spec.placement == "origin") {
+    shift = spec.origin - lo;
+  } else {  // centred_xy
+    shift = {-0.5 * (lo.x + hi.x), -0.5 * (lo.y + hi.y), -lo.z};
+  }
+  for (auto& x : s.x) x += shift;
+}
+
+}  // namespace
+
+SpecimenParticles generate_lattice(const LatticeSpec& spec) {
+  SpecimenParticles s;
+  const double rho = spec.radius;
+  const auto [nx, ny, nz] = spec.counts;
+  auto add = [&](double x, double y, double z) {
+    s.x.push_back({x, y, z});
+    s.radius.push_back(rho);
+  };
+  if (spec.type == "simple_cubic") {
+    const double a = spec.spacing > 0 ? spec.spacing : 2.0 * rho;
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
+  } else if (spec.type == "body_centred_cubic") {
+    const double a = spec.spacing > 0 ? spec.spacing : 4.0 * rho / std::sqrt(3.0);
+    // Layer by layer along z: corner layers at k a, centre layers at (k + 1/2) a.
+    for (int k = 0; k < nz; ++k) {
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
+      if (k + 1 < nz)
+        for (int j = 0; j + 1 < ny; ++j)
+          for (int i = 0; i + 1 < nx; ++i) add((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a);
+    }
+  } else if (spec.type == "face_centred_cubic") {
+    const double a = spec.spacing > 0 ? spec.spacing : 2.0 * std::sqrt(2.0) * rho;
+    for (int k = 0; k <= 2 * (nz - 1); ++k)
+      for (int j = 0; j <= 2 * (ny - 1); ++j)
+        for (int i = 0; i <= 2 * (nx - 1); ++i)
+          if ((i + j + k) % 2 == 0) add(0.5 * i * a, 0.5 * j * a, 0.5 * k * a);
+  } else {
+    throw InputError("specimen.lattice.type: unknown lattice '" + spec.type + "'");
+  }
+  place(s, spec);
+  return s;
+}
+
+SpecimenParticles read_particle_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open particle file '" + path + "'");
+  SpecimenParticles s;
+  std::vector<long long> ids;
+  std::string line;
+  int line_no = 0;
+  bool seen_data = false, seen_header_or_data = false;
+  int columns = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::vector<double> values;
+    std::stringstream row(line);
+    std::string cell;
+    bool numeric = true;
+    while (std::getline(row, cell, ',')) {
+      const auto b = cell.find_first_not_of(" \t"), e = cell.find_last_not_of(" \t");
+      double v = 0;
+      if (b == std::string::npos) {
+        numeric = false;
+        break;
+      }
+      const char* begin = cell.data() + b;
+      const char* end = cell.data() + e + 1;
+      const auto res = std::from_chars(begin, end, v);
+      if (res.ec != std::errc() || res.ptr != end) {
+        numeric = false;
+        break;
+      }
+      values.push_back(v);
+    }
+    const std::string where = path + ":" + std::to_string(line_no) + ": ";
+    if (!numeric) {
+      if (!seen_header_or_data) {  // the first line may be a header
+        seen_header_or_data = true;
+        continue;
+      }
+      throw InputError(where + "expected numbers 'x,y,z,radius[,id]', got '" + line + "'");
+    }
+    if (values.size() != 4 && values.size() != 5)
+      throw InputError(where + "expected 4 or 5 columns (x,y,z,radius[,id]), got " +
+                       std::to_string(values.size()));
+    if (seen_data && static_cast<int>(values.size()) != columns)
+      throw InputError(where + "expected " + std::to_string(columns) +
+                       " columns like the first row, got " + std::to_string(values.size()));
+    columns = static_cast<int>(values.size());
+    seen_data = true;
+    seen_header_or_data = true;
+    for (double v : values)
+      if (!std::isfinite(v)) throw InputError(where + "expected finite numbers, got '" + line + "'");
+    if (values[3] <= 0)
+      throw InputError(where + "radius: expected > 0, got " + std::to_string(values[3]));
+    s.x.push_back({values[0], values[1], values[2]});
+    s.radius.push_back(values[3]);
+    if (values.size() == 5) {
+      if (values[4] < 0 || values[4] != std::floor(values[4]))
+        throw InputError(where + "id: expected a non-negative integer, got " + std::to_string(values[4]));
+      ids.push_back(static_cast<long long>(values[4]));
+    }
+  }
+  if (s.x.empty()) throw InputError(path + ": expected at least one particle row, found none");
+  if (!ids.empty()) {
+    const std::size_t n = s.x.size();
+    std::vector<long long> order(n, -1);
+    for (std::size_t r = 0; r < n; ++r) {
+      if (ids[r] >= static_cast<long long>(n) || order[ids[r]] >= 0)
+        throw InputError(path + ": ids must be a permutation of 0.." + std::to_string(n - 1) +
+                         "; id " + std::to_string(ids[r]) + " is out of range or repeated");
+      order[ids[r]] = static_cast<long long>(r);
+    }
+    SpecimenParticles sorted;
+    for (std::size_t i = 0; i < n; ++i) {
+      sorted.x.push_back(s.x[order[i]]);
+      sorted.radius.push_back(s.radius[order[i]]);
+    }
+    return sorted;
+  }
+  return s;
+}
+
+SpecimenParticles build_specimen(const SpecimenSpec& spec) {
+  if (spec.lattice) return generate_lattice(*spec.lattice);
+  return read_particle_csv(spec.file);
+}
+
+}  // namespace ddem

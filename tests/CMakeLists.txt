@@ -1,0 +1,57 @@
+# Test registration.
+#   tests/**/test_*.cpp     one process each
+#   tests/**/mpitest_*.cpp  run at 1, 2 and 4 MPI ranks (oversubscribed where cores are fewer)
+# Every test executable links the shared main in tests/support/gtest_mpi_main.cpp, which
+# initialises MPI and prints failures from every rank.
+find_package(GTest REQUIRED)
+
+add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/test_paths.cpp)
+target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest)
+target_compile_definitions(ddem_test_main PUBLIC
+  DDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
+# Environment every MPI launch needs here: Open MPI refuses root without these.
+set(DDEM_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+
+# ddem_add_test(<name> <source> [RANKS n...] [LABELS l...] [TIMEOUT s])
+function(ddem_add_test name source)
+  cmake_parse_arguments(T "" "TIMEOUT" "RANKS;LABELS" ${ARGN})
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ddem_test_main)
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
+  if(NOT T_RANKS)
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT ${T_TIMEOUT}
+                                            LABELS "${T_LABELS}")
+    return()
+  endif()
+  foreach(n IN LISTS T_RANKS)
+    add_test(NAME ${name}_np${n}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
+                     ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties(${name}_np${n} PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                         TIMEOUT ${T_TIMEOUT} PROCESSORS ${n} LABELS "mpi;${T_LABELS}")
+  endforeach()
+endfunction()
+
+file(GLOB_RECURSE DDEM_SERIAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src IN LISTS DDEM_SERIAL_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  ddem_add_test(${name} ${src})
+endforeach()
+
+file(GLOB_RECURSE DDEM_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpitest_*.cpp)
+foreach(src IN LISTS DDEM_MPI_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  ddem_add_test(${name} ${src} RANKS 1 2 4)
+endforeach()
+
+# Command-line tests of the ddem program itself (bad input, overrides, output files).
+add_test(NAME cli_tests COMMAND ${CMAKE_COMMAND}
+         -DDDEM=$<TARGET_FILE:ddem> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+         -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.cmake)
+set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600)

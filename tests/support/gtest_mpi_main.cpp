@@ -1,0 +1,14 @@
+// Shared GoogleTest main: initialises MPI (so any test may use MPI_COMM_WORLD as the
+// communicator it passes in) and makes a failure on any rank fail the program on every rank.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  const int local = RUN_ALL_TESTS();
+  int global = 0;
+  MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Finalize();
+  return global;
+}

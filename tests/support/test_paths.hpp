@@ -1,0 +1,9 @@
+#pragma once
+#include <string>
+
+namespace ddem::test {
+/// Absolute path of a file in the source tree, e.g. source_path("examples/x.yaml").
+std::string source_path(const std::string& relative);
+/// A fresh scratch directory under the build tree, unique per test name and rank count.
+std::string scratch_dir(const std::string& name);
+}  // namespace ddem::test
