@@ -174,7 +174,10 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
     out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
     char line[256];
     auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {
-      if (ref) {
+      if (ref && *ref == 0.0) {
+        std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference 0   abs error %.3e\n",
+                      name, computed, std::abs(computed));
+      } else if (ref) {
         std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference %.6e   error %+.3f%%\n",
                       name, computed, *ref, 100.0 * (computed - *ref) / std::abs(*ref));
       } else {

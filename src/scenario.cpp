@@ -648,6 +648,18 @@ std::vector<LoadSpec> read_loads(const Reader& r, const std::vector<SetSpec>& se
   return out;
 }
 
+std::vector<InitialVelocitySpec> read_initial_velocities(const Reader& r,
+                                                         const std::vector<SetSpec>& sets) {
+  std::vector<InitialVelocitySpec> out;
+  const std::size_t n = r.list_size("a list of {set, velocity} maps");
+  for (std::size_t i = 0; i < n; ++i) {
+    const Reader v = r.item(i);
+    v.reject_unknown({"set", "velocity"});
+    out.push_back({read_set_ref(v["set"], sets), v["velocity"].vec3("m/s")});
+  }
+  return out;
+}
+
 std::vector<WallSpec> read_walls(const Reader& r) {
   std::vector<WallSpec> out;
   const std::size_t n = r.list_size("a list of wall maps");
@@ -754,7 +766,8 @@ ReferenceSpec read_reference(const Reader& r) {
 
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
-                      "loads", "walls", "time", "neighbor", "output", "monitor", "reference"},
+                      "loads", "initial_velocities", "walls", "time", "neighbor", "output", "monitor",
+                      "reference"},
                      "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
@@ -771,6 +784,8 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("sets")) s.sets = read_sets(top["sets"]);
   if (top.has("constraints")) s.constraints = read_constraints(top["constraints"], s.sets);
   if (top.has("loads")) s.loads = read_loads(top["loads"], s.sets);
+  if (top.has("initial_velocities"))
+    s.initial_velocities = read_initial_velocities(top["initial_velocities"], s.sets);
   if (top.has("walls")) s.walls = read_walls(top["walls"]);
   s.time = read_time(top["time"]);
   if (top.has("neighbor")) s.neighbor = read_neighbor(top["neighbor"]);
@@ -920,6 +935,16 @@ std::string emit_resolved(const Scenario& s) {
       out << YAML::Flow << YAML::BeginSeq << format_number(t) << format_number(f) << YAML::EndSeq;
     }
     out << YAML::EndSeq << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+
+  out << YAML::Key << "initial_velocities" << YAML::Value << block(s.initial_velocities.empty())
+      << YAML::BeginSeq;
+  for (const auto& v : s.initial_velocities) {
+    out << YAML::BeginMap;
+    w.word("set", v.set);
+    w.vec("velocity", v.velocity);
+    out << YAML::EndMap;
   }
   out << YAML::EndSeq;
 

@@ -77,6 +77,10 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
     const auto ids = select_particles(find_set(sc_.sets, c.set, sc_.file), specimen, sc_.file);
     for (auto k : owned_members(p_, ids)) p_.fix[k] |= c.fix;
   }
+  for (const auto& iv : sc_.initial_velocities) {
+    const auto ids = select_particles(find_set(sc_.sets, iv.set, sc_.file), specimen, sc_.file);
+    for (auto k : owned_members(p_, ids)) p_.v[k] = iv.velocity;
+  }
   for (const auto& l : sc_.loads) {
     const auto ids = select_particles(find_set(sc_.sets, l.set, sc_.file), specimen, sc_.file);
     loads_.push_back({l, owned_members(p_, ids), static_cast<std::int64_t>(ids.size())});

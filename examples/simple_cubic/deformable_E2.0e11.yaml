@@ -27,7 +27,7 @@ time: {end: 1.2e-3, dt: auto, safety: 0.8}
 output: {directory: out/simple_cubic_E2.0e11}
 monitor:
   shortening: {top: top, bottom: bottom, axis: z}
-  probe: {position: [8.0e-3, 0.0, 19.0e-3]}
+  probe: {position: [8.0e-3, 0.0, 18.0e-3]}  # mid-side particle of layer 10 of 20
 reference:
   shortening: 2.783e-3
   probe_ux: 6.30e-5

@@ -100,6 +100,12 @@ struct LoadSpec {
   LoadCurve curve;           ///< force magnitude per particle, N
 };
 
+/// Initial translational velocity of a particle set at t = 0 (later entries override earlier).
+struct InitialVelocitySpec {
+  std::string set;
+  Vec3 velocity{};  ///< m/s
+};
+
 /// Rigid planar wall (plate): particles stay on the side its normal points to.
 struct WallSpec {
   std::string name;
@@ -157,6 +163,7 @@ struct Scenario {
   std::vector<SetSpec> sets;
   std::vector<ConstraintSpec> constraints;
   std::vector<LoadSpec> loads;
+  std::vector<InitialVelocitySpec> initial_velocities;
   std::vector<WallSpec> walls;
   TimeSpec time;
   NeighborSpec neighbor;

@@ -1,0 +1,21 @@
+#pragma once
+// Test helpers reading one particle's state from a distributed Simulation (collective).
+#include <mpi.h>
+
+#include <cstdint>
+
+#include "ddem/simulation.hpp"
+
+namespace ddem::test {
+
+/// Velocity of the particle with global id `gid`, on every rank.
+inline Vec3 velocity_of(const Simulation& sim, std::int64_t gid) {
+  const ParticleStore& p = sim.particles();
+  double v[3] = {0, 0, 0}, g[3];
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    if (p.gid[i] == gid) v[0] = p.v[i].x, v[1] = p.v[i].y, v[2] = p.v[i].z;
+  MPI_Allreduce(v, g, 3, MPI_DOUBLE, MPI_SUM, sim.comm());
+  return {g[0], g[1], g[2]};
+}
+
+}  // namespace ddem::test
