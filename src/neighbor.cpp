@@ -47,17 +47,24 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
     rho_max = std::max(rho_max, p.radius[i]);
   }
   const double cell = search_distance(rho_max, rho_max, strain_margin, skin);
-  std::int64_t dims[3];
+  // Cells at least `cell` wide, at most about 8 N + 64 of them in all (particles flung far away
+  // must not make the grid explode); counted in floating point so that nothing overflows.
+  double want[3];
   for (int k = 0; k < 3; ++k) {
     const double extent = hi[k] - lo[k];
     if (!std::isfinite(extent)) throw std::runtime_error("neighbour search: non-finite position");
-    // floor keeps every cell at least `cell` wide.
-    dims[k] = std::max<std::int64_t>(1, static_cast<std::int64_t>(extent / cell));
+    want[k] = std::max(1.0, std::floor(extent / cell));
   }
-  // Guard against absurd grids (particles flung far away): fall back to fewer, larger cells.
-  while (dims[0] * dims[1] * dims[2] > static_cast<std::int64_t>(8 * n + 64)) {
-    for (auto& d : dims) d = std::max<std::int64_t>(1, (d + 1) / 2);
+  const double max_cells = 8.0 * static_cast<double>(n) + 64.0;
+  const double total = want[0] * want[1] * want[2];
+  if (total > max_cells) {
+    const double shrink = std::cbrt(total / max_cells);
+    for (auto& w : want) w = std::max(1.0, std::floor(w / shrink));
   }
+  std::int64_t dims[3];
+  for (int k = 0; k < 3; ++k) dims[k] = static_cast<std::int64_t>(want[k]);
+  while (dims[0] * dims[1] * dims[2] > static_cast<std::int64_t>(max_cells))
+    for (auto& d : dims) d = std::max<std::int64_t>(1, d / 2);
   const double inv[3] = {dims[0] / std::max(hi[0] - lo[0], cell),
                          dims[1] / std::max(hi[1] - lo[1], cell),
                          dims[2] / std::max(hi[2] - lo[2], cell)};

@@ -437,7 +437,12 @@ LatticeSpec read_lattice(const Reader& r) {
   if (counts.list_size(what) != 3) counts.fail(what);
   for (int k = 0; k < 3; ++k) l.counts[k] = to_int(counts.item(k).integer(1));
   l.radius = r.required_number("radius", kPositive, "m");
-  l.spacing = r.optional_number("spacing", 2.0 * l.radius, kPositive, "m");
+  // Default: touching nearest neighbours for each lattice type (SC 2 rho, BCC cell 4 rho/sqrt 3,
+  // FCC cell 2 sqrt 2 rho).
+  const double touching = l.type == "body_centred_cubic"   ? 4.0 * l.radius / std::sqrt(3.0)
+                          : l.type == "face_centred_cubic" ? 2.0 * std::sqrt(2.0) * l.radius
+                                                           : 2.0 * l.radius;
+  l.spacing = r.optional_number("spacing", touching, kPositive, "m");
   l.placement = r.optional_choice("placement", l.placement, {"centred_xy", "origin"});
   l.origin = r.optional_vec3("origin", l.origin, "m");
   return l;

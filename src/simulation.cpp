@@ -116,9 +116,9 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
     contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
 
   dt_critical_ = estimate_critical_dt();
-  if (!std::isfinite(dt_critical_))
-    throw InputError(sc_.file + ": key 'time.dt': no contact or wall spring to estimate a time "
-                                "step from; give time.dt explicitly");
+  if (!std::isfinite(dt_critical_) && sc_.time.dt == 0.0)
+    throw InputError(sc_.file + ": key 'time.dt': expected a number, got auto, but there is no "
+                                "contact or wall spring at t = 0 to estimate a time step from");
   if (sc_.time.dt == 0.0) {
     dt_ = sc_.time.safety * dt_critical_;
   } else {
@@ -152,6 +152,14 @@ void Simulation::rebuild() {
   contacts_.rebuild(p_, find_candidate_pairs(p_, margin, skin_));
   tracker_.record(p_, skin_, margin);
   contact_normal_.assign(contacts_.size(), Vec3{});
+  // Damping coefficients depend only on the pair's masses: computed once per rebuild.
+  contact_cn_.resize(contacts_.size());
+  contact_ct_.resize(contacts_.size());
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const law::ContactParams prm = pair_params(contacts_.a[k], contacts_.b[k]);
+    contact_cn_[k] = prm.cn;
+    contact_ct_[k] = prm.ct;
+  }
   ++rebuilds_;
 }
 
@@ -282,6 +290,7 @@ void Simulation::drift() {
 
 void Simulation::contact_forces() {
   const bool deformable = sc_.material.deformable;
+  const double kn = sc_.material.kn, kt = kn * sc_.material.kt_over_kn, mu = sc_.material.friction;
   ContactStore& c = contacts_;
   for (std::size_t k = 0; k < c.size(); ++k) {
     const std::uint32_t i = c.a[k], j = c.b[k];
@@ -308,7 +317,7 @@ void Simulation::contact_forces() {
     kin.delta_c_free = delta_free;
     kin.v_rel = (p_.v[j] + cross(p_.w[j], s_j)) - (p_.v[i] + cross(p_.w[i], s_i));
     kin.dt = dt_;
-    const law::ContactParams prm = pair_params(i, j);
+    const law::ContactParams prm{kn, kt, contact_cn_[k], contact_ct_[k], mu};
     const law::ContactForce f =
         bonded ? law::bonded_contact(prm, strength_, kin, c.f_te[k]) : law::frictional_contact(prm, kin, c.f_te[k]);
     if (f.broke) {

@@ -70,6 +70,7 @@ SpecimenParticles read_particle_csv(const std::string& path) {
   if (!in) throw InputError("cannot open particle file '" + path + "'");
   SpecimenParticles s;
   std::vector<long long> ids;
+  std::vector<int> id_lines;  // line of each id, for messages
   std::string line;
   int line_no = 0;
   bool seen_data = false, seen_header_or_data = false;
@@ -126,6 +127,7 @@ SpecimenParticles read_particle_csv(const std::string& path) {
       if (values[4] < 0 || values[4] != std::floor(values[4]))
         throw InputError(where + "id: expected a non-negative integer, got " + std::to_string(values[4]));
       ids.push_back(static_cast<long long>(values[4]));
+      id_lines.push_back(line_no);
     }
   }
   if (s.x.empty()) throw InputError(path + ": expected at least one particle row, found none");
@@ -134,8 +136,9 @@ SpecimenParticles read_particle_csv(const std::string& path) {
     std::vector<long long> order(n, -1);
     for (std::size_t r = 0; r < n; ++r) {
       if (ids[r] >= static_cast<long long>(n) || order[ids[r]] >= 0)
-        throw InputError(path + ": ids must be a permutation of 0.." + std::to_string(n - 1) +
-                         "; id " + std::to_string(ids[r]) + " is out of range or repeated");
+        throw InputError(path + ":" + std::to_string(id_lines[r]) + ": id: expected a permutation of 0.." +
+                         std::to_string(n - 1) + ", got id " + std::to_string(ids[r]) +
+                         (ids[r] >= static_cast<long long>(n) ? " (out of range)" : " (repeated)"));
       order[ids[r]] = static_cast<long long>(r);
     }
     SpecimenParticles sorted;

@@ -5,7 +5,7 @@
 # initialises MPI and prints failures from every rank.
 find_package(GTest REQUIRED)
 
-add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/test_paths.cpp)
+add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/paths.cpp)
 target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest)
 target_compile_definitions(ddem_test_main PUBLIC
   DDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -38,6 +38,7 @@ function(ddem_add_test name source)
 endfunction()
 
 file(GLOB_RECURSE DDEM_SERIAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(FILTER DDEM_SERIAL_TESTS EXCLUDE REGEX "/support/")
 foreach(src IN LISTS DDEM_SERIAL_TESTS)
   get_filename_component(name ${src} NAME_WE)
   ddem_add_test(${name} ${src})
@@ -49,9 +50,9 @@ foreach(src IN LISTS DDEM_MPI_TESTS)
   ddem_add_test(${name} ${src} RANKS 1 2 4)
 endforeach()
 
-# Command-line tests of the ddem program itself (bad input, overrides, output files).
-add_test(NAME cli_tests COMMAND ${CMAKE_COMMAND}
-         -DDDEM=$<TARGET_FILE:ddem> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
-         -DSRC=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli
-         -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.cmake)
-set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600)
+# Command-line tests of the ddem program itself (bad input, overrides, outputs, instability).
+add_test(NAME cli_tests
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
+set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600 LABELS cli)

@@ -117,6 +117,7 @@ class Simulation {
   Halo halo_;
   VerletTracker tracker_;
   std::vector<Vec3> contact_normal_;  // unit normal per contact, current step
+  std::vector<double> contact_cn_, contact_ct_;  // damping coefficients per contact, N s/m
   std::vector<WallState> walls_;
   std::vector<LoadState> loads_;
   std::vector<std::uint32_t> top_local_, bottom_local_;

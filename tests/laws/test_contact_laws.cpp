@@ -143,7 +143,7 @@ TEST(FrictionalContact, TangentialIncrementAddsToOldSpring) {
   k.delta_c = 1e-5;
   k.delta_c_free = k.delta_c;
   const Vec3 v_rt = 0.4 * kT1 + 0.1 * kT2;
-  k.v_rel = 0.7 * kN + v_rt;  // large normal part must not enter the spring
+  k.v_rel = -0.7 * kN + v_rt;  // large (approaching) normal part must not enter the spring
   k.dt = 2e-7;
   const Vec3 old = 0.3 * kT1 - 0.2 * kT2;  // already in the contact plane: rotation is identity
   Vec3 f_te = old;

@@ -55,7 +55,8 @@ TEST_P(Restitution, MatchesClosedForm) {
   const ddem::Scenario sc = ddem::parse_scenario_text(
       pair_scenario(2 * kRho + gap, false, xi, v0, dt, end), "restitution.yaml");
   ddem::Simulation sim(MPI_COMM_WORLD, sc);
-  while (sim.time() < end) sim.step();
+  while (sim.time() < end && !sim.unstable()) sim.step();
+  ASSERT_FALSE(sim.unstable()) << sim.instability_message();
   const double v_before = 2 * v0;
   const double v_after = ddem::test::velocity_of(sim, 1).x - ddem::test::velocity_of(sim, 0).x;
   const double e = v_after / v_before;

@@ -80,20 +80,85 @@ inline Vec3 rotate_to_contact_plane(const Vec3& f_old, const Vec3& n) {
 /// Tangential part of the relative velocity.
 inline Vec3 tangential_part(const Vec3& v, const Vec3& n) { return v - dot(v, n) * n; }
 
+namespace detail {
+
+// Normal force scalar, compression positive: elastic k_n delta_c plus a dashpot that resists
+// approach (v_rn < 0 adds compression).
+inline double normal_force(const ContactParams& p, double delta_c, double v_rn, double& elastic) {
+  elastic = p.kn * delta_c;
+  return elastic - p.cn * v_rn;
+}
+
+// Coulomb-limited tangential force from the trial spring (already rotated and incremented).
+inline ContactForce frictional_from_trial(const ContactParams& p, const ContactKinematics& k,
+                                   const Vec3& v_rt, Vec3& f_te) {
+  ContactForce out;
+  if (k.delta_c <= 0.0) {
+    f_te = {};
+    return out;
+  }
+  out.active = true;
+  const double v_rn = dot(k.v_rel, k.n);
+  out.fn = detail::normal_force(p, k.delta_c, v_rn, out.fn_elastic);
+  const double limit = p.mu * (out.fn > 0.0 ? out.fn : 0.0);
+  Vec3 f_t = f_te + p.ct * v_rt;
+  const double ft_mag = norm(f_t);
+  if (ft_mag > limit) {
+    // Sliding: the spring is set to the friction limit along the trial direction; the dashpot
+    // does not act on top of the Coulomb force.
+    const double fte_mag = norm(f_te);
+    f_te = fte_mag > 0.0 ? (limit / fte_mag) * f_te : Vec3{};
+    f_t = f_te;
+    out.sliding = true;
+  }
+  out.force_i = f_t - out.fn * k.n;
+  return out;
+}
+
+}  // namespace detail
+
 /// Intact bond: linear normal spring in tension and compression (Eq. 11, 31), incremental
 /// tangential spring (Eq. 13-14), Kelvin-Voigt damping (Eq. 15-16). Breaks when the tensile normal
 /// force reaches phi_n or the tangential force magnitude reaches phi_t (Eq. 20-21, total forces
 /// of Eq. 9-10); a bond that breaks is evaluated as a frictional contact in the same step.
 /// `f_te` is the tangential spring force on i carried between steps (in/out).
-ContactForce bonded_contact(const ContactParams& p, const BondStrength& s, const ContactKinematics& k,
-                            Vec3& f_te);
+inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s, const ContactKinematics& k,
+                            Vec3& f_te) {
+  const Vec3 v_rt = tangential_part(k.v_rel, k.n);
+  f_te = rotate_to_contact_plane(f_te, k.n) + (p.kt * k.dt) * v_rt;
+
+  ContactForce out;
+  out.active = true;
+  const double v_rn = dot(k.v_rel, k.n);
+  out.fn = detail::normal_force(p, k.delta_c, v_rn, out.fn_elastic);
+  const Vec3 f_t = f_te + p.ct * v_rt;
+  const bool tensile_failure = -out.fn >= s.normal;
+  const bool shear_failure = norm2(f_t) >= s.shear * s.shear;  // inf * inf stays inf
+  if (tensile_failure || shear_failure) {
+    ContactKinematics free = k;
+    free.delta_c = k.delta_c_free;
+    out = detail::frictional_from_trial(p, free, v_rt, f_te);
+    out.broke = true;
+    return out;
+  }
+  out.force_i = f_t - out.fn * k.n;
+  return out;
+}
 
 /// Unbonded (never bonded or broken) contact: exists while delta_c > 0; elastic normal force
 /// compression only; viscous normal part not clipped (this keeps the linear spring-dashpot
 /// restitution e = exp(-pi xi / sqrt(1 - xi^2)) exact); tangential spring capped by Coulomb
 /// friction |f_t| <= mu max(f_n, 0), with tangential damping off while sliding. The spring is
 /// reset when the contact opens.
-ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k, Vec3& f_te);
+inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k, Vec3& f_te) {
+  if (k.delta_c <= 0.0) {
+    f_te = {};
+    return {};
+  }
+  const Vec3 v_rt = tangential_part(k.v_rel, k.n);
+  f_te = rotate_to_contact_plane(f_te, k.n) + (p.kt * k.dt) * v_rt;
+  return detail::frictional_from_trial(p, k, v_rt, f_te);
+}
 
 /// Elastic energy stored in a contact: 0.5 k_n delta_c^2 + 0.5 |f_te|^2 / k_t, J.
 inline double contact_elastic_energy(const ContactParams& p, double delta_c, const Vec3& f_te) {

@@ -1,0 +1,186 @@
+#!/usr/bin/python3
+"""Command-line tests of the ddem program: bad input gets one clear message and exit code 2,
+overrides and outputs work, an unstable run stops cleanly with exit code 3 and intact output.
+
+usage: test_cli.py --ddem PATH --mpiexec PATH --source DIR --work DIR
+"""
+import argparse
+import csv
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+ARGS = None
+
+SMALL = """\
+title: small cli test
+specimen:
+  lattice: {type: simple_cubic, counts: [3, 3, 4], radius: 1.0e-3}
+material:
+  density: 9899
+  kn: 1.0e8
+  kt_over_kn: 0.1
+  xi_n: 1.3
+  deformable: true
+  E_p: 2.0e11
+  nu_p: 0.33
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints:
+  - {set: bottom, fix: [x, y, z]}
+loads:
+  - {set: top, direction: [0, 0, -1], curve: [[0, 0], [2.0e-5, 1.0e3]]}
+time: {end: 2.0e-5}
+output: {directory: OUTDIR, snapshot_every: 100}
+monitor:
+  shortening: {top: top, bottom: bottom}
+  probe: {id: 0}
+"""
+
+
+def run(args, np=1, cwd=None):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    cmd = [ARGS.mpiexec, "-n", str(np), "--oversubscribe", ARGS.ddem] + args
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+    return p.returncode, p.stdout, p.stderr
+
+
+class Cli(unittest.TestCase):
+    def setUp(self):
+        self.dir = os.path.join(ARGS.work, self.id().split(".")[-1])
+        shutil.rmtree(self.dir, ignore_errors=True)
+        os.makedirs(self.dir)
+
+    def scenario(self, text=SMALL, name="s.yaml"):
+        path = os.path.join(self.dir, name)
+        with open(path, "w") as f:
+            f.write(text.replace("OUTDIR", os.path.join(self.dir, "out")))
+        return path
+
+    def assert_input_error(self, args, *fragments, np=2):
+        code, out, err = run(args, np=np)
+        self.assertEqual(code, 2, msg=err)
+        for frag in fragments:
+            self.assertIn(frag, err)
+        # One message on behalf of all ranks.
+        self.assertEqual(err.count("ddem: error:"), 1, msg=err)
+        return err
+
+    def test_help_and_usage(self):
+        code, out, _ = run(["--help"])
+        self.assertEqual(code, 0)
+        self.assertIn("usage: ddem run SCENARIO.yaml", out)
+        self.assertEqual(run([])[0], 2)
+        self.assertIn("unknown command 'frobnicate'", run(["frobnicate"])[2])
+        self.assertIn("unknown option '--bogus'", run(["run", "x.yaml", "--bogus"])[2])
+
+    def test_missing_file(self):
+        self.assert_input_error(["run", os.path.join(self.dir, "nope.yaml")],
+                                "cannot open scenario file", "nope.yaml")
+
+    def test_unknown_key(self):
+        path = self.scenario(SMALL.replace("  kn: 1.0e8", "  kn: 1.0e8\n  stiffnes: 3"))
+        self.assert_input_error(["run", path], "s.yaml:", "material.stiffnes", "unknown key")
+
+    def test_wrong_type_and_ranges(self):
+        path = self.scenario()
+        self.assert_input_error(["run", path, "--set", "material.density=heavy"],
+                                "material.density", "expected a number > 0")
+        self.assert_input_error(["run", path, "--set", "material.nu_p=0.5"],
+                                "material.nu_p", "(-1, 0.5)")
+        self.assert_input_error(["run", path, "--set", "material.E_p=0"], "material.E_p", "> 0")
+        self.assert_input_error(["run", path, "--set", "specimen.lattice.radius=-1"],
+                                "specimen.lattice.radius", "> 0")
+
+    def test_converged_refused(self):
+        path = self.scenario()
+        self.assert_input_error(["run", path, "--set", "scheme=converged"],
+                                "converged scheme", "not implemented yet")
+
+    def test_bad_override(self):
+        path = self.scenario()
+        self.assert_input_error(["run", path, "--set", "material.kn"], "expected path.to.key=value")
+
+    def test_time_step_above_critical(self):
+        path = self.scenario()
+        err = self.assert_input_error(["run", path, "--set", "time.dt=1e-6"], "time.dt",
+                                      "critical time step", "force_dt")
+        code, out, err = run(["run", path, "--set", "time.dt=1e-7", "--set", "time.force_dt=true",
+                              "--set", "time.end=1e-6", "--quiet"])
+        self.assertEqual(code, 0, msg=err)
+
+    def test_run_writes_outputs(self):
+        path = self.scenario()
+        code, out, err = run(["run", path, "--set", "material.kt_over_kn=0.2"], np=2)
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("particles 36 on 2 ranks", out)
+        self.assertIn("shortening Delta H", out)
+        od = os.path.join(self.dir, "out")
+        for f in ["scenario.resolved.yaml", "series.csv", "particles.xdmf", "summary.txt"]:
+            self.assertTrue(os.path.isfile(os.path.join(od, f)), f)
+        snaps = os.listdir(os.path.join(od, "snapshots"))
+        self.assertTrue(any(s.endswith(".h5") for s in snaps))
+        self.assertFalse(any(s.endswith(".tmp") for s in snaps))
+        with open(os.path.join(od, "scenario.resolved.yaml")) as f:
+            resolved = f.read()
+        self.assertIn("kt_over_kn: 0.2", resolved)
+        with open(os.path.join(od, "series.csv")) as f:
+            rows = list(csv.reader(f))
+        header = rows[0]
+        for col in ["time", "applied_load", "shortening", "probe_ux", "kinetic_energy",
+                    "elastic_energy", "energy_ratio", "bonds_broken", "wall_time"]:
+            self.assertIn(col, header)
+        self.assertGreater(len(rows), 10)
+        self.assertTrue(all(len(r) == len(header) for r in rows))
+        self.assertAlmostEqual(float(rows[-1][header.index("applied_load")]), 9 * 1.0e3, delta=1.0)
+        # The resolved scenario runs as it is (every key explicit).
+        code, out, err = run(["run", os.path.join(od, "scenario.resolved.yaml"), "--quiet",
+                              "--set", "output.directory=" + os.path.join(self.dir, "again")])
+        self.assertEqual(code, 0, msg=err)
+        # Plotting script produces PNGs.
+        p = subprocess.run(["/usr/bin/python3", os.path.join(ARGS.source, "scripts/plot_series.py"),
+                            od, "--out", os.path.join(self.dir, "plots")],
+                           capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, msg=p.stderr)
+        self.assertTrue(any(f.endswith(".png") for f in os.listdir(os.path.join(self.dir, "plots"))))
+
+    def test_petsc_options_warned_when_unused(self):
+        path = self.scenario()
+        code, out, err = run(["run", path, "--quiet", "--", "-snes_monitor"])
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("PETSc options are not used by the lagged scheme", err)
+
+    def test_unstable_run_stops_cleanly(self):
+        # Lagged scheme well beyond Eq. B16: 3 kn (1 + nu) / (pi E rho) = 1.3. (A block this
+        # small has fewer contacts per particle than the infinite lattice of Appendix B, so
+        # it needs more than 1.1 to diverge.)
+        path = self.scenario(SMALL.replace("E_p: 2.0e11", "E_p: 9.77e10")
+                             .replace("counts: [3, 3, 4]", "counts: [6, 6, 8]")
+                             .replace("time: {end: 2.0e-5}", "time: {end: 1.0e-4}"))
+        code, out, err = run(["run", path], np=2)
+        self.assertEqual(code, 3, msg=err)
+        self.assertIn("unstable at step", err)
+        self.assertIn("Eq. B16", err)
+        self.assertEqual(err.count("ddem: error:"), 1)
+        with open(os.path.join(self.dir, "out", "series.csv")) as f:
+            rows = list(csv.reader(f))
+        self.assertTrue(all(len(r) == len(rows[0]) for r in rows))
+
+
+def main():
+    global ARGS
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ddem", required=True)
+    ap.add_argument("--mpiexec", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--work", required=True)
+    ARGS, rest = ap.parse_known_args()
+    os.makedirs(ARGS.work, exist_ok=True)
+    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
+
+
+if __name__ == "__main__":
+    main()
