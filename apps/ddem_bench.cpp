@@ -1,7 +1,8 @@
 // Benchmark: time per particle-step of the contact-force pass, the DDEM stress/strain pass and
 // the whole step, for rigid and deformable particles on a bonded simple-cubic lattice, and
 // memory per particle. Prints figures; asserts nothing about speed.
-//   ddem_bench [--n EDGE] [--steps S]      (default EDGE 47 -> 103,823 particles, S 200)
+//   ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] [--warmup W]
+//   (default EDGE 47 -> 103,823 particles, S 200, both, W 15 EDGE)
 #include <mpi.h>
 
 #include <cstdio>
@@ -62,10 +63,12 @@ struct Figures {
   double step_us, contact_us, ddem_us, neighbour_us;
 };
 
-Figures measure(int edge, int steps, bool deformable, int rank) {
+Figures measure(int edge, int steps, int warmup, bool deformable, int rank) {
   const long rss0 = rss_kib();
   ddem::Simulation sim(MPI_COMM_WORLD, lattice_scenario(edge, deformable));
-  for (int s = 0; s < 10; ++s) sim.step();  // warm-up
+  // Warm-up long enough for the loading wave from the top to cross the specimen, so that every
+  // contact carries force, velocity and (DDEM) strain when the timing starts.
+  for (int s = 0; s < warmup; ++s) sim.step();
   const ddem::PhaseTimes before = sim.times();
   MPI_Barrier(MPI_COMM_WORLD);
   const double t0 = MPI_Wtime();
@@ -101,18 +104,28 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  int edge = 47, steps = 200;
+  int edge = 47, steps = 200, warmup = -1;
+  std::string mode = "both";
   for (int k = 1; k < argc; ++k) {
     if (!std::strcmp(argv[k], "--n") && k + 1 < argc) edge = std::atoi(argv[++k]);
     else if (!std::strcmp(argv[k], "--steps") && k + 1 < argc) steps = std::atoi(argv[++k]);
+    else if (!std::strcmp(argv[k], "--mode") && k + 1 < argc) mode = argv[++k];
+    else if (!std::strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = std::atoi(argv[++k]);
     else {
-      if (rank == 0) std::fprintf(stderr, "usage: ddem_bench [--n EDGE] [--steps S]\n");
+      if (rank == 0)
+        std::fprintf(stderr, "usage: ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] [--warmup W]\n");
       MPI_Finalize();
       return 2;
     }
   }
-  const Figures rigid = measure(edge, steps, false, rank);
-  const Figures deform = measure(edge, steps, true, rank);
+  if (warmup < 0) warmup = 15 * edge;  // ~ two wave transits of the lattice height
+  if (mode != "both") {
+    measure(edge, steps, warmup, mode == "deformable", rank);
+    MPI_Finalize();
+    return 0;
+  }
+  const Figures rigid = measure(edge, steps, warmup, false, rank);
+  const Figures deform = measure(edge, steps, warmup, true, rank);
   if (rank == 0)
     std::printf("DDEM overhead over rigid particles (whole step, same run): %+.1f%%\n",
                 100.0 * (deform.step_us / rigid.step_us - 1.0));

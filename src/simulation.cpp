@@ -289,7 +289,15 @@ void Simulation::drift() {
 }
 
 void Simulation::contact_forces() {
-  const bool deformable = sc_.material.deformable;
+  // Two instantiations so that the rigid loop carries no DDEM work at all.
+  if (sc_.material.deformable)
+    contact_forces_kernel<true>();
+  else
+    contact_forces_kernel<false>();
+}
+
+template <bool Deformable>
+void Simulation::contact_forces_kernel() {
   const double kn = sc_.material.kn, kt = kn * sc_.material.kt_over_kn, mu = sc_.material.friction;
   ContactStore& c = contacts_;
   for (std::size_t k = 0; k < c.size(); ++k) {
@@ -299,9 +307,9 @@ void Simulation::contact_forces() {
     const Vec3 n = (1.0 / dist) * d;
     contact_normal_[k] = n;
     const double ri = p_.radius[i], rj = p_.radius[j];
-    const double deform = deformable ? ri * normal_component(p_.strain[i], n) +
-                                           rj * normal_component(p_.strain[j], n)
-                                     : 0.0;
+    double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
+    if constexpr (Deformable)
+      deform = ri * normal_component(p_.strain[i], n) + rj * normal_component(p_.strain[j], n);
     const double delta_free = ri + rj - dist + deform;  // deformed overlap from touching
     const bool bonded = c.state[k] == law::BondState::intact;
     if (!bonded && delta_free <= 0.0) {  // open unbonded pair: the common case, no law call

@@ -99,6 +99,8 @@ class Simulation {
   void rebuild_if_needed();
   void rebuild();
   void contact_forces();
+  template <bool Deformable>
+  void contact_forces_kernel();
   void wall_forces();
   void gather_resultants();
   void update_strains();
