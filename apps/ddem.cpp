@@ -88,7 +88,8 @@ int main(int argc, char** argv) {
   }
   if (args.command != "run") {
     if (rank == 0) std::fputs(kUsage, stderr);
-    return fail(args.command.empty() ? "no command given" : "unknown command '" + args.command + "'", 2);
+    return fail(
+        args.command.empty() ? "no command given" : "unknown command '" + args.command + "'", 2);
   }
   if (!args.error.empty()) return fail(args.error, 2);
   if (args.scenario.empty()) return fail("run needs a scenario file", 2);

@@ -107,13 +107,19 @@ int main(int argc, char** argv) {
   int edge = 47, steps = 200, warmup = -1;
   std::string mode = "both";
   for (int k = 1; k < argc; ++k) {
-    if (!std::strcmp(argv[k], "--n") && k + 1 < argc) edge = std::atoi(argv[++k]);
-    else if (!std::strcmp(argv[k], "--steps") && k + 1 < argc) steps = std::atoi(argv[++k]);
-    else if (!std::strcmp(argv[k], "--mode") && k + 1 < argc) mode = argv[++k];
-    else if (!std::strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = std::atoi(argv[++k]);
+    if (!std::strcmp(argv[k], "--n") && k + 1 < argc)
+      edge = std::atoi(argv[++k]);
+    else if (!std::strcmp(argv[k], "--steps") && k + 1 < argc)
+      steps = std::atoi(argv[++k]);
+    else if (!std::strcmp(argv[k], "--mode") && k + 1 < argc)
+      mode = argv[++k];
+    else if (!std::strcmp(argv[k], "--warmup") && k + 1 < argc)
+      warmup = std::atoi(argv[++k]);
     else {
       if (rank == 0)
-        std::fprintf(stderr, "usage: ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] [--warmup W]\n");
+        std::fprintf(stderr,
+                     "usage: ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] "
+                     "[--warmup W]\n");
       MPI_Finalize();
       return 2;
     }

@@ -25,12 +25,14 @@ std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenPar
       for (const auto& x : s.x)
         extreme = set.layer_max ? std::max(extreme, x[set.axis]) : std::min(extreme, x[set.axis]);
       for (std::size_t i = 0; i < n; ++i)
-        if (std::abs(s.x[i][set.axis] - extreme) <= tol) ids.push_back(static_cast<std::int64_t>(i));
+        if (std::abs(s.x[i][set.axis] - extreme) <= tol)
+          ids.push_back(static_cast<std::int64_t>(i));
       break;
     }
     case SetSpec::Kind::plane:
       for (std::size_t i = 0; i < n; ++i)
-        if (std::abs(s.x[i][set.axis] - set.value) <= tol) ids.push_back(static_cast<std::int64_t>(i));
+        if (std::abs(s.x[i][set.axis] - set.value) <= tol)
+          ids.push_back(static_cast<std::int64_t>(i));
       break;
     case SetSpec::Kind::box:
       for (std::size_t i = 0; i < n; ++i) {
@@ -43,8 +45,9 @@ std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenPar
     case SetSpec::Kind::ids:
       for (auto id : set.ids) {
         if (id < 0 || id >= static_cast<std::int64_t>(n))
-          throw InputError(scenario_file + ": key 'sets." + set.name + ".ids': expected ids in [0, " +
-                           std::to_string(n) + "), got " + std::to_string(id));
+          throw InputError(scenario_file + ": key 'sets." + set.name +
+                           ".ids': expected ids in [0, " + std::to_string(n) + "), got " +
+                           std::to_string(id));
         ids.push_back(id);
       }
       std::sort(ids.begin(), ids.end());

@@ -27,7 +27,8 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
   if (!keep_a.empty()) {
     std::unordered_map<std::int64_t, std::uint32_t> local;
     local.reserve(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i) local.emplace(p.gid[i], static_cast<std::uint32_t>(i));
+    for (std::size_t i = 0; i < p.size(); ++i)
+      local.emplace(p.gid[i], static_cast<std::uint32_t>(i));
     for (std::size_t k = 0; k < keep_a.size(); ++k) {
       const auto ia = local.find(keep_a[k]), ib = local.find(keep_b[k]);
       if (ia == local.end() || ib == local.end())
@@ -39,9 +40,8 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
       keys.push_back({keep_a[k], keep_b[k], ia->second, ib->second});
     }
   }
-  std::sort(keys.begin(), keys.end(), [](const Key& l, const Key& r) {
-    return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb;
-  });
+  std::sort(keys.begin(), keys.end(),
+            [](const Key& l, const Key& r) { return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb; });
   keys.erase(std::unique(keys.begin(), keys.end(),
                          [](const Key& l, const Key& r) { return l.ga == r.ga && l.gb == r.gb; }),
              keys.end());
@@ -52,7 +52,8 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
   std::vector<Vec3> new_fte(keys.size());
   std::size_t o = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) {
-    while (o < size() && (gid_a[o] < keys[k].ga || (gid_a[o] == keys[k].ga && gid_b[o] < keys[k].gb)))
+    while (o < size() &&
+           (gid_a[o] < keys[k].ga || (gid_a[o] == keys[k].ga && gid_b[o] < keys[k].gb)))
       ++o;
     if (o < size() && gid_a[o] == keys[k].ga && gid_b[o] == keys[k].gb) {
       new_state[k] = state[o];

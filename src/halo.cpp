@@ -37,7 +37,12 @@ Vec3 take(const double*& in) {
   return v;
 }
 void put(double*& out, const Sym3& s) {
-  *out++ = s.xx; *out++ = s.yy; *out++ = s.zz; *out++ = s.xy; *out++ = s.yz; *out++ = s.xz;
+  *out++ = s.xx;
+  *out++ = s.yy;
+  *out++ = s.zz;
+  *out++ = s.xy;
+  *out++ = s.yz;
+  *out++ = s.xz;
 }
 Sym3 take_sym(const double*& in) {
   Sym3 s{in[0], in[1], in[2], in[3], in[4], in[5]};
@@ -64,8 +69,9 @@ void Halo::exchange(ParticleStore& p, int per, Pack pack, Unpack unpack, int tag
   for (const auto& peer : peers_) {
     if (peer.recv_count == 0) continue;
     req.emplace_back();
-    MPI_Irecv(recv_base + (peer.recv_begin - p.n_owned) * per, static_cast<int>(peer.recv_count * per),
-              MPI_DOUBLE, peer.rank, tag, comm_, &req.back());
+    MPI_Irecv(recv_base + (peer.recv_begin - p.n_owned) * per,
+              static_cast<int>(peer.recv_count * per), MPI_DOUBLE, peer.rank, tag, comm_,
+              &req.back());
   }
   double* out = send_buf_.data();
   for (const auto& peer : peers_) {

@@ -85,7 +85,8 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
   for (std::int64_t c = 0; c < n_cells; ++c) start[c + 1] += start[c];
   {
     std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) order[fill[cell_index[i]]++] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = 0; i < n; ++i)
+      order[fill[cell_index[i]]++] = static_cast<std::uint32_t>(i);
   }
 
   out.reserve(8 * n);

@@ -151,9 +151,9 @@ class SnapshotFile {
   void scalar_attribute(const char* name, hid_t file_type, hid_t mem_type, const void* value) {
     const std::string what = std::string("attribute '") + name + "'";
     H5Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-    H5Handle attr = check(H5Acreate2(file_.get(), name, file_type, space.get(), H5P_DEFAULT,
-                                     H5P_DEFAULT),
-                          H5Aclose, "create " + what);
+    H5Handle attr =
+        check(H5Acreate2(file_.get(), name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose, "create " + what);
     check(H5Awrite(attr.get(), mem_type, value), "write " + what);
   }
 
@@ -171,8 +171,7 @@ class SnapshotFile {
     H5Handle type = check(H5Tcopy(H5T_C_S1), H5Tclose, "copy the string type of " + what);
     check(H5Tset_size(type.get(), value.size()), "size the string type of " + what);
     H5Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-    H5Handle attr = check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT,
-                                     H5P_DEFAULT),
+    H5Handle attr = check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
                           H5Aclose, "create " + what);
     check(H5Awrite(attr.get(), type.get(), value.data()), "write " + what);
   }
@@ -311,8 +310,8 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   // Every rank has closed the file before it gets its final name.
   MPI_Barrier(comm_);
   std::vector<Entry> next = entries_;
-  const auto same = std::find_if(next.begin(), next.end(),
-                                 [&](const Entry& e) { return e.file == relative; });
+  const auto same =
+      std::find_if(next.begin(), next.end(), [&](const Entry& e) { return e.file == relative; });
   if (same != next.end()) {
     *same = {relative, time, n_global};
   } else {

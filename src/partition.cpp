@@ -41,9 +41,9 @@ std::vector<int> partition_particles(MPI_Comm comm, std::size_t n,
       idx_t options[METIS_NOPTIONS];
       METIS_SetDefaultOptions(options);
       options[METIS_OPTION_SEED] = 12345;  // reproducible partitions
-      status = METIS_PartGraphKway(&nvtxs, &ncon, xadj.data(), adjncy.data(), vwgt.data(),
-                                             nullptr, nullptr, &nparts, nullptr, nullptr, options,
-                                             &objval, part.data());
+      status =
+          METIS_PartGraphKway(&nvtxs, &ncon, xadj.data(), adjncy.data(), vwgt.data(), nullptr,
+                              nullptr, &nparts, nullptr, nullptr, options, &objval, part.data());
       std::copy(part.begin(), part.end(), owner.begin());
       edge_cut = objval;
     }

@@ -26,11 +26,10 @@ double ramp_end(const Scenario& sc) {
 }
 
 std::vector<std::string> series_columns(const Scenario& sc) {
-  std::vector<std::string> cols = {"time",           "step",          "applied_load",
-                                   "shortening",     "probe_ux",      "probe_uy",
-                                   "probe_uz",       "kinetic_energy", "elastic_energy",
-                                   "energy_ratio",   "bonds_intact",  "bonds_broken",
-                                   "contacts",       "max_speed",     "wall_time"};
+  std::vector<std::string> cols = {
+      "time",         "step",         "applied_load",   "shortening",     "probe_ux",
+      "probe_uy",     "probe_uz",     "kinetic_energy", "elastic_energy", "energy_ratio",
+      "bonds_intact", "bonds_broken", "contacts",       "max_speed",      "wall_time"};
   for (const auto& w : sc.walls)
     for (const char* q : {"_fx", "_fy", "_fz", "_travel"}) cols.push_back(w.name + q);
   return cols;
@@ -38,12 +37,21 @@ std::vector<std::string> series_columns(const Scenario& sc) {
 
 std::vector<double> series_row(const Diagnostics& d, double wall) {
   const double ratio = d.elastic > 0 ? d.kinetic / d.elastic : 0.0;
-  std::vector<double> row = {d.time,       static_cast<double>(d.step), d.applied_load,
-                             d.shortening, d.probe_u.x, d.probe_u.y, d.probe_u.z,
-                             d.kinetic,    d.elastic,   ratio,
+  std::vector<double> row = {d.time,
+                             static_cast<double>(d.step),
+                             d.applied_load,
+                             d.shortening,
+                             d.probe_u.x,
+                             d.probe_u.y,
+                             d.probe_u.z,
+                             d.kinetic,
+                             d.elastic,
+                             ratio,
                              static_cast<double>(d.bonds_intact),
                              static_cast<double>(d.bonds_broken),
-                             static_cast<double>(d.contacts_active), d.max_speed, wall};
+                             static_cast<double>(d.contacts_active),
+                             d.max_speed,
+                             wall};
   for (std::size_t w = 0; w < d.wall_force.size(); ++w) {
     row.push_back(d.wall_force[w].x);
     row.push_back(d.wall_force[w].y);
@@ -55,9 +63,12 @@ std::vector<double> series_row(const Diagnostics& d, double wall) {
 
 std::string format_duration(double s) {
   char buf[32];
-  if (s < 60) std::snprintf(buf, sizeof buf, "%.0fs", s);
-  else if (s < 3600) std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
-  else std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
+  if (s < 60)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
   return buf;
 }
 
@@ -79,10 +90,12 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
   Simulation sim(comm, sc);
   const double setup_seconds = MPI_Wtime() - t0;
   const std::int64_t n_steps = static_cast<std::int64_t>(std::ceil(sc.time.end / sim.dt() - 1e-9));
-  const std::int64_t snap_every =
-      sc.output.snapshot_every > 0 ? sc.output.snapshot_every : std::max<std::int64_t>(1, n_steps / 20);
-  const std::int64_t series_every =
-      sc.output.series_every > 0 ? sc.output.series_every : std::max<std::int64_t>(1, n_steps / 1000);
+  const std::int64_t snap_every = sc.output.snapshot_every > 0
+                                      ? sc.output.snapshot_every
+                                      : std::max<std::int64_t>(1, n_steps / 20);
+  const std::int64_t series_every = sc.output.series_every > 0
+                                        ? sc.output.series_every
+                                        : std::max<std::int64_t>(1, n_steps / 1000);
 
   const Diagnostics d0 = sim.diagnostics();  // collective: every rank calls it
   if (talk) {
@@ -134,7 +147,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       last = sim.diagnostics();
       record(last);
     }
-    if (s % snap_every == 0 || last_step) snapshots.write(sim.particles(), sim.time(), sim.step_count());
+    if (s % snap_every == 0 || last_step)
+      snapshots.write(sim.particles(), sim.time(), sim.step_count());
     if (talk && sc.output.progress) {
       const double now = MPI_Wtime();
       if (now - last_progress >= sc.output.progress_interval || last_step) {
@@ -163,8 +177,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
 
   // Phase timing, maximum over ranks (the slowest rank sets the pace).
   const PhaseTimes& pt = sim.times();
-  double local[8] = {pt.integrate, pt.halo, pt.neighbor, pt.contact,
-                     pt.wall,      pt.gather, pt.strain, pt.loads};
+  double local[8] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,
+                     pt.wall,      pt.gather, pt.strain,   pt.loads};
   double maxt[8];
   MPI_Reduce(local, maxt, 8, MPI_DOUBLE, MPI_MAX, 0, comm);
 
@@ -185,7 +199,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       }
       out << line;
     };
-    if (!sc.monitor.top_set.empty()) compare("shortening Delta H (m)", d.shortening, sc.reference.shortening);
+    if (!sc.monitor.top_set.empty())
+      compare("shortening Delta H (m)", d.shortening, sc.reference.shortening);
     if (sc.monitor.probe_gid || sc.monitor.probe_position)
       compare("probe lateral u_x (m)", d.probe_u.x, sc.reference.probe_ux);
     if (!sc.reference.source.empty()) out << "  reference: " << sc.reference.source << "\n";
@@ -205,7 +220,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
                   result.wall_seconds, static_cast<long long>(sim.step_count()), per * 1e6 * size,
                   static_cast<long long>(sim.rebuild_count()));
     out << line;
-    const char* names[8] = {"integrate", "halo", "neighbour", "contact", "wall", "gather", "strain", "loads"};
+    const char* names[8] = {"integrate", "halo",   "neighbour", "contact",
+                            "wall",      "gather", "strain",    "loads"};
     out << "  phase times (max over ranks, s):";
     for (int k = 0; k < 8; ++k) {
       std::snprintf(line, sizeof line, " %s %.3f", names[k], maxt[k]);
@@ -215,7 +231,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
     std::ofstream(dir + "/summary.txt") << out.str();
     if (!quiet) {
       std::fputs(out.str().c_str(), stdout);
-      std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt}\n", dir.c_str());
+      std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt}\n",
+                  dir.c_str());
       std::fflush(stdout);
     }
   }

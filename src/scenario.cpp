@@ -93,12 +93,16 @@ bool is_quoted(const YAML::Node& n) { return n.Tag() == "!"; }
 std::string describe(const YAML::Node& n) {
   if (!n.IsDefined()) return "nothing (missing required key)";
   switch (n.Type()) {
-    case YAML::NodeType::Null: return "nothing (an empty value)";
+    case YAML::NodeType::Null:
+      return "nothing (an empty value)";
     case YAML::NodeType::Scalar:
       return is_quoted(n) ? "the quoted string \"" + n.Scalar() + "\"" : "'" + n.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a list of " + std::to_string(n.size()) + " items";
-    case YAML::NodeType::Map: return "a map of " + std::to_string(n.size()) + " keys";
-    default: return "an undefined value";
+    case YAML::NodeType::Sequence:
+      return "a list of " + std::to_string(n.size()) + " items";
+    case YAML::NodeType::Map:
+      return "a map of " + std::to_string(n.size()) + " keys";
+    default:
+      return "an undefined value";
   }
 }
 
@@ -130,7 +134,7 @@ const Check kPoisson{"a number in (-1, 0.5)", [](double x) { return x > -1 && x 
 
 struct Context {
   std::string file;
-  fs::path base_dir;                                    // for relative specimen files
+  fs::path base_dir;                                   // for relative specimen files
   std::map<std::string, std::string> override_source;  // key path -> "--set a.b.c"
 
   std::string locate(const std::string& path, const YAML::Mark& mark) const {
@@ -531,8 +535,10 @@ SetSpec read_set(const std::string& name, const Reader& r) {
   const auto entries = r.entries();
   if (entries.size() != 1) {
     if (entries.empty()) r.fail(what);
-    entries[1].value.fail_message("expected exactly one of the keys [layer, plane, box, ids, all], "
-                                  "got both '" + entries[0].key + "' and '" + entries[1].key + "'");
+    entries[1].value.fail_message(
+        "expected exactly one of the keys [layer, plane, box, ids, all], "
+        "got both '" +
+        entries[0].key + "' and '" + entries[1].key + "'");
   }
   SetSpec s;
   s.name = name;
@@ -589,8 +595,8 @@ std::string read_set_ref(const Reader& r, const std::vector<SetSpec>& sets) {
   std::string defined;
   for (const auto& s : sets) defined += (defined.empty() ? "" : ", ") + s.name;
   r.fail_message("expected the name of a set defined under 'sets' (" +
-                 (defined.empty() ? std::string("none are defined") : defined) + "), got '" +
-                 name + "'");
+                 (defined.empty() ? std::string("none are defined") : defined) + "), got '" + name +
+                 "'");
 }
 
 std::vector<ConstraintSpec> read_constraints(const Reader& r, const std::vector<SetSpec>& sets) {
@@ -630,8 +636,8 @@ LoadCurve read_curve(const Reader& r) {
     const Reader time = pt.item(0);
     const double t = time.number(kNonNegative, "s");
     if (i > 0 && t <= curve.points.back().first) {
-      time.fail("a time > " + format_number(curve.points.back().first) +
-                " s (point " + std::to_string(i - 1) + "; times must increase strictly)");
+      time.fail("a time > " + format_number(curve.points.back().first) + " s (point " +
+                std::to_string(i - 1) + "; times must increase strictly)");
     }
     curve.points.emplace_back(t, pt.item(1).number(kFinite, "N"));
   }
@@ -670,8 +676,8 @@ std::vector<WallSpec> read_walls(const Reader& r) {
   const std::size_t n = r.list_size("a list of wall maps");
   for (std::size_t i = 0; i < n; ++i) {
     const Reader w = r.item(i);
-    w.reject_unknown({"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t",
-                      "friction"});
+    w.reject_unknown(
+        {"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction"});
     WallSpec spec;
     spec.name = w.optional_string("name", "wall" + std::to_string(i));
     for (const auto& other : out) {
@@ -721,8 +727,8 @@ NeighborSpec read_neighbor(const Reader& r) {
 }
 
 OutputSpec read_output(const Reader& r) {
-  r.reject_unknown({"directory", "snapshot_every", "series_every", "progress",
-                    "progress_interval"});
+  r.reject_unknown(
+      {"directory", "snapshot_every", "series_every", "progress", "progress_interval"});
   OutputSpec o;
   o.directory = r.optional_string("directory", o.directory);
   if (o.directory.empty()) r["directory"].fail("a non-empty directory path");
@@ -770,17 +776,16 @@ ReferenceSpec read_reference(const Reader& r) {
 }
 
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
-  top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
-                      "loads", "initial_velocities", "walls", "time", "neighbor", "output", "monitor",
-                      "reference"},
-                     "a map of scenario sections (specimen, material, time, ...)");
+  top.reject_unknown(
+      {"title", "scheme", "specimen", "material", "damping", "sets", "constraints", "loads",
+       "initial_velocities", "walls", "time", "neighbor", "output", "monitor", "reference"},
+      "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
     const Reader scheme = top["scheme"];
     s.scheme = scheme.choice({"lagged", "converged"});
     if (s.scheme == "converged") {
-      scheme.fail_message(
-          "the converged scheme (PETSc SNES) is not implemented yet; use 'lagged'");
+      scheme.fail_message("the converged scheme (PETSc SNES) is not implemented yet; use 'lagged'");
     }
   }
   s.specimen = read_specimen(top["specimen"], ctx);
@@ -857,7 +862,9 @@ void write_set(Writer& w, const SetSpec& s) {
       for (const auto id : s.ids) w.out << std::to_string(id);
       w.out << YAML::EndSeq;
       break;
-    case SetSpec::Kind::all: w.flag("all", true); break;
+    case SetSpec::Kind::all:
+      w.flag("all", true);
+      break;
   }
   w.out << YAML::EndMap;
 }

@@ -19,7 +19,8 @@ std::int64_t owned_index(const ParticleStore& p, std::int64_t gid) {
   return (it != end && *it == gid) ? it - p.gid.begin() : -1;
 }
 
-std::vector<std::uint32_t> owned_members(const ParticleStore& p, const std::vector<std::int64_t>& ids) {
+std::vector<std::uint32_t> owned_members(const ParticleStore& p,
+                                         const std::vector<std::int64_t>& ids) {
   std::vector<std::uint32_t> local;
   for (auto id : ids)
     if (const auto k = owned_index(p, id); k >= 0) local.push_back(static_cast<std::uint32_t>(k));
@@ -64,7 +65,8 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
       all.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
     all.n_owned = all.size();
     std::vector<CandidatePair> graph;
-    if (size_ > 1) graph = find_candidate_pairs(all, mat.deformable ? sc_.neighbor.strain_margin : 0.0, skin_);
+    if (size_ > 1)
+      graph = find_candidate_pairs(all, mat.deformable ? sc_.neighbor.strain_margin : 0.0, skin_);
     owner = partition_particles(comm_, specimen.size(), graph, &partition_);
   }
   for (std::size_t i = 0; i < specimen.size(); ++i)
@@ -86,7 +88,8 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
     loads_.push_back({l, owned_members(p_, ids), static_cast<std::int64_t>(ids.size())});
   }
   if (!sc_.monitor.top_set.empty()) {
-    const auto top = select_particles(find_set(sc_.sets, sc_.monitor.top_set, sc_.file), specimen, sc_.file);
+    const auto top =
+        select_particles(find_set(sc_.sets, sc_.monitor.top_set, sc_.file), specimen, sc_.file);
     const auto bottom =
         select_particles(find_set(sc_.sets, sc_.monitor.bottom_set, sc_.file), specimen, sc_.file);
     top_local_ = owned_members(p_, top);
@@ -117,8 +120,9 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
 
   dt_critical_ = estimate_critical_dt();
   if (!std::isfinite(dt_critical_) && sc_.time.dt == 0.0)
-    throw InputError(sc_.file + ": key 'time.dt': expected a number, got auto, but there is no "
-                                "contact or wall spring at t = 0 to estimate a time step from");
+    throw InputError(sc_.file +
+                     ": key 'time.dt': expected a number, got auto, but there is no "
+                     "contact or wall spring at t = 0 to estimate a time step from");
   if (sc_.time.dt == 0.0) {
     dt_ = sc_.time.safety * dt_critical_;
   } else {
@@ -193,8 +197,8 @@ void Simulation::check_stability() {
   MPI_Allreduce(&local, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm_);
   MPI_Bcast(&gid, 1, MPI_INT64_T, worst.rank, comm_);
   std::ostringstream msg;
-  msg << "unstable at step " << step_ << " (t = " << time_ << " s): particle " << gid
-      << " moves " << worst.speed * dt_ << " m per step, more than half the smallest radius. ";
+  msg << "unstable at step " << step_ << " (t = " << time_ << " s): particle " << gid << " moves "
+      << worst.speed * dt_ << " m per step, more than half the smallest radius. ";
   msg << "Likely causes: the time step (dt = " << dt_ << " s, critical estimate " << dt_critical_
       << " s)";
   if (sc_.material.deformable) {
@@ -241,7 +245,8 @@ void Simulation::step() {
   if (unstable()) return;
   {
     ScopedTimer t(times_.contact);
-    contact_forces();  // Eq. 8-21 with the deformed overlap (Eq. 29-31) of the lagged strains (Eq. 37)
+    contact_forces();  // Eq. 8-21 with the deformed overlap (Eq. 29-31) of the lagged strains (Eq.
+                       // 37)
   }
   {
     ScopedTimer t(times_.gather);
@@ -326,8 +331,8 @@ void Simulation::contact_forces_kernel() {
     kin.v_rel = (p_.v[j] + cross(p_.w[j], s_j)) - (p_.v[i] + cross(p_.w[i], s_i));
     kin.dt = dt_;
     const law::ContactParams prm{kn, kt, contact_cn_[k], contact_ct_[k], mu};
-    const law::ContactForce f =
-        bonded ? law::bonded_contact(prm, strength_, kin, c.f_te[k]) : law::frictional_contact(prm, kin, c.f_te[k]);
+    const law::ContactForce f = bonded ? law::bonded_contact(prm, strength_, kin, c.f_te[k])
+                                       : law::frictional_contact(prm, kin, c.f_te[k]);
     if (f.broke) {
       c.state[k] = law::BondState::broken;
       if (i < p_.n_owned) {
@@ -469,7 +474,8 @@ Diagnostics Simulation::diagnostics() const {
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     sum[0] += 0.5 * p_.mass[i] * norm2(p_.v[i]) + 0.5 * p_.inertia[i] * norm2(p_.w[i]);
     if (m.deformable)
-      sum[1] += law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
+      sum[1] +=
+          law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
     if (p_.gid[i] == probe_gid_) {
       const Vec3 u = p_.x[i] - p_.x0[i];
       sum[4] = u.x;
@@ -497,8 +503,8 @@ Diagnostics Simulation::diagnostics() const {
     sum[9 + 3 * w] = ws.force_on_wall.z;
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
       const double delta = p_.radius[i] - dot(p_.x[i] - ws.point, ws.spec.normal);
-      const double dc = m.deformable ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i],
-                                                                 p_.strain[i])
+      const double dc = m.deformable ? law::deformed_wall_overlap(delta, ws.spec.normal,
+                                                                  p_.radius[i], p_.strain[i])
                                      : delta;
       if (dc <= 0) continue;
       const auto it = ws.spring.find(p_.gid[i]);

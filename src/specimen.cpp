@@ -118,14 +118,16 @@ SpecimenParticles read_particle_csv(const std::string& path) {
     seen_data = true;
     seen_header_or_data = true;
     for (double v : values)
-      if (!std::isfinite(v)) throw InputError(where + "expected finite numbers, got '" + line + "'");
+      if (!std::isfinite(v))
+        throw InputError(where + "expected finite numbers, got '" + line + "'");
     if (values[3] <= 0)
       throw InputError(where + "radius: expected > 0, got " + std::to_string(values[3]));
     s.x.push_back({values[0], values[1], values[2]});
     s.radius.push_back(values[3]);
     if (values.size() == 5) {
       if (values[4] < 0 || values[4] != std::floor(values[4]))
-        throw InputError(where + "id: expected a non-negative integer, got " + std::to_string(values[4]));
+        throw InputError(where + "id: expected a non-negative integer, got " +
+                         std::to_string(values[4]));
       ids.push_back(static_cast<long long>(values[4]));
       id_lines.push_back(line_no);
     }
@@ -136,8 +138,9 @@ SpecimenParticles read_particle_csv(const std::string& path) {
     std::vector<long long> order(n, -1);
     for (std::size_t r = 0; r < n; ++r) {
       if (ids[r] >= static_cast<long long>(n) || order[ids[r]] >= 0)
-        throw InputError(path + ":" + std::to_string(id_lines[r]) + ": id: expected a permutation of 0.." +
-                         std::to_string(n - 1) + ", got id " + std::to_string(ids[r]) +
+        throw InputError(path + ":" + std::to_string(id_lines[r]) +
+                         ": id: expected a permutation of 0.." + std::to_string(n - 1) +
+                         ", got id " + std::to_string(ids[r]) +
                          (ids[r] >= static_cast<long long>(n) ? " (out of range)" : " (repeated)"));
       order[ids[r]] = static_cast<long long>(r);
     }

@@ -330,8 +330,7 @@ TEST(SnapshotWriter, InconsistentStoreThrowsOnEveryRank) {
 TEST(SnapshotWriter, UncreatableDirectoryThrowsOnEveryRank) {
   const fs::path dir = ddem::test::scratch_dir("output_blocked");
   on_rank0([&] { std::ofstream(dir / "file") << "not a directory\n"; });
-  EXPECT_THROW(ddem::SnapshotWriter(MPI_COMM_WORLD, (dir / "file").string()),
-               std::runtime_error);
+  EXPECT_THROW(ddem::SnapshotWriter(MPI_COMM_WORLD, (dir / "file").string()), std::runtime_error);
 }
 
 TEST(SnapshotWriter, HdfFailureThrowsNamingTheFile) {

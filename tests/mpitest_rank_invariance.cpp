@@ -40,8 +40,8 @@ std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, MP
     const long long g = p.gid[i];
     std::memcpy(&gid, &g, sizeof gid);
     const ddem::Sym3& e = p.strain[i];
-    mine.insert(mine.end(), {gid, p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z,
-                             e.xx, e.yy, e.zz, e.xy, e.yz, e.xz});
+    mine.insert(mine.end(), {gid, p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, e.xx,
+                             e.yy, e.zz, e.xy, e.yz, e.xz});
   }
   int size = 1, rank = 0;
   MPI_Comm_size(comm, &size);
@@ -87,7 +87,8 @@ TEST(RankInvariance, BitwiseEqualToOneRank) {
     ASSERT_NE(it, distributed.end()) << gid;
     for (std::size_t k = 0; k < values.size(); ++k)
       ASSERT_EQ(std::memcmp(&values[k], &it->second[k], sizeof(double)), 0)
-          << "particle " << gid << " component " << k << ": " << values[k] << " vs " << it->second[k];
+          << "particle " << gid << " component " << k << ": " << values[k] << " vs "
+          << it->second[k];
   }
 }
 

@@ -1,13 +1,13 @@
 // Particle sets (include/ddem/boundary.hpp): layer max/min with explicit and default tolerance,
 // plane, box, ids, all, against brute-force selections written out by hand; empty selections
 // and bad ids are InputErrors naming the set.
-#include "ddem/boundary.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "ddem/boundary.hpp"
 
 namespace ddem {
 namespace {
@@ -18,8 +18,8 @@ const std::string kFile = "scenario.yaml";
 // Seven particles with hand-picked coordinates; min radius 0.4 (default tolerance 0.2).
 SpecimenParticles sample() {
   SpecimenParticles s;
-  s.x = {{0, 0, 0},      {1, 0, 0.15},  {0, 1, -0.25}, {2, 2, 5},
-         {1, 1, 4.9},    {0.5, 3, 4.7}, {-1, -1, 2.5}};
+  s.x = {{0, 0, 0},   {1, 0, 0.15},  {0, 1, -0.25}, {2, 2, 5},
+         {1, 1, 4.9}, {0.5, 3, 4.7}, {-1, -1, 2.5}};
   s.radius = {0.5, 0.5, 0.4, 0.5, 0.6, 0.5, 0.5};
   return s;
 }

@@ -1,8 +1,6 @@
 // Contact store (include/ddem/contacts.hpp): history kept across rebuilds by gid key, intact
 // bonds surviving outside the candidate list, the lost-bond error, the per-particle adjacency
 // against an independent computation, and initial bond creation by the gap rule.
-#include "ddem/contacts.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,6 +11,8 @@
 #include <stdexcept>
 #include <utility>
 #include <vector>
+
+#include "ddem/contacts.hpp"
 
 namespace ddem {
 namespace {

@@ -1,8 +1,6 @@
 // Neighbour search (include/ddem/neighbor.hpp): the cell-list candidate list equals the O(N^2)
 // reference and an independent pair criterion (search_distance), in canonical sorted order, with
 // ghosts and shuffled ids; degenerate geometries; the Verlet staleness test.
-#include "ddem/neighbor.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,6 +11,8 @@
 #include <set>
 #include <utility>
 #include <vector>
+
+#include "ddem/neighbor.hpp"
 
 namespace ddem {
 namespace {
@@ -71,8 +71,8 @@ void check_store(const ParticleStore& p, const char* what) {
     const auto& c = cells[k];
     ASSERT_LT(c.a, p.size());
     ASSERT_LT(c.b, p.size());
-    EXPECT_LT(p.gid[c.a], p.gid[c.b]);                        // canonical orientation
-    EXPECT_FALSE(c.a >= p.n_owned && c.b >= p.n_owned);       // never ghost-ghost
+    EXPECT_LT(p.gid[c.a], p.gid[c.b]);                   // canonical orientation
+    EXPECT_FALSE(c.a >= p.n_owned && c.b >= p.n_owned);  // never ghost-ghost
     if (k > 0) {
       const auto& d = cells[k - 1];
       EXPECT_LT(std::make_pair(p.gid[d.a], p.gid[d.b]), std::make_pair(p.gid[c.a], p.gid[c.b]));
@@ -91,9 +91,9 @@ TEST(FindCandidatePairs, RandomPolydisperseMatchesBruteForce) {
     std::size_t n, n_owned;
     double box;
   };
-  const Case cases[] = {{1, 1, 5e-3},     {2, 2, 3e-3},      {2, 1, 3e-3},  {2, 0, 3e-3},
-                        {50, 50, 12e-3},  {50, 30, 12e-3},   {2000, 2000, 40e-3},
-                        {2000, 1400, 40e-3}, {2000, 1000, 25e-3}};
+  const Case cases[] = {{1, 1, 5e-3},        {2, 2, 3e-3},        {2, 1, 3e-3},
+                        {2, 0, 3e-3},        {50, 50, 12e-3},     {50, 30, 12e-3},
+                        {2000, 2000, 40e-3}, {2000, 1400, 40e-3}, {2000, 1000, 25e-3}};
   unsigned seed = 7;
   for (const auto& c : cases) {
     const ParticleStore p = random_store(c.n, c.n_owned, c.box, seed++);

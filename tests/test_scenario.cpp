@@ -1,7 +1,5 @@
 // Scenario parsing: values, defaults, overrides, the resolved-YAML round trip, and that every kind
 // of bad input is reported as "<file>:<line>: key '<path>': expected <what>, got <found>".
-#include "ddem/scenario.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "ddem/scenario.hpp"
 #include "test_paths.hpp"
 
 namespace ddem {
@@ -19,15 +18,15 @@ namespace {
 
 // Line numbers in the error tests refer to this text.
 const std::string kMinimal =
-    "specimen:\n"            // 1
-    "  lattice:\n"           // 2
+    "specimen:\n"              // 1
+    "  lattice:\n"             // 2
     "    counts: [2, 2, 3]\n"  // 3
-    "    radius: 0.5\n"      // 4
-    "material:\n"            // 5
-    "  density: 2500\n"      // 6
-    "  kn: 1.0e8\n"          // 7
-    "time:\n"                // 8
-    "  end: 0.01\n";         // 9
+    "    radius: 0.5\n"        // 4
+    "material:\n"              // 5
+    "  density: 2500\n"        // 6
+    "  kn: 1.0e8\n"            // 7
+    "time:\n"                  // 8
+    "  end: 0.01\n";           // 9
 
 const std::string kFull = R"(# a scenario using every key
 title: "Column test"
@@ -386,10 +385,11 @@ TEST(Scenario, DefaultsAreApplied) {
 }
 
 TEST(Scenario, NumberSpellings) {
-  const Scenario s = parse_scenario_text(
-      edit(7, "  kn: 1e8\n  bond: {normal_strength: inf, shear_strength: +.Inf}\n"
-              "  friction: 3\n  xi_n: +0.5"),
-      "n.yaml");
+  const Scenario s =
+      parse_scenario_text(edit(7,
+                               "  kn: 1e8\n  bond: {normal_strength: inf, shear_strength: +.Inf}\n"
+                               "  friction: 3\n  xi_n: +0.5"),
+                          "n.yaml");
   EXPECT_EQ(s.material.kn, 1e8);
   EXPECT_EQ(s.material.bond.normal_strength, kInf);
   EXPECT_EQ(s.material.bond.shear_strength, kInf);
@@ -442,9 +442,9 @@ TEST(ScenarioErrors, UnknownNestedKey) {
 }
 
 TEST(ScenarioErrors, WrongType) {
-  expect_contains(error_of(edit(4, "    radius: big")),
-                  {"case.yaml:4: ", "key 'specimen.lattice.radius'", "expected a number > 0",
-                   "got 'big'"});
+  expect_contains(
+      error_of(edit(4, "    radius: big")),
+      {"case.yaml:4: ", "key 'specimen.lattice.radius'", "expected a number > 0", "got 'big'"});
   expect_contains(error_of(edit(3, "    counts: {x: 1}")),
                   {"case.yaml:3: ", "key 'specimen.lattice.counts'",
                    "expected a list of 3 integers", "got a map"});
@@ -452,22 +452,22 @@ TEST(ScenarioErrors, WrongType) {
                   {"case.yaml:3: ", "key 'specimen.lattice.counts.1'", "expected an integer >= 1",
                    "got '2.5'"});
   // A quoted number is a string.
-  expect_contains(error_of(edit(6, "  density: \"2500\"")),
-                  {"case.yaml:6: ", "key 'material.density'", "expected a number > 0",
-                   "quoted string"});
+  expect_contains(
+      error_of(edit(6, "  density: \"2500\"")),
+      {"case.yaml:6: ", "key 'material.density'", "expected a number > 0", "quoted string"});
   expect_contains(error_of(kMinimal.substr(0, kMinimal.find("material")) +
                            "material: [1, 2]\ntime:\n  end: 1\n"),
                   {"case.yaml:5: ", "key 'material'", "expected a map", "got a list of 2 items"});
-  expect_contains(error_of(edit(7, "  kn: 1.0e8\n  deformable: maybe")),
-                  {"case.yaml:8: ", "key 'material.deformable'", "expected true or false",
-                   "got 'maybe'"});
+  expect_contains(
+      error_of(edit(7, "  kn: 1.0e8\n  deformable: maybe")),
+      {"case.yaml:8: ", "key 'material.deformable'", "expected true or false", "got 'maybe'"});
 }
 
 TEST(ScenarioErrors, RadiusNotPositive) {
   for (const char* r : {"0", "-0.5"}) {
     expect_contains(error_of(edit(4, std::string("    radius: ") + r)),
-                    {"case.yaml:4: ", "key 'specimen.lattice.radius'",
-                     "expected a number > 0 (m)", std::string("got '") + r + "'"});
+                    {"case.yaml:4: ", "key 'specimen.lattice.radius'", "expected a number > 0 (m)",
+                     std::string("got '") + r + "'"});
   }
 }
 
@@ -485,27 +485,27 @@ TEST(ScenarioErrors, YoungsModulus) {
   expect_contains(error_of(edit(7, "  kn: 1.0e8\n  deformable: true\n  E_p: -1e9")),
                   {"case.yaml:9: ", "key 'material.E_p'", "expected a number > 0", "got '-1e9'"});
   // Missing while deformable: reported at the line of the parent map (material:, line 5).
-  expect_contains(error_of(edit(7, "  kn: 1.0e8\n  deformable: true")),
-                  {"case.yaml:5: ", "key 'material.E_p'", "expected a number > 0",
-                   "missing required key"});
+  expect_contains(
+      error_of(edit(7, "  kn: 1.0e8\n  deformable: true")),
+      {"case.yaml:5: ", "key 'material.E_p'", "expected a number > 0", "missing required key"});
 }
 
 TEST(ScenarioErrors, DensityNotPositive) {
-  expect_contains(error_of(edit(6, "  density: -2500")),
-                  {"case.yaml:6: ", "key 'material.density'", "expected a number > 0 (kg/m^3)",
-                   "got '-2500'"});
+  expect_contains(
+      error_of(edit(6, "  density: -2500")),
+      {"case.yaml:6: ", "key 'material.density'", "expected a number > 0 (kg/m^3)", "got '-2500'"});
 }
 
 TEST(ScenarioErrors, MissingRequired) {
   expect_contains(error_of(kMinimal.substr(0, kMinimal.find("time:"))),
                   {"case.yaml:1: ", "key 'time'", "expected a map", "missing required key"});
-  expect_contains(error_of(edit(6, "  friction: 1")), {"case.yaml:5: ", "key 'material.density'",
-                                                 "missing required key"});
-  expect_contains(error_of(edit(4, "")), {"case.yaml:2: ", "key 'specimen.lattice.radius'",
-                                          "missing required key"});
+  expect_contains(error_of(edit(6, "  friction: 1")),
+                  {"case.yaml:5: ", "key 'material.density'", "missing required key"});
+  expect_contains(error_of(edit(4, "")),
+                  {"case.yaml:2: ", "key 'specimen.lattice.radius'", "missing required key"});
   expect_contains(error_of("title: x\n"), {"case.yaml:1: ", "key 'specimen'", "missing"});
-  expect_contains(error_of(""), {"case.yaml:1: ", "expected a map of scenario sections",
-                                 "got nothing"});
+  expect_contains(error_of(""),
+                  {"case.yaml:1: ", "expected a map of scenario sections", "got nothing"});
 }
 
 TEST(ScenarioErrors, SpecimenNeedsExactlyOneSource) {
@@ -519,21 +519,22 @@ TEST(ScenarioErrors, SpecimenNeedsExactlyOneSource) {
 TEST(ScenarioErrors, CurveTimesNotIncreasing) {
   const std::string sets = "sets:\n  top: {layer: {axis: z, side: max}}\n";  // lines 10-11
   const std::string msg = error_of(kMinimal + sets +
-                                   "loads:\n"                                          // 12
-                                   "  - set: top\n"                                    // 13
+                                   "loads:\n"                                         // 12
+                                   "  - set: top\n"                                   // 13
                                    "    curve: [[0, 0], [0.002, 1], [0.001, 2]]\n");  // 14
-  expect_contains(msg, {"case.yaml:14: ", "key 'loads.0.curve.2.0'", "expected a time > 0.002",
-                        "got '0.001'"});
-  expect_contains(error_of(kMinimal + sets + "loads:\n  - set: top\n    curve:\n"
-                                             "      - [0, 0]\n      - [0, 1]\n"),
+  expect_contains(
+      msg, {"case.yaml:14: ", "key 'loads.0.curve.2.0'", "expected a time > 0.002", "got '0.001'"});
+  expect_contains(error_of(kMinimal + sets +
+                           "loads:\n  - set: top\n    curve:\n"
+                           "      - [0, 0]\n      - [0, 1]\n"),
                   {"case.yaml:16: ", "key 'loads.0.curve.1.0'", "got '0'"});
   expect_contains(error_of(kMinimal + sets + "loads:\n  - set: top\n    curve: []\n"),
                   {"case.yaml:14: ", "key 'loads.0.curve'", "non-empty list"});
   expect_contains(error_of(kMinimal + sets + "loads:\n  - {set: top, curve: [[-1, 0]]}\n"),
                   {"case.yaml:13: ", "key 'loads.0.curve.0.0'", "a number >= 0", "got '-1'"});
-  expect_contains(error_of(kMinimal + sets +
-                           "loads:\n  - {set: top, direction: [0, 0, 0], curve: [[0, 1]]}\n"),
-                  {"case.yaml:13: ", "key 'loads.0.direction'", "non-zero"});
+  expect_contains(
+      error_of(kMinimal + sets + "loads:\n  - {set: top, direction: [0, 0, 0], curve: [[0, 1]]}\n"),
+      {"case.yaml:13: ", "key 'loads.0.direction'", "non-zero"});
 }
 
 TEST(ScenarioErrors, UndefinedSet) {
@@ -541,9 +542,9 @@ TEST(ScenarioErrors, UndefinedSet) {
   expect_contains(error_of(kMinimal + sets + "constraints:\n  - {set: tpo, fix: [z]}\n"),
                   {"case.yaml:13: ", "key 'constraints.0.set'", "expected the name of a set",
                    "(top)", "got 'tpo'"});
-  expect_contains(error_of(kMinimal + "monitor:\n  shortening: {top: a, bottom: b}\n"),
-                  {"case.yaml:11: ", "key 'monitor.shortening.top'", "none are defined",
-                   "got 'a'"});
+  expect_contains(
+      error_of(kMinimal + "monitor:\n  shortening: {top: a, bottom: b}\n"),
+      {"case.yaml:11: ", "key 'monitor.shortening.top'", "none are defined", "got 'a'"});
   expect_contains(error_of(kMinimal + sets + "loads:\n  - {set: bottom, curve: [[0, 1]]}\n"),
                   {"case.yaml:13: ", "key 'loads.0.set'", "got 'bottom'"});
 }
@@ -553,9 +554,9 @@ TEST(ScenarioErrors, BadSets) {
                   {"case.yaml:11: ", "key 'sets.2top'", "[A-Za-z_][A-Za-z0-9_]*"});
   expect_contains(error_of(kMinimal + "sets:\n  a: {all: true, ids: [1]}\n"),
                   {"case.yaml:11: ", "key 'sets.a.ids'", "exactly one of the keys", "got both"});
-  expect_contains(error_of(kMinimal + "sets:\n  a: {ball: true}\n"),
-                  {"case.yaml:11: ", "key 'sets.a.ball'", "unknown key",
-                   "[layer, plane, box, ids, all]"});
+  expect_contains(
+      error_of(kMinimal + "sets:\n  a: {ball: true}\n"),
+      {"case.yaml:11: ", "key 'sets.a.ball'", "unknown key", "[layer, plane, box, ids, all]"});
   expect_contains(error_of(kMinimal + "sets:\n  a: {box: {min: [0, 0, 1], max: [1, 1, 0]}}\n"),
                   {"case.yaml:11: ", "key 'sets.a.box.max'", "expected a corner"});
   expect_contains(error_of(kMinimal + "sets:\n  a: {ids: []}\n"),
@@ -605,30 +606,28 @@ TEST(ScenarioErrors, BadOverrideSyntax) {
 }
 
 TEST(ScenarioErrors, OverrideOfUnknownKey) {
-  expect_contains(error_of(kMinimal, {"material.colour=red"}),
-                  {"--set material.colour: ", "key 'material.colour'", "unknown key 'colour'",
-                   "density"});
+  expect_contains(
+      error_of(kMinimal, {"material.colour=red"}),
+      {"--set material.colour: ", "key 'material.colour'", "unknown key 'colour'", "density"});
   expect_contains(error_of(kMinimal, {"colour.x=red"}),
                   {"--set colour.x: ", "key 'colour'", "unknown key 'colour'"});
   // A bad value from an override is reported against the override, not a file line.
-  expect_contains(error_of(kMinimal, {"material.density=-1"}),
-                  {"--set material.density: ", "key 'material.density'",
-                   "expected a number > 0", "got '-1'"});
+  expect_contains(
+      error_of(kMinimal, {"material.density=-1"}),
+      {"--set material.density: ", "key 'material.density'", "expected a number > 0", "got '-1'"});
 }
 
 TEST(ScenarioErrors, MissingSpecimenFile) {
   const std::string dir = test::scratch_dir("scenario_missing_file");
-  const std::string msg = error_of(
-      "specimen:\n  file: nope.csv\n" + kMinimal.substr(kMinimal.find("material")), {},
-      dir + "/case.yaml");
+  const std::string msg =
+      error_of("specimen:\n  file: nope.csv\n" + kMinimal.substr(kMinimal.find("material")), {},
+               dir + "/case.yaml");
   expect_contains(msg, {dir + "/case.yaml:2: ", "key 'specimen.file'",
-                        "expected an existing CSV particle file", "'nope.csv'",
-                        dir + "/nope.csv"});
+                        "expected an existing CSV particle file", "'nope.csv'", dir + "/nope.csv"});
 }
 
 TEST(ScenarioErrors, YamlSyntaxError) {
-  expect_contains(error_of(edit(6, "  density: 2500: 3")),
-                  {"case.yaml:6: ", "YAML syntax error"});
+  expect_contains(error_of(edit(6, "  density: 2500: 3")), {"case.yaml:6: ", "YAML syntax error"});
   expect_contains(error_of(edit(6, "  density: [2500")), {"case.yaml:7: ", "YAML syntax error"});
 }
 
@@ -649,8 +648,8 @@ TEST(Scenario, OverridesChangeValues) {
   const Scenario s = parse_scenario_text(
       kFull, "full.yaml",
       {"material.density=3000", "time.dt=auto", "loads.0.curve=[[0, 1], [1, 2]]",
-       "loads.0.curve.1.1=5", "sets.top.layer.side=min", "walls.1.name=lid",
-       "neighbor.skin=0.5", "output.directory=elsewhere", "title=override"});
+       "loads.0.curve.1.1=5", "sets.top.layer.side=min", "walls.1.name=lid", "neighbor.skin=0.5",
+       "output.directory=elsewhere", "title=override"});
   EXPECT_EQ(s.material.density, 3000);
   EXPECT_EQ(s.time.dt, 0);
   ASSERT_EQ(s.loads[0].curve.points.size(), 2u);

@@ -1,8 +1,6 @@
 // Specimen construction (include/ddem/specimen.hpp): lattice counts, spacing, placement and
 // nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
 // particles), and the CSV reader with its error messages.
-#include "ddem/specimen.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "ddem/specimen.hpp"
 #include "test_paths.hpp"
 
 namespace ddem {
@@ -109,8 +108,8 @@ TEST(GenerateLattice, SimpleCubicDefaultSpacingPaperColumn) {
   EXPECT_NEAR(b.hi.x, 8 * rho, 1e-15);
   EXPECT_NEAR(b.lo.x, -8 * rho, 1e-15);
   EXPECT_NEAR(b.hi.z, 38 * rho, 1e-14);
-  const auto on_x0 = std::count_if(s.x.begin(), s.x.end(),
-                                   [](const Vec3& x) { return std::abs(x.x) < 1e-12; });
+  const auto on_x0 =
+      std::count_if(s.x.begin(), s.x.end(), [](const Vec3& x) { return std::abs(x.x) < 1e-12; });
   EXPECT_EQ(on_x0, 9 * 20);
   const auto l = layers(s);
   EXPECT_EQ(l.size(), 20u);

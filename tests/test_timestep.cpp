@@ -1,8 +1,6 @@
 // Critical time step of central differences with contact damping (PHYSICS.md "Damping, time
 // step"): the closed-form step, the element eigenvalue bound against exact eigenvalues of a pair
 // and of a 1D chain (Eigen), and the damped bound against the exact damped limit of the pair.
-#include "ddem/timestep.hpp"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -13,6 +11,7 @@
 #include <vector>
 
 #include "ddem/laws/contact_laws.hpp"
+#include "ddem/timestep.hpp"
 
 namespace ddem {
 namespace {

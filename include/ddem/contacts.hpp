@@ -14,16 +14,16 @@ namespace ddem {
 
 struct ContactStore {
   // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
-  std::vector<std::uint32_t> a, b;       ///< local indices, gid[a] < gid[b]
+  std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]
   std::vector<std::int64_t> gid_a, gid_b;
   // History, carried across rebuilds by key.
   std::vector<law::BondState> state;
-  std::vector<double> d0;                ///< bond reference distance, m
-  std::vector<Vec3> f_te;                ///< tangential spring force on a, N (Eq. 13)
+  std::vector<double> d0;  ///< bond reference distance, m
+  std::vector<Vec3> f_te;  ///< tangential spring force on a, N (Eq. 13)
   // Results of the current step.
-  std::vector<Vec3> force;               ///< contact force on a, N (b receives -force)
-  std::vector<double> delta_c;           ///< deformed overlap, m
-  std::vector<std::uint8_t> active;      ///< transmits force this step
+  std::vector<Vec3> force;           ///< contact force on a, N (b receives -force)
+  std::vector<double> delta_c;       ///< deformed overlap, m
+  std::vector<std::uint8_t> active;  ///< transmits force this step
   // Per owned particle, its contacts in order of partner gid (CSR): adjacency of particle p is
   // adj_contact[adj_offset[p] .. adj_offset[p+1]); adj_is_a tells whether p is the `a` side.
   // Summing in this order makes every particle's resultant independent of the decomposition.

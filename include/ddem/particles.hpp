@@ -19,19 +19,19 @@ enum FixMask : std::uint8_t { fix_none = 0, fix_x = 1, fix_y = 2, fix_z = 4 };
 struct ParticleStore {
   std::size_t n_owned = 0;
 
-  std::vector<std::int64_t> gid;  ///< [static] global id, unique over all ranks
-  std::vector<double> radius;     ///< [static] rho, m
-  std::vector<double> mass;       ///< [static] kg
-  std::vector<double> inertia;    ///< [static] moment of inertia 2/5 m rho^2, kg m^2
-  std::vector<Vec3> x0;           ///< [static] position at t = 0, m
-  std::vector<Vec3> x;            ///< [motion] position, m
-  std::vector<Vec3> v;            ///< [motion] velocity, m/s
-  std::vector<Vec3> w;            ///< [motion] angular velocity, rad/s
-  std::vector<Sym3> strain;       ///< [strain] DDEM uniform strain (Eq. 24), -
-  std::vector<Vec3> force;        ///< [owned] resultant force of the current step, N
-  std::vector<Vec3> torque;       ///< [owned] resultant moment, N m
-  std::vector<Sym3> stress;       ///< [owned] average stress (Eq. 22), Pa
-  std::vector<std::uint8_t> fix;  ///< [owned] FixMask of prescribed displacement components
+  std::vector<std::int64_t> gid;         ///< [static] global id, unique over all ranks
+  std::vector<double> radius;            ///< [static] rho, m
+  std::vector<double> mass;              ///< [static] kg
+  std::vector<double> inertia;           ///< [static] moment of inertia 2/5 m rho^2, kg m^2
+  std::vector<Vec3> x0;                  ///< [static] position at t = 0, m
+  std::vector<Vec3> x;                   ///< [motion] position, m
+  std::vector<Vec3> v;                   ///< [motion] velocity, m/s
+  std::vector<Vec3> w;                   ///< [motion] angular velocity, rad/s
+  std::vector<Sym3> strain;              ///< [strain] DDEM uniform strain (Eq. 24), -
+  std::vector<Vec3> force;               ///< [owned] resultant force of the current step, N
+  std::vector<Vec3> torque;              ///< [owned] resultant moment, N m
+  std::vector<Sym3> stress;              ///< [owned] average stress (Eq. 22), Pa
+  std::vector<std::uint8_t> fix;         ///< [owned] FixMask of prescribed displacement components
   std::vector<std::int32_t> n_contacts;  ///< [owned] active contacts (particles and walls)
   std::vector<std::int32_t> n_broken;    ///< [owned] bonds of this particle broken so far
 

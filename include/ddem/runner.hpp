@@ -9,8 +9,8 @@
 namespace ddem {
 
 struct RunResult {
-  int exit_code = 0;         ///< 0 finished, 3 unstable
-  Diagnostics final_state;   ///< diagnostics at the last good step
+  int exit_code = 0;                             ///< 0 finished, 3 unstable
+  Diagnostics final_state;                       ///< diagnostics at the last good step
   double max_energy_ratio_second_half_load = 0;  ///< max KE/elastic for t in [t_ramp/2, t_ramp]
   double wall_seconds = 0;
   std::int64_t steps = 0;

@@ -25,10 +25,10 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// Lattice generator (specimen.lattice).
 struct LatticeSpec {
-  std::string type = "simple_cubic";  ///< simple_cubic | body_centred_cubic | face_centred_cubic
-  std::array<int, 3> counts{1, 1, 1}; ///< cells (simple cubic: particles) along x, y, z, >= 1
-  double radius = 0;                  ///< m, > 0
-  double spacing = 0;                 ///< centre distance of nearest SC neighbours, m; 0 -> 2 radius
+  std::string type = "simple_cubic";   ///< simple_cubic | body_centred_cubic | face_centred_cubic
+  std::array<int, 3> counts{1, 1, 1};  ///< cells (simple cubic: particles) along x, y, z, >= 1
+  double radius = 0;                   ///< m, > 0
+  double spacing = 0;  ///< centre distance of nearest SC neighbours, m; 0 -> 2 radius
   /// Where the specimen sits: "centred_xy" puts the x-y centre at 0 and the bottom layer at z = 0
   /// (the paper's Section 5.1 layout, symmetric about x = 0 and y = 0); "origin" puts the first
   /// particle centre at `origin`.
@@ -53,16 +53,16 @@ struct BondSpec {
 };
 
 struct MaterialSpec {
-  double density = 0;      ///< kg/m^3, > 0
-  double kn = 0;           ///< normal contact stiffness k_n, N/m, > 0
-  double kt_over_kn = 0;   ///< k_t / k_n, >= 0
-  double xi_n = 0;         ///< normal damping ratio of critical (Eq. 17), >= 0
-  double xi_t = 0;         ///< tangential damping ratio (Eq. 18), >= 0
-  double friction = 0;     ///< Coulomb coefficient mu of unbonded contacts, >= 0
+  double density = 0;     ///< kg/m^3, > 0
+  double kn = 0;          ///< normal contact stiffness k_n, N/m, > 0
+  double kt_over_kn = 0;  ///< k_t / k_n, >= 0
+  double xi_n = 0;        ///< normal damping ratio of critical (Eq. 17), >= 0
+  double xi_t = 0;        ///< tangential damping ratio (Eq. 18), >= 0
+  double friction = 0;    ///< Coulomb coefficient mu of unbonded contacts, >= 0
   BondSpec bond;
-  bool deformable = false; ///< true: DDEM (Section 3); false: rigid particles (standard DEM)
-  double E_p = 0;          ///< particle Young's modulus, Pa, > 0 (required if deformable)
-  double nu_p = 0;         ///< particle Poisson's ratio, in (-1, 0.5)
+  bool deformable = false;  ///< true: DDEM (Section 3); false: rigid particles (standard DEM)
+  double E_p = 0;           ///< particle Young's modulus, Pa, > 0 (required if deformable)
+  double nu_p = 0;          ///< particle Poisson's ratio, in (-1, 0.5)
 };
 
 struct DampingSpec {
@@ -74,12 +74,12 @@ struct DampingSpec {
 struct SetSpec {
   std::string name;
   enum class Kind { layer, plane, box, ids, all } kind = Kind::all;
-  int axis = 2;                  ///< layer, plane: 0 = x, 1 = y, 2 = z
-  bool layer_max = true;         ///< layer: top (max) or bottom (min) along axis
-  double value = 0;              ///< plane: coordinate of the plane, m
-  double tolerance = -1;         ///< layer, plane: distance tolerance, m; < 0 -> 0.5 min radius
-  Vec3 box_min{}, box_max{};     ///< box corners, m
-  std::vector<std::int64_t> ids; ///< ids: global ids
+  int axis = 2;                   ///< layer, plane: 0 = x, 1 = y, 2 = z
+  bool layer_max = true;          ///< layer: top (max) or bottom (min) along axis
+  double value = 0;               ///< plane: coordinate of the plane, m
+  double tolerance = -1;          ///< layer, plane: distance tolerance, m; < 0 -> 0.5 min radius
+  Vec3 box_min{}, box_max{};      ///< box corners, m
+  std::vector<std::int64_t> ids;  ///< ids: global ids
 };
 
 struct ConstraintSpec {
@@ -109,38 +109,38 @@ struct InitialVelocitySpec {
 /// Rigid planar wall (plate): particles stay on the side its normal points to.
 struct WallSpec {
   std::string name;
-  Vec3 point{};              ///< a point of the plane at t = 0, m
-  Vec3 normal{0, 0, 1};      ///< unit normal towards the particles (normalised on input)
-  Vec3 velocity{};           ///< prescribed velocity, m/s
-  double kn = 0;             ///< particle-wall normal stiffness, N/m, > 0
-  double kt = 0;             ///< particle-wall tangential stiffness, N/m, >= 0
-  double xi_n = 0;           ///< damping ratio, >= 0
+  Vec3 point{};          ///< a point of the plane at t = 0, m
+  Vec3 normal{0, 0, 1};  ///< unit normal towards the particles (normalised on input)
+  Vec3 velocity{};       ///< prescribed velocity, m/s
+  double kn = 0;         ///< particle-wall normal stiffness, N/m, > 0
+  double kt = 0;         ///< particle-wall tangential stiffness, N/m, >= 0
+  double xi_n = 0;       ///< damping ratio, >= 0
   double xi_t = 0;
-  double friction = 0;       ///< >= 0
+  double friction = 0;  ///< >= 0
 };
 
 struct TimeSpec {
-  double end = 0;             ///< s, > 0
-  double dt = 0;              ///< s; 0 -> automatic (key value "auto")
-  double safety = 0.8;        ///< factor on the critical time step, in (0, 1]
-  bool force_dt = false;      ///< accept a dt above the critical estimate
+  double end = 0;         ///< s, > 0
+  double dt = 0;          ///< s; 0 -> automatic (key value "auto")
+  double safety = 0.8;    ///< factor on the critical time step, in (0, 1]
+  bool force_dt = false;  ///< accept a dt above the critical estimate
 };
 
 struct NeighborSpec {
-  double skin = 0.2;          ///< Verlet skin as a fraction of the smallest radius, > 0
-  double strain_margin = 0.02;///< DDEM strain headroom in the search distance, >= 0
+  double skin = 0.2;            ///< Verlet skin as a fraction of the smallest radius, > 0
+  double strain_margin = 0.02;  ///< DDEM strain headroom in the search distance, >= 0
 };
 
 struct OutputSpec {
   std::string directory = "ddem-out";
-  int snapshot_every = 0;     ///< steps between HDF5 snapshots; 0 -> 20 snapshots per run
-  int series_every = 0;       ///< steps between time-series rows; 0 -> ~1000 rows per run
-  bool progress = true;       ///< progress lines on the terminal (rank 0)
+  int snapshot_every = 0;          ///< steps between HDF5 snapshots; 0 -> 20 snapshots per run
+  int series_every = 0;            ///< steps between time-series rows; 0 -> ~1000 rows per run
+  bool progress = true;            ///< progress lines on the terminal (rank 0)
   double progress_interval = 2.0;  ///< seconds of wall time between progress lines
 };
 
 struct MonitorSpec {
-  std::string top_set;        ///< shortening = mean u_axis(bottom) - mean u_axis(top)
+  std::string top_set;  ///< shortening = mean u_axis(bottom) - mean u_axis(top)
   std::string bottom_set;
   int axis = 2;
   std::optional<std::int64_t> probe_gid;  ///< probe particle by id ...
@@ -149,13 +149,13 @@ struct MonitorSpec {
 
 /// Optional expected values printed by `ddem run` beside the computed ones.
 struct ReferenceSpec {
-  std::optional<double> shortening;     ///< m
-  std::optional<double> probe_ux;       ///< m, x displacement of the probe particle
-  std::string source;                   ///< where the value comes from
+  std::optional<double> shortening;  ///< m
+  std::optional<double> probe_ux;    ///< m, x displacement of the probe particle
+  std::string source;                ///< where the value comes from
 };
 
 struct Scenario {
-  std::string file;           ///< path the scenario was read from
+  std::string file;  ///< path the scenario was read from
   std::string title;
   SpecimenSpec specimen;
   MaterialSpec material;
@@ -171,7 +171,7 @@ struct Scenario {
   MonitorSpec monitor;
   ReferenceSpec reference;
   std::string scheme = "lagged";  ///< lagged (Eq. 37); "converged" is refused until implemented
-  std::string resolved_yaml;      ///< the fully resolved scenario as YAML, written beside the output
+  std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };
 
 /// Reads, applies `overrides` ("path.to.key=value", YAML value syntax), validates and resolves.

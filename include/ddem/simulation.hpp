@@ -30,24 +30,26 @@ struct PhaseTimes {
   double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
   double strain = 0;     ///< DDEM strains (Eq. 24-26)
   double loads = 0;      ///< external loads and non-viscous damping
-  double total() const { return integrate + halo + neighbor + contact + wall + gather + strain + loads; }
+  double total() const {
+    return integrate + halo + neighbor + contact + wall + gather + strain + loads;
+  }
 };
 
 /// Global quantities for the time series (collective to compute).
 struct Diagnostics {
   double time = 0;
   std::int64_t step = 0;
-  double applied_load = 0;   ///< sum of the point loads' magnitudes, N
-  double kinetic = 0;        ///< J
-  double elastic = 0;        ///< contact springs + particle strain energy, J
-  double shortening = 0;     ///< mean u(bottom) - mean u(top) along the monitor axis, m
-  Vec3 probe_u;              ///< probe particle displacement, m
+  double applied_load = 0;          ///< sum of the point loads' magnitudes, N
+  double kinetic = 0;               ///< J
+  double elastic = 0;               ///< contact springs + particle strain energy, J
+  double shortening = 0;            ///< mean u(bottom) - mean u(top) along the monitor axis, m
+  Vec3 probe_u;                     ///< probe particle displacement, m
   std::vector<Vec3> wall_force;     ///< force the particles exert on each wall, N
   std::vector<double> wall_travel;  ///< wall displacement along its normal, m
   std::int64_t bonds_intact = 0;
   std::int64_t bonds_broken = 0;
   std::int64_t contacts_active = 0;
-  double max_speed = 0;      ///< m/s
+  double max_speed = 0;  ///< m/s
 };
 
 class Simulation {
@@ -84,9 +86,9 @@ class Simulation {
  private:
   struct WallState {
     WallSpec spec;
-    Vec3 point;  // current point of the plane
+    Vec3 point;                                     // current point of the plane
     std::unordered_map<std::int64_t, Vec3> spring;  // tangential spring per particle gid
-    Vec3 force_on_wall;  // this rank's share, current step
+    Vec3 force_on_wall;                             // this rank's share, current step
   };
   struct LoadState {
     LoadSpec spec;
@@ -118,7 +120,7 @@ class Simulation {
   ContactStore contacts_;
   Halo halo_;
   VerletTracker tracker_;
-  std::vector<Vec3> contact_normal_;  // unit normal per contact, current step
+  std::vector<Vec3> contact_normal_;             // unit normal per contact, current step
   std::vector<double> contact_cn_, contact_ct_;  // damping coefficients per contact, N s/m
   std::vector<WallState> walls_;
   std::vector<LoadState> loads_;

@@ -10,8 +10,8 @@
 namespace ddem {
 
 struct SpecimenParticles {
-  std::vector<Vec3> x;       ///< centres, m
-  std::vector<double> radius;///< m
+  std::vector<Vec3> x;         ///< centres, m
+  std::vector<double> radius;  ///< m
   std::size_t size() const { return x.size(); }
 };
 

@@ -10,9 +10,24 @@ struct Vec3 {
 
   constexpr double& operator[](int k) { return k == 0 ? x : (k == 1 ? y : z); }
   constexpr double operator[](int k) const { return k == 0 ? x : (k == 1 ? y : z); }
-  constexpr Vec3& operator+=(const Vec3& b) { x += b.x; y += b.y; z += b.z; return *this; }
-  constexpr Vec3& operator-=(const Vec3& b) { x -= b.x; y -= b.y; z -= b.z; return *this; }
-  constexpr Vec3& operator*=(double s) { x *= s; y *= s; z *= s; return *this; }
+  constexpr Vec3& operator+=(const Vec3& b) {
+    x += b.x;
+    y += b.y;
+    z += b.z;
+    return *this;
+  }
+  constexpr Vec3& operator-=(const Vec3& b) {
+    x -= b.x;
+    y -= b.y;
+    z -= b.z;
+    return *this;
+  }
+  constexpr Vec3& operator*=(double s) {
+    x *= s;
+    y *= s;
+    z *= s;
+    return *this;
+  }
   friend constexpr bool operator==(const Vec3&, const Vec3&) = default;
 };
 
@@ -34,11 +49,21 @@ struct Sym3 {
   double xx = 0, yy = 0, zz = 0, xy = 0, yz = 0, xz = 0;
 
   constexpr Sym3& operator+=(const Sym3& b) {
-    xx += b.xx; yy += b.yy; zz += b.zz; xy += b.xy; yz += b.yz; xz += b.xz;
+    xx += b.xx;
+    yy += b.yy;
+    zz += b.zz;
+    xy += b.xy;
+    yz += b.yz;
+    xz += b.xz;
     return *this;
   }
   constexpr Sym3& operator*=(double s) {
-    xx *= s; yy *= s; zz *= s; xy *= s; yz *= s; xz *= s;
+    xx *= s;
+    yy *= s;
+    zz *= s;
+    xy *= s;
+    yz *= s;
+    xz *= s;
     return *this;
   }
   friend constexpr bool operator==(const Sym3&, const Sym3&) = default;
@@ -55,8 +80,12 @@ constexpr double normal_component(const Sym3& t, const Vec3& a) {
 
 /// Symmetric part of the outer product a (x) b.
 constexpr Sym3 sym_outer(const Vec3& a, const Vec3& b) {
-  return {a.x * b.x, a.y * b.y, a.z * b.z, 0.5 * (a.x * b.y + a.y * b.x),
-          0.5 * (a.y * b.z + a.z * b.y), 0.5 * (a.x * b.z + a.z * b.x)};
+  return {a.x * b.x,
+          a.y * b.y,
+          a.z * b.z,
+          0.5 * (a.x * b.y + a.y * b.x),
+          0.5 * (a.y * b.z + a.z * b.y),
+          0.5 * (a.x * b.z + a.z * b.x)};
 }
 
 /// Double contraction t:u of two symmetric tensors.

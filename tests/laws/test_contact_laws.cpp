@@ -1,11 +1,11 @@
 // Contact laws of the standard DEM part (paper Section 2.2, Eq. 9-21; PHYSICS.md conventions):
 // critical damping, the frictional and bonded normal/tangential laws, bond failure, Coulomb cap,
 // non-viscous damping and the stored elastic energy, each against closed-form values.
-#include "ddem/laws/contact_laws.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
+
+#include "ddem/laws/contact_laws.hpp"
 
 namespace ddem::law {
 namespace {
@@ -193,8 +193,8 @@ TEST(RotateToContactPlane, GeneralSmallRotationIsSecondOrder) {
   const Vec3 f0 = F * Vec3{std::cos(phi), std::sin(phi), 0.0};
   auto error = [&](double th) {
     const Vec3 n1{std::sin(th), 0.0, std::cos(th)};
-    const Vec3 rigid = F * Vec3{std::cos(phi) * std::cos(th), std::sin(phi),
-                                -std::cos(phi) * std::sin(th)};
+    const Vec3 rigid =
+        F * Vec3{std::cos(phi) * std::cos(th), std::sin(phi), -std::cos(phi) * std::sin(th)};
     return norm(rotate_to_contact_plane(f0, n1) - rigid);
   };
   for (double th : {4e-2, 1e-2, 2.5e-3}) {

@@ -1,8 +1,6 @@
 // Laws of the deformable part (paper Section 3, Eq. 22-31, Appendix A; PHYSICS.md sign fix):
 // particle stress from contact forces, compliance, deformed overlap and strain energy, against
 // closed forms and independent 3x3 / 6x6 matrix computations.
-#include "ddem/laws/deformation.hpp"
-
 #include <gtest/gtest.h>
 
 #include <array>
@@ -11,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "ddem/laws/deformation.hpp"
 #include "ddem/particles.hpp"
 
 namespace ddem::law {

@@ -1,8 +1,8 @@
-#include "test_paths.hpp"
-
 #include <mpi.h>
 
 #include <filesystem>
+
+#include "test_paths.hpp"
 
 namespace ddem::test {
 

@@ -44,11 +44,15 @@ std::string write_particles(const std::string& dir, double gap) {
 }
 
 std::string scenario(const std::string& particles, bool deformable) {
-  return "specimen: {file: " + particles + "}\n"
+  return "specimen: {file: " + particles +
+         "}\n"
          "material:\n"
-         "  density: 2500\n  kn: " + num(kKn) + "\n  xi_n: 1.0\n"
-         "  deformable: " + (deformable ? "true" : "false") + "\n  E_p: " + num(kE) +
-         "\n  nu_p: " + num(kNu) + "\n"
+         "  density: 2500\n  kn: " +
+         num(kKn) +
+         "\n  xi_n: 1.0\n"
+         "  deformable: " +
+         (deformable ? "true" : "false") + "\n  E_p: " + num(kE) + "\n  nu_p: " + num(kNu) +
+         "\n"
          "damping: {alpha_t: 0.3}\n"
          "sets:\n"
          "  column: {ids: [0, 1, 2]}\n"
@@ -61,8 +65,12 @@ std::string scenario(const std::string& particles, bool deformable) {
          "  - {set: middle, fix: [z]}\n"
          "  - {set: neighbour, fix: [x, y, z]}\n"
          "loads:\n"
-         "  - {set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " + num(kF) + "]]}\n"
-         "  - {set: bottom, direction: [0, 0, 1], curve: [[0, 0], [1.0e-3, " + num(kF) + "]]}\n"
+         "  - {set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " +
+         num(kF) +
+         "]]}\n"
+         "  - {set: bottom, direction: [0, 0, 1], curve: [[0, 0], [1.0e-3, " +
+         num(kF) +
+         "]]}\n"
          "time: {end: 1.5e-3}\n";
 }
 

@@ -29,19 +29,31 @@ std::string num(double v) {
 std::string plates_scenario(bool deformable, const std::string& out) {
   const double top = (kLayers - 1) * 2 * kRho + kRho;  // top plate touches the top layer
   return "specimen:\n"
-         "  lattice: {type: simple_cubic, counts: [" + std::to_string(kSide) + ", " +
-         std::to_string(kSide) + ", " + std::to_string(kLayers) + "], radius: " + num(kRho) + "}\n"
+         "  lattice: {type: simple_cubic, counts: [" +
+         std::to_string(kSide) + ", " + std::to_string(kSide) + ", " + std::to_string(kLayers) +
+         "], radius: " + num(kRho) +
+         "}\n"
          "material:\n"
-         "  density: 2500\n  kn: " + num(kKn) + "\n  kt_over_kn: 0.2\n  xi_n: 0.7\n  xi_t: 0.7\n"
-         "  deformable: " + (deformable ? "true" : "false") + "\n  E_p: " + num(kE) + "\n  nu_p: 0.25\n"
+         "  density: 2500\n  kn: " +
+         num(kKn) +
+         "\n  kt_over_kn: 0.2\n  xi_n: 0.7\n  xi_t: 0.7\n"
+         "  deformable: " +
+         (deformable ? "true" : "false") + "\n  E_p: " + num(kE) +
+         "\n  nu_p: 0.25\n"
          "damping: {alpha_t: 0.1, alpha_r: 0.1}\n"
          "walls:\n"
-         "  - {name: bottom, point: [0, 0, " + num(-kRho) + "], normal: [0, 0, 1], kn: " + num(kKw) +
+         "  - {name: bottom, point: [0, 0, " +
+         num(-kRho) + "], normal: [0, 0, 1], kn: " + num(kKw) +
          ", xi_n: 0.7}\n"
-         "  - {name: top, point: [0, 0, " + num(top) + "], normal: [0, 0, -1], velocity: [0, 0, " +
-         num(-kVelocity) + "], kn: " + num(kKw) + ", xi_n: 0.7}\n"
-         "time: {end: " + num(kEnd) + "}\n"
-         "output: {directory: " + out + ", snapshot_every: 1000000, progress: false}\n";
+         "  - {name: top, point: [0, 0, " +
+         num(top) + "], normal: [0, 0, -1], velocity: [0, 0, " + num(-kVelocity) +
+         "], kn: " + num(kKw) +
+         ", xi_n: 0.7}\n"
+         "time: {end: " +
+         num(kEnd) +
+         "}\n"
+         "output: {directory: " +
+         out + ", snapshot_every: 1000000, progress: false}\n";
 }
 
 // Stiffness of one column between the plates: 2 wall springs, n - 1 contact springs and, for

@@ -31,7 +31,9 @@ double shortening_closed_form(double E) {
   const double k2 = 4 * kPi * E * kRho * kKn / (9 * kKn + 4 * kPi * E * kRho);
   return (kLayers - 3) * kF / k1 + 2 * kF / k2;
 }
-double lateral_closed_form(double E) { return 8 * kRho * kNu * 3 * kF / (2 * kPi * E * kRho * kRho); }
+double lateral_closed_form(double E) {
+  return 8 * kRho * kNu * 3 * kF / (2 * kPi * E * kRho * kRho);
+}
 
 struct Case {
   const char* file;
@@ -44,8 +46,8 @@ class SimpleCubic : public ::testing::TestWithParam<Case> {};
 TEST_P(SimpleCubic, MatchesAppendixA) {
   const Case c = GetParam();
   const std::string out = ddem::test::scratch_dir(std::string("simple_cubic_") + c.name);
-  const ddem::Scenario sc = ddem::parse_scenario(ddem::test::source_path(c.file),
-                                                 {"output.directory=" + out, "output.snapshot_every=100000"});
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path(c.file), {"output.directory=" + out, "output.snapshot_every=100000"});
   const ddem::RunResult r = ddem::run_scenario(MPI_COMM_WORLD, sc, /*quiet=*/true);
   ASSERT_EQ(r.exit_code, 0);
 
@@ -63,7 +65,8 @@ TEST_P(SimpleCubic, MatchesAppendixA) {
     EXPECT_LT(std::abs(r.final_state.probe_u.x), 1e-9) << "rigid particles: no lateral motion";
   } else {
     const double ux = lateral_closed_form(c.E);
-    EXPECT_NEAR(r.final_state.probe_u.x, ux, 0.03 * ux) << "lateral mid-side displacement within 3%";
+    EXPECT_NEAR(r.final_state.probe_u.x, ux, 0.03 * ux)
+        << "lateral mid-side displacement within 3%";
   }
   // Quasi-static: kinetic/elastic below 0.05 over the second half of the loading (Section 5.1).
   EXPECT_GT(r.max_energy_ratio_second_half_load, 0.0);
@@ -72,12 +75,12 @@ TEST_P(SimpleCubic, MatchesAppendixA) {
   EXPECT_EQ(r.final_state.bonds_intact, 4419);  // 2 * 8*9*20 + 9*9*19 bonds
 }
 
-INSTANTIATE_TEST_SUITE_P(Section5_1, SimpleCubic,
-                         ::testing::Values(
-                             Case{"examples/simple_cubic/rigid.yaml", 0.0, "rigid"},
-                             Case{"examples/simple_cubic/deformable_E1.5e11.yaml", 1.5e11, "E150GPa"},
-                             Case{"examples/simple_cubic/deformable_E2.0e11.yaml", 2.0e11, "E200GPa"},
-                             Case{"examples/simple_cubic/deformable_E2.5e11.yaml", 2.5e11, "E250GPa"}),
-                         [](const auto& info) { return std::string(info.param.name); });
+INSTANTIATE_TEST_SUITE_P(
+    Section5_1, SimpleCubic,
+    ::testing::Values(Case{"examples/simple_cubic/rigid.yaml", 0.0, "rigid"},
+                      Case{"examples/simple_cubic/deformable_E1.5e11.yaml", 1.5e11, "E150GPa"},
+                      Case{"examples/simple_cubic/deformable_E2.0e11.yaml", 2.0e11, "E200GPa"},
+                      Case{"examples/simple_cubic/deformable_E2.5e11.yaml", 2.5e11, "E250GPa"}),
+    [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -25,20 +25,35 @@ std::string num(double v) {
 
 double mass() { return kDensity * 4.0 / 3.0 * kPi * kRho * kRho * kRho; }
 
-std::string pair_scenario(double spacing, bool bonded, double xi, double v0, double dt, double end) {
+std::string pair_scenario(double spacing, bool bonded, double xi, double v0, double dt,
+                          double end) {
   return "specimen:\n"
-         "  lattice: {type: simple_cubic, counts: [2, 1, 1], radius: " + num(kRho) +
-         ", spacing: " + num(spacing) + ", placement: origin}\n"
+         "  lattice: {type: simple_cubic, counts: [2, 1, 1], radius: " +
+         num(kRho) + ", spacing: " + num(spacing) +
+         ", placement: origin}\n"
          "material:\n"
-         "  density: " + num(kDensity) + "\n"
-         "  kn: " + num(kKn) + "\n"
-         "  xi_n: " + num(xi) + "\n"
-         "  bond: {enabled: " + (bonded ? "true" : "false") + "}\n"
+         "  density: " +
+         num(kDensity) +
+         "\n"
+         "  kn: " +
+         num(kKn) +
+         "\n"
+         "  xi_n: " +
+         num(xi) +
+         "\n"
+         "  bond: {enabled: " +
+         (bonded ? "true" : "false") +
+         "}\n"
          "sets: {left: {ids: [0]}, right: {ids: [1]}}\n"
          "initial_velocities:\n"
-         "  - {set: left, velocity: [" + num(v0) + ", 0, 0]}\n"
-         "  - {set: right, velocity: [" + num(-v0) + ", 0, 0]}\n"
-         "time: {end: " + num(end) + ", dt: " + num(dt) + "}\n";
+         "  - {set: left, velocity: [" +
+         num(v0) +
+         ", 0, 0]}\n"
+         "  - {set: right, velocity: [" +
+         num(-v0) +
+         ", 0, 0]}\n"
+         "time: {end: " +
+         num(end) + ", dt: " + num(dt) + "}\n";
 }
 
 // Linear spring-dashpot normal impact: e = exp(-pi xi / sqrt(1 - xi^2)) for xi < 1, with the
@@ -65,7 +80,8 @@ TEST_P(Restitution, MatchesClosedForm) {
   EXPECT_EQ(sim.diagnostics().contacts_active, 0) << "the spheres have separated";
 }
 
-INSTANTIATE_TEST_SUITE_P(DampingRatios, Restitution, ::testing::Values(0.0, 0.1, 0.3, 0.5, 0.7, 0.9));
+INSTANTIATE_TEST_SUITE_P(DampingRatios, Restitution,
+                         ::testing::Values(0.0, 0.1, 0.3, 0.5, 0.7, 0.9));
 
 // An undamped bonded pair oscillates; velocity Verlet keeps the energy bounded with relative
 // fluctuation ~ (omega dt)^2 / 4 and no drift. Checked over 1000 periods to 1e-6.

@@ -33,7 +33,8 @@ inline double critical_damping(double mi, double mj, double k) {
   return 2.0 * std::sqrt(mi * mj * k / (mi + mj));
 }
 
-/// Critical damping of a mass on a spring against a rigid wall: 2 sqrt(m k) (Eq. 19 with m_j -> inf).
+/// Critical damping of a mass on a spring against a rigid wall: 2 sqrt(m k) (Eq. 19 with m_j ->
+/// inf).
 inline double critical_damping_wall(double m, double k) { return 2.0 * std::sqrt(m * k); }
 
 /// Interaction state kept per contact between steps.
@@ -45,24 +46,24 @@ enum class BondState : std::uint8_t {
 
 /// Kinematic input of one contact law evaluation.
 struct ContactKinematics {
-  Vec3 n;             ///< unit normal, i -> j
-  double delta_c = 0; ///< deformed overlap (Eq. 29-31 corrected), m; > 0 compression
+  Vec3 n;              ///< unit normal, i -> j
+  double delta_c = 0;  ///< deformed overlap (Eq. 29-31 corrected), m; > 0 compression
   /// Deformed overlap measured from touching spheres (rho_i + rho_j - distance + deformation);
   /// equals delta_c for unbonded pairs, and replaces it once a bond with another reference
   /// distance breaks.
   double delta_c_free = 0;
-  Vec3 v_rel;         ///< velocity of j's contact point relative to i's, m/s
-  double dt = 0;      ///< time step, s
+  Vec3 v_rel;     ///< velocity of j's contact point relative to i's, m/s
+  double dt = 0;  ///< time step, s
 };
 
 /// What a law evaluation produced.
 struct ContactForce {
-  Vec3 force_i;        ///< total contact force on i, N (j gets -force_i)
-  double fn = 0;       ///< total normal force, compression positive, N (Eq. 9)
+  Vec3 force_i;           ///< total contact force on i, N (j gets -force_i)
+  double fn = 0;          ///< total normal force, compression positive, N (Eq. 9)
   double fn_elastic = 0;  ///< k_n delta_c, N (Eq. 31)
-  bool active = false; ///< the contact transmits force this step
-  bool broke = false;  ///< an intact bond failed this step (Eq. 20-21)
-  bool sliding = false;///< the Coulomb limit was reached
+  bool active = false;    ///< the contact transmits force this step
+  bool broke = false;     ///< an intact bond failed this step (Eq. 20-21)
+  bool sliding = false;   ///< the Coulomb limit was reached
 };
 
 /// Rotates the tangential spring force of the previous step into the current contact plane
@@ -91,7 +92,7 @@ inline double normal_force(const ContactParams& p, double delta_c, double v_rn, 
 
 // Coulomb-limited tangential force from the trial spring (already rotated and incremented).
 inline ContactForce frictional_from_trial(const ContactParams& p, const ContactKinematics& k,
-                                   const Vec3& v_rt, Vec3& f_te) {
+                                          const Vec3& v_rt, Vec3& f_te) {
   ContactForce out;
   if (k.delta_c <= 0.0) {
     f_te = {};
@@ -122,8 +123,8 @@ inline ContactForce frictional_from_trial(const ContactParams& p, const ContactK
 /// force reaches phi_n or the tangential force magnitude reaches phi_t (Eq. 20-21, total forces
 /// of Eq. 9-10); a bond that breaks is evaluated as a frictional contact in the same step.
 /// `f_te` is the tangential spring force on i carried between steps (in/out).
-inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s, const ContactKinematics& k,
-                            Vec3& f_te) {
+inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s,
+                                   const ContactKinematics& k, Vec3& f_te) {
   const Vec3 v_rt = tangential_part(k.v_rel, k.n);
   f_te = rotate_to_contact_plane(f_te, k.n) + (p.kt * k.dt) * v_rt;
 
@@ -150,7 +151,8 @@ inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s
 /// restitution e = exp(-pi xi / sqrt(1 - xi^2)) exact); tangential spring capped by Coulomb
 /// friction |f_t| <= mu max(f_n, 0), with tangential damping off while sliding. The spring is
 /// reset when the contact opens.
-inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k, Vec3& f_te) {
+inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k,
+                                       Vec3& f_te) {
   if (k.delta_c <= 0.0) {
     f_te = {};
     return {};

@@ -20,8 +20,12 @@ inline Sym3 stress_contribution(const Vec3& s, const Vec3& f) { return sym_outer
 inline Sym3 strain_from_stress(const Sym3& s, const ParticleElasticity& m) {
   const double inv_e = 1.0 / m.E;
   const double shear = (1.0 + m.nu) * inv_e;
-  return {(s.xx - m.nu * (s.yy + s.zz)) * inv_e, (s.yy - m.nu * (s.xx + s.zz)) * inv_e,
-          (s.zz - m.nu * (s.xx + s.yy)) * inv_e, shear * s.xy, shear * s.yz, shear * s.xz};
+  return {(s.xx - m.nu * (s.yy + s.zz)) * inv_e,
+          (s.yy - m.nu * (s.xx + s.zz)) * inv_e,
+          (s.zz - m.nu * (s.xx + s.yy)) * inv_e,
+          shear * s.xy,
+          shear * s.yz,
+          shear * s.xz};
 }
 
 /// Deformed overlap of two particles, Eq. 29-31 with the sign corrected (PHYSICS.md):
