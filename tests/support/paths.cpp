@@ -1,5 +1,6 @@
 #include <mpi.h>
 
+#include <cstdio>
 #include <filesystem>
 
 #include "test_paths.hpp"
@@ -22,6 +23,12 @@ std::string scratch_dir(const std::string& name) {
   }
   MPI_Barrier(MPI_COMM_WORLD);
   return dir.string();
+}
+
+std::string exact(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
 }
 
 }  // namespace ddem::test

@@ -15,15 +15,11 @@
 
 namespace {
 
+using ddem::test::exact;
+
 constexpr double kPi = 3.14159265358979323846;
 // k_n / (E rho) = 0.1 keeps the lagged scheme well inside its limit (Eq. B16).
 constexpr double kRho = 1e-3, kKn = 1e7, kE = 1e11, kNu = 0.45, kF = 500.0;
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 // Middle particle of the column: two contacts with force F give sigma_zz = -3F/(2 pi rho^2)
 // (Eq. A7), so its radius along x grows by rho nu 3F/(2 pi E rho^2) (Eq. A21-A23).
@@ -36,8 +32,8 @@ std::string write_particles(const std::string& dir, double gap) {
   if (rank == 0) {
     std::ofstream f(path);
     f << "x,y,z,radius\n";
-    for (int k = 0; k < 3; ++k) f << "0,0," << num(2 * k * kRho) << "," << num(kRho) << "\n";
-    f << num(2 * kRho + gap) << ",0," << num(2 * kRho) << "," << num(kRho) << "\n";
+    for (int k = 0; k < 3; ++k) f << "0,0," << exact(2 * k * kRho) << "," << exact(kRho) << "\n";
+    f << exact(2 * kRho + gap) << ",0," << exact(2 * kRho) << "," << exact(kRho) << "\n";
   }
   MPI_Barrier(MPI_COMM_WORLD);
   return path;
@@ -48,10 +44,10 @@ std::string scenario(const std::string& particles, bool deformable) {
          "}\n"
          "material:\n"
          "  density: 2500\n  kn: " +
-         num(kKn) +
+         exact(kKn) +
          "\n  xi_n: 1.0\n"
          "  deformable: " +
-         (deformable ? "true" : "false") + "\n  E_p: " + num(kE) + "\n  nu_p: " + num(kNu) +
+         (deformable ? "true" : "false") + "\n  E_p: " + exact(kE) + "\n  nu_p: " + exact(kNu) +
          "\n"
          "damping: {alpha_t: 0.3}\n"
          "sets:\n"
@@ -66,10 +62,10 @@ std::string scenario(const std::string& particles, bool deformable) {
          "  - {set: neighbour, fix: [x, y, z]}\n"
          "loads:\n"
          "  - {set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " +
-         num(kF) +
+         exact(kF) +
          "]]}\n"
          "  - {set: bottom, direction: [0, 0, 1], curve: [[0, 0], [1.0e-3, " +
-         num(kF) +
+         exact(kF) +
          "]]}\n"
          "time: {end: 1.5e-3}\n";
 }

@@ -15,42 +15,38 @@
 
 namespace {
 
+using ddem::test::exact;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRho = 1e-3, kKn = 1e6, kKw = 1e7, kE = 5e9;
 constexpr int kSide = 3, kLayers = 6;
 constexpr double kVelocity = 2e-3, kEnd = 5e-3;  // m/s, s: plate travel 1e-5 m
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::string plates_scenario(bool deformable, const std::string& out) {
   const double top = (kLayers - 1) * 2 * kRho + kRho;  // top plate touches the top layer
   return "specimen:\n"
          "  lattice: {type: simple_cubic, counts: [" +
          std::to_string(kSide) + ", " + std::to_string(kSide) + ", " + std::to_string(kLayers) +
-         "], radius: " + num(kRho) +
+         "], radius: " + exact(kRho) +
          "}\n"
          "material:\n"
          "  density: 2500\n  kn: " +
-         num(kKn) +
+         exact(kKn) +
          "\n  kt_over_kn: 0.2\n  xi_n: 0.7\n  xi_t: 0.7\n"
          "  deformable: " +
-         (deformable ? "true" : "false") + "\n  E_p: " + num(kE) +
+         (deformable ? "true" : "false") + "\n  E_p: " + exact(kE) +
          "\n  nu_p: 0.25\n"
          "damping: {alpha_t: 0.1, alpha_r: 0.1}\n"
          "walls:\n"
          "  - {name: bottom, point: [0, 0, " +
-         num(-kRho) + "], normal: [0, 0, 1], kn: " + num(kKw) +
+         exact(-kRho) + "], normal: [0, 0, 1], kn: " + exact(kKw) +
          ", xi_n: 0.7}\n"
          "  - {name: top, point: [0, 0, " +
-         num(top) + "], normal: [0, 0, -1], velocity: [0, 0, " + num(-kVelocity) +
-         "], kn: " + num(kKw) +
+         exact(top) + "], normal: [0, 0, -1], velocity: [0, 0, " + exact(-kVelocity) +
+         "], kn: " + exact(kKw) +
          ", xi_n: 0.7}\n"
          "time: {end: " +
-         num(kEnd) +
+         exact(kEnd) +
          "}\n"
          "output: {directory: " +
          out + ", snapshot_every: 1000000, progress: false}\n";

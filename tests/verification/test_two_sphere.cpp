@@ -10,18 +10,14 @@
 
 #include "ddem/simulation.hpp"
 #include "sim_probe.hpp"
+#include "test_paths.hpp"
 
 namespace {
 
+using ddem::test::exact;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRho = 1e-3, kDensity = 2500, kKn = 1e6;
-
-// Exact decimal text of a double (std::to_string rounds to 6 decimals).
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 double mass() { return kDensity * 4.0 / 3.0 * kPi * kRho * kRho * kRho; }
 
@@ -29,17 +25,17 @@ std::string pair_scenario(double spacing, bool bonded, double xi, double v0, dou
                           double end) {
   return "specimen:\n"
          "  lattice: {type: simple_cubic, counts: [2, 1, 1], radius: " +
-         num(kRho) + ", spacing: " + num(spacing) +
+         exact(kRho) + ", spacing: " + exact(spacing) +
          ", placement: origin}\n"
          "material:\n"
          "  density: " +
-         num(kDensity) +
+         exact(kDensity) +
          "\n"
          "  kn: " +
-         num(kKn) +
+         exact(kKn) +
          "\n"
          "  xi_n: " +
-         num(xi) +
+         exact(xi) +
          "\n"
          "  bond: {enabled: " +
          (bonded ? "true" : "false") +
@@ -47,13 +43,13 @@ std::string pair_scenario(double spacing, bool bonded, double xi, double v0, dou
          "sets: {left: {ids: [0]}, right: {ids: [1]}}\n"
          "initial_velocities:\n"
          "  - {set: left, velocity: [" +
-         num(v0) +
+         exact(v0) +
          ", 0, 0]}\n"
          "  - {set: right, velocity: [" +
-         num(-v0) +
+         exact(-v0) +
          ", 0, 0]}\n"
          "time: {end: " +
-         num(end) + ", dt: " + num(dt) + "}\n";
+         exact(end) + ", dt: " + exact(dt) + "}\n";
 }
 
 // Linear spring-dashpot normal impact: e = exp(-pi xi / sqrt(1 - xi^2)) for xi < 1, with the
