@@ -141,7 +141,7 @@ void Halo::build(ParticleStore& p, double range) {
         put(out, p.x[i]);
         put(out, p.v[i]);
         put(out, p.w[i]);
-        put(out, p.strain[i]);
+        put(out, p.deformation[i]);
       },
       [&](const double*& in, std::size_t g) {
         std::memcpy(&p.gid[g], in++, sizeof(double));
@@ -152,7 +152,7 @@ void Halo::build(ParticleStore& p, double range) {
         p.x[g] = take(in);
         p.v[g] = take(in);
         p.w[g] = take(in);
-        p.strain[g] = take_sym(in);
+        p.deformation[g] = take_sym(in);
       },
       101);
 }
@@ -177,8 +177,8 @@ void Halo::refresh_motion(ParticleStore& p) {
 void Halo::refresh_strain(ParticleStore& p) {
   if (peers_.empty()) return;
   exchange(
-      p, kStrainDoubles, [&](double*& out, std::uint32_t i) { put(out, p.strain[i]); },
-      [&](const double*& in, std::size_t g) { p.strain[g] = take_sym(in); }, 103);
+      p, kStrainDoubles, [&](double*& out, std::uint32_t i) { put(out, p.deformation[i]); },
+      [&](const double*& in, std::size_t g) { p.deformation[g] = take_sym(in); }, 103);
 }
 
 }  // namespace ddem

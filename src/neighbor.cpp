@@ -129,8 +129,9 @@ void VerletTracker::record(const ParticleStore& p, double skin, double strain_ma
 }
 
 bool VerletTracker::stale(const ParticleStore& p) const {
-  if (x_build_.size() != p.size()) return true;
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  // Owned particles only: each rank answers for its own, ghosts are someone's owned.
+  if (x_build_.size() < p.n_owned) return true;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (norm2(p.x[i] - x_build_[i]) > half_skin2_) return true;
     if (frobenius(p.strain[i]) > strain_margin_) return true;
   }

@@ -12,6 +12,7 @@ void ParticleStore::resize(std::size_t n) {
   v.resize(n);
   w.resize(n);
   strain.resize(n);
+  deformation.resize(n);
   force.resize(n);
   torque.resize(n);
   stress.resize(n);
@@ -34,7 +35,7 @@ std::size_t ParticleStore::push_back(std::int64_t id, const Vec3& pos, double rh
 }
 
 std::size_t ParticleStore::bytes_per_particle() {
-  return sizeof(std::int64_t) + 3 * sizeof(double) + 5 * sizeof(Vec3) + 2 * sizeof(Sym3) +
+  return sizeof(std::int64_t) + 3 * sizeof(double) + 5 * sizeof(Vec3) + 3 * sizeof(Sym3) +
          sizeof(std::uint8_t) + 2 * sizeof(std::int32_t);
 }
 

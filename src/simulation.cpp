@@ -282,9 +282,10 @@ void Simulation::kick(double h) {
     v.z = (fix & fix_z) ? 0.0 : v.z + inv_m * p_.force[i].z;
     p_.w[i] += (h / p_.inertia[i]) * p_.torque[i];
     const double s2 = norm2(v);
-    if (!(s2 <= vmax)) vmax = s2;  // NaN propagates
+    // Written so that a NaN, once seen, stays (a later finite value must not replace it).
+    vmax = (s2 > vmax || std::isnan(s2)) && !std::isnan(vmax) ? s2 : vmax;
   }
-  max_speed_local_ = std::sqrt(vmax);
+  max_speed_local_ = std::sqrt(vmax);  // NaN if any velocity is NaN
 }
 
 void Simulation::drift() {
@@ -314,7 +315,7 @@ void Simulation::contact_forces_kernel() {
     const double ri = p_.radius[i], rj = p_.radius[j];
     double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
     if constexpr (Deformable)
-      deform = ri * normal_component(p_.strain[i], n) + rj * normal_component(p_.strain[j], n);
+      deform = law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n);
     const double delta_free = ri + rj - dist + deform;  // deformed overlap from touching
     const bool bonded = c.state[k] == law::BondState::intact;
     if (!bonded && delta_free <= 0.0) {  // open unbonded pair: the common case, no law call
@@ -413,8 +414,10 @@ void Simulation::wall_forces() {
 
 void Simulation::update_strains() {
   if (!sc_.material.deformable) return;
-  for (std::size_t i = 0; i < p_.n_owned; ++i)
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
     p_.strain[i] = law::strain_from_stress(p_.stress[i], elasticity_);
+    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+  }
   ScopedTimer t(times_.halo);
   halo_.refresh_strain(p_);
 }

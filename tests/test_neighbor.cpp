@@ -206,7 +206,8 @@ TEST(FindCandidatePairs, FarOutlierAllAxes) {
 // ---------------------------------------------------------------- VerletTracker
 
 // Fresh record: not stale; a move of 0.49 skin keeps it fresh, 0.51 skin makes it stale
-// (threshold skin/2); strain Frobenius norm above the margin makes it stale; size change too.
+// (threshold skin/2); strain Frobenius norm above the margin makes it stale; only owned
+// particles are looked at.
 TEST(VerletTracker, StaleRules) {
   ParticleStore p = random_store(20, 15, 8e-3, 3);
   VerletTracker t;
@@ -222,10 +223,11 @@ TEST(VerletTracker, StaleRules) {
   // Diagonal move: norm counts, not components (0.3 skin per axis = 0.52 skin in norm).
   q.x[7] = p.x[7] + Vec3{0.3 * kSkin, 0.3 * kSkin, 0.3 * kSkin};
   EXPECT_TRUE(t.stale(q));
-  // A ghost moving counts as well (local answer over all local particles).
+  // A ghost moving does not count here: its owner rank answers for it (the caller combines
+  // the answers over ranks).
   q = p;
   q.x[18] += Vec3{0, 0.6 * kSkin, 0};
-  EXPECT_TRUE(t.stale(q));
+  EXPECT_FALSE(t.stale(q));
 
   // Strain: Frobenius sqrt(sum e_ij^2) compared with the margin.
   q = p;
@@ -238,8 +240,10 @@ TEST(VerletTracker, StaleRules) {
   q.strain[3] = {0, 0, 0, 0.7 * kMargin, 0, 0};  // 0.99 margin
   EXPECT_FALSE(t.stale(q));
 
+  // More owned particles than recorded: stale.
   q = p;
   q.push_back(99, {0, 0, 0}, 1e-3, 1.0);
+  q.n_owned = q.size();
   EXPECT_TRUE(t.stale(q));
 }
 

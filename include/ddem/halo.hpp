@@ -5,7 +5,7 @@
 //                   their fields. Pre: owned particles valid. Post: ghosts [static][motion][strain]
 //                   valid, in order of source rank then source order.
 //   refresh_motion  neighbour ranks only; post: ghost x, v, w equal their owners'.
-//   refresh_strain  neighbour ranks only; post: ghost strain equals their owners'.
+//   refresh_strain  neighbour ranks only; post: ghost deformation equals their owners'.
 // On one rank there are no ghosts and every verb returns at once.
 #include <mpi.h>
 

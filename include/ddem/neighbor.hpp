@@ -36,7 +36,7 @@ class VerletTracker {
  public:
   /// Records the build state. `strain_margin` is the margin the list was built with.
   void record(const ParticleStore& p, double skin, double strain_margin);
-  /// True when a local particle moved more than skin/2 or a strain exceeds the margin
+  /// True when an owned particle moved more than skin/2 or its strain exceeds the margin
   /// (local answer: the caller combines it over ranks).
   bool stale(const ParticleStore& p) const;
   double strain_margin() const { return strain_margin_; }

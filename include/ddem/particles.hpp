@@ -27,7 +27,10 @@ struct ParticleStore {
   std::vector<Vec3> x;                   ///< [motion] position, m
   std::vector<Vec3> v;                   ///< [motion] velocity, m/s
   std::vector<Vec3> w;                   ///< [motion] angular velocity, rad/s
-  std::vector<Sym3> strain;              ///< [strain] DDEM uniform strain (Eq. 24), -
+  std::vector<Sym3> strain;              ///< [owned] DDEM uniform strain (Eq. 24), -
+  /// [strain] rho * strain with the shear components doubled, so that the contact-point
+  /// displacement along a unit n (Eq. 29-30) is the plain sum deformation : (n n) (m).
+  std::vector<Sym3> deformation;
   std::vector<Vec3> force;               ///< [owned] resultant force of the current step, N
   std::vector<Vec3> torque;              ///< [owned] resultant moment, N m
   std::vector<Sym3> stress;              ///< [owned] average stress (Eq. 22), Pa

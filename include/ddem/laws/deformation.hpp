@@ -37,6 +37,20 @@ inline double deformed_overlap(double delta, const Vec3& n, double rho_i, const 
   return delta + rho_i * normal_component(eps_i, n) + rho_j * normal_component(eps_j, n);
 }
 
+/// rho eps with doubled shear components: deformed_overlap() equals
+/// delta + (deformation_i + deformation_j) : (n n) with the plain 6-term sum of
+/// deformation_dot_nn(), which is how the contact kernel evaluates it.
+inline Sym3 deformation_of(double rho, const Sym3& eps) {
+  return {rho * eps.xx,       rho * eps.yy,       rho * eps.zz,
+          2.0 * rho * eps.xy, 2.0 * rho * eps.yz, 2.0 * rho * eps.xz};
+}
+
+/// d : (n n) for a tensor from deformation_of() (shear terms already doubled), m.
+inline double deformation_dot_nn(const Sym3& d, const Vec3& n) {
+  return d.xx * (n.x * n.x) + d.yy * (n.y * n.y) + d.zz * (n.z * n.z) + d.xy * (n.x * n.y) +
+         d.yz * (n.y * n.z) + d.xz * (n.x * n.z);
+}
+
 /// Deformed overlap of a particle with a rigid wall whose normal is n (either orientation).
 inline double deformed_wall_overlap(double delta, const Vec3& n, double rho, const Sym3& eps) {
   return delta + rho * normal_component(eps, n);
