@@ -133,8 +133,16 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       result.max_energy_ratio_second_half_load =
           std::max(result.max_energy_ratio_second_half_load, d.kinetic / d.elastic);
   };
-  record(d0);
-  snapshots.write(sim.particles(), sim.time(), sim.step_count());
+  double output_seconds = 0;  // series rows and snapshots, this rank
+  auto timed_output = [&](auto&& write) {
+    const double t = MPI_Wtime();
+    write();
+    output_seconds += MPI_Wtime() - t;
+  };
+  timed_output([&] {
+    record(d0);
+    snapshots.write(sim.particles(), sim.time(), sim.step_count());
+  });
 
   const double loop_start = MPI_Wtime();
   double last_progress = loop_start;
@@ -177,10 +185,11 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
 
   // Phase timing, maximum over ranks (the slowest rank sets the pace).
   const PhaseTimes& pt = sim.times();
-  double local[8] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,
-                     pt.wall,      pt.gather, pt.strain,   pt.loads};
-  double maxt[8];
-  MPI_Reduce(local, maxt, 8, MPI_DOUBLE, MPI_MAX, 0, comm);
+  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,     pt.wall,
+                     pt.gather,    pt.strain, pt.loads,    output_seconds};
+  double maxt[9];
+  MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm);
+  const double loop_seconds = MPI_Wtime() - loop_start;
 
   if (rank == 0) {
     std::ostringstream out;
@@ -212,23 +221,31 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
                   static_cast<long long>(d.bonds_intact), static_cast<long long>(d.bonds_broken),
                   static_cast<long long>(d.contacts_active));
     out << line;
-    const double loop = MPI_Wtime() - loop_start;
-    const double per = loop / (static_cast<double>(sim.step_count()) * sim.global_particle_count());
+    const double per =
+        loop_seconds / (static_cast<double>(sim.step_count()) * sim.global_particle_count());
     std::snprintf(line, sizeof line,
                   "  wall time %.2f s, %lld steps, %.3f us per particle-step (all ranks), %lld "
                   "neighbour rebuilds\n",
                   result.wall_seconds, static_cast<long long>(sim.step_count()), per * 1e6 * size,
                   static_cast<long long>(sim.rebuild_count()));
     out << line;
-    const char* names[8] = {"integrate", "halo",   "neighbour", "contact",
-                            "wall",      "gather", "strain",    "loads"};
+    const char* names[9] = {"integrate", "halo",   "neighbour", "contact", "wall",
+                            "gather",    "strain", "loads",     "output"};
     out << "  phase times (max over ranks, s):";
-    for (int k = 0; k < 8; ++k) {
+    for (int k = 0; k < 9; ++k) {
       std::snprintf(line, sizeof line, " %s %.3f", names[k], maxt[k]);
       out << line;
     }
     out << "\n";
     std::ofstream(dir + "/summary.txt") << out.str();
+    // Machine-readable timing for scaling studies (scripts/strong_scaling.py).
+    std::ofstream timing(dir + "/timings.csv");
+    timing << "ranks,particles,steps,loop_seconds";
+    for (int k = 0; k < 9; ++k) timing << "," << names[k];
+    timing << "\n" << size << "," << sim.global_particle_count() << "," << sim.step_count() << ","
+           << loop_seconds;
+    for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
+    timing << "\n";
     if (!quiet) {
       std::fputs(out.str().c_str(), stdout);
       std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt}\n",
