@@ -8,37 +8,55 @@
 
 namespace ddem {
 
-void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs) {
-  // Old intact bonds must survive even if they left the search distance.
-  std::vector<std::int64_t> keep_a, keep_b;
+std::vector<ContactRecord> ContactStore::history() const {
+  std::vector<ContactRecord> out;
   for (std::size_t c = 0; c < size(); ++c)
-    if (state[c] == law::BondState::intact) {
-      keep_a.push_back(gid_a[c]);
-      keep_b.push_back(gid_b[c]);
-    }
+    if (state[c] != law::BondState::none || !(f_te[c] == Vec3{}))
+      out.push_back({gid_a[c], gid_b[c], state[c], d0[c], f_te[c]});
+  return out;
+}
+
+void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                           const std::vector<ContactRecord>& imported) {
+  // Every history worth keeping, sorted by key: this rank's own plus what migration brought.
+  // A pair held on two ranks has the same history on both, so duplicates are interchangeable.
+  std::vector<ContactRecord> hist = history();
+  hist.insert(hist.end(), imported.begin(), imported.end());
+  const auto key_less = [](const ContactRecord& l, const ContactRecord& r) {
+    return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
+  };
+  std::stable_sort(hist.begin(), hist.end(), key_less);
+  hist.erase(std::unique(hist.begin(), hist.end(),
+                         [](const ContactRecord& l, const ContactRecord& r) {
+                           return l.gid_a == r.gid_a && l.gid_b == r.gid_b;
+                         }),
+             hist.end());
 
   struct Key {
     std::int64_t ga, gb;
     std::uint32_t a, b;
   };
   std::vector<Key> keys;
-  keys.reserve(pairs.size() + keep_a.size());
+  keys.reserve(pairs.size() + hist.size());
   for (const auto& pr : pairs) keys.push_back({p.gid[pr.a], p.gid[pr.b], pr.a, pr.b});
-  if (!keep_a.empty()) {
-    std::unordered_map<std::int64_t, std::uint32_t> local;
-    local.reserve(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i)
-      local.emplace(p.gid[i], static_cast<std::uint32_t>(i));
-    for (std::size_t k = 0; k < keep_a.size(); ++k) {
-      const auto ia = local.find(keep_a[k]), ib = local.find(keep_b[k]);
-      if (ia == local.end() || ib == local.end())
-        throw std::runtime_error("contact rebuild: bond " + std::to_string(keep_a[k]) + "-" +
-                                 std::to_string(keep_b[k]) +
-                                 " lost its partner particle (stretched beyond the ghost layer)");
-      // Only pairs with an owned particle are kept.
-      if (ia->second >= p.n_owned && ib->second >= p.n_owned) continue;
-      keys.push_back({keep_a[k], keep_b[k], ia->second, ib->second});
+  // Intact bonds must survive even if they left the search distance.
+  std::unordered_map<std::int64_t, std::uint32_t> local;
+  for (const auto& h : hist) {
+    if (h.state != law::BondState::intact) continue;
+    if (local.empty()) {
+      local.reserve(p.size());
+      for (std::size_t i = 0; i < p.size(); ++i)
+        local.emplace(p.gid[i], static_cast<std::uint32_t>(i));
     }
+    const auto ia = local.find(h.gid_a), ib = local.find(h.gid_b);
+    const bool a_owned = ia != local.end() && ia->second < p.n_owned;
+    const bool b_owned = ib != local.end() && ib->second < p.n_owned;
+    if (!a_owned && !b_owned) continue;  // neither end lives here any more
+    if (ia == local.end() || ib == local.end())
+      throw std::runtime_error("contact rebuild: bond " + std::to_string(h.gid_a) + "-" +
+                               std::to_string(h.gid_b) +
+                               " lost its partner particle (stretched beyond the ghost layer)");
+    keys.push_back({h.gid_a, h.gid_b, ia->second, ib->second});
   }
   std::sort(keys.begin(), keys.end(),
             [](const Key& l, const Key& r) { return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb; });
@@ -46,19 +64,19 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
                          [](const Key& l, const Key& r) { return l.ga == r.ga && l.gb == r.gb; }),
              keys.end());
 
-  // Merge the history from the old (sorted) list.
+  // Merge the history (both lists sorted by key).
   std::vector<law::BondState> new_state(keys.size(), law::BondState::none);
   std::vector<double> new_d0(keys.size(), 0.0);
   std::vector<Vec3> new_fte(keys.size());
   std::size_t o = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) {
-    while (o < size() &&
-           (gid_a[o] < keys[k].ga || (gid_a[o] == keys[k].ga && gid_b[o] < keys[k].gb)))
+    while (o < hist.size() && (hist[o].gid_a < keys[k].ga ||
+                               (hist[o].gid_a == keys[k].ga && hist[o].gid_b < keys[k].gb)))
       ++o;
-    if (o < size() && gid_a[o] == keys[k].ga && gid_b[o] == keys[k].gb) {
-      new_state[k] = state[o];
-      new_d0[k] = d0[o];
-      new_fte[k] = f_te[o];
+    if (o < hist.size() && hist[o].gid_a == keys[k].ga && hist[o].gid_b == keys[k].gb) {
+      new_state[k] = hist[o].state;
+      new_d0[k] = hist[o].d0;
+      new_fte[k] = hist[o].f_te;
     }
   }
 

@@ -1,25 +1,22 @@
 #include "ddem/particles.hpp"
 
+#include <type_traits>
+
 namespace ddem {
 
 void ParticleStore::resize(std::size_t n) {
-  gid.resize(n);
-  radius.resize(n);
-  mass.resize(n);
-  inertia.resize(n);
-  x0.resize(n);
-  x.resize(n);
-  v.resize(n);
-  w.resize(n);
-  strain.resize(n);
-  deformation.resize(n);
-  force.resize(n);
-  torque.resize(n);
-  stress.resize(n);
-  fix.resize(n);
-  n_contacts.resize(n);
-  n_broken.resize(n);
+  for_each_field([n](auto& field) { field.resize(n); });
   if (n_owned > n) n_owned = n;
+}
+
+void ParticleStore::select(const std::vector<std::size_t>& order) {
+  for_each_field([&order](auto& field) {
+    std::remove_reference_t<decltype(field)> out;
+    out.reserve(order.size());
+    for (auto i : order) out.push_back(field[i]);
+    field = std::move(out);
+  });
+  n_owned = order.size();
 }
 
 std::size_t ParticleStore::push_back(std::int64_t id, const Vec3& pos, double rho, double density) {

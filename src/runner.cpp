@@ -61,6 +61,18 @@ std::vector<double> series_row(const Diagnostics& d, double wall) {
   return row;
 }
 
+void print_partition(const std::pair<std::int64_t, PartitionReport>& event) {
+  const PartitionReport& pr = event.second;
+  std::printf("  %s partition at step %lld: edge cut %lld, imbalance %.3f (max/mean work)\n",
+              event.first == 0 ? "METIS" : "METIS re-", static_cast<long long>(event.first),
+              static_cast<long long>(pr.edge_cut), pr.imbalance);
+  std::printf("    owned per rank:");
+  for (auto n : pr.owned_per_rank) std::printf(" %lld", static_cast<long long>(n));
+  std::printf("\n    ghosts per rank:");
+  for (auto n : pr.ghost_per_rank) std::printf(" %lld", static_cast<long long>(n));
+  std::printf("\n");
+}
+
 std::string format_duration(double s) {
   char buf[32];
   if (s < 60)
@@ -105,13 +117,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
                 static_cast<long long>(d0.bonds_intact),
                 sc.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
                 sc.scheme.c_str());
-    if (size > 1) {
-      const auto& pr = sim.partition_report();
-      std::printf("  METIS partition: edge cut %lld, imbalance %.3f, owned per rank:",
-                  static_cast<long long>(pr.edge_cut), pr.imbalance);
-      for (auto n : pr.owned_per_rank) std::printf(" %lld", static_cast<long long>(n));
-      std::printf("\n");
-    }
+    if (size > 1) print_partition(sim.partition_history().front());
     std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
                 sim.dt(), sim.critical_dt(), static_cast<long long>(n_steps), sc.time.end,
                 setup_seconds);
@@ -148,8 +154,13 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
   double last_progress = loop_start;
   Diagnostics last = d0;
   for (std::int64_t s = 1; s <= n_steps; ++s) {
+    const std::size_t partitions = sim.partition_history().size();
     sim.step();
     if (sim.unstable()) break;
+    if (talk && sim.partition_history().size() > partitions) {
+      print_partition(sim.partition_history().back());
+      std::fflush(stdout);
+    }
     const bool last_step = s == n_steps;
     if (s % series_every == 0 || last_step) {
       last = sim.diagnostics();

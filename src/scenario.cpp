@@ -128,6 +128,8 @@ const Check kStrength{"a number > 0 or inf", [](double x) { return x > 0; }};
 const Check kFraction{"a number in [0, 1)", [](double x) { return x >= 0 && x < 1; }};
 const Check kSafety{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }};
 const Check kPoisson{"a number in (-1, 0.5)", [](double x) { return x > -1 && x < 0.5; }};
+const Check kJitter{"a number in [0, 0.5)", [](double x) { return x >= 0 && x < 0.5; }};
+const Check kAboveOne{"a number > 1 or inf", [](double x) { return x > 1; }};
 
 // ---------------------------------------------------------------------------------------------
 // Where things are: file:line for parsed nodes, "--set path" for nodes an override put in place.
@@ -432,7 +434,8 @@ Vec3 unit_vector(const Reader& r) {
 }
 
 LatticeSpec read_lattice(const Reader& r) {
-  r.reject_unknown({"type", "counts", "radius", "spacing", "placement", "origin"});
+  r.reject_unknown({"type", "counts", "radius", "spacing", "placement", "origin", "jitter",
+                    "radius_variation", "seed"});
   LatticeSpec l;
   l.type = r.optional_choice("type", l.type,
                              {"simple_cubic", "body_centred_cubic", "face_centred_cubic"});
@@ -449,6 +452,9 @@ LatticeSpec read_lattice(const Reader& r) {
   l.spacing = r.optional_number("spacing", touching, kPositive, "m");
   l.placement = r.optional_choice("placement", l.placement, {"centred_xy", "origin"});
   l.origin = r.optional_vec3("origin", l.origin, "m");
+  l.jitter = r.optional_number("jitter", l.jitter, kJitter, "fraction of spacing");
+  l.radius_variation = r.optional_number("radius_variation", l.radius_variation, kFraction);
+  if (r.has("seed")) l.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
   return l;
 }
 
@@ -766,6 +772,16 @@ MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
   return m;
 }
 
+PartitionSpec read_partition(const Reader& r) {
+  r.reject_unknown({"enabled", "imbalance_threshold", "every"});
+  PartitionSpec p;
+  p.enabled = r.optional_bool("enabled", p.enabled);
+  p.imbalance_threshold = r.optional_number("imbalance_threshold", p.imbalance_threshold, kAboveOne,
+                                            "max / mean per-rank work");
+  p.every = to_int(r.optional_integer("every", p.every, 0));
+  return p;
+}
+
 ReferenceSpec read_reference(const Reader& r) {
   r.reject_unknown({"shortening", "probe_ux", "source"});
   ReferenceSpec ref;
@@ -776,10 +792,10 @@ ReferenceSpec read_reference(const Reader& r) {
 }
 
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
-  top.reject_unknown(
-      {"title", "scheme", "specimen", "material", "damping", "sets", "constraints", "loads",
-       "initial_velocities", "walls", "time", "neighbor", "output", "monitor", "reference"},
-      "a map of scenario sections (specimen, material, time, ...)");
+  top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
+                      "loads", "initial_velocities", "walls", "time", "neighbor", "output",
+                      "monitor", "reference", "partition"},
+                     "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
     const Reader scheme = top["scheme"];
@@ -802,6 +818,7 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("output")) s.output = read_output(top["output"]);
   if (top.has("monitor")) s.monitor = read_monitor(top["monitor"], s.sets);
   if (top.has("reference")) s.reference = read_reference(top["reference"]);
+  if (top.has("partition")) s.partition = read_partition(top["partition"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -887,6 +904,9 @@ std::string emit_resolved(const Scenario& s) {
     w.num("spacing", l.spacing);
     w.word("placement", l.placement);
     w.vec("origin", l.origin);
+    w.num("jitter", l.jitter);
+    w.num("radius_variation", l.radius_variation);
+    out << YAML::Key << "seed" << YAML::Value << std::to_string(l.seed);
     w.end();
   } else {
     w.text("file", s.specimen.file);
@@ -998,6 +1018,12 @@ std::string emit_resolved(const Scenario& s) {
   w.integer("series_every", s.output.series_every);
   w.flag("progress", s.output.progress);
   w.num("progress_interval", s.output.progress_interval);
+  w.end();
+
+  w.begin("partition");
+  w.flag("enabled", s.partition.enabled);
+  w.num("imbalance_threshold", s.partition.imbalance_threshold);
+  w.integer("every", s.partition.every);
   w.end();
 
   // Optional parts that are unset are left out: they have no default value to write.

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstring>
+#include <numeric>
 #include <sstream>
 
 #include "ddem/boundary.hpp"
@@ -83,20 +85,16 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
     const auto ids = select_particles(find_set(sc_.sets, iv.set, sc_.file), specimen, sc_.file);
     for (auto k : owned_members(p_, ids)) p_.v[k] = iv.velocity;
   }
-  for (const auto& l : sc_.loads) {
-    const auto ids = select_particles(find_set(sc_.sets, l.set, sc_.file), specimen, sc_.file);
-    loads_.push_back({l, owned_members(p_, ids), static_cast<std::int64_t>(ids.size())});
-  }
+  for (const auto& l : sc_.loads)
+    loads_.push_back(
+        {l, select_particles(find_set(sc_.sets, l.set, sc_.file), specimen, sc_.file), {}});
   if (!sc_.monitor.top_set.empty()) {
-    const auto top =
+    top_gids_ =
         select_particles(find_set(sc_.sets, sc_.monitor.top_set, sc_.file), specimen, sc_.file);
-    const auto bottom =
+    bottom_gids_ =
         select_particles(find_set(sc_.sets, sc_.monitor.bottom_set, sc_.file), specimen, sc_.file);
-    top_local_ = owned_members(p_, top);
-    bottom_local_ = owned_members(p_, bottom);
-    n_top_ = static_cast<std::int64_t>(top.size());
-    n_bottom_ = static_cast<std::int64_t>(bottom.size());
   }
+  locate_sets();
   if (sc_.monitor.probe_gid) {
     probe_gid_ = *sc_.monitor.probe_gid;
     if (probe_gid_ >= n_global_)
@@ -117,6 +115,8 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
   rebuild();
   if (mat.bond.enabled)
     contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
+  report_partition();
+  imbalance_after_partition_ = load_imbalance();
 
   dt_critical_ = estimate_critical_dt();
   if (!std::isfinite(dt_critical_) && sc_.time.dt == 0.0)
@@ -142,7 +142,7 @@ double Simulation::ghost_range(double strain_margin) const {
   return search_distance(rho_max_, rho_max_, strain_margin, skin_);
 }
 
-void Simulation::rebuild() {
+void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
   double margin = 0;
   if (sc_.material.deformable) {
     double eps = 0;
@@ -153,7 +153,7 @@ void Simulation::rebuild() {
     margin = std::max(sc_.neighbor.strain_margin, 1.5 * global);
   }
   halo_.build(p_, ghost_range(margin));
-  contacts_.rebuild(p_, find_candidate_pairs(p_, margin, skin_));
+  contacts_.rebuild(p_, find_candidate_pairs(p_, margin, skin_), imported);
   tracker_.record(p_, skin_, margin);
   contact_normal_.assign(contacts_.size(), Vec3{});
   // Damping coefficients depend only on the pair's masses: computed once per rebuild.
@@ -177,7 +177,213 @@ void Simulation::rebuild_if_needed() {
     check_stability();
     return;
   }
-  if (global & 1) rebuild();
+  const bool periodic = sc_.partition.enabled && sc_.partition.every > 0 && size_ > 1 &&
+                        (step_ + 1) % sc_.partition.every == 0;
+  if (periodic) {
+    repartition();  // rebuilds as well
+  } else if (global & 1) {
+    rebuild();
+    maybe_repartition();
+  }
+}
+
+void Simulation::maybe_repartition() {
+  if (!sc_.partition.enabled || size_ == 1) return;
+  const double imbalance = load_imbalance();
+  // Repartition only if it can help: METIS itself leaves a few percent, so a threshold below
+  // what the last partition achieved would trigger at every rebuild.
+  if (imbalance > sc_.partition.imbalance_threshold &&
+      imbalance > 1.05 * imbalance_after_partition_)
+    repartition();
+}
+
+double Simulation::load_imbalance() const {
+  double work = static_cast<double>(p_.n_owned) + static_cast<double>(contacts_.adj_contact.size());
+  double sum = 0, max = 0;
+  MPI_Allreduce(&work, &sum, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  MPI_Allreduce(&work, &max, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  const double mean = sum / size_;
+  return mean > 0 ? max / mean : 1.0;
+}
+
+void Simulation::locate_sets() {
+  for (auto& l : loads_) l.local = owned_members(p_, l.gids);
+  top_local_ = owned_members(p_, top_gids_);
+  bottom_local_ = owned_members(p_, bottom_gids_);
+}
+
+void Simulation::report_partition() {
+  std::int64_t counts[2] = {static_cast<std::int64_t>(p_.n_owned),
+                            static_cast<std::int64_t>(p_.n_ghost())};
+  std::vector<std::int64_t> all(2 * size_);
+  MPI_Allgather(counts, 2, MPI_INT64_T, all.data(), 2, MPI_INT64_T, comm_);
+  partition_.owned_per_rank.resize(size_);
+  partition_.ghost_per_rank.resize(size_);
+  for (int r = 0; r < size_; ++r) {
+    partition_.owned_per_rank[r] = all[2 * r];
+    partition_.ghost_per_rank[r] = all[2 * r + 1];
+  }
+  partition_.imbalance = load_imbalance();
+  partition_history_.push_back({step_, partition_});
+}
+
+void Simulation::repartition() {
+  // The interaction graph, gathered on every rank: vertices are particles (weight: candidate
+  // contacts + 1), edges the candidate pairs, each counted by the owner of its `a` end.
+  std::vector<std::int64_t> edges;
+  for (std::size_t k = 0; k < contacts_.size(); ++k)
+    if (contacts_.a[k] < p_.n_owned) {
+      edges.push_back(contacts_.gid_a[k]);
+      edges.push_back(contacts_.gid_b[k]);
+    }
+  int n_local = static_cast<int>(edges.size());
+  std::vector<int> counts(size_), displs(size_, 0);
+  MPI_Allgather(&n_local, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
+  for (int r = 1; r < size_; ++r) displs[r] = displs[r - 1] + counts[r - 1];
+  std::vector<std::int64_t> all(static_cast<std::size_t>(displs[size_ - 1] + counts[size_ - 1]));
+  MPI_Allgatherv(edges.data(), n_local, MPI_INT64_T, all.data(), counts.data(), displs.data(),
+                 MPI_INT64_T, comm_);
+  std::vector<CandidatePair> graph(all.size() / 2);
+  for (std::size_t e = 0; e < graph.size(); ++e)
+    graph[e] = {static_cast<std::uint32_t>(all[2 * e]), static_cast<std::uint32_t>(all[2 * e + 1])};
+  // Canonical edge order, so that METIS sees the same graph whatever the decomposition.
+  std::sort(graph.begin(), graph.end(), [](const CandidatePair& l, const CandidatePair& r) {
+    return l.a != r.a ? l.a < r.a : l.b < r.b;
+  });
+  const std::vector<int> owner =
+      partition_particles(comm_, static_cast<std::size_t>(n_global_), graph, &partition_);
+  migrate(owner);
+  imbalance_after_partition_ = partition_history_.back().second.imbalance;
+}
+
+void Simulation::migrate(const std::vector<int>& new_owner) {
+  // Per destination: particles (kParticleDoubles each), then the histories of their contacts
+  // (7 doubles), then their wall springs (5 doubles), after a 3-double header of counts.
+  constexpr int kParticleDoubles = 43;  // 7 scalars, 6 vectors, 3 tensors
+  const auto bits = [](std::int64_t g) {
+    double d;
+    std::memcpy(&d, &g, sizeof d);
+    return d;
+  };
+  const auto unbits = [](double d) {
+    std::int64_t g;
+    std::memcpy(&g, &d, sizeof g);
+    return g;
+  };
+  std::vector<std::vector<double>> out(size_);
+  std::vector<std::vector<std::uint32_t>> leaving(size_);
+  std::vector<std::uint8_t> stays(p_.n_owned, 1);
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const int to = new_owner[static_cast<std::size_t>(p_.gid[i])];
+    if (to == rank_) continue;
+    stays[i] = 0;
+    leaving[to].push_back(static_cast<std::uint32_t>(i));
+  }
+  for (int r = 0; r < size_; ++r) {
+    if (leaving[r].empty()) continue;
+    std::vector<double>& buf = out[r];
+    std::vector<double> contacts, springs;
+    buf.assign(3, 0.0);
+    for (auto i : leaving[r]) {
+      const Vec3* vecs[] = {&p_.x0[i], &p_.x[i], &p_.v[i], &p_.w[i], &p_.force[i], &p_.torque[i]};
+      const Sym3* syms[] = {&p_.strain[i], &p_.deformation[i], &p_.stress[i]};
+      buf.insert(buf.end(), {bits(p_.gid[i]), p_.radius[i], p_.mass[i], p_.inertia[i],
+                             static_cast<double>(p_.fix[i]), static_cast<double>(p_.n_contacts[i]),
+                             static_cast<double>(p_.n_broken[i])});
+      for (const Vec3* v : vecs) buf.insert(buf.end(), {v->x, v->y, v->z});
+      for (const Sym3* s : syms) buf.insert(buf.end(), {s->xx, s->yy, s->zz, s->xy, s->yz, s->xz});
+      for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
+        const auto k = contacts_.adj_contact[e];
+        if (contacts_.state[k] == law::BondState::none && contacts_.f_te[k] == Vec3{}) continue;
+        contacts.insert(contacts.end(),
+                        {bits(contacts_.gid_a[k]), bits(contacts_.gid_b[k]),
+                         static_cast<double>(contacts_.state[k]), contacts_.d0[k],
+                         contacts_.f_te[k].x, contacts_.f_te[k].y, contacts_.f_te[k].z});
+      }
+      for (std::size_t w = 0; w < walls_.size(); ++w) {
+        const auto it = walls_[w].spring.find(p_.gid[i]);
+        if (it == walls_[w].spring.end()) continue;
+        springs.insert(springs.end(), {static_cast<double>(w), bits(p_.gid[i]), it->second.x,
+                                       it->second.y, it->second.z});
+        walls_[w].spring.erase(it);
+      }
+    }
+    buf[0] = static_cast<double>(leaving[r].size());
+    buf[1] = static_cast<double>(contacts.size() / 7);
+    buf[2] = static_cast<double>(springs.size() / 5);
+    buf.insert(buf.end(), contacts.begin(), contacts.end());
+    buf.insert(buf.end(), springs.begin(), springs.end());
+  }
+
+  // Exchange (sizes first; this runs only at repartitioning).
+  std::vector<int> send_n(size_), recv_n(size_);
+  for (int r = 0; r < size_; ++r) send_n[r] = static_cast<int>(out[r].size());
+  MPI_Alltoall(send_n.data(), 1, MPI_INT, recv_n.data(), 1, MPI_INT, comm_);
+  std::vector<std::vector<double>> in(size_);
+  std::vector<MPI_Request> req;
+  for (int r = 0; r < size_; ++r) {
+    if (recv_n[r] > 0) {
+      in[r].resize(recv_n[r]);
+      req.emplace_back();
+      MPI_Irecv(in[r].data(), recv_n[r], MPI_DOUBLE, r, 104, comm_, &req.back());
+    }
+    if (send_n[r] > 0) {
+      req.emplace_back();
+      MPI_Isend(out[r].data(), send_n[r], MPI_DOUBLE, r, 104, comm_, &req.back());
+    }
+  }
+  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+
+  // Keep the staying particles, append the arrivals, restore ascending gid order.
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    if (stays[i]) keep.push_back(i);
+  p_.truncate_to_owned();
+  p_.select(keep);
+  std::vector<ContactRecord> imported;
+  for (int r = 0; r < size_; ++r) {
+    if (in[r].empty()) continue;
+    const double* d = in[r].data();
+    const std::size_t np = static_cast<std::size_t>(d[0]), nc = static_cast<std::size_t>(d[1]),
+                      ns = static_cast<std::size_t>(d[2]);
+    d += 3;
+    for (std::size_t q = 0; q < np; ++q, d += kParticleDoubles) {
+      const std::size_t k = p_.size();
+      p_.resize(k + 1);
+      p_.gid[k] = unbits(d[0]);
+      p_.radius[k] = d[1];
+      p_.mass[k] = d[2];
+      p_.inertia[k] = d[3];
+      p_.fix[k] = static_cast<std::uint8_t>(d[4]);
+      p_.n_contacts[k] = static_cast<std::int32_t>(d[5]);
+      p_.n_broken[k] = static_cast<std::int32_t>(d[6]);
+      Vec3* vecs[] = {&p_.x0[k], &p_.x[k], &p_.v[k], &p_.w[k], &p_.force[k], &p_.torque[k]};
+      const double* v = d + 7;
+      for (Vec3* x : vecs) {
+        *x = {v[0], v[1], v[2]};
+        v += 3;
+      }
+      Sym3* syms[] = {&p_.strain[k], &p_.deformation[k], &p_.stress[k]};
+      for (Sym3* s : syms) {
+        *s = {v[0], v[1], v[2], v[3], v[4], v[5]};
+        v += 6;
+      }
+    }
+    for (std::size_t q = 0; q < nc; ++q, d += 7)
+      imported.push_back({unbits(d[0]), unbits(d[1]), static_cast<law::BondState>(d[2]), d[3],
+                          {d[4], d[5], d[6]}});
+    for (std::size_t q = 0; q < ns; ++q, d += 5)
+      walls_[static_cast<std::size_t>(d[0])].spring[unbits(d[1])] = {d[2], d[3], d[4]};
+  }
+  p_.n_owned = p_.size();
+  std::vector<std::size_t> order(p_.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t l, std::size_t r) { return p_.gid[l] < p_.gid[r]; });
+  p_.select(order);
+  locate_sets();
+  rebuild(imported);
+  report_partition();
 }
 
 void Simulation::check_stability() {
@@ -468,7 +674,8 @@ Diagnostics Simulation::diagnostics() const {
   Diagnostics d;
   d.time = time_;
   d.step = step_;
-  for (const auto& l : loads_) d.applied_load += std::abs(l.spec.curve.at(time_)) * l.n_global;
+  for (const auto& l : loads_)
+    d.applied_load += std::abs(l.spec.curve.at(time_)) * static_cast<double>(l.gids.size());
 
   const std::size_t nw = walls_.size();
   // Sums: kinetic, elastic, u_top, u_bottom, probe u (3), wall forces (3 nw), counts (3).
@@ -526,7 +733,9 @@ Diagnostics Simulation::diagnostics() const {
 
   d.kinetic = total[0];
   d.elastic = total[1];
-  if (n_top_ > 0 && n_bottom_ > 0) d.shortening = total[3] / n_bottom_ - total[2] / n_top_;
+  if (!top_gids_.empty() && !bottom_gids_.empty())
+    d.shortening = total[3] / static_cast<double>(bottom_gids_.size()) -
+                   total[2] / static_cast<double>(top_gids_.size());
   d.probe_u = {total[4], total[5], total[6]};
   for (std::size_t w = 0; w < nw; ++w) {
     d.wall_force.push_back({total[7 + 3 * w], total[8 + 3 * w], total[9 + 3 * w]});

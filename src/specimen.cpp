@@ -3,12 +3,53 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 
 namespace ddem {
 
 namespace {
+
+// splitmix64 (Steele, Lea, Flood 2014; Vigna's reference splitmix64.c): the state starts at the
+// seed and every draw adds the golden-ratio increment, then mixes. Fully specified integer
+// arithmetic, so the stream is the same on every machine, compiler and rank (<random>
+// distributions are implementation-defined and are not used).
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  /// Uniform in [-1, 1): the top 53 bits as d = (x >> 11) 2^-53 in [0, 1), then 2 d - 1 (exact).
+  double symmetric() { return 2.0 * (static_cast<double>(next() >> 11) * 0x1.0p-53) - 1.0; }
+
+ private:
+  std::uint64_t state_;
+};
+
+// Randomised radii and jittered centres, before placement. Four draws per particle in generation
+// order: radius factor, then x, y, z jitter, all four whichever options are on. std::fma makes the
+// rounding explicit, so no compiler contraction of a * b + c can change the bits.
+void randomise(SpecimenParticles& s, const LatticeSpec& spec, double spacing) {
+  if (spec.jitter == 0 && spec.radius_variation == 0) return;  // the perfect lattice, untouched
+  SplitMix64 rng(spec.seed);
+  const double amplitude = spec.jitter * spacing;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double ur = rng.symmetric();
+    const double ux = rng.symmetric(), uy = rng.symmetric(), uz = rng.symmetric();
+    if (spec.radius_variation != 0) s.radius[i] *= std::fma(spec.radius_variation, ur, 1.0);
+    if (spec.jitter != 0) {
+      Vec3& x = s.x[i];
+      x.x = std::fma(amplitude, ux, x.x);
+      x.y = std::fma(amplitude, uy, x.y);
+      x.z = std::fma(amplitude, uz, x.z);
+    }
+  }
+}
 
 void place(SpecimenParticles& s, const LatticeSpec& spec) {
   if (s.x.empty()) return;
@@ -33,17 +74,18 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
   SpecimenParticles s;
   const double rho = spec.radius;
   const auto [nx, ny, nz] = spec.counts;
+  double a = 0;  // the spacing used: SC centre distance, BCC/FCC cell size
   auto add = [&](double x, double y, double z) {
     s.x.push_back({x, y, z});
     s.radius.push_back(rho);
   };
   if (spec.type == "simple_cubic") {
-    const double a = spec.spacing > 0 ? spec.spacing : 2.0 * rho;
+    a = spec.spacing > 0 ? spec.spacing : 2.0 * rho;
     for (int k = 0; k < nz; ++k)
       for (int j = 0; j < ny; ++j)
         for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
   } else if (spec.type == "body_centred_cubic") {
-    const double a = spec.spacing > 0 ? spec.spacing : 4.0 * rho / std::sqrt(3.0);
+    a = spec.spacing > 0 ? spec.spacing : 4.0 * rho / std::sqrt(3.0);
     // Layer by layer along z: corner layers at k a, centre layers at (k + 1/2) a.
     for (int k = 0; k < nz; ++k) {
       for (int j = 0; j < ny; ++j)
@@ -53,7 +95,7 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
           for (int i = 0; i + 1 < nx; ++i) add((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a);
     }
   } else if (spec.type == "face_centred_cubic") {
-    const double a = spec.spacing > 0 ? spec.spacing : 2.0 * std::sqrt(2.0) * rho;
+    a = spec.spacing > 0 ? spec.spacing : 2.0 * std::sqrt(2.0) * rho;
     for (int k = 0; k <= 2 * (nz - 1); ++k)
       for (int j = 0; j <= 2 * (ny - 1); ++j)
         for (int i = 0; i <= 2 * (nx - 1); ++i)
@@ -61,6 +103,13 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
   } else {
     throw InputError("specimen.lattice.type: unknown lattice '" + spec.type + "'");
   }
+  if (!(spec.jitter >= 0 && spec.jitter < 0.5))
+    throw InputError("specimen.lattice.jitter: expected a number in [0, 0.5), got " +
+                     std::to_string(spec.jitter));
+  if (!(spec.radius_variation >= 0 && spec.radius_variation < 1))
+    throw InputError("specimen.lattice.radius_variation: expected a number in [0, 1), got " +
+                     std::to_string(spec.radius_variation));
+  randomise(s, spec, a);
   place(s, spec);
   return s;
 }

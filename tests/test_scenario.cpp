@@ -39,6 +39,9 @@ specimen:
     spacing: 1.2e-3
     placement: origin
     origin: [1, 2, 3]
+    jitter: 0.1
+    radius_variation: 0.25
+    seed: 12345678901234
 material:
   density: 2500
   kn: 1.0e8
@@ -106,6 +109,10 @@ reference:
   shortening: 1.5e-5
   probe_ux: -2e-6
   source: "paper Fig. 7"
+partition:
+  enabled: false
+  imbalance_threshold: 1.25
+  every: 500
 )";
 
 // kMinimal with line `n` (1-based) replaced by `text` (which may hold several lines).
@@ -145,6 +152,9 @@ void expect_same(const Scenario& a, const Scenario& b) {
     EXPECT_EQ(la.spacing, lb.spacing);
     EXPECT_EQ(la.placement, lb.placement);
     EXPECT_EQ(la.origin, lb.origin);
+    EXPECT_EQ(la.jitter, lb.jitter);
+    EXPECT_EQ(la.radius_variation, lb.radius_variation);
+    EXPECT_EQ(la.seed, lb.seed);
   }
   EXPECT_EQ(a.specimen.file, b.specimen.file);
   const auto &ma = a.material, &mb = b.material;
@@ -220,6 +230,9 @@ void expect_same(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(a.reference.shortening, b.reference.shortening);
   EXPECT_EQ(a.reference.probe_ux, b.reference.probe_ux);
   EXPECT_EQ(a.reference.source, b.reference.source);
+  EXPECT_EQ(a.partition.enabled, b.partition.enabled);
+  EXPECT_EQ(a.partition.imbalance_threshold, b.partition.imbalance_threshold);
+  EXPECT_EQ(a.partition.every, b.partition.every);
 }
 
 // Everything after the "# resolved by ddem from <file>" line.
@@ -246,6 +259,9 @@ TEST(Scenario, FullScenarioParses) {
   EXPECT_DOUBLE_EQ(l.spacing, 1.2e-3);
   EXPECT_EQ(l.placement, "origin");
   EXPECT_EQ(l.origin, (Vec3{1, 2, 3}));
+  EXPECT_EQ(l.jitter, 0.1);
+  EXPECT_EQ(l.radius_variation, 0.25);
+  EXPECT_EQ(l.seed, 12345678901234u);
 
   const MaterialSpec& m = s.material;
   EXPECT_EQ(m.density, 2500);
@@ -331,6 +347,9 @@ TEST(Scenario, FullScenarioParses) {
   EXPECT_EQ(s.reference.shortening, 1.5e-5);
   EXPECT_EQ(s.reference.probe_ux, -2e-6);
   EXPECT_EQ(s.reference.source, "paper Fig. 7");
+  EXPECT_FALSE(s.partition.enabled);
+  EXPECT_EQ(s.partition.imbalance_threshold, 1.25);
+  EXPECT_EQ(s.partition.every, 500);
 
   EXPECT_EQ(s.resolved_yaml.rfind("# resolved by ddem from full.yaml\n", 0), 0u);
 }
@@ -345,6 +364,9 @@ TEST(Scenario, DefaultsAreApplied) {
   EXPECT_EQ(s.specimen.lattice->spacing, 1.0);  // 2 radius
   EXPECT_EQ(s.specimen.lattice->placement, "centred_xy");
   EXPECT_EQ(s.specimen.lattice->origin, (Vec3{}));
+  EXPECT_EQ(s.specimen.lattice->jitter, 0);
+  EXPECT_EQ(s.specimen.lattice->radius_variation, 0);
+  EXPECT_EQ(s.specimen.lattice->seed, 1u);
   EXPECT_TRUE(s.specimen.file.empty());
   EXPECT_EQ(s.material.kn, 1e8);
   EXPECT_EQ(s.material.kt_over_kn, 0);
@@ -382,6 +404,35 @@ TEST(Scenario, DefaultsAreApplied) {
   EXPECT_FALSE(s.reference.shortening);
   EXPECT_FALSE(s.reference.probe_ux);
   EXPECT_TRUE(s.reference.source.empty());
+  EXPECT_TRUE(s.partition.enabled);
+  EXPECT_EQ(s.partition.imbalance_threshold, 1.1);
+  EXPECT_EQ(s.partition.every, 0);
+}
+
+// Randomised lattice keys and the partition section, alone and with limit values.
+TEST(Scenario, RandomisedLatticeAndPartition) {
+  const Scenario s = parse_scenario_text(
+      edit(4, "    radius: 0.5\n    jitter: 0.499\n    radius_variation: 0\n    seed: 0") +
+          "partition: {imbalance_threshold: .inf, every: 0}\n",
+      "r.yaml");
+  EXPECT_EQ(s.specimen.lattice->jitter, 0.499);
+  EXPECT_EQ(s.specimen.lattice->radius_variation, 0);
+  EXPECT_EQ(s.specimen.lattice->seed, 0u);
+  EXPECT_TRUE(s.partition.enabled);
+  EXPECT_EQ(s.partition.imbalance_threshold, kInf);
+  EXPECT_EQ(s.partition.every, 0);
+  const Scenario t = parse_scenario_text(
+      kMinimal + "partition:\n  every: 100\n", "p.yaml",
+      {"specimen.lattice.radius_variation=0.9", "specimen.lattice.seed=9223372036854775807",
+       "partition.imbalance_threshold=1.000001"});
+  EXPECT_EQ(t.specimen.lattice->radius_variation, 0.9);
+  EXPECT_EQ(t.specimen.lattice->seed, 9223372036854775807u);
+  EXPECT_EQ(t.partition.every, 100);
+  EXPECT_EQ(t.partition.imbalance_threshold, 1.000001);
+  // An empty section takes the defaults.
+  const Scenario e = parse_scenario_text(kMinimal + "partition: {}\n", "e.yaml");
+  EXPECT_TRUE(e.partition.enabled);
+  EXPECT_EQ(e.partition.imbalance_threshold, 1.1);
 }
 
 TEST(Scenario, NumberSpellings) {
@@ -488,6 +539,52 @@ TEST(ScenarioErrors, YoungsModulus) {
   expect_contains(
       error_of(edit(7, "  kn: 1.0e8\n  deformable: true")),
       {"case.yaml:5: ", "key 'material.E_p'", "expected a number > 0", "missing required key"});
+}
+
+TEST(ScenarioErrors, RandomisedLatticeOutOfRange) {
+  const auto lattice_key = [](const std::string& line) {
+    return error_of(edit(4, "    radius: 0.5\n" + line));
+  };
+  for (const char* j : {"0.5", "-0.1", "1", ".inf", ".nan"}) {
+    expect_contains(
+        lattice_key(std::string("    jitter: ") + j),
+        {"case.yaml:5: ", "key 'specimen.lattice.jitter'",
+         "expected a number in [0, 0.5) (fraction of spacing)", std::string("got '") + j + "'"});
+  }
+  for (const char* v : {"1", "-0.01", "2"}) {
+    expect_contains(lattice_key(std::string("    radius_variation: ") + v),
+                    {"case.yaml:5: ", "key 'specimen.lattice.radius_variation'",
+                     "expected a number in [0, 1)", std::string("got '") + v + "'"});
+  }
+  for (const char* seed : {"-1", "1.5", "\"7\"", "[1]", "9223372036854775808"}) {
+    expect_contains(lattice_key(std::string("    seed: ") + seed),
+                    {"case.yaml:5: ", "key 'specimen.lattice.seed'", "expected an integer >= 0"});
+  }
+  expect_contains(lattice_key("    jiter: 0.1"),
+                  {"case.yaml:5: ", "key 'specimen.lattice.jiter'", "unknown key", "jitter",
+                   "radius_variation", "seed"});
+}
+
+TEST(ScenarioErrors, PartitionOutOfRange) {
+  for (const char* t : {"1.0", "1", "0.5", "-2", "yes"}) {
+    expect_contains(error_of(kMinimal + "partition:\n  imbalance_threshold: " + t + "\n"),
+                    {"case.yaml:11: ", "key 'partition.imbalance_threshold'",
+                     "expected a number > 1 or inf", std::string("got '") + t + "'"});
+  }
+  for (const char* n : {"-1", "2.5", "often"}) {
+    expect_contains(error_of(kMinimal + "partition:\n  every: " + n + "\n"),
+                    {"case.yaml:11: ", "key 'partition.every'", "expected an integer >= 0",
+                     std::string("got '") + n + "'"});
+  }
+  expect_contains(error_of(kMinimal + "partition:\n  enabled: 1\n"),
+                  {"case.yaml:11: ", "key 'partition.enabled'", "expected true or false"});
+  expect_contains(error_of(kMinimal + "partition:\n  threshold: 2\n"),
+                  {"case.yaml:11: ", "key 'partition.threshold'", "unknown key",
+                   "[enabled, imbalance_threshold, every]"});
+  expect_contains(error_of(kMinimal + "partition: [1]\n"),
+                  {"case.yaml:10: ", "key 'partition'", "expected a map"});
+  expect_contains(error_of(kMinimal, {"partition.every=-1"}),
+                  {"--set partition.every: ", "key 'partition.every'", "got '-1'"});
 }
 
 TEST(ScenarioErrors, DensityNotPositive) {
@@ -692,7 +789,9 @@ TEST(Scenario, SpecimenFileIsResolvedAgainstTheScenarioDirectory) {
 }
 
 TEST(Scenario, ResolvedYamlRoundTrips) {
-  for (const std::string& text : {kFull, kMinimal, kMinimal + "monitor: {probe: {id: 3}}\n"}) {
+  for (const std::string& text :
+       {kFull, kMinimal, kMinimal + "monitor: {probe: {id: 3}}\n",
+        kMinimal + "partition: {imbalance_threshold: .inf, every: 7}\n"}) {
     const Scenario a = parse_scenario_text(text, "rt.yaml", {"title=\"yes: no\""});
     const Scenario b = parse_scenario_text(a.resolved_yaml, "rt.yaml");
     expect_same(a, b);
@@ -713,6 +812,24 @@ TEST(Scenario, ResolvedYamlRoundTrips) {
   EXPECT_EQ(b.reference.source, "123");
   EXPECT_EQ(b.output.directory, "null");
   EXPECT_EQ(b.time.end, 1e-300);
+  // The new keys are written out explicitly, with their defaults too.
+  const Scenario d = parse_scenario_text(kMinimal, "d.yaml");
+  for (const char* key : {"jitter: 0", "radius_variation: 0", "seed: 1",
+                          "partition:", "enabled: true", "imbalance_threshold: 1.1", "every: 0"}) {
+    EXPECT_NE(d.resolved_yaml.find(key), std::string::npos) << key << "\n" << d.resolved_yaml;
+  }
+  const Scenario f = parse_scenario_text(kFull, "f.yaml");
+  for (const char* key : {"jitter: 0.1", "radius_variation: 0.25", "seed: 12345678901234",
+                          "enabled: false", "imbalance_threshold: 1.25", "every: 500"}) {
+    EXPECT_NE(f.resolved_yaml.find(key), std::string::npos) << key << "\n" << f.resolved_yaml;
+  }
+  const Scenario big = parse_scenario_text(
+      kMinimal, "b.yaml",
+      {"specimen.lattice.seed=9223372036854775807", "partition.imbalance_threshold=.inf"});
+  const Scenario big2 = parse_scenario_text(big.resolved_yaml, "b.yaml");
+  expect_same(big, big2);
+  EXPECT_EQ(big2.specimen.lattice->seed, 9223372036854775807u);
+  EXPECT_EQ(big2.partition.imbalance_threshold, kInf);
 }
 
 }  // namespace

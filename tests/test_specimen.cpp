@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -170,6 +171,213 @@ TEST(GenerateLattice, FaceCentredCubicNearestDistance) {
 // Unknown lattice type: InputError.
 TEST(GenerateLattice, UnknownTypeThrows) {
   EXPECT_THROW(generate_lattice(lattice("hexagonal", {2, 2, 2}, 1e-3)), InputError);
+}
+
+// ---------------------------------------------------------------- randomised lattices
+
+// The documented generator, written out again from its description (specimen.hpp): splitmix64
+// with state = seed, u = 2 ((x >> 11) 2^-53) - 1, four draws per particle: r, x, y, z.
+struct ReferenceSplitMix64 {
+  std::uint64_t state;
+  std::uint64_t next() {
+    state += 0x9E3779B97F4A7C15ull;
+    std::uint64_t z = state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double u() { return 2.0 * (static_cast<double>(next() >> 11) * 0x1.0p-53) - 1.0; }
+};
+
+LatticeSpec random_lattice(const std::string& type, std::array<int, 3> counts, double rho,
+                           double spacing, double jitter, double variation, std::uint64_t seed,
+                           const std::string& placement = "origin") {
+  LatticeSpec l = lattice(type, counts, rho, spacing, placement);
+  l.jitter = jitter;
+  l.radius_variation = variation;
+  l.seed = seed;
+  return l;
+}
+
+bool same(const SpecimenParticles& a, const SpecimenParticles& b) {
+  return a.x == b.x && a.radius == b.radius;
+}
+
+// The reference stream itself is splitmix64: the published first outputs for seed 0
+// (Vigna, prng.di.unimi.it/splitmix64.c).
+TEST(RandomisedLattice, ReferenceGeneratorIsSplitMix64) {
+  ReferenceSplitMix64 g{0};
+  EXPECT_EQ(g.next(), 0xE220A8397B1DCDAFull);
+  EXPECT_EQ(g.next(), 0x6E789E6AA1B965F4ull);
+  EXPECT_EQ(g.next(), 0x06C45D188009454Full);
+}
+
+// Golden check: the first particle's radius is rho * fma(v, u_0, 1) with u_0 the first draw of
+// splitmix64(seed), exactly; with jitter, its centre moves by fma(j a, u_k, .) with the next three.
+TEST(RandomisedLattice, FirstParticleMatchesTheDocumentedGenerator) {
+  const double rho = 1e-3, a = 2.1e-3, v = 0.3, j = 0.2;
+  for (const std::uint64_t seed : {std::uint64_t{1}, std::uint64_t{42}, ~std::uint64_t{0}}) {
+    ReferenceSplitMix64 g{seed};
+    const double ur = g.u();
+    const SpecimenParticles s =
+        generate_lattice(random_lattice("simple_cubic", {1, 1, 1}, rho, a, j, v, seed));
+    ASSERT_EQ(s.size(), 1u);
+    EXPECT_EQ(s.radius[0], rho * std::fma(v, ur, 1.0)) << seed;
+    EXPECT_NE(s.radius[0], rho);
+    // One particle placed at the origin: the jitter is removed again by the placement.
+    EXPECT_EQ(s.x[0], (Vec3{0, 0, 0}));
+    // With two particles along x the second one's jitter is visible relative to the first.
+    ReferenceSplitMix64 h{seed};
+    double u[8];
+    for (double& x : u) x = h.u();
+    const SpecimenParticles t =
+        generate_lattice(random_lattice("simple_cubic", {2, 1, 1}, rho, a, j, v, seed));
+    const double p0x = std::fma(j * a, u[1], 0.0), p1x = std::fma(j * a, u[5], a);
+    const double p0y = std::fma(j * a, u[2], 0.0), p1y = std::fma(j * a, u[6], 0.0);
+    EXPECT_EQ(t.x[1].x - t.x[0].x, (p1x - std::min(p0x, p1x)) - (p0x - std::min(p0x, p1x)));
+    EXPECT_EQ(t.x[0].y, p0y - std::min(p0y, p1y));
+    EXPECT_EQ(t.x[1].y, p1y - std::min(p0y, p1y));
+    EXPECT_EQ(t.radius[0], s.radius[0]);
+    EXPECT_EQ(t.radius[1], rho * std::fma(v, u[4], 1.0));
+  }
+}
+
+// jitter 0 and radius_variation 0: the perfect lattice, bit for bit, whatever the seed.
+TEST(RandomisedLattice, OffMeansThePerfectLatticeExactly) {
+  const double rho = 1e-3, a = 2.5e-3;
+  const SpecimenParticles s =
+      generate_lattice(random_lattice("simple_cubic", {3, 4, 5}, rho, a, 0, 0, 987654321));
+  ASSERT_EQ(s.size(), 60u);
+  std::size_t n = 0;
+  for (int k = 0; k < 5; ++k)
+    for (int j = 0; j < 4; ++j)
+      for (int i = 0; i < 3; ++i, ++n) {
+        EXPECT_EQ(s.x[n], (Vec3{i * a, j * a, k * a})) << n;
+        EXPECT_EQ(s.radius[n], rho) << n;
+      }
+  for (const char* type : {"simple_cubic", "body_centred_cubic", "face_centred_cubic"})
+    for (const char* placement : {"origin", "centred_xy"}) {
+      EXPECT_TRUE(
+          same(generate_lattice(lattice(type, {3, 3, 4}, rho, 0, placement)),
+               generate_lattice(random_lattice(type, {3, 3, 4}, rho, 0, 0, 0, 5, placement))))
+          << type << " " << placement;
+    }
+}
+
+// Jitter j: every centre within j * spacing (per coordinate) of its lattice site, some displaced;
+// spacing is the SC centre distance or the BCC/FCC cell size. Checked twice: without the
+// reference generator (the placement shift is common to all particles, so per coordinate the
+// displacements spread over at most 2 j a), and with it (local jittered sites, then placement).
+TEST(RandomisedLattice, JitterStaysWithinItsBound) {
+  const double rho = 1e-3, j = 0.3;
+  for (const char* type : {"simple_cubic", "body_centred_cubic", "face_centred_cubic"}) {
+    const LatticeSpec perfect_spec = lattice(type, {5, 4, 6}, rho, 0, "origin");
+    const SpecimenParticles perfect = generate_lattice(perfect_spec);
+    const double a = std::string(type) == "simple_cubic"         ? 2 * rho
+                     : std::string(type) == "body_centred_cubic" ? 4 * rho / std::sqrt(3.0)
+                                                                 : 2 * std::sqrt(2.0) * rho;
+    const LatticeSpec spec = random_lattice(type, {5, 4, 6}, rho, 0, j, 0, 2024);
+    const SpecimenParticles s = generate_lattice(spec);
+    ASSERT_EQ(s.size(), perfect.size());
+    EXPECT_EQ(s.radius, perfect.radius);  // variation 0: radii untouched
+    // Placement holds for the jittered centres: lowest corner of the bounding box at the origin.
+    const Bounds b = bounds(s);
+    EXPECT_EQ(b.lo, (Vec3{0, 0, 0})) << type;
+    for (int k = 0; k < 3; ++k) {
+      double lo = kInf, hi = -kInf;
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const double d = s.x[i][k] - perfect.x[i][k];
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+      EXPECT_LE(hi - lo, 2 * j * a * (1 + 1e-12)) << type << " axis " << k;
+      EXPECT_GT(hi - lo, 0.5 * j * a) << type << " axis " << k;  // displaced, and broadly
+    }
+    // With the reference generator: local sites perfect + fma(j a, u, .), then the shift.
+    ReferenceSplitMix64 g{2024};
+    std::vector<Vec3> local(s.size());
+    Vec3 lo{kInf, kInf, kInf};
+    int displaced = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      g.u();  // radius factor, drawn even though radius_variation is 0
+      for (int k = 0; k < 3; ++k) {
+        local[i][k] = std::fma(j * a, g.u(), perfect.x[i][k]);
+        EXPECT_LE(std::abs(local[i][k] - perfect.x[i][k]), j * a) << type << " " << i;
+        lo[k] = std::min(lo[k], local[i][k]);
+      }
+      displaced += local[i] != perfect.x[i];
+    }
+    EXPECT_GT(displaced, 0);
+    for (std::size_t i = 0; i < s.size(); ++i) EXPECT_EQ(s.x[i], local[i] + (Vec3{} - lo)) << i;
+  }
+  // centred_xy with jitter: x-y centre of the bounding box at 0, lowest centre at z = 0.
+  const Bounds c = bounds(
+      generate_lattice(random_lattice("simple_cubic", {4, 5, 6}, rho, 0, j, 0.1, 3, "centred_xy")));
+  EXPECT_NEAR(0.5 * (c.lo.x + c.hi.x), 0.0, 1e-15);
+  EXPECT_NEAR(0.5 * (c.lo.y + c.hi.y), 0.0, 1e-15);
+  EXPECT_EQ(c.lo.z, 0.0);
+}
+
+// radius_variation v: radii in [rho (1 - v), rho (1 + v)], mean within 5 % of rho (1000
+// particles), centres untouched when jitter is 0.
+TEST(RandomisedLattice, RadiusVariationRangeAndMean) {
+  const double rho = 1e-3, v = 0.4;
+  const SpecimenParticles perfect =
+      generate_lattice(lattice("simple_cubic", {10, 10, 10}, rho, 2.5e-3, "origin"));
+  const SpecimenParticles s =
+      generate_lattice(random_lattice("simple_cubic", {10, 10, 10}, rho, 2.5e-3, 0, v, 7));
+  ASSERT_EQ(s.size(), 1000u);
+  EXPECT_EQ(s.x, perfect.x);
+  double sum = 0, lo = kInf, hi = 0;
+  for (double r : s.radius) {
+    EXPECT_GE(r, rho * (1 - v));
+    EXPECT_LE(r, rho * (1 + v));
+    sum += r;
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  EXPECT_NEAR(sum / 1000, rho, 0.05 * rho);
+  EXPECT_GT(hi - lo, v * rho);  // actually spread, not a constant factor
+}
+
+// Four draws per particle whatever is on: turning one option on leaves the other's values alone.
+TEST(RandomisedLattice, OptionsDrawIndependently) {
+  const double rho = 1e-3;
+  const auto make = [&](double j, double v) {
+    return generate_lattice(random_lattice("body_centred_cubic", {4, 4, 4}, rho, 0, j, v, 11));
+  };
+  const SpecimenParticles both = make(0.2, 0.3), jitter_only = make(0.2, 0),
+                          radii_only = make(0, 0.3);
+  EXPECT_EQ(both.x, jitter_only.x);
+  EXPECT_EQ(both.radius, radii_only.radius);
+}
+
+// Same seed: bitwise identical; another seed: different centres and radii.
+TEST(RandomisedLattice, SeedDeterminesTheSpecimen) {
+  const auto make = [](std::uint64_t seed) {
+    return generate_lattice(
+        random_lattice("face_centred_cubic", {4, 4, 4}, 1e-3, 0, 0.1, 0.2, seed, "centred_xy"));
+  };
+  const SpecimenParticles a = make(99), b = make(99), c = make(100), z = make(0);
+  EXPECT_TRUE(same(a, b));
+  EXPECT_NE(a.x, c.x);
+  EXPECT_NE(a.radius, c.radius);
+  EXPECT_NE(a.radius, z.radius);
+  // Via build_specimen too (what every rank calls).
+  SpecimenSpec spec;
+  spec.lattice =
+      random_lattice("face_centred_cubic", {4, 4, 4}, 1e-3, 0, 0.1, 0.2, 99, "centred_xy");
+  EXPECT_TRUE(same(build_specimen(spec), a));
+}
+
+// Out-of-range options given directly (not through the scenario parser): InputError.
+TEST(RandomisedLattice, OutOfRangeThrows) {
+  for (const auto& [j, v] : std::vector<std::pair<double, double>>{
+           {0.5, 0}, {-0.1, 0}, {0, 1}, {0, -0.5}, {std::nan(""), 0}}) {
+    EXPECT_THROW(generate_lattice(random_lattice("simple_cubic", {2, 2, 2}, 1e-3, 0, j, v, 1)),
+                 InputError)
+        << j << " " << v;
+  }
 }
 
 // ---------------------------------------------------------------- CSV reader

@@ -12,6 +12,14 @@
 
 namespace ddem {
 
+/// The history of one pair, as carried across rebuilds and migrations.
+struct ContactRecord {
+  std::int64_t gid_a = 0, gid_b = 0;  ///< gid_a < gid_b
+  law::BondState state = law::BondState::none;
+  double d0 = 0;  ///< bond reference distance, m
+  Vec3 f_te;      ///< tangential spring force on a, N
+};
+
 struct ContactStore {
   // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
   std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]
@@ -32,10 +40,15 @@ struct ContactStore {
 
   std::size_t size() const { return a.size(); }
 
-  /// Replaces the topology by `pairs` plus the intact bonds already held, keeping the history of
-  /// every pair present before and after. Throws std::runtime_error if an intact bond's partner
-  /// is no longer present on this rank (a lost bond is a bug, never silently dropped).
-  void rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs);
+  /// Replaces the topology by `pairs` plus the intact bonds held (here or in `imported`) that
+  /// have an owned end, keeping the history of every pair present before and after. `imported`
+  /// brings histories that arrived with migrating particles. Throws std::runtime_error if an
+  /// intact bond with an owned end has lost its partner (a lost bond is a bug, never dropped).
+  void rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+               const std::vector<ContactRecord>& imported = {});
+
+  /// Every pair with a non-trivial history (bonded, broken, or a loaded tangential spring).
+  std::vector<ContactRecord> history() const;
 
   /// Bonds every pair whose gap at the current positions is at most
   /// gap_tolerance * (rho_a + rho_b) / 2; reference distance = current distance, or

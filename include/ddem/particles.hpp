@@ -45,8 +45,17 @@ struct ParticleStore {
   void resize(std::size_t n);
   /// Appends one particle with the given static data at rest; returns its local index.
   std::size_t push_back(std::int64_t id, const Vec3& pos, double rho, double density);
+  /// Keeps the entries listed in `order`, in that order, as the owned particles (no ghosts).
+  void select(const std::vector<std::size_t>& order);
   /// Drops all ghosts (keeps owned particles).
   void truncate_to_owned() { resize(n_owned); }
+  /// Calls f(field) for every per-particle array (the one list to extend with a new field).
+  template <class F>
+  void for_each_field(F&& f) {
+    f(gid), f(radius), f(mass), f(inertia), f(x0), f(x), f(v), f(w), f(strain), f(deformation);
+    f(force), f(torque), f(stress), f(fix), f(n_contacts), f(n_broken);
+  }
+
   /// Bytes of heap memory held per particle slot (for the benchmark).
   static std::size_t bytes_per_particle();
 };

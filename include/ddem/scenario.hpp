@@ -34,6 +34,13 @@ struct LatticeSpec {
   /// particle centre at `origin`.
   std::string placement = "centred_xy";
   Vec3 origin{};
+  /// Randomisation (0 and 0: the perfect lattice, bit for bit). Per particle, in generation order,
+  /// four numbers u in [-1, 1) are drawn from splitmix64(seed): the radius factor, then the x, y,
+  /// z jitter; all four are drawn whenever either option is non-zero. Jitter is applied before
+  /// placement. Same seed -> bitwise identical specimen on every machine and rank.
+  double jitter = 0;  ///< centre displacement per coordinate, u * jitter * spacing; in [0, 0.5)
+  double radius_variation = 0;  ///< radius = radius * (1 + radius_variation * u); in [0, 1)
+  std::uint64_t seed = 1;       ///< splitmix64 seed (YAML integer >= 0)
 };
 
 struct SpecimenSpec {
@@ -154,6 +161,15 @@ struct ReferenceSpec {
   std::string source;                ///< where the value comes from
 };
 
+/// Dynamic load balancing (top-level `partition`).
+struct PartitionSpec {
+  /// Repartition when max/mean per-rank contact work (contacts + 1 per particle) exceeds this;
+  /// > 1 (inf: never on imbalance).
+  double imbalance_threshold = 1.1;
+  int every = 0;        ///< also repartition every N steps; 0 = never (integer >= 0)
+  bool enabled = true;  ///< false: keep the initial partition for the whole run
+};
+
 struct Scenario {
   std::string file;  ///< path the scenario was read from
   std::string title;
@@ -170,6 +186,7 @@ struct Scenario {
   OutputSpec output;
   MonitorSpec monitor;
   ReferenceSpec reference;
+  PartitionSpec partition;
   std::string scheme = "lagged";  ///< lagged (Eq. 37); "converged" is refused until implemented
   std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };

@@ -83,6 +83,19 @@ class Simulation {
   /// Runs the force pass without moving (for tests and the initial state).
   void compute_forces();
 
+  /// Collective: moves every particle to the rank new_owner[gid] (same vector on all ranks),
+  /// with all its state, its contacts' histories and its wall springs, then rebuilds ghosts and
+  /// contacts. The dynamics do not change: only who computes what.
+  void migrate(const std::vector<int>& new_owner);
+  /// Collective: METIS k-way partition of the current interaction graph, then migrate().
+  void repartition();
+  /// Partition events so far (the initial one first), with the step they happened at.
+  const std::vector<std::pair<std::int64_t, PartitionReport>>& partition_history() const {
+    return partition_history_;
+  }
+  /// Max over mean of per-rank work (owned particles plus their contacts). Collective.
+  double load_imbalance() const;
+
  private:
   struct WallState {
     WallSpec spec;
@@ -92,14 +105,14 @@ class Simulation {
   };
   struct LoadState {
     LoadSpec spec;
-    std::vector<std::uint32_t> local;  // owned local indices in the load set
-    std::int64_t n_global = 0;
+    std::vector<std::int64_t> gids;    // the load set, ascending
+    std::vector<std::uint32_t> local;  // its owned members (local indices), after each migration
   };
 
   void kick(double half_dt);
   void drift();
   void rebuild_if_needed();
-  void rebuild();
+  void rebuild(const std::vector<ContactRecord>& imported = {});
   void contact_forces();
   template <bool Deformable>
   void contact_forces_kernel();
@@ -109,6 +122,9 @@ class Simulation {
   void external_loads_and_damping();
   double estimate_critical_dt();
   void check_stability();
+  void locate_sets();  // owned local indices of the load and monitor sets
+  void maybe_repartition();
+  void report_partition();  // fills ghost counts and appends to partition_history_
 
   law::ContactParams pair_params(std::size_t i, std::size_t j) const;
   double ghost_range(double strain_margin) const;
@@ -124,10 +140,12 @@ class Simulation {
   std::vector<double> contact_cn_, contact_ct_;  // damping coefficients per contact, N s/m
   std::vector<WallState> walls_;
   std::vector<LoadState> loads_;
+  std::vector<std::int64_t> top_gids_, bottom_gids_;  // monitor sets, ascending
   std::vector<std::uint32_t> top_local_, bottom_local_;
-  std::int64_t n_top_ = 0, n_bottom_ = 0;
   std::int64_t probe_gid_ = -1;
   PartitionReport partition_;
+  std::vector<std::pair<std::int64_t, PartitionReport>> partition_history_;
+  double imbalance_after_partition_ = 1.0;
   law::ParticleElasticity elasticity_;
   law::BondStrength strength_;
   double rho_min_ = 0, rho_max_ = 0;  // over the whole specimen, m

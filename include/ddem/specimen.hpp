@@ -20,6 +20,16 @@ struct SpecimenParticles {
 /// body diagonal) plus the cell centres. Face-centred cubic: counts[k] corner points, cell size
 /// default 2 sqrt 2 rho, plus face centres inside the box. Placement "centred_xy": x-y centre
 /// at 0, lowest layer at z = 0; "origin": lowest corner at `origin`.
+///
+/// Randomised lattices (`jitter`, `radius_variation`, `seed`): if either option is non-zero, a
+/// splitmix64 generator with state `seed` gives, per particle in generation order, four numbers
+/// u = 2 ((x >> 11) 2^-53) - 1 in [-1, 1): u_r, u_x, u_y, u_z. Then radius = rho *
+/// fma(radius_variation, u_r, 1) and centre_k = fma(jitter * spacing, u_k, centre_k), with
+/// `spacing` the one used (SC centre distance, BCC/FCC cell size). Jitter is applied before
+/// placement, so the placement rules hold for the jittered centres. Both 0: no draws, the perfect
+/// lattice bit for bit. The result depends only on the spec (same on every machine and rank).
+/// Throws InputError for an unknown type, jitter outside [0, 0.5) or radius_variation outside
+/// [0, 1).
 SpecimenParticles generate_lattice(const LatticeSpec& spec);
 
 /// Reads `x,y,z,radius[,id]` rows (m). A first line that does not parse as numbers is a header;
