@@ -28,6 +28,7 @@
 # module load gcc openmpi hdf5-parallel petsc    # PETSc that ddem was built with
 # ---------------------------------------------------------------------------------------------
 set -euo pipefail
+set -o noglob  # DDEM_ARGS is word-split below; "[120,120,120]" must not be a glob
 
 # ----- Parameters (environment variables; the defaults are in effect when unset) ------------
 SCENARIO=${SCENARIO:-examples/scaling/lattice_216k.yaml}
@@ -42,7 +43,8 @@ PYTHON=${PYTHON:-python3}           # needs python3-matplotlib for the plot (the
 # Extra ddem options for every run, word-split, e.g. a longer run on many nodes, where the
 # default ~300 steps of the 216k lattice take well under a second:
 #   DDEM_ARGS="--set time.end=1.4e-4"   or a larger lattice:
-#   DDEM_ARGS="--set specimen.lattice.counts=[120,120,120] --set time.end=1.4e-5"
+#   DDEM_ARGS="--set specimen.lattice.counts=[120,120,120]"   (pass it as DDEM_ARGS=... sbatch,
+#   not with --export=, which splits at commas)
 DDEM_ARGS=${DDEM_ARGS:-}
 # ---------------------------------------------------------------------------------------------
 
@@ -61,14 +63,19 @@ echo "  job ${SLURM_JOB_ID:-?} on ${SLURM_JOB_NODELIST:-?} ($ALLOCATED nodes), o
 { echo "# $(date -Is) job ${SLURM_JOB_ID:-?} nodes ${SLURM_JOB_NODELIST:-?}"
   echo "# scenario $SCENARIO, cores/node $CORES_PER_NODE, ddem $DDEM, args: $DDEM_ARGS"; } >> "$LOG"
 
+RUN_NODES=()
+for n in $NODES; do
+  if ((n > ALLOCATED)); then
+    echo "  skipping $n nodes: the allocation has only $ALLOCATED" >&2
+  else
+    RUN_NODES+=("$n")
+  fi
+done
+
 failed=0
 # Repeats outermost, so that a slow phase of the machine spreads over all node counts.
 for ((k = 1; k <= REPEATS; k++)); do
-  for n in $NODES; do
-    if ((n > ALLOCATED)); then
-      echo "  skipping $n nodes: the allocation has only $ALLOCATED" >&2
-      continue
-    fi
+  for n in "${RUN_NODES[@]}"; do
     np=$((n * CORES_PER_NODE))
     dir=$OUT/np${np}_r${k}
     rm -f "$dir/timings.csv"
@@ -88,8 +95,10 @@ for ((k = 1; k <= REPEATS; k++)); do
 done
 
 # Aggregate: scaling.csv and scaling.png from every np<N>_r<k>/timings.csv in $OUT.
-"$PYTHON" scripts/strong_scaling.py --collect "$OUT"
+status=0
+"$PYTHON" scripts/strong_scaling.py --collect "$OUT" || status=$?
 if ((failed > 0)); then
   echo "warning: $failed run(s) failed; see $LOG" >&2
-  exit 1
+  status=1
 fi
+exit "$status"

@@ -174,6 +174,13 @@ void Halo::refresh_motion(ParticleStore& p) {
       102);
 }
 
+void Halo::refresh_values(ParticleStore& p, std::vector<double>& values) {
+  if (peers_.empty()) return;
+  exchange(
+      p, 1, [&](double*& out, std::uint32_t i) { *out++ = values[i]; },
+      [&](const double*& in, std::size_t g) { values[g] = *in++; }, 105);
+}
+
 void Halo::refresh_strain(ParticleStore& p) {
   if (peers_.empty()) return;
   exchange(

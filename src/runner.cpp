@@ -196,7 +196,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
 
   // Phase timing, maximum over ranks (the slowest rank sets the pace).
   const PhaseTimes& pt = sim.times();
-  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,     pt.wall,
+  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,    pt.wall,
                      pt.gather,    pt.strain, pt.loads,    output_seconds};
   double maxt[9];
   MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm);
@@ -253,7 +253,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
     std::ofstream timing(dir + "/timings.csv");
     timing << "ranks,particles,steps,loop_seconds";
     for (int k = 0; k < 9; ++k) timing << "," << names[k];
-    timing << "\n" << size << "," << sim.global_particle_count() << "," << sim.step_count() << ","
+    timing << "\n"
+           << size << "," << sim.global_particle_count() << "," << sim.step_count() << ","
            << loop_seconds;
     for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
     timing << "\n";

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstring>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -370,7 +370,10 @@ void Simulation::migrate(const std::vector<int>& new_owner) {
       }
     }
     for (std::size_t q = 0; q < nc; ++q, d += 7)
-      imported.push_back({unbits(d[0]), unbits(d[1]), static_cast<law::BondState>(d[2]), d[3],
+      imported.push_back({unbits(d[0]),
+                          unbits(d[1]),
+                          static_cast<law::BondState>(d[2]),
+                          d[3],
                           {d[4], d[5], d[6]}});
     for (std::size_t q = 0; q < ns; ++q, d += 5)
       walls_[static_cast<std::size_t>(d[0])].spring[unbits(d[1])] = {d[2], d[3], d[4]};
@@ -643,12 +646,14 @@ void Simulation::external_loads_and_damping() {
 
 double Simulation::estimate_critical_dt() {
   // Element counts: candidate pairs bound the contacts a particle can have until the next
-  // rebuild; each wall may add one.
-  std::vector<int> nc(p_.size(), static_cast<int>(walls_.size()));
-  for (std::size_t k = 0; k < contacts_.size(); ++k) {
-    ++nc[contacts_.a[k]];
-    ++nc[contacts_.b[k]];
-  }
+  // rebuild; each wall may add one. Counted by the owner (which sees all of a particle's pairs)
+  // and copied to the ghosts, so that the bound is the same on any number of ranks.
+  std::vector<double> count(p_.size(), 0.0);
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    count[i] =
+        static_cast<double>(contacts_.adj_offset[i + 1] - contacts_.adj_offset[i] + walls_.size());
+  halo_.refresh_values(p_, count);
+  std::vector<int> nc(count.begin(), count.end());
   CriticalStepBound bound;
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     const auto i = contacts_.a[k], j = contacts_.b[k];

@@ -6,7 +6,7 @@
 find_package(GTest REQUIRED)
 
 add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/paths.cpp)
-target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest)
+target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest HDF5::HDF5)
 target_compile_definitions(ddem_test_main PUBLIC
   DDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
@@ -47,7 +47,12 @@ endforeach()
 file(GLOB_RECURSE DDEM_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpitest_*.cpp)
 foreach(src IN LISTS DDEM_MPI_TESTS)
   get_filename_component(name ${src} NAME_WE)
-  ddem_add_test(${name} ${src} RANKS 1 2 4)
+  # The decomposition-invariance tests also run at 3 ranks (an odd split).
+  if(name MATCHES "rank_invariance|migration")
+    ddem_add_test(${name} ${src} RANKS 1 2 3 4)
+  else()
+    ddem_add_test(${name} ${src} RANKS 1 2 4)
+  endif()
 endforeach()
 
 # Command-line tests of the ddem program itself (bad input, overrides, outputs, instability).

@@ -18,10 +18,11 @@ namespace {
 
 const char* kScenario = R"(
 specimen:
-  lattice: {type: simple_cubic, counts: [6, 5, 8], radius: 1.0e-3}
+  lattice: {type: simple_cubic, counts: [6, 5, 8], radius: 1.0e-3,
+            jitter: 0.02, radius_variation: 0.05, seed: 7}
 material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
            deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3}}
+           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
 damping: {alpha_t: 0.05, alpha_r: 0.05}
 sets:
   top: {layer: {axis: z, side: max}}
@@ -55,8 +56,8 @@ std::vector<std::uint64_t> gather(const std::vector<std::uint64_t>& mine, MPI_Co
   MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
   for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
   std::vector<std::uint64_t> all(rank == 0 ? displs[size - 1] + counts[size - 1] : 0);
-  MPI_Gatherv(mine.data(), n, MPI_UINT64_T, all.data(), counts.data(), displs.data(),
-              MPI_UINT64_T, 0, comm);
+  MPI_Gatherv(mine.data(), n, MPI_UINT64_T, all.data(), counts.data(), displs.data(), MPI_UINT64_T,
+              0, comm);
   return all;
 }
 
@@ -66,34 +67,39 @@ State particle_state(const ddem::Simulation& sim, MPI_Comm comm) {
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     const ddem::Sym3& e = p.strain[i];
     mine.push_back(static_cast<std::uint64_t>(p.gid[i]));
-    for (double d : {p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x,
-                     p.w[i].y, p.w[i].z, e.xx, e.yy, e.zz, e.xy, e.yz, e.xz})
+    for (double d : {p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x, p.w[i].y,
+                     p.w[i].z, e.xx, e.yy, e.zz, e.xy, e.yz, e.xz})
       mine.push_back(bits(d));
     mine.push_back(static_cast<std::uint64_t>(p.n_broken[i]));
   }
   const auto all = gather(mine, comm);
   State out;
   for (std::size_t k = 0; k + 17 <= all.size(); k += 17)
-    out[static_cast<std::int64_t>(all[k])] = std::vector<std::uint64_t>(all.begin() + k + 1,
-                                                                        all.begin() + k + 17);
+    out[static_cast<std::int64_t>(all[k])] =
+        std::vector<std::uint64_t>(all.begin() + k + 1, all.begin() + k + 17);
   return out;
 }
 
-// Histories of every pair; a pair held by two ranks must have the same history on both.
+// Histories of every pair that affects the dynamics; a pair held by two ranks must have the same
+// history on both.
 History contact_history(const ddem::Simulation& sim, MPI_Comm comm, bool* consistent) {
   std::vector<std::uint64_t> mine;
   for (const auto& r : sim.contacts().history()) {
-    mine.insert(mine.end(), {static_cast<std::uint64_t>(r.gid_a),
-                             static_cast<std::uint64_t>(r.gid_b),
-                             static_cast<std::uint64_t>(r.state), bits(r.d0), bits(r.f_te.x),
-                             bits(r.f_te.y), bits(r.f_te.z)});
+    // A broken bond without a loaded spring acts exactly like a pair that was never bonded; how
+    // long such a record lingers depends on when the neighbour list was last rebuilt, which
+    // migration changes. Everything else must match.
+    if (r.state == ddem::law::BondState::broken && r.f_te == ddem::Vec3{}) continue;
+    mine.insert(mine.end(),
+                {static_cast<std::uint64_t>(r.gid_a), static_cast<std::uint64_t>(r.gid_b),
+                 static_cast<std::uint64_t>(r.state), bits(r.d0), bits(r.f_te.x), bits(r.f_te.y),
+                 bits(r.f_te.z)});
   }
   const auto all = gather(mine, comm);
   History out;
   *consistent = true;
   for (std::size_t k = 0; k + 7 <= all.size(); k += 7) {
-    const auto key = std::make_pair(static_cast<std::int64_t>(all[k]),
-                                    static_cast<std::int64_t>(all[k + 1]));
+    const auto key =
+        std::make_pair(static_cast<std::int64_t>(all[k]), static_cast<std::int64_t>(all[k + 1]));
     std::vector<std::uint64_t> h(all.begin() + k + 2, all.begin() + k + 7);
     const auto [it, fresh] = out.emplace(key, h);
     if (!fresh && it->second != h) *consistent = false;
@@ -123,7 +129,8 @@ Outcome run(MPI_Comm comm, int shuffle_every, int repartition_every) {
   int size = 1;
   MPI_Comm_size(comm, &size);
   std::vector<std::string> overrides;
-  if (repartition_every > 0) overrides.push_back("partition.every=" + std::to_string(repartition_every));
+  if (repartition_every > 0)
+    overrides.push_back("partition.every=" + std::to_string(repartition_every));
   const ddem::Scenario sc = ddem::parse_scenario_text(kScenario, "migration.yaml", overrides);
   ddem::Simulation sim(comm, sc);
   std::uint64_t seed = 2024;

@@ -1,15 +1,8 @@
 // SnapshotWriter and TimeSeriesWriter under MPI: each rank owns a rank-dependent number of
 // particles (rank 1 none) plus ghosts that must not be written; rank 0 reads the files back.
 #include <gtest/gtest.h>
-#include <mpi.h>
-
-// ddem_core links HDF5 privately, so its include directory is not passed on to the tests;
-// Debian keeps the parallel headers in a subdirectory of the default search path.
-#if __has_include(<hdf5.h>)
 #include <hdf5.h>
-#else
-#include <hdf5/openmpi/hdf5.h>
-#endif
+#include <mpi.h>
 
 #include <algorithm>
 #include <cstdint>

@@ -6,6 +6,8 @@
 //                   valid, in order of source rank then source order.
 //   refresh_motion  neighbour ranks only; post: ghost x, v, w equal their owners'.
 //   refresh_strain  neighbour ranks only; post: ghost deformation equals their owners'.
+//   refresh_values  neighbour ranks only; post: ghost entries of a per-particle array equal
+//                   their owners'.
 // On one rank there are no ghosts and every verb returns at once.
 #include <mpi.h>
 
@@ -22,6 +24,9 @@ class Halo {
   void build(ParticleStore& p, double range);
   void refresh_motion(ParticleStore& p);
   void refresh_strain(ParticleStore& p);
+  /// Neighbour ranks only; `values` has one entry per local particle: post: ghost entries equal
+  /// their owners'. For per-particle quantities the physics needs on ghosts only now and then.
+  void refresh_values(ParticleStore& p, std::vector<double>& values);
 
   /// Ranks this rank exchanges ghosts with.
   std::size_t neighbour_count() const { return peers_.size(); }

@@ -19,15 +19,15 @@ enum FixMask : std::uint8_t { fix_none = 0, fix_x = 1, fix_y = 2, fix_z = 4 };
 struct ParticleStore {
   std::size_t n_owned = 0;
 
-  std::vector<std::int64_t> gid;         ///< [static] global id, unique over all ranks
-  std::vector<double> radius;            ///< [static] rho, m
-  std::vector<double> mass;              ///< [static] kg
-  std::vector<double> inertia;           ///< [static] moment of inertia 2/5 m rho^2, kg m^2
-  std::vector<Vec3> x0;                  ///< [static] position at t = 0, m
-  std::vector<Vec3> x;                   ///< [motion] position, m
-  std::vector<Vec3> v;                   ///< [motion] velocity, m/s
-  std::vector<Vec3> w;                   ///< [motion] angular velocity, rad/s
-  std::vector<Sym3> strain;              ///< [owned] DDEM uniform strain (Eq. 24), -
+  std::vector<std::int64_t> gid;  ///< [static] global id, unique over all ranks
+  std::vector<double> radius;     ///< [static] rho, m
+  std::vector<double> mass;       ///< [static] kg
+  std::vector<double> inertia;    ///< [static] moment of inertia 2/5 m rho^2, kg m^2
+  std::vector<Vec3> x0;           ///< [static] position at t = 0, m
+  std::vector<Vec3> x;            ///< [motion] position, m
+  std::vector<Vec3> v;            ///< [motion] velocity, m/s
+  std::vector<Vec3> w;            ///< [motion] angular velocity, rad/s
+  std::vector<Sym3> strain;       ///< [owned] DDEM uniform strain (Eq. 24), -
   /// [strain] rho * strain with the shear components doubled, so that the contact-point
   /// displacement along a unit n (Eq. 29-30) is the plain sum deformation : (n n) (m).
   std::vector<Sym3> deformation;

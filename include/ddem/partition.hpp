@@ -15,7 +15,7 @@ struct PartitionReport {
   std::int64_t edge_cut = 0;
   std::vector<std::int64_t> owned_per_rank;
   std::vector<std::int64_t> ghost_per_rank;  ///< filled by the simulation after the ghost build
-  double imbalance = 1.0;  ///< max over mean of vertex weight per part
+  double imbalance = 1.0;                    ///< max over mean of vertex weight per part
 };
 
 /// Owner rank of each of the n particles of a specimen every rank holds in full. `pairs`
