@@ -139,16 +139,14 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       result.max_energy_ratio_second_half_load =
           std::max(result.max_energy_ratio_second_half_load, d.kinetic / d.elastic);
   };
-  double output_seconds = 0;  // series rows and snapshots, this rank
+  double output_seconds = 0;  // series rows and snapshots inside the time loop, this rank
   auto timed_output = [&](auto&& write) {
     const double t = MPI_Wtime();
     write();
     output_seconds += MPI_Wtime() - t;
   };
-  timed_output([&] {
-    record(d0);
-    snapshots.write(sim.particles(), sim.time(), sim.step_count());
-  });
+  record(d0);  // the t = 0 output is not part of the time loop
+  snapshots.write(sim.particles(), sim.time(), sim.step_count());
 
   const double loop_start = MPI_Wtime();
   double last_progress = loop_start;
@@ -162,12 +160,13 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       std::fflush(stdout);
     }
     const bool last_step = s == n_steps;
-    if (s % series_every == 0 || last_step) {
-      last = sim.diagnostics();
-      record(last);
-    }
+    if (s % series_every == 0 || last_step)
+      timed_output([&] {
+        last = sim.diagnostics();
+        record(last);
+      });
     if (s % snap_every == 0 || last_step)
-      snapshots.write(sim.particles(), sim.time(), sim.step_count());
+      timed_output([&] { snapshots.write(sim.particles(), sim.time(), sim.step_count()); });
     if (talk && sc.output.progress) {
       const double now = MPI_Wtime();
       if (now - last_progress >= sc.output.progress_interval || last_step) {

@@ -71,8 +71,8 @@ std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, MP
   return out;
 }
 
-std::map<long long, std::vector<double>> run(MPI_Comm comm, long long* broken) {
-  const ddem::Scenario sc = ddem::parse_scenario_text(kScenario, "invariance.yaml");
+std::map<long long, std::vector<double>> run(MPI_Comm comm, const ddem::Scenario& sc,
+                                             long long* broken) {
   ddem::Simulation sim(comm, sc);
   while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
   EXPECT_FALSE(sim.unstable()) << sim.instability_message();
@@ -80,17 +80,20 @@ std::map<long long, std::vector<double>> run(MPI_Comm comm, long long* broken) {
   return collect(sim, comm);
 }
 
-TEST(RankInvariance, BitwiseEqualToOneRank) {
+// Runs `sc` on all ranks and on rank 0 alone; every value must match bit for bit.
+void expect_bitwise_equal(const ddem::Scenario& sc, std::size_t particles, bool expect_breakage) {
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   long long broken_n = 0, broken_1 = 0;
-  const auto distributed = run(MPI_COMM_WORLD, &broken_n);
+  const auto distributed = run(MPI_COMM_WORLD, sc, &broken_n);
   if (rank != 0) return;
-  const auto single = run(MPI_COMM_SELF, &broken_1);
-  EXPECT_GT(broken_1, 0) << "the load is meant to break some bonds";
+  const auto single = run(MPI_COMM_SELF, sc, &broken_1);
+  if (expect_breakage) {
+    EXPECT_GT(broken_1, 0) << "the load is meant to break some bonds";
+  }
   EXPECT_EQ(broken_n, broken_1);
   ASSERT_EQ(distributed.size(), single.size());
-  ASSERT_EQ(single.size(), 140u);
+  ASSERT_EQ(single.size(), particles);
   for (const auto& [gid, values] : single) {
     const auto it = distributed.find(gid);
     ASSERT_NE(it, distributed.end()) << gid;
@@ -99,6 +102,25 @@ TEST(RankInvariance, BitwiseEqualToOneRank) {
           << "particle " << gid << " component " << k << ": " << values[k] << " vs "
           << it->second[k];
   }
+}
+
+// Randomised radii, jittered centres, compressed and sheared until bonds break.
+TEST(RankInvariance, BitwiseEqualToOneRank) {
+  expect_bitwise_equal(ddem::parse_scenario_text(kScenario, "invariance.yaml"), 140, true);
+}
+
+// The same with METIS repartitioning every few steps.
+TEST(RankInvariance, BitwiseEqualToOneRankWithRepartitioning) {
+  expect_bitwise_equal(
+      ddem::parse_scenario_text(kScenario, "invariance.yaml", {"partition.every=11"}), 140, true);
+}
+
+// The paper's simple-cubic specimen (Section 5.1), the first 2500 steps of the shipped example.
+TEST(RankInvariance, SimpleCubicBitwiseEqualToOneRank) {
+  expect_bitwise_equal(
+      ddem::parse_scenario(ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
+                           {"time.end=1.14e-4"}),
+      1620, false);
 }
 
 // Raw bytes of every row of `name`, rows ordered by particle id.
