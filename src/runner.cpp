@@ -27,9 +27,11 @@ double ramp_end(const Scenario& sc) {
 
 std::vector<std::string> series_columns(const Scenario& sc) {
   std::vector<std::string> cols = {
-      "time",         "step",         "applied_load",   "shortening",     "probe_ux",
-      "probe_uy",     "probe_uz",     "kinetic_energy", "elastic_energy", "energy_ratio",
-      "bonds_intact", "bonds_broken", "contacts",       "max_speed",      "wall_time"};
+      "time", "step", "applied_load", "shortening", "probe_ux", "probe_uy", "probe_uz",
+      "kinetic_energy", "elastic_energy", "energy_ratio", "bonds_intact", "bonds_broken",
+      "contacts", "max_speed", "wall_time",
+      // converged scheme, the step of this row (zeros for the lagged scheme)
+      "solver_iterations", "solver_linear_iterations", "solver_function_evals", "solver_residual"};
   for (const auto& w : sc.walls)
     for (const char* q : {"_fx", "_fy", "_fz", "_travel"}) cols.push_back(w.name + q);
   return cols;
@@ -51,7 +53,11 @@ std::vector<double> series_row(const Diagnostics& d, double wall) {
                              static_cast<double>(d.bonds_broken),
                              static_cast<double>(d.contacts_active),
                              d.max_speed,
-                             wall};
+                             wall,
+                             static_cast<double>(d.solver_iterations),
+                             static_cast<double>(d.solver_linear_iterations),
+                             static_cast<double>(d.solver_function_evals),
+                             d.solver_residual};
   for (std::size_t w = 0; w < d.wall_force.size(); ++w) {
     row.push_back(d.wall_force[w].x);
     row.push_back(d.wall_force[w].y);

@@ -800,9 +800,6 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("scheme")) {
     const Reader scheme = top["scheme"];
     s.scheme = scheme.choice({"lagged", "converged"});
-    if (s.scheme == "converged") {
-      scheme.fail_message("the converged scheme (PETSc SNES) is not implemented yet; use 'lagged'");
-    }
   }
   s.specimen = read_specimen(top["specimen"], ctx);
   s.material = read_material(top["material"]);

@@ -9,6 +9,7 @@
 
 #include "ddem/boundary.hpp"
 #include "ddem/specimen.hpp"
+#include "ddem/strain_solver.hpp"
 
 namespace ddem {
 
@@ -48,8 +49,17 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
   const MaterialSpec& mat = sc_.material;
-  if (sc_.scheme != "lagged")
-    throw InputError(sc_.file + ": key 'scheme': expected 'lagged', got '" + sc_.scheme + "'");
+  if (sc_.scheme == "converged") {
+    if (!mat.deformable)
+      throw InputError(sc_.file +
+                       ": key 'scheme': expected 'lagged' for rigid particles "
+                       "(material.deformable is false: there is nothing to converge), "
+                       "got 'converged'");
+    solver_ = std::make_unique<StrainSolver>(comm_, "ddem_");
+  } else if (sc_.scheme != "lagged") {
+    throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
+                     sc_.scheme + "'");
+  }
   elasticity_ = {mat.E_p, mat.nu_p};
   strength_ = {mat.bond.normal_strength, mat.bond.shear_strength};
 
@@ -429,7 +439,7 @@ law::ContactParams Simulation::pair_params(std::size_t i, std::size_t j) const {
 void Simulation::compute_forces() {
   contact_forces();
   gather_resultants();
-  wall_forces();
+  wall_forces<true>();
   update_strains();
   external_loads_and_damping();
 }
@@ -452,6 +462,11 @@ void Simulation::step() {
     rebuild_if_needed();
   }
   if (unstable()) return;
+  if (solver_) {
+    ScopedTimer t(times_.solve);
+    solve_strains();  // converged scheme: strains consistent with the forces of this step
+    if (unstable()) return;
+  }
   {
     ScopedTimer t(times_.contact);
     contact_forces();  // Eq. 8-21 with the deformed overlap (Eq. 29-31) of the lagged strains (Eq.
@@ -463,7 +478,7 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.wall);
-    wall_forces();
+    wall_forces<true>();
   }
   {
     ScopedTimer t(times_.strain);
@@ -504,14 +519,16 @@ void Simulation::drift() {
 }
 
 void Simulation::contact_forces() {
-  // Two instantiations so that the rigid loop carries no DDEM work at all.
+  // Separate instantiations so that the rigid loop carries no DDEM work at all.
   if (sc_.material.deformable)
-    contact_forces_kernel<true>();
+    contact_forces_kernel<true, true>();
   else
-    contact_forces_kernel<false>();
+    contact_forces_kernel<false, true>();
 }
 
-template <bool Deformable>
+// Commit = false: a trial evaluation of the converged scheme. Topology and bond states are
+// frozen (no breakage), tangential springs are advanced on copies.
+template <bool Deformable, bool Commit>
 void Simulation::contact_forces_kernel() {
   const double kn = sc_.material.kn, kt = kn * sc_.material.kt_over_kn, mu = sc_.material.friction;
   ContactStore& c = contacts_;
@@ -529,7 +546,7 @@ void Simulation::contact_forces_kernel() {
     const bool bonded = c.state[k] == law::BondState::intact;
     if (!bonded && delta_free <= 0.0) {  // open unbonded pair: the common case, no law call
       c.active[k] = 0;
-      c.f_te[k] = {};
+      if constexpr (Commit) c.f_te[k] = {};
       c.delta_c[k] = delta_free;
       continue;
     }
@@ -541,9 +558,12 @@ void Simulation::contact_forces_kernel() {
     kin.v_rel = (p_.v[j] + cross(p_.w[j], s_j)) - (p_.v[i] + cross(p_.w[i], s_i));
     kin.dt = dt_;
     const law::ContactParams prm{kn, kt, contact_cn_[k], contact_ct_[k], mu};
-    const law::ContactForce f = bonded ? law::bonded_contact(prm, strength_, kin, c.f_te[k])
-                                       : law::frictional_contact(prm, kin, c.f_te[k]);
-    if (f.broke) {
+    Vec3 trial_spring = c.f_te[k];
+    Vec3& spring = Commit ? c.f_te[k] : trial_spring;
+    const law::ContactForce f =
+        bonded ? law::bonded_contact(prm, Commit ? strength_ : law::BondStrength{}, kin, spring)
+               : law::frictional_contact(prm, kin, spring);
+    if (Commit && f.broke) {
       c.state[k] = law::BondState::broken;
       if (i < p_.n_owned) {
         ++broken_local_;
@@ -582,6 +602,7 @@ void Simulation::gather_resultants() {
   }
 }
 
+template <bool Commit>
 void Simulation::wall_forces() {
   const bool deformable = sc_.material.deformable;
   for (auto& w : walls_) {
@@ -594,7 +615,7 @@ void Simulation::wall_forces() {
       const double delta_c =
           deformable ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i]) : delta;
       if (delta_c <= 0.0) {
-        if (!w.spring.empty()) w.spring.erase(p_.gid[i]);
+        if (Commit && !w.spring.empty()) w.spring.erase(p_.gid[i]);
         continue;
       }
       // The wall plays particle j: the normal points from the particle to the wall.
@@ -610,7 +631,13 @@ void Simulation::wall_forces() {
       const law::ContactParams prm{ws.kn, ws.kt, ws.xi_n * law::critical_damping_wall(m, ws.kn),
                                    ws.kt > 0 ? ws.xi_t * law::critical_damping_wall(m, ws.kt) : 0.0,
                                    ws.friction};
-      Vec3& spring = w.spring[p_.gid[i]];
+      // A trial evaluation (converged scheme) works on a copy of the spring.
+      Vec3 trial;
+      if constexpr (!Commit) {
+        const auto it = w.spring.find(p_.gid[i]);
+        if (it != w.spring.end()) trial = it->second;
+      }
+      Vec3& spring = Commit ? w.spring[p_.gid[i]] : trial;
       const law::ContactForce f = law::frictional_contact(prm, kin, spring);
       p_.force[i] += f.force_i;
       p_.torque[i] += cross(arm, f.force_i);
@@ -619,6 +646,63 @@ void Simulation::wall_forces() {
       w.force_on_wall -= f.force_i;
     }
   }
+}
+
+void Simulation::strain_residual(const double* eps, double* r) {
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double* e = eps + 6 * i;
+    p_.strain[i] = {e[0], e[1], e[2], e[3], e[4], e[5]};
+    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+  }
+  halo_.refresh_strain(p_);
+  contact_forces_kernel<true, false>();
+  gather_resultants();
+  wall_forces<false>();
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
+    const double* e = eps + 6 * i;
+    double* out = r + 6 * i;
+    out[0] = e[0] - g.xx;
+    out[1] = e[1] - g.yy;
+    out[2] = e[2] - g.zz;
+    out[3] = e[3] - g.xy;
+    out[4] = e[4] - g.yz;
+    out[5] = e[5] - g.xz;
+  }
+}
+
+void Simulation::solve_strains() {
+  // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
+  // of the previous step. Topology and bond states stay frozen until the commit pass.
+  std::vector<double> eps(6 * p_.n_owned);
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const Sym3& e = p_.strain[i];
+    double* out = eps.data() + 6 * i;
+    out[0] = e.xx, out[1] = e.yy, out[2] = e.zz, out[3] = e.xy, out[4] = e.yz, out[5] = e.xz;
+  }
+  const StrainSolver::Result res = solver_->solve(
+      eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); });
+  last_solve_ = res;
+  solver_iterations_total_ += res.iterations;
+  solver_evals_total_ += res.function_evals;
+  if (!res.converged) {
+    std::ostringstream msg;
+    msg << "the converged scheme's nonlinear solve failed at step " << step_ + 1
+        << " (t = " << time_ << " s): SNES reason " << res.reason << " after " << res.iterations
+        << " iterations, residual norm " << res.residual_norm
+        << ". Try more iterations (-ddem_snes_max_it 200), another method (-ddem_snes_type "
+           "ngmres or anderson), a line search (-ddem_snes_linesearch_type bt), or a smaller "
+           "time step; -ddem_snes_monitor -ddem_snes_converged_reason show the iterations";
+    instability_ = msg.str();
+    return;
+  }
+  // Leave the converged strains in place for the commit pass.
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double* e = eps.data() + 6 * i;
+    p_.strain[i] = {e[0], e[1], e[2], e[3], e[4], e[5]};
+    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+  }
+  halo_.refresh_strain(p_);
 }
 
 void Simulation::update_strains() {
@@ -746,6 +830,10 @@ Diagnostics Simulation::diagnostics() const {
     d.wall_force.push_back({total[7 + 3 * w], total[8 + 3 * w], total[9 + 3 * w]});
     d.wall_travel.push_back(dot(walls_[w].point - walls_[w].spec.point, walls_[w].spec.normal));
   }
+  d.solver_iterations = last_solve_.iterations;
+  d.solver_linear_iterations = last_solve_.linear_iterations;
+  d.solver_function_evals = last_solve_.function_evals;
+  d.solver_residual = last_solve_.residual_norm;
   d.bonds_intact = static_cast<std::int64_t>(total[7 + 3 * nw]);
   d.bonds_broken = static_cast<std::int64_t>(total[8 + 3 * nw]);
   d.contacts_active = static_cast<std::int64_t>(total[9 + 3 * nw]);

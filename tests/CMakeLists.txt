@@ -6,7 +6,7 @@
 find_package(GTest REQUIRED)
 
 add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/paths.cpp)
-target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest HDF5::HDF5)
+target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest HDF5::HDF5 PETSc::PETSc)
 target_compile_definitions(ddem_test_main PUBLIC
   DDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)

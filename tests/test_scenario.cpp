@@ -676,10 +676,9 @@ TEST(ScenarioErrors, DuplicateNames) {
                   {"case.yaml:7: ", "key 'material.density'", "only once"});
 }
 
-TEST(ScenarioErrors, ConvergedSchemeRefused) {
-  EXPECT_EQ(error_of(kMinimal + "scheme: converged\n"),
-            "case.yaml:10: key 'scheme': the converged scheme (PETSc SNES) is not implemented "
-            "yet; use 'lagged'");
+TEST(ScenarioErrors, UnknownScheme) {
+  EXPECT_EQ(ddem::parse_scenario_text(kMinimal + "scheme: converged\n", "case.yaml").scheme,
+            "converged");
   expect_contains(error_of(kMinimal + "scheme: newton\n"),
                   {"case.yaml:10: ", "key 'scheme'", "one of lagged | converged", "got 'newton'"});
 }

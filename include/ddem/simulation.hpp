@@ -4,6 +4,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "ddem/particles.hpp"
 #include "ddem/partition.hpp"
 #include "ddem/scenario.hpp"
+#include "ddem/strain_solver.hpp"
 #include "ddem/timestep.hpp"
 
 namespace ddem {
@@ -30,8 +32,9 @@ struct PhaseTimes {
   double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
   double strain = 0;     ///< DDEM strains (Eq. 24-26)
   double loads = 0;      ///< external loads and non-viscous damping
+  double solve = 0;      ///< converged scheme: the nonlinear strain solve (its passes included)
   double total() const {
-    return integrate + halo + neighbor + contact + wall + gather + strain + loads;
+    return integrate + halo + neighbor + contact + wall + gather + strain + loads + solve;
   }
 };
 
@@ -50,6 +53,11 @@ struct Diagnostics {
   std::int64_t bonds_broken = 0;
   std::int64_t contacts_active = 0;
   double max_speed = 0;  ///< m/s
+  // Converged scheme, the last step's strain solve (zero for the lagged scheme):
+  int solver_iterations = 0;         ///< nonlinear iterations
+  int solver_linear_iterations = 0;  ///< Krylov iterations
+  int solver_function_evals = 0;     ///< residual evaluations (force passes)
+  double solver_residual = 0;        ///< final residual 2-norm (strain units)
 };
 
 class Simulation {
@@ -62,6 +70,11 @@ class Simulation {
   void step();
   /// Collective.
   Diagnostics diagnostics() const;
+
+  /// The converged scheme's last solve (all zero for the lagged scheme).
+  const StrainSolver::Result& last_solve() const { return last_solve_; }
+  std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
+  std::int64_t solver_function_evals_total() const { return solver_evals_total_; }
 
   /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
   bool unstable() const { return !instability_.empty(); }
@@ -114,8 +127,11 @@ class Simulation {
   void rebuild_if_needed();
   void rebuild(const std::vector<ContactRecord>& imported = {});
   void contact_forces();
-  template <bool Deformable>
+  template <bool Deformable, bool Commit>
   void contact_forces_kernel();
+  void solve_strains();
+  void strain_residual(const double* eps, double* r);
+  template <bool Commit>
   void wall_forces();
   void gather_resultants();
   void update_strains();
@@ -158,6 +174,9 @@ class Simulation {
   std::int64_t broken_local_ = 0;  // bonds broken on this rank, counted on the owner of `a`
   double max_speed_local_ = 0;
   std::string instability_;
+  std::unique_ptr<StrainSolver> solver_;  // converged scheme only
+  StrainSolver::Result last_solve_;
+  std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;
   PhaseTimes times_;
 };
 

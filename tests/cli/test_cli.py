@@ -95,10 +95,26 @@ class Cli(unittest.TestCase):
         self.assert_input_error(["run", path, "--set", "specimen.lattice.radius=-1"],
                                 "specimen.lattice.radius", "> 0")
 
-    def test_converged_refused(self):
+    def test_converged_scheme(self):
         path = self.scenario()
-        self.assert_input_error(["run", path, "--set", "scheme=converged"],
-                                "converged scheme", "not implemented yet")
+        self.assert_input_error(["run", path, "--set", "scheme=converged",
+                                 "--set", "material.deformable=false"],
+                                "key 'scheme'", "nothing to converge")
+        # PETSc options under the ddem_ prefix reach the solver; its statistics reach the series.
+        code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet", "--",
+                              "-ddem_snes_type", "anderson"], np=2)
+        self.assertEqual(code, 0, msg=err)
+        with open(os.path.join(self.dir, "out", "series.csv")) as f:
+            rows = list(csv.DictReader(f))
+        self.assertGreater(max(float(r["solver_function_evals"]) for r in rows), 0)
+        # A solve that cannot converge stops the run with SNES's reason and advice.
+        code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet", "--",
+                              "-ddem_snes_max_it", "1", "-ddem_snes_atol", "1e-300",
+                              "-ddem_snes_rtol", "1e-300", "-ddem_snes_stol", "0"], np=2)
+        self.assertEqual(code, 3, msg=err)
+        self.assertIn("nonlinear solve failed", err)
+        self.assertIn("DIVERGED_MAX_IT", err)
+        self.assertEqual(err.count("ddem: error:"), 1)
 
     def test_bad_override(self):
         path = self.scenario()
