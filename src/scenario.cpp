@@ -794,7 +794,7 @@ ReferenceSpec read_reference(const Reader& r) {
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
                       "loads", "initial_velocities", "walls", "time", "neighbor", "output",
-                      "monitor", "reference", "partition"},
+                      "monitor", "reference", "partition", "lagged"},
                      "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
@@ -816,6 +816,13 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("monitor")) s.monitor = read_monitor(top["monitor"], s.sets);
   if (top.has("reference")) s.reference = read_reference(top["reference"]);
   if (top.has("partition")) s.partition = read_partition(top["partition"]);
+  if (top.has("lagged")) {
+    const Reader lagged = top["lagged"];
+    lagged.reject_unknown({"relaxation"});
+    s.lagged_relaxation = lagged.optional_number(
+        "relaxation", s.lagged_relaxation,
+        Check{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }}, "");
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1015,6 +1022,10 @@ std::string emit_resolved(const Scenario& s) {
   w.integer("series_every", s.output.series_every);
   w.flag("progress", s.output.progress);
   w.num("progress_interval", s.output.progress_interval);
+  w.end();
+
+  w.begin("lagged");
+  w.num("relaxation", s.lagged_relaxation);
   w.end();
 
   w.begin("partition");

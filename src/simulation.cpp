@@ -671,6 +671,85 @@ void Simulation::strain_residual(const double* eps, double* r) {
   }
 }
 
+Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance) {
+  if (!sc_.material.deformable) return {};
+  const std::size_t n = 6 * p_.n_owned;
+  // Saved state: the evaluations below overwrite strains, stresses and forces.
+  const std::vector<Sym3> strain = p_.strain, deformation = p_.deformation, stress = p_.stress;
+  const std::vector<Vec3> force = p_.force, torque = p_.torque;
+  const std::vector<std::int32_t> n_contacts = p_.n_contacts;
+  const ContactStore contacts = contacts_;
+
+  std::vector<double> eps0(n), g0(n), trial(n), r(n);
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const Sym3& e = strain[i];
+    double* out = eps0.data() + 6 * i;
+    out[0] = e.xx, out[1] = e.yy, out[2] = e.zz, out[3] = e.xy, out[4] = e.yz, out[5] = e.xz;
+  }
+  auto G = [&](const std::vector<double>& eps, std::vector<double>& g) {
+    strain_residual(eps.data(), r.data());
+    for (std::size_t k = 0; k < n; ++k) g[k] = eps[k] - r[k];
+  };
+  auto dot = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    double local = 0, global = 0;
+    for (std::size_t k = 0; k < n; ++k) local += a[k] * b[k];
+    MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, comm_);
+    return global;
+  };
+  G(eps0, g0);
+  // J v by a difference: exact up to round-off where the map is affine (bonded contacts).
+  const double step = 1e-6;
+  auto apply = [&](const std::vector<double>& v, double shift, std::vector<double>& out) {
+    for (std::size_t k = 0; k < n; ++k) trial[k] = eps0[k] + step * v[k];
+    G(trial, out);
+    for (std::size_t k = 0; k < n; ++k) out[k] = (out[k] - g0[k]) / step - shift * v[k];
+  };
+  // Start vector from the global ids, so that it is the same on any number of ranks.
+  std::vector<double> v(n), w(n);
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (int c = 0; c < 6; ++c) {
+      std::uint64_t z = static_cast<std::uint64_t>(p_.gid[i]) * 6 + c + 0x9E3779B97F4A7C15ULL;
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+      v[6 * i + c] = static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53 - 0.5;
+    }
+  LaggedSpectrum out;
+  auto power = [&](double shift, std::vector<double> x, bool& ok) {
+    double norm_x = std::sqrt(dot(x, x));
+    for (auto& e : x) e /= norm_x;
+    double lambda = 0, previous = 0;
+    ok = false;
+    for (int it = 0; it < max_iterations; ++it) {
+      apply(x, shift, w);
+      lambda = dot(x, w);  // Rayleigh quotient, |x| = 1
+      ++out.iterations;
+      const double nw = std::sqrt(dot(w, w));
+      if (nw == 0) break;
+      for (std::size_t k = 0; k < n; ++k) x[k] = w[k] / nw;
+      if (it > 10 && std::abs(lambda - previous) <= tolerance * std::abs(lambda)) {
+        ok = true;
+        break;
+      }
+      previous = lambda;
+    }
+    return lambda;
+  };
+  bool ok1 = false, ok2 = false;
+  out.dominant = power(0.0, v, ok1);
+  out.other_end = power(out.dominant, v, ok2) + out.dominant;
+  out.converged = ok1 && ok2;
+
+  p_.strain = strain;
+  p_.deformation = deformation;
+  p_.stress = stress;
+  p_.force = force;
+  p_.torque = torque;
+  p_.n_contacts = n_contacts;
+  contacts_ = contacts;
+  halo_.refresh_strain(p_);
+  return out;
+}
+
 void Simulation::solve_strains() {
   // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
   // of the previous step. Topology and bond states stay frozen until the commit pass.
@@ -707,8 +786,11 @@ void Simulation::solve_strains() {
 
 void Simulation::update_strains() {
   if (!sc_.material.deformable) return;
+  const double w = solver_ ? 1.0 : sc_.lagged_relaxation;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    p_.strain[i] = law::strain_from_stress(p_.stress[i], elasticity_);
+    const Sym3 fresh = law::strain_from_stress(p_.stress[i], elasticity_);
+    // Relaxed lagging: eps = (1 - w) eps_old + w eps_new (w = 1: Eq. 37 as in the paper).
+    p_.strain[i] = w == 1.0 ? fresh : (1.0 - w) * p_.strain[i] + w * fresh;
     p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
   }
   ScopedTimer t(times_.halo);

@@ -187,7 +187,10 @@ struct Scenario {
   MonitorSpec monitor;
   ReferenceSpec reference;
   PartitionSpec partition;
-  std::string scheme = "lagged";  ///< lagged (Eq. 37); "converged" is refused until implemented
+  std::string scheme = "lagged";  ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
+  /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
+  /// 1 is the paper's scheme.
+  double lagged_relaxation = 1.0;
   std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };
 

@@ -71,6 +71,19 @@ class Simulation {
   /// Collective.
   Diagnostics diagnostics() const;
 
+  /// Extreme eigenvalues of the lagged scheme's iteration matrix (Eq. 38-41): the linearised
+  /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
+  /// same nonzero spectrum as the force iteration matrix B. Matrix-free power iterations (the
+  /// second one shifted by the first eigenvalue to reach the other end of the spectrum).
+  /// Leaves the simulation state unchanged. Collective.
+  struct LaggedSpectrum {
+    double dominant = 0;   ///< eigenvalue of largest magnitude; spectral radius = |dominant|
+    double other_end = 0;  ///< the eigenvalue farthest from `dominant`
+    int iterations = 0;    ///< power iterations used, both together
+    bool converged = false;
+  };
+  LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7);
+
   /// The converged scheme's last solve (all zero for the lagged scheme).
   const StrainSolver::Result& last_solve() const { return last_solve_; }
   std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
@@ -88,6 +101,7 @@ class Simulation {
   double critical_dt() const { return dt_critical_; }
   std::int64_t step_count() const { return step_; }
   std::int64_t global_particle_count() const { return n_global_; }
+  double min_radius() const { return rho_min_; }  ///< over the whole specimen, m
   const PhaseTimes& times() const { return times_; }
   const PartitionReport& partition_report() const { return partition_; }
   std::int64_t rebuild_count() const { return rebuilds_; }

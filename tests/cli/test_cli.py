@@ -94,6 +94,8 @@ class Cli(unittest.TestCase):
         self.assert_input_error(["run", path, "--set", "material.E_p=0"], "material.E_p", "> 0")
         self.assert_input_error(["run", path, "--set", "specimen.lattice.radius=-1"],
                                 "specimen.lattice.radius", "> 0")
+        self.assert_input_error(["run", path, "--set", "lagged.relaxation=0"],
+                                "lagged.relaxation", "(0, 1]")
 
     def test_converged_scheme(self):
         path = self.scenario()
@@ -162,6 +164,23 @@ class Cli(unittest.TestCase):
                            capture_output=True, text=True)
         self.assertEqual(p.returncode, 0, msg=p.stderr)
         self.assertTrue(any(f.endswith(".png") for f in os.listdir(os.path.join(self.dir, "plots"))))
+
+    def test_stability_command(self):
+        path = self.scenario(SMALL.replace("counts: [3, 3, 4]", "counts: [6, 6, 8]"))
+        out_csv = os.path.join(self.dir, "stability.csv")
+        code, out, err = run(["stability", path, "--csv", out_csv], np=2)
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("spectral radius of the lagged iteration matrix", out)
+        self.assertIn("Eq. B15", out)
+        with open(out_csv) as f:
+            row = next(csv.DictReader(f))
+        rho, b15 = float(row["spectral_radius"]), float(row["b15"])
+        self.assertGreater(rho, 0.5 * b15)
+        self.assertLessEqual(rho, b15 * (1 + 1e-6))
+        self.assertAlmostEqual(float(row["E_p_min_stable"]), 2.0e11 * rho, delta=1e-6 * 2.0e11)
+        self.assertIn("--iterations", run(["stability", path, "--iterations", "x"])[2])
+        self.assert_input_error(["stability", path, "--set", "material.deformable=false"],
+                                "material.deformable", "expected true")
 
     def test_petsc_options_warned_when_unused(self):
         path = self.scenario()
