@@ -28,7 +28,11 @@ if [[ $(id -u) -eq 0 ]]; then
   export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 fi
 
-echo "$prog: ctest --output-on-failure $*"
+# Tests run side by side up to the core count (MPI tests declare their rank count as PROCESSORS,
+# so ctest never runs more processes than that at once).
+export CTEST_PARALLEL_LEVEL="${CTEST_PARALLEL_LEVEL:-$jobs}"
+
+echo "$prog: ctest --output-on-failure $* (CTEST_PARALLEL_LEVEL=$CTEST_PARALLEL_LEVEL)"
 cd build
 rc=0
 ctest --output-on-failure "$@" || rc=$?

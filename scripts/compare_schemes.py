@@ -1,0 +1,681 @@
+#!/usr/bin/python3
+"""Run one scenario with the lagged and with the converged DDEM scheme and compare them.
+
+  compare_schemes.py SCENARIO.yaml --out DIR [--ranks N] [--set key=value ...] [--petsc '...']
+  compare_schemes.py --replot DIR          (re-plot DIR/lagged and DIR/converged, runs nothing)
+
+Runs, one after the other, with N ranks (default 1):
+  mpirun -n N ddem run SCENARIO --quiet [--set ...] --set scheme=lagged    --set output.directory=DIR/lagged
+  mpirun -n N ddem run SCENARIO --quiet [--set ...] --set scheme=converged --set output.directory=DIR/converged -- PETSC
+(--petsc is split like a shell command line and goes after `--` of the converged run only).
+
+Writes:
+  DIR/compare.png   six panels, lagged solid, converged dashed:
+                    load (applied_load; with walls: the compressive force on the moving walls,
+                    -F.n) vs shortening; probe u_x vs time; kinetic and elastic energy vs time;
+                    solver nonlinear/linear iterations and function evaluations per step (converged,
+                    sampled at the series rows); wall time per step (wall_time and step differences
+                    between series rows) vs time; and the lagged - converged difference of the
+                    shortening and probe u_x, divided by the largest converged |value|, vs time
+  DIR/compare_summary.txt   the summary table also printed on the terminal: final time, steps,
+                    final shortening, probe u_x and load with their relative difference
+                    (lagged - converged) / |converged|, total wall time, time per step, mean
+                    solver iterations and function evaluations per step
+
+An unstable run (exit status 3) is reported and plotted up to where it stopped; the relative
+differences are then taken at the last time both runs reached.
+"""
+import argparse
+import csv
+import math
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+
+PROG = os.path.basename(sys.argv[0])
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT_DDEM = os.path.join(os.path.dirname(HERE), "build", "ddem")
+SCHEMES = ["lagged", "converged"]
+
+
+class Failure(Exception):
+    """An error to report as one message, without a traceback."""
+
+
+def fail(message):
+    raise Failure(message)
+
+
+def note(message):
+    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
+
+
+def find_program(name, what, option):
+    if os.sep in name:
+        if not os.path.isfile(name):
+            fail(f"{what} '{name}' does not exist (set it with {option})")
+        if not os.access(name, os.X_OK):
+            fail(f"{what} '{name}' is not executable")
+        return os.path.abspath(name)
+    path = shutil.which(name)
+    if path is None:
+        fail(f"{what} '{name}' is not on PATH (set it with {option})")
+    return path
+
+
+def physical_cores():
+    try:
+        cpus = sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+    cores = set()
+    for c in cpus:
+        base = f"/sys/devices/system/cpu/cpu{c}/topology"
+        try:
+            with open(f"{base}/physical_package_id") as f:
+                pkg = f.read().strip()
+            with open(f"{base}/core_id") as f:
+                core = f.read().strip()
+        except OSError:
+            return len(cpus)
+        cores.add((pkg, core))
+    return max(1, len(cores))
+
+
+def clean_stderr(text):
+    """ddem's own lines, without Open MPI's boxes that only repeat the exit status."""
+    out, box, in_box = [], [], False
+    for line in text.splitlines():
+        if re.fullmatch(r"-{20,}", line.strip()):
+            if in_box:
+                body = "\n".join(box)
+                if not ("Primary job" in body or "exited with non-zero status" in body
+                        or "non-zero exit code" in body):
+                    out += box
+                box, in_box = [], False
+            else:
+                in_box = True
+            continue
+        (box if in_box else out).append(line)
+    out += box
+    return [l.rstrip() for l in out if l.strip()]
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading the runs
+
+
+def read_series(path):
+    """dict column -> list of floats, or None if the file is missing or empty."""
+    try:
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r]
+    except FileNotFoundError:
+        return None
+    except IsADirectoryError:
+        fail(f"'{path}' is a directory")
+    except OSError as e:
+        fail(f"cannot read '{path}': {e.strerror}")
+    except (UnicodeDecodeError, csv.Error) as e:
+        fail(f"'{path}' is not a CSV text file: {e}")
+    if len(rows) < 2:
+        return None
+    header = [h.strip() for h in rows[0]]
+    for need in ("time", "step", "wall_time"):
+        if need not in header:
+            fail(f"'{path}': no column '{need}' (is it a ddem series.csv?)")
+    cols = {h: [] for h in header}
+    for r in rows[1:]:
+        if len(r) != len(header):
+            continue  # a row cut short
+        for h, t in zip(header, r):
+            try:
+                cols[h].append(float(t))
+            except ValueError:
+                cols[h].append(float("nan"))
+    if not cols["time"]:
+        return None
+    return cols
+
+
+def read_timings(path):
+    try:
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r]
+    except OSError:
+        return None
+    if len(rows) != 2 or len(rows[0]) != len(rows[1]):
+        return None
+    try:
+        return {h.strip(): float(v) for h, v in zip(rows[0], rows[1])}
+    except ValueError:
+        return None
+
+
+def read_walls(resolved_path):
+    """[(name, normal, moving)] from scenario.resolved.yaml ([] without walls or PyYAML)."""
+    try:
+        import yaml
+    except ImportError:
+        return None
+    try:
+        with open(resolved_path) as f:
+            doc = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError):
+        return None
+    walls = []
+    for i, w in enumerate((doc or {}).get("walls") or []):
+        try:
+            n = [float(c) for c in w["normal"]]
+            v = [float(c) for c in (w.get("velocity") or [0, 0, 0])]
+        except (KeyError, TypeError, ValueError):
+            continue
+        ln = math.sqrt(sum(c * c for c in n)) or 1.0
+        walls.append((str(w.get("name", f"wall{i}")), [c / ln for c in n],
+                      any(c != 0.0 for c in v)))
+    return walls
+
+
+class Run:
+    def __init__(self, scheme, run_dir, exit_code=None, wall=None, message=""):
+        self.scheme = scheme
+        self.dir = run_dir
+        self.exit_code = exit_code
+        self.wall = wall
+        self.message = message
+        self.series = read_series(os.path.join(run_dir, "series.csv"))
+        self.timings = read_timings(os.path.join(run_dir, "timings.csv"))
+        self.walls = read_walls(os.path.join(run_dir, "scenario.resolved.yaml"))
+        if self.exit_code is None:  # --replot: infer
+            if self.series is None:
+                self.exit_code = -1
+            else:
+                self.exit_code = 0 if self.timings is not None else 3
+
+    @property
+    def ok(self):
+        return self.series is not None
+
+    def col(self, name):
+        if not self.ok or name not in self.series:
+            return None
+        return self.series[name]
+
+    def final(self, name):
+        c = self.col(name)
+        return c[-1] if c else float("nan")
+
+    def load(self):
+        """(label, values): compressive force on the moving walls, else applied_load."""
+        if not self.ok:
+            return None, None
+        walls = self.walls or []
+        if walls:
+            sel = [w for w in walls if w[2]] or walls
+            total = None
+            names = []
+            for name, n, _ in sel:
+                cx, cy, cz = (self.col(f"{name}_f{a}") for a in "xyz")
+                if cx is None or cy is None or cz is None:
+                    continue
+                f = [-(a * n[0] + b * n[1] + c * n[2]) for a, b, c in zip(cx, cy, cz)]
+                total = f if total is None else [p + q for p, q in zip(total, f)]
+                names.append(name)
+            if total is not None:
+                return "force on " + " + ".join(names) + " (N, compressive)", total
+        c = self.col("applied_load")
+        return ("applied load (N)", c) if c is not None else (None, None)
+
+    def per_step(self, name):
+        """(times, value) at rows with step > 0."""
+        t, s, v = self.col("time"), self.col("step"), self.col(name)
+        if t is None or v is None:
+            return [], []
+        sel = [(ti, vi) for ti, si, vi in zip(t, s, v) if si > 0]
+        return [a for a, _ in sel], [b for _, b in sel]
+
+    def wall_per_step(self):
+        """(times, seconds per step) from consecutive series rows."""
+        t, s, w = self.col("time"), self.col("step"), self.col("wall_time")
+        if t is None:
+            return [], []
+        ts, vs = [], []
+        for k in range(1, len(t)):
+            ds = s[k] - s[k - 1]
+            if ds > 0 and s[k - 1] > 0:  # skip the first interval (setup and step 0 output)
+                ts.append(t[k])
+                vs.append((w[k] - w[k - 1]) / ds)
+        return ts, vs
+
+    def steps(self):
+        if self.timings and "steps" in self.timings:
+            return int(self.timings["steps"])
+        return int(self.final("step")) if self.ok else 0
+
+    def total_wall(self):
+        """Wall seconds of the time loop (timings.csv), else of the last series row."""
+        if self.timings and "loop_seconds" in self.timings:
+            return self.timings["loop_seconds"]
+        return self.final("wall_time")
+
+    def seconds_per_step(self):
+        """loop_seconds / steps (timings.csv); for a run that stopped early, the wall time
+        between the first and the last series row after step 0, over the steps in between."""
+        if self.timings and self.timings.get("steps", 0) > 0 and "loop_seconds" in self.timings:
+            return self.timings["loop_seconds"] / self.timings["steps"]
+        s, w = self.col("step"), self.col("wall_time")
+        if not s:
+            return float("nan")
+        k = [i for i, x in enumerate(s) if x > 0]
+        if len(k) < 2 or s[k[-1]] <= s[k[0]]:
+            return float("nan")
+        return (w[k[-1]] - w[k[0]]) / (s[k[-1]] - s[k[0]])
+
+    def mean_of(self, name):
+        _, v = self.per_step(name)
+        v = [x for x in v if math.isfinite(x)]
+        return sum(v) / len(v) if v else float("nan")
+
+    def state(self):
+        return {0: "finished", 3: "UNSTABLE (exit 3)", -1: "no output"}.get(
+            self.exit_code, f"failed (exit {self.exit_code})")
+
+
+# ---------------------------------------------------------------------------------------------
+# Running
+
+
+def run_schemes(args):
+    scenario = args.scenario
+    if not os.path.isfile(scenario):
+        fail(f"scenario '{scenario}' does not exist")
+    scenario = os.path.abspath(scenario)
+    for s in args.set:
+        if "=" not in s:
+            fail(f"--set '{s}': expected key=value")
+        key = s.split("=", 1)[0].strip()
+        if key in ("scheme", "output.directory"):
+            fail(f"--set {key} is chosen by this script")
+    try:
+        petsc = shlex.split(args.petsc) if args.petsc else []
+    except ValueError as e:
+        fail(f"--petsc: {e}")
+    if args.ranks < 1:
+        fail("--ranks must be at least 1")
+    ddem = find_program(args.ddem, "ddem program", "--ddem")
+    mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
+    out_dir = os.path.abspath(args.out)
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        fail(f"cannot create '{out_dir}': {e.strerror}")
+    env = dict(os.environ)
+    if os.geteuid() == 0:
+        env["OMPI_ALLOW_RUN_AS_ROOT"] = "1"
+        env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] = "1"
+    launch = [mpirun, "-n", str(args.ranks), "--bind-to", "none"]
+    if args.ranks > physical_cores():
+        launch.append("--oversubscribe")
+
+    runs = {}
+    for scheme in SCHEMES:
+        run_dir = os.path.join(out_dir, scheme)
+        for f in ("series.csv", "timings.csv", "summary.txt"):
+            try:
+                os.remove(os.path.join(run_dir, f))  # no stale results from an earlier run
+            except FileNotFoundError:
+                pass
+            except OSError as e:
+                fail(f"cannot remove '{os.path.join(run_dir, f)}': {e.strerror}")
+        cmd = launch + [ddem, "run", scenario, "--quiet"]
+        for s in ["output.snapshot_every=1000000000"] + args.set + [
+                f"scheme={scheme}", f"output.directory={run_dir}"]:
+            cmd += ["--set", s]
+        if scheme == "converged" and petsc:
+            cmd += ["--"] + petsc
+        print(f"{scheme}: {shlex.join(cmd)}", flush=True)
+        t0 = time.monotonic()
+        try:
+            proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True)
+        except OSError as e:
+            fail(f"cannot start '{cmd[0]}': {e.strerror}")
+        wall = time.monotonic() - t0
+        lines = clean_stderr(proc.stderr)
+        msg = next((l for l in lines if "error" in l), lines[-1] if lines else "")
+        if proc.returncode == 2:
+            fail(f"{scheme} run: ddem rejected the input: {msg}")
+        run = Run(scheme, run_dir, proc.returncode, wall, msg)
+        if proc.returncode == 0:
+            print(f"  finished in {wall:.1f} s", flush=True)
+        elif proc.returncode == 3:
+            print(f"  the {scheme} run went UNSTABLE (exit 3) after {wall:.1f} s; plotting what "
+                  "it wrote", flush=True)
+        else:
+            print(f"  the {scheme} run failed (exit {proc.returncode}): {msg}", flush=True)
+        for l in lines:
+            if "warning" in l:
+                note(f"{scheme}: {l.strip()}")
+        runs[scheme] = run
+    report(runs, out_dir, os.path.basename(scenario), args.petsc)
+
+
+def replot(args):
+    out_dir = os.path.abspath(args.replot)
+    if not os.path.isdir(out_dir):
+        fail(f"'{args.replot}' is not a directory")
+    runs = {s: Run(s, os.path.join(out_dir, s)) for s in SCHEMES}
+    if not any(r.ok for r in runs.values()):
+        fail(f"no series.csv in '{out_dir}/lagged' or '{out_dir}/converged'")
+    report(runs, out_dir, os.path.basename(out_dir), "")
+
+
+# ---------------------------------------------------------------------------------------------
+# Summary and plot
+
+
+def rel(a, b):
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return float("nan")
+    if b == 0:
+        return 0.0 if a == 0 else float("inf")
+    return (a - b) / abs(b)
+
+
+def at_time(run, name, t):
+    """Value of a column at the last row with time <= t (series rows of both runs coincide)."""
+    tc, v = run.col("time"), run.col(name)
+    if tc is None or v is None:
+        return float("nan")
+    k = max((i for i, ti in enumerate(tc) if ti <= t * (1 + 1e-12)), default=None)
+    return v[k] if k is not None else float("nan")
+
+
+def report(runs, out_dir, name, petsc):
+    lag, con = runs["lagged"], runs["converged"]
+    both = lag.ok and con.ok
+    t_cmp = min(lag.final("time"), con.final("time")) if both else float("nan")
+    same_end = both and lag.exit_code == 0 and con.exit_code == 0
+
+    def g(v, f="{:.6e}"):
+        return f.format(v) if isinstance(v, (int, float)) and math.isfinite(v) else "-"
+
+    def pct(v):
+        return f"{100 * v:+.4f}%" if math.isfinite(v) else "-"
+
+    rows = []
+    rows.append(("state", lag.state(), con.state(), ""))
+    rows.append(("final time (s)", g(lag.final("time")), g(con.final("time")), ""))
+    rows.append(("steps", str(lag.steps()) if lag.ok else "-",
+                 str(con.steps()) if con.ok else "-", ""))
+    where = "" if same_end else f" at t={t_cmp:.4g}" if both else ""
+    for col, label in (("shortening", "shortening (m)"), ("probe_ux", "probe u_x (m)")):
+        a, b = (at_time(lag, col, t_cmp), at_time(con, col, t_cmp)) if both else (
+            lag.final(col), con.final(col))
+        rows.append((label + where, g(a), g(b), pct(rel(a, b)) if both else "-"))
+    la = lag.load()[1]
+    ca = con.load()[1]
+    lab = (lag.load()[0] or con.load()[0] or "load").split(" (")[0]
+    if both and la and ca:
+        tl, tc = lag.col("time"), con.col("time")
+        kl = max(i for i, t in enumerate(tl) if t <= t_cmp * (1 + 1e-12))
+        kc = max(i for i, t in enumerate(tc) if t <= t_cmp * (1 + 1e-12))
+        rows.append((lab + " (N)" + where, g(la[kl]), g(ca[kc]), pct(rel(la[kl], ca[kc]))))
+    lw, cw = lag.total_wall(), con.total_wall()
+    lps, cps = lag.seconds_per_step() * 1e6, con.seconds_per_step() * 1e6
+    rows.append(("time loop wall time (s)" + ("" if same_end else " *"), g(lw, "{:.2f}"),
+                 g(cw, "{:.2f}"),
+                 f"x{cw / lw:.1f}" if same_end and lw > 0 else ""))
+    if lag.wall is not None or con.wall is not None:
+        rows.append(("whole run incl. mpirun (s)", g(lag.wall if lag.wall else float("nan"),
+                                                     "{:.2f}"),
+                     g(con.wall if con.wall else float("nan"), "{:.2f}"), ""))
+    rows.append(("wall time per step (us)", g(lps, "{:.1f}"), g(cps, "{:.1f}"),
+                 f"x{cps / lps:.1f}" if math.isfinite(lps) and math.isfinite(cps) and lps > 0
+                 else ""))
+    rows.append(("mean SNES iterations / step", "-", g(con.mean_of("solver_iterations"),
+                                                       "{:.2f}"), ""))
+    rows.append(("mean Krylov iterations / step", "-",
+                 g(con.mean_of("solver_linear_iterations"), "{:.2f}"), ""))
+    rows.append(("mean function evals / step", "1 (one force pass)",
+                 g(con.mean_of("solver_function_evals"), "{:.2f}"), ""))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(max(len(r[1]) for r in rows), len("lagged"))
+    w2 = max(max(len(r[2]) for r in rows), len("converged"))
+    lines = [f"{name}: lagged vs converged"
+             + (f" (PETSc options: {petsc})" if petsc else ""),
+             f"  {'':<{w0}}  {'lagged':>{w1}}  {'converged':>{w2}}  (lagged-conv)/|conv|"]
+    for r in rows:
+        lines.append(f"  {r[0]:<{w0}}  {r[1]:>{w1}}  {r[2]:>{w2}}  {r[3]}")
+    lines.append("  (solver means over the series rows with step > 0: a sample of the steps)")
+    if not same_end:
+        lines.append("  * a run that stopped early has no timings.csv: its wall time is that of its "
+                     "last series row (setup included), its time per step is taken between its "
+                     "series rows")
+    for run in (lag, con):
+        if run.exit_code == 3:
+            lines.append(f"  the {run.scheme} run went unstable: "
+                         f"{run.message or 'see ' + run.dir}")
+    text = "\n".join(lines)
+    print(text)
+    path = os.path.join(out_dir, "compare_summary.txt")
+    try:
+        with open(path, "w") as f:
+            f.write(text + "\n")
+    except OSError as e:
+        fail(f"cannot write '{path}': {e.strerror}")
+    print(f"wrote {path}")
+    png = os.path.join(out_dir, "compare.png")
+    plot(runs, png, name)
+    print(f"wrote {png}")
+
+
+def plot(runs, path, name):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        fail("matplotlib is needed for the plot (apt-get install python3-matplotlib)")
+    style = {"lagged": dict(color="tab:blue", ls="-", lw=1.6),
+             "converged": dict(color="tab:red", ls="--", lw=1.6)}
+    fig, axes = plt.subplots(2, 3, figsize=(16, 9))
+    ax = axes.ravel()
+
+    def label(run):
+        return run.scheme + ("" if run.exit_code == 0 else f" ({run.state()})")
+
+    # 1. load vs shortening
+    ylabel = None
+    for run in runs.values():
+        lab, load = run.load()
+        sh = run.col("shortening")
+        if load and sh:
+            ax[0].plot([1e3 * s for s in sh], load, label=label(run), **style[run.scheme])
+            ylabel = ylabel or lab
+    ax[0].set_xlabel("shortening (mm)")
+    ax[0].set_ylabel(ylabel or "load (N)")
+    ax[0].set_title("load vs shortening")
+
+    # 2. probe u_x vs time
+    for run in runs.values():
+        t, u = run.col("time"), run.col("probe_ux")
+        if t and u:
+            ax[1].plot([1e3 * x for x in t], [1e6 * x for x in u], label=label(run),
+                       **style[run.scheme])
+    ax[1].set_xlabel("time (ms)")
+    ax[1].set_ylabel(r"probe $u_x$ ($\mu$m)")
+    ax[1].set_title("probe lateral displacement")
+
+    # 3. energies
+    logy = False
+    for run in runs.values():
+        t = run.col("time")
+        if not t:
+            continue
+        for col, c, nm in (("kinetic_energy", "tab:green", "kinetic"),
+                           ("elastic_energy", "tab:orange", "elastic")):
+            v = run.col(col)
+            if v is None:
+                continue
+            pts = [(1e3 * a, b) for a, b in zip(t, v) if b > 0 and math.isfinite(b)]
+            if pts:
+                logy = True
+                ax[2].plot([p[0] for p in pts], [p[1] for p in pts], color=c,
+                           ls=style[run.scheme]["ls"], lw=1.4, label=f"{nm}, {label(run)}")
+    if logy:
+        ax[2].set_yscale("log")
+    ax[2].set_xlabel("time (ms)")
+    ax[2].set_ylabel("energy (J)")
+    ax[2].set_title("kinetic and elastic energy")
+
+    # 4. solver statistics (converged)
+    con = runs["converged"]
+    any_solver = False
+    for col, c, nm in (("solver_function_evals", "tab:purple", "function evaluations"),
+                       ("solver_linear_iterations", "tab:brown", "Krylov iterations"),
+                       ("solver_iterations", "tab:red", "SNES iterations")):
+        t, v = con.per_step(col)
+        if t:
+            any_solver = True
+            ax[3].plot([1e3 * x for x in t], v, color=c, lw=1.2, marker=".", ms=3, label=nm)
+    if not any_solver:
+        ax[3].text(0.5, 0.5, "no converged-scheme output", ha="center", va="center",
+                   transform=ax[3].transAxes)
+    ax[3].set_xlabel("time (ms)")
+    ax[3].set_ylabel("per step (sampled at the series rows)")
+    ax[3].set_title("converged scheme: solver work per step")
+    ax[3].set_ylim(bottom=0)
+
+    # 5. wall time per step
+    for run in runs.values():
+        t, w = run.wall_per_step()
+        pts = [(1e3 * a, 1e6 * b) for a, b in zip(t, w) if b > 0]
+        if pts:
+            ax[4].plot([p[0] for p in pts], [p[1] for p in pts], label=label(run),
+                       **dict(style[run.scheme], lw=1.0))
+    ax[4].set_yscale("log")
+    ax[4].set_xlabel("time (ms)")
+    ax[4].set_ylabel(r"wall time per step ($\mu$s)")
+    ax[4].set_title("cost per step (series-row differences)")
+
+    # 6. difference lagged - converged
+    lag = runs["lagged"]
+    if lag.ok and con.ok:
+        tl, tc = lag.col("time"), con.col("time")
+        for col, c, nm in (("shortening", "tab:blue", "shortening"),
+                           ("probe_ux", "tab:red", r"probe $u_x$")):
+            vl, vc = lag.col(col), con.col(col)
+            if vl is None or vc is None:
+                continue
+            scale = max((abs(x) for x in vc if math.isfinite(x)), default=0.0)
+            if scale == 0:
+                continue
+            # Rows at the same steps (same dt and series_every): match by step.
+            sc = dict(zip(con.col("step"), vc))
+            pts = [(1e3 * t, (a - sc[s]) / scale) for t, s, a in zip(tl, lag.col("step"), vl)
+                   if s in sc and math.isfinite(a)]
+            if pts:
+                ax[5].plot([p[0] for p in pts], [100 * p[1] for p in pts], color=c, lw=1.4,
+                           label=nm)
+        ax[5].axhline(0, color="0.5", lw=0.8)
+    else:
+        ax[5].text(0.5, 0.5, "needs both runs", ha="center", va="center",
+                   transform=ax[5].transAxes)
+    ax[5].set_xlabel("time (ms)")
+    ax[5].set_ylabel("(lagged - converged) / max|converged|  (%)")
+    ax[5].set_title("difference between the schemes")
+
+    # One run diverged, the other finished: scale the panels to the finished run, so that its
+    # curves stay readable (the diverged curve leaves the frame where it blows up).
+    good = [r for r in runs.values() if r.ok and r.exit_code == 0]
+    bad = [r for r in runs.values() if r.ok and r.exit_code != 0]
+    if len(good) == 1 and bad:
+        ref = good[0]
+
+        def span(vals, log=False):
+            v = [x for x in vals if math.isfinite(x) and (x > 0 or not log)]
+            if not v:
+                return None
+            lo, hi = min(v), max(v)
+            if log:
+                return lo / 10, hi * 10
+            pad = 0.08 * (hi - lo) if hi > lo else (abs(hi) or 1.0) * 0.1
+            return lo - pad, hi + pad
+
+        _, load = ref.load()
+        sh = ref.col("shortening")
+        if load and sh:
+            sx, sy = span([1e3 * x for x in sh]), span(load)
+            if sx:
+                ax[0].set_xlim(*sx)
+            if sy:
+                ax[0].set_ylim(*sy)
+        u = ref.col("probe_ux")
+        if u and span([1e6 * x for x in u]):
+            ax[1].set_ylim(*span([1e6 * x for x in u]))
+        e = (ref.col("kinetic_energy") or []) + (ref.col("elastic_energy") or [])
+        if logy and span(e, log=True):
+            ax[2].set_ylim(*span(e, log=True))
+        for k in (0, 1, 2):
+            ax[k].text(0.02, 0.02, f"scaled to the {ref.scheme} run; " + ", ".join(
+                f"{r.scheme} stops at t = {1e3 * r.final('time'):.3g} ms" for r in bad),
+                transform=ax[k].transAxes, fontsize=8, color="0.3")
+
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=8)
+    fig.suptitle(f"{name}: lagged (solid) vs converged (dashed) DDEM scheme", fontsize=12)
+    fig.tight_layout()
+    try:
+        fig.savefig(path, dpi=110)
+    except OSError as e:
+        fail(f"cannot write '{path}': {e.strerror}")
+    plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="See README section 'Comparing the schemes'.")
+    p.add_argument("scenario", nargs="?", help="scenario YAML")
+    p.add_argument("--out", help="output directory (runs go to OUT/lagged and OUT/converged)")
+    p.add_argument("--ranks", type=int, default=1, help="MPI ranks per run (default 1)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="scenario override for both runs (repeatable)")
+    p.add_argument("--petsc", default="", metavar="'OPTIONS'",
+                   help="PETSc options for the converged run, e.g. "
+                        "--petsc='-ddem_snes_type anderson'")
+    p.add_argument("--replot", metavar="DIR", help="only re-plot DIR/lagged and DIR/converged")
+    p.add_argument("--ddem", default=os.environ.get("DDEM", DEFAULT_DDEM),
+                   help="ddem program (default $DDEM or %(default)s)")
+    p.add_argument("--mpirun", default="mpirun", help="MPI launcher (default mpirun)")
+    args = p.parse_args()
+    try:
+        if args.replot:
+            if args.scenario:
+                fail("give either SCENARIO.yaml or --replot DIR, not both")
+            replot(args)
+        else:
+            if not args.scenario:
+                fail("give the scenario file (or --replot DIR)")
+            if not args.out:
+                fail("--out DIR is required")
+            run_schemes(args)
+    except Failure as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
