@@ -281,7 +281,9 @@ class Run:
         return sum(v) / len(v) if v else float("nan")
 
     def state(self):
-        return {0: "finished", 3: "UNSTABLE (exit 3)", -1: "no output"}.get(
+        # Exit 3: the lagged scheme diverged, or the converged scheme's solve did not converge.
+        stop = "UNSTABLE (exit 3)" if self.scheme == "lagged" else "SOLVE FAILED (exit 3)"
+        return {0: "finished", 3: stop, -1: "no output"}.get(
             self.exit_code, f"failed (exit {self.exit_code})")
 
 
@@ -347,14 +349,17 @@ def run_schemes(args):
         wall = time.monotonic() - t0
         lines = clean_stderr(proc.stderr)
         msg = next((l for l in lines if "error" in l), lines[-1] if lines else "")
+        msg = re.sub(r"^ddem: error: ", "", msg.strip())
         if proc.returncode == 2:
             fail(f"{scheme} run: ddem rejected the input: {msg}")
         run = Run(scheme, run_dir, proc.returncode, wall, msg)
         if proc.returncode == 0:
             print(f"  finished in {wall:.1f} s", flush=True)
         elif proc.returncode == 3:
-            print(f"  the {scheme} run went UNSTABLE (exit 3) after {wall:.1f} s; plotting what "
-                  "it wrote", flush=True)
+            what = ("went UNSTABLE" if scheme == "lagged"
+                    else "stopped: its nonlinear solve did not converge")
+            print(f"  the {scheme} run {what} (exit 3) after {wall:.1f} s; plotting what it wrote",
+                  flush=True)
         else:
             print(f"  the {scheme} run failed (exit {proc.returncode}): {msg}", flush=True)
         for l in lines:
@@ -458,7 +463,7 @@ def report(runs, out_dir, name, petsc):
                      "series rows")
     for run in (lag, con):
         if run.exit_code == 3:
-            lines.append(f"  the {run.scheme} run went unstable: "
+            lines.append(f"  the {run.scheme} run stopped: "
                          f"{run.message or 'see ' + run.dir}")
     text = "\n".join(lines)
     print(text)
@@ -474,6 +479,16 @@ def report(runs, out_dir, name, petsc):
     print(f"wrote {png}")
 
 
+def unit(values, base):
+    """(factor, unit label) that brings the largest |value| into [0.1, 100)."""
+    big = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
+    choices = [(1.0, base), (1e3, "m" + base), (1e6, r"$\mu$" + base), (1e9, "n" + base)]
+    for f, u in choices:
+        if big * f >= 0.1:
+            return f, u
+    return choices[-1] if big > 0 else choices[1]
+
+
 def plot(runs, path, name):
     try:
         import matplotlib
@@ -483,6 +498,12 @@ def plot(runs, path, name):
         fail("matplotlib is needed for the plot (apt-get install python3-matplotlib)")
     style = {"lagged": dict(color="tab:blue", ls="-", lw=1.6),
              "converged": dict(color="tab:red", ls="--", lw=1.6)}
+    # Units from the finished runs (a diverged run's values are no measure).
+    fin = [r for r in runs.values() if r.ok and r.exit_code == 0] or [r for r in runs.values()
+                                                                       if r.ok]
+    tf, tu = unit([x for r in fin for x in (r.col("time") or [])], "s")
+    sf, su = unit([x for r in fin for x in (r.col("shortening") or [])], "m")
+    uf, uu = unit([x for r in fin for x in (r.col("probe_ux") or [])], "m")
     fig, axes = plt.subplots(2, 3, figsize=(16, 9))
     ax = axes.ravel()
 
@@ -495,9 +516,9 @@ def plot(runs, path, name):
         lab, load = run.load()
         sh = run.col("shortening")
         if load and sh:
-            ax[0].plot([1e3 * s for s in sh], load, label=label(run), **style[run.scheme])
+            ax[0].plot([sf * s for s in sh], load, label=label(run), **style[run.scheme])
             ylabel = ylabel or lab
-    ax[0].set_xlabel("shortening (mm)")
+    ax[0].set_xlabel(f"shortening ({su})")
     ax[0].set_ylabel(ylabel or "load (N)")
     ax[0].set_title("load vs shortening")
 
@@ -505,10 +526,10 @@ def plot(runs, path, name):
     for run in runs.values():
         t, u = run.col("time"), run.col("probe_ux")
         if t and u:
-            ax[1].plot([1e3 * x for x in t], [1e6 * x for x in u], label=label(run),
+            ax[1].plot([tf * x for x in t], [uf * x for x in u], label=label(run),
                        **style[run.scheme])
-    ax[1].set_xlabel("time (ms)")
-    ax[1].set_ylabel(r"probe $u_x$ ($\mu$m)")
+    ax[1].set_xlabel(f"time ({tu})")
+    ax[1].set_ylabel(f"probe $u_x$ ({uu})")
     ax[1].set_title("probe lateral displacement")
 
     # 3. energies
@@ -522,14 +543,14 @@ def plot(runs, path, name):
             v = run.col(col)
             if v is None:
                 continue
-            pts = [(1e3 * a, b) for a, b in zip(t, v) if b > 0 and math.isfinite(b)]
+            pts = [(tf * a, b) for a, b in zip(t, v) if b > 0 and math.isfinite(b)]
             if pts:
                 logy = True
                 ax[2].plot([p[0] for p in pts], [p[1] for p in pts], color=c,
                            ls=style[run.scheme]["ls"], lw=1.4, label=f"{nm}, {label(run)}")
     if logy:
         ax[2].set_yscale("log")
-    ax[2].set_xlabel("time (ms)")
+    ax[2].set_xlabel(f"time ({tu})")
     ax[2].set_ylabel("energy (J)")
     ax[2].set_title("kinetic and elastic energy")
 
@@ -542,11 +563,11 @@ def plot(runs, path, name):
         t, v = con.per_step(col)
         if t:
             any_solver = True
-            ax[3].plot([1e3 * x for x in t], v, color=c, lw=1.2, marker=".", ms=3, label=nm)
+            ax[3].plot([tf * x for x in t], v, color=c, lw=1.2, marker=".", ms=3, label=nm)
     if not any_solver:
         ax[3].text(0.5, 0.5, "no converged-scheme output", ha="center", va="center",
                    transform=ax[3].transAxes)
-    ax[3].set_xlabel("time (ms)")
+    ax[3].set_xlabel(f"time ({tu})")
     ax[3].set_ylabel("per step (sampled at the series rows)")
     ax[3].set_title("converged scheme: solver work per step")
     ax[3].set_ylim(bottom=0)
@@ -554,19 +575,20 @@ def plot(runs, path, name):
     # 5. wall time per step
     for run in runs.values():
         t, w = run.wall_per_step()
-        pts = [(1e3 * a, 1e6 * b) for a, b in zip(t, w) if b > 0]
+        pts = [(tf * a, 1e6 * b) for a, b in zip(t, w) if b > 0]
         if pts:
             ax[4].plot([p[0] for p in pts], [p[1] for p in pts], label=label(run),
                        **dict(style[run.scheme], lw=1.0))
     ax[4].set_yscale("log")
-    ax[4].set_xlabel("time (ms)")
+    ax[4].set_xlabel(f"time ({tu})")
     ax[4].set_ylabel(r"wall time per step ($\mu$s)")
     ax[4].set_title("cost per step (series-row differences)")
 
     # 6. difference lagged - converged
     lag = runs["lagged"]
+    plotted = False
     if lag.ok and con.ok:
-        tl, tc = lag.col("time"), con.col("time")
+        tl = lag.col("time")
         for col, c, nm in (("shortening", "tab:blue", "shortening"),
                            ("probe_ux", "tab:red", r"probe $u_x$")):
             vl, vc = lag.col(col), con.col(col)
@@ -577,16 +599,18 @@ def plot(runs, path, name):
                 continue
             # Rows at the same steps (same dt and series_every): match by step.
             sc = dict(zip(con.col("step"), vc))
-            pts = [(1e3 * t, (a - sc[s]) / scale) for t, s, a in zip(tl, lag.col("step"), vl)
+            pts = [(tf * t, (a - sc[s]) / scale) for t, s, a in zip(tl, lag.col("step"), vl)
                    if s in sc and math.isfinite(a)]
-            if pts:
+            if len(pts) > 1:
                 ax[5].plot([p[0] for p in pts], [100 * p[1] for p in pts], color=c, lw=1.4,
                            label=nm)
+                plotted = True
+    if plotted:
         ax[5].axhline(0, color="0.5", lw=0.8)
     else:
-        ax[5].text(0.5, 0.5, "needs both runs", ha="center", va="center",
-                   transform=ax[5].transAxes)
-    ax[5].set_xlabel("time (ms)")
+        ax[5].text(0.5, 0.5, "needs output of both runs\n(and a non-zero converged value)",
+                   ha="center", va="center", transform=ax[5].transAxes)
+    ax[5].set_xlabel(f"time ({tu})")
     ax[5].set_ylabel("(lagged - converged) / max|converged|  (%)")
     ax[5].set_title("difference between the schemes")
 
@@ -610,27 +634,28 @@ def plot(runs, path, name):
         _, load = ref.load()
         sh = ref.col("shortening")
         if load and sh:
-            sx, sy = span([1e3 * x for x in sh]), span(load)
+            sx, sy = span([sf * x for x in sh]), span(load)
             if sx:
                 ax[0].set_xlim(*sx)
             if sy:
                 ax[0].set_ylim(*sy)
         u = ref.col("probe_ux")
-        if u and span([1e6 * x for x in u]):
-            ax[1].set_ylim(*span([1e6 * x for x in u]))
+        if u and span([uf * x for x in u]):
+            ax[1].set_ylim(*span([uf * x for x in u]))
         e = (ref.col("kinetic_energy") or []) + (ref.col("elastic_energy") or [])
         if logy and span(e, log=True):
             ax[2].set_ylim(*span(e, log=True))
-        for k in (0, 1, 2):
-            ax[k].text(0.02, 0.02, f"scaled to the {ref.scheme} run; " + ", ".join(
-                f"{r.scheme} stops at t = {1e3 * r.final('time'):.3g} ms" for r in bad),
-                transform=ax[k].transAxes, fontsize=8, color="0.3")
+        scaled = ("\n" + "; ".join(f"the {r.scheme} run stops at t = {tf * r.final('time'):.3g} "
+                                    f"{tu} ({r.state()})" for r in bad)
+                  + f": the top row is scaled to the {ref.scheme} run")
+    else:
+        scaled = ""
 
     for a in ax:
         a.grid(True, alpha=0.3)
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=8)
-    fig.suptitle(f"{name}: lagged (solid) vs converged (dashed) DDEM scheme", fontsize=12)
+    fig.suptitle(f"{name}: lagged (solid) vs converged (dashed) DDEM scheme{scaled}", fontsize=12)
     fig.tight_layout()
     try:
         fig.savefig(path, dpi=110)
@@ -674,6 +699,10 @@ def main():
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # Output piped into a program that stopped reading (e.g. head).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return 0
 
 

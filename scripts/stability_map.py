@@ -48,7 +48,6 @@ import csv
 import math
 import os
 import re
-import shlex
 import shutil
 import subprocess
 import sys
@@ -193,7 +192,7 @@ def first_error(text):
     lines = clean_stderr(text)
     for l in lines:
         if "error" in l:
-            return l.strip()
+            return re.sub(r"^ddem: error: ", "", l.strip())
     return lines[-1].strip() if lines else "(no message)"
 
 
@@ -376,7 +375,7 @@ def run_map(args):
     proc, _, cmd = runner.run(ddem_args(["material.E_p=1e11", "time.end=1e-30"], probe_dir,
                                         quiet=False), ranks=1)
     if proc.returncode != 0:
-        fail(f"the scenario does not run: {first_error(proc.stderr)}\n  command: {shlex.join(cmd)}")
+        fail(f"the scenario does not run: {first_error(proc.stderr)}")
     m = re.search(r"dt (\S+) s \(critical estimate", proc.stdout)
     if not m:
         fail("cannot read the time step from ddem's output (is it the ddem program?)")
@@ -400,6 +399,8 @@ def run_map(args):
         sc_user = read_resolved(scenario)
         t_end = (sc_user.get("time") or {}).get("end")
     t_end = as_number(t_end, "time.end")
+    if not (t_end > 0):
+        fail(f"time.end = {t_end:g} is not positive")
     steps = math.ceil(t_end / dt)
     time_sets = []
     if args.steps_limit is not None and steps > args.steps_limit:
@@ -474,7 +475,7 @@ def run_map(args):
     pred = []
     if not args.no_predict:
         pred = predict(runner, scenario, user_sets, nus, args.x0, kn, rho, runs_dir,
-                       args.stability_iterations)
+                       args.stability_iterations, args.stability_set)
         if pred:
             p_path = os.path.join(out_dir, "stability_prediction.csv")
             write_csv(p_path, PRED_COLUMNS, pred)
@@ -487,7 +488,8 @@ def run_map(args):
     say(f"wrote {png}")
 
 
-def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=None):
+def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=None,
+            extra_sets=()):
     """`ddem stability` once per nu at x0; [] (with a warning) if it is not available."""
     if not (x0 > 0):
         fail("--x0 must be positive")
@@ -498,7 +500,7 @@ def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=
         if os.path.exists(csv_path):
             os.remove(csv_path)
         a = ["stability", scenario]
-        for s in user_sets + ["scheme=lagged", "material.deformable=true",
+        for s in user_sets + list(extra_sets) + ["scheme=lagged", "material.deformable=true",
                               f"material.nu_p={fmt(nu)}", f"material.E_p={fmt(E_p)}",
                               f"output.directory={os.path.join(runs_dir, 'stability')}"]:
             a += ["--set", s]
@@ -638,7 +640,7 @@ def plot(table, pred, path, title):
         import matplotlib.pyplot as plt
     except ImportError:
         fail("matplotlib is needed for the plot (apt-get install python3-matplotlib)")
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fig, ax = plt.subplots(figsize=(8, 6.8))
     xs = [r["x"] for r in table]
     xmin, xmax = min(xs), max(xs)
     pad = 0.05 * (xmax - xmin if xmax > xmin else xmax)
@@ -669,13 +671,12 @@ def plot(table, pred, path, title):
     ymin, ymax = min(nus + [0.0]), max(nus + [0.5])
     ax.set_xlim(lo, hi)
     ax.set_ylim(ymin - 0.03, ymax + 0.03)
-    ax.set_xlabel(r"$x = k_n\,/\,(E_p\,\rho_{ref})$")
+    ax.set_xlabel(r"$x = k_n\,/\,(E_p\,\rho_{ref})$   (smaller x: stiffer particles, more stable)")
     ax.set_ylabel(r"particle Poisson's ratio $\nu_p$")
     ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.text(0.02, 0.03, "stable side: left of the limit (stiffer particles)",
-            transform=ax.transAxes, fontsize=8, color="0.35")
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8,
+              frameon=False)
     fig.tight_layout()
     try:
         fig.savefig(path, dpi=120)
@@ -703,7 +704,9 @@ def replot(args):
         say(f"read {p_path}")
     print_map(table, pred)
     png = os.path.join(out_dir, "stability_map.png")
-    plot(table, pred, png, f"lagged scheme stability map ({os.path.basename(path)})")
+    shown = os.path.join(os.path.basename(os.path.dirname(os.path.abspath(path))),
+                         os.path.basename(path))
+    plot(table, pred, png, f"lagged-scheme stability map ({shown})")
     say(f"wrote {png}")
 
 
@@ -735,6 +738,9 @@ def main():
     p.add_argument("--no-predict", action="store_true", help="skip `ddem stability`")
     p.add_argument("--stability-iterations", type=int, metavar="N",
                    help="passed to `ddem stability --iterations`")
+    p.add_argument("--stability-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="extra override for `ddem stability` only (repeatable), e.g. "
+                        "--stability-set 'walls=[]'")
     p.add_argument("--from-csv", metavar="CSV", help="only re-plot an existing stability_map.csv")
     p.add_argument("--ddem", default=os.environ.get("DDEM", DEFAULT_DDEM),
                    help="ddem program (default $DDEM or %(default)s)")

@@ -120,7 +120,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
       }
     }
   }
-  for (const auto& w : sc_.walls) walls_.push_back({w, w.point, {}, {}});
+  for (const auto& w : sc_.walls) walls_.push_back({w, w.point, {}, {}, {}});
 
   rebuild();
   if (mat.bond.enabled)
@@ -544,7 +544,14 @@ void Simulation::contact_forces_kernel() {
       deform = law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n);
     const double delta_free = ri + rj - dist + deform;  // deformed overlap from touching
     const bool bonded = c.state[k] == law::BondState::intact;
-    if (!bonded && delta_free <= 0.0) {  // open unbonded pair: the common case, no law call
+    // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
+    const bool frozen_touching = !Commit && !bonded && frozen_contact_[k];
+    if (!Commit && !bonded && !frozen_touching) {
+      c.active[k] = 0;
+      c.delta_c[k] = delta_free;
+      continue;
+    }
+    if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
       c.active[k] = 0;
       if constexpr (Commit) c.f_te[k] = {};
       c.delta_c[k] = delta_free;
@@ -557,6 +564,7 @@ void Simulation::contact_forces_kernel() {
     kin.delta_c_free = delta_free;
     kin.v_rel = (p_.v[j] + cross(p_.w[j], s_j)) - (p_.v[i] + cross(p_.w[i], s_i));
     kin.dt = dt_;
+    kin.frozen_in_contact = frozen_touching;
     const law::ContactParams prm{kn, kt, contact_cn_[k], contact_ct_[k], mu};
     Vec3 trial_spring = c.f_te[k];
     Vec3& spring = Commit ? c.f_te[k] : trial_spring;
@@ -614,7 +622,8 @@ void Simulation::wall_forces() {
       const double delta = rho - gap_dist;
       const double delta_c =
           deformable ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i]) : delta;
-      if (delta_c <= 0.0) {
+      const bool frozen_touching = !Commit && w.frozen[i];
+      if ((delta_c <= 0.0 && !frozen_touching) || (!Commit && !frozen_touching)) {
         if (Commit && !w.spring.empty()) w.spring.erase(p_.gid[i]);
         continue;
       }
@@ -627,6 +636,7 @@ void Simulation::wall_forces() {
       kin.delta_c_free = delta_c;
       kin.v_rel = ws.velocity - (p_.v[i] + cross(p_.w[i], arm));
       kin.dt = dt_;
+      kin.frozen_in_contact = frozen_touching;
       const double m = p_.mass[i];
       const law::ContactParams prm{ws.kn, ws.kt, ws.xi_n * law::critical_damping_wall(m, ws.kn),
                                    ws.kt > 0 ? ws.xi_t * law::critical_damping_wall(m, ws.kt) : 0.0,
@@ -680,6 +690,7 @@ Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, doubl
   const std::vector<std::int32_t> n_contacts = p_.n_contacts;
   const ContactStore contacts = contacts_;
 
+  freeze_topology();  // linearise about the current contact state
   std::vector<double> eps0(n), g0(n), trial(n), r(n);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3& e = strain[i];
@@ -750,9 +761,37 @@ Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, doubl
   return out;
 }
 
+void Simulation::freeze_topology() {
+  // Contacts touching at the current strains (the solve's initial guess) may carry force during
+  // the trial evaluations; the others stay open. Without this, a pair at zero overlap (a plate
+  // touching a layer, say) switches on and off between evaluations and the map is not smooth.
+  const bool deformable = sc_.material.deformable;
+  frozen_contact_.assign(contacts_.size(), 0);
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const auto i = contacts_.a[k], j = contacts_.b[k];
+    const Vec3 d = p_.x[j] - p_.x[i];
+    const double dist = norm(d);
+    const Vec3 n = (1.0 / dist) * d;
+    const double deform =
+        deformable ? law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n) : 0.0;
+    frozen_contact_[k] = p_.radius[i] + p_.radius[j] - dist + deform > 0.0 ? 1 : 0;
+  }
+  for (auto& w : walls_) {
+    w.frozen.assign(p_.n_owned, 0);
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      const double delta = p_.radius[i] - dot(p_.x[i] - w.point, w.spec.normal);
+      const double delta_c =
+          deformable ? law::deformed_wall_overlap(delta, w.spec.normal, p_.radius[i], p_.strain[i])
+                     : delta;
+      w.frozen[i] = delta_c > 0.0 ? 1 : 0;
+    }
+  }
+}
+
 void Simulation::solve_strains() {
   // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
   // of the previous step. Topology and bond states stay frozen until the commit pass.
+  freeze_topology();
   std::vector<double> eps(6 * p_.n_owned);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3& e = p_.strain[i];

@@ -8,7 +8,15 @@
 # E_p and nu_p are placeholders: scripts/stability_map.py sets them for every point of the map,
 #   /usr/bin/python3 scripts/stability_map.py examples/stability/bcc_plates.yaml --out out/bcc_map
 # The lagged scheme converges only while rho(B) < 1; for a simple-cubic packing that is Eq. B16,
-# 3 k_n (1 + nu_p) / (pi E_p rho) < 1. At E_p = 2e11 Pa, nu_p = 0.3 this specimen is stable.
+# 3 k_n (1 + nu_p) / (pi E_p rho) < 1. At nu_p = 0.3 this specimen is stable up to
+# x = k_n / (E_p rho) = 0.91 and unstable from 0.92 (runs to 2e-4 s), so E_p = 2e11 (x = 0.5)
+# is stable.
+#
+# With k_t = 0 the bonds are central nearest-neighbour springs. A strain with no volume change
+# costs no energy in that lattice (C11 = C12), so the specimen gives way between the plates: the
+# elastic energy stays small, and the specimen leaves the top plate after 25 us and the bottom
+# plate after 36 us, then keeps deforming by inertia. That does not affect the stability
+# classification.
 #
 # Cost: dt is about 4.6e-8 s, so time.end = 2e-4 s is about 4400 steps (1386 particles).
 title: BCC specimen between rigid plates, lagged DDEM stability (Rojek et al. 2021, Section 6.2)

@@ -129,6 +129,7 @@ class Simulation {
     Vec3 point;                                     // current point of the plane
     std::unordered_map<std::int64_t, Vec3> spring;  // tangential spring per particle gid
     Vec3 force_on_wall;                             // this rank's share, current step
+    std::vector<std::uint8_t> frozen;  // trial evaluations: owned particle may touch (1) or not
   };
   struct LoadState {
     LoadSpec spec;
@@ -144,6 +145,7 @@ class Simulation {
   template <bool Deformable, bool Commit>
   void contact_forces_kernel();
   void solve_strains();
+  void freeze_topology();  // which pairs may carry force during trial evaluations
   void strain_residual(const double* eps, double* r);
   template <bool Commit>
   void wall_forces();
@@ -189,6 +191,7 @@ class Simulation {
   double max_speed_local_ = 0;
   std::string instability_;
   std::unique_ptr<StrainSolver> solver_;  // converged scheme only
+  std::vector<std::uint8_t> frozen_contact_;  // per contact: may carry force in trial evaluations
   StrainSolver::Result last_solve_;
   std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;
   PhaseTimes times_;

@@ -416,3 +416,25 @@ TEST(ContactElasticEnergy, ClosedForm) {
 
 }  // namespace
 }  // namespace ddem::law
+
+namespace {
+
+// Frozen topology (converged-scheme trials): a contact flagged as touching keeps its linear
+// spring when the deformed overlap turns negative; unflagged, the same contact is open.
+TEST(FrozenTopology, FrozenContactContinuesLinearly) {
+  ddem::law::ContactParams p{1e6, 0.0, 0.0, 0.0, 0.5};
+  ddem::law::ContactKinematics k;
+  k.n = {0, 0, 1};
+  k.delta_c = -2e-6;
+  k.delta_c_free = -2e-6;
+  k.dt = 1e-7;
+  ddem::Vec3 spring;
+  EXPECT_FALSE(ddem::law::frictional_contact(p, k, spring).active);
+  k.frozen_in_contact = true;
+  const auto f = ddem::law::frictional_contact(p, k, spring);
+  EXPECT_TRUE(f.active);
+  EXPECT_DOUBLE_EQ(f.fn, 1e6 * -2e-6);           // tension: k_n delta_c
+  EXPECT_DOUBLE_EQ(f.force_i.z, -f.fn);          // on i: -f_n n, i.e. pulled towards j
+}
+
+}  // namespace

@@ -94,3 +94,33 @@ TEST(RelaxedLagging, StableBeyondTheLimitWithTheProposedFactor) {
 }
 
 }  // namespace
+
+namespace {
+
+// Plates touching the specimen at zero overlap (the Section 6.2 BCC specimen) must neither
+// disturb the linearisation nor stall the converged solve: the contact set is frozen at the start
+// of each solve (an unfrozen plate switches on and off between evaluations when its dashpot
+// force outweighs the tiny elastic overlap of first contact).
+TEST(FrozenTopology, PlatesTouchingAtZeroOverlap) {
+  const std::string bcc = ddem::test::source_path("examples/stability/bcc_plates.yaml");
+  auto radius = [&](const std::vector<std::string>& o) {
+    ddem::Simulation sim(MPI_COMM_WORLD, ddem::parse_scenario(bcc, o));
+    const auto spec = sim.lagged_spectrum();
+    EXPECT_TRUE(spec.converged);
+    return std::abs(spec.dominant);
+  };
+  const double with_plates = radius({});
+  EXPECT_NEAR(with_plates, radius({"walls=[]"}), 1e-6 * with_plates);
+  EXPECT_GT(with_plates, 0.3);
+
+  const ddem::RunResult r = ddem::run_scenario(
+      MPI_COMM_WORLD,
+      ddem::parse_scenario(bcc, {"scheme=converged", "time.end=2.0e-6",
+                                 "output.directory=" + ddem::test::scratch_dir("frozen_plates")}),
+      true);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_GE(r.final_state.solver_iterations, 1);
+  EXPECT_GT(std::abs(r.final_state.wall_force.at(1).z), 0.0) << "the top plate pushes";
+}
+
+}  // namespace

@@ -52,7 +52,11 @@ struct ContactKinematics {
   /// equals delta_c for unbonded pairs, and replaces it once a bond with another reference
   /// distance breaks.
   double delta_c_free = 0;
-  Vec3 v_rel;     ///< velocity of j's contact point relative to i's, m/s
+  Vec3 v_rel;  ///< velocity of j's contact point relative to i's, m/s
+  /// Frozen topology (trial evaluations of the converged scheme): an unbonded contact that was
+  /// touching when the solve started stays in contact, its linear spring continuing into
+  /// tension, so that the map being solved is smooth. Never set in a committed evaluation.
+  bool frozen_in_contact = false;
   double dt = 0;  ///< time step, s
 };
 
@@ -94,7 +98,7 @@ inline double normal_force(const ContactParams& p, double delta_c, double v_rn, 
 inline ContactForce frictional_from_trial(const ContactParams& p, const ContactKinematics& k,
                                           const Vec3& v_rt, Vec3& f_te) {
   ContactForce out;
-  if (k.delta_c <= 0.0) {
+  if (k.delta_c <= 0.0 && !k.frozen_in_contact) {
     f_te = {};
     return out;
   }
@@ -153,7 +157,7 @@ inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s
 /// reset when the contact opens.
 inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k,
                                        Vec3& f_te) {
-  if (k.delta_c <= 0.0) {
+  if (k.delta_c <= 0.0 && !k.frozen_in_contact) {
     f_te = {};
     return {};
   }
