@@ -433,8 +433,8 @@ TEST(FrozenTopology, FrozenContactContinuesLinearly) {
   k.frozen_in_contact = true;
   const auto f = ddem::law::frictional_contact(p, k, spring);
   EXPECT_TRUE(f.active);
-  EXPECT_DOUBLE_EQ(f.fn, 1e6 * -2e-6);           // tension: k_n delta_c
-  EXPECT_DOUBLE_EQ(f.force_i.z, -f.fn);          // on i: -f_n n, i.e. pulled towards j
+  EXPECT_DOUBLE_EQ(f.fn, 1e6 * -2e-6);   // tension: k_n delta_c
+  EXPECT_DOUBLE_EQ(f.force_i.z, -f.fn);  // on i: -f_n n, i.e. pulled towards j
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "ddem/runner.hpp"
 #include "ddem/scenario.hpp"
+#include "ddem/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -81,6 +82,34 @@ TEST(ConvergedScheme, AgreesWithLaggedWhereBothAreStable) {
               0.005 * lagged.final_state.shortening);
   EXPECT_NEAR(converged.final_state.probe_u.x, lagged.final_state.probe_u.x,
               0.005 * lagged.final_state.probe_u.x);
+}
+
+}  // namespace
+
+namespace {
+
+// The converged scheme's answer depends on the rank count only through the Krylov solver's
+// reductions: within the solver tolerance of a one-rank run.
+TEST(ConvergedScheme, SameResultOnAnyRankCountWithinSolverTolerance) {
+  const ddem::Scenario sc =
+      ddem::parse_scenario(ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
+                           {"scheme=converged", "material.E_p=" + ddem::test::exact(young_for(2.0)),
+                            "specimen.lattice.counts=[5, 5, 10]", "time.end=2.0e-4",
+                            "monitor.probe.position=[4.0e-3, 0, 8.0e-3]"});
+  auto run_on = [&](MPI_Comm comm) {
+    ddem::Simulation sim(comm, sc);
+    while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    return sim.diagnostics();
+  };
+  const ddem::Diagnostics many = run_on(MPI_COMM_WORLD);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank != 0) return;
+  const ddem::Diagnostics one = run_on(MPI_COMM_SELF);
+  EXPECT_GT(one.shortening, 0.0);
+  EXPECT_NEAR(many.shortening, one.shortening, 1e-8 * one.shortening);
+  EXPECT_NEAR(many.probe_u.x, one.probe_u.x, 1e-8 * std::abs(one.probe_u.x));
 }
 
 }  // namespace
