@@ -908,13 +908,14 @@ Diagnostics Simulation::diagnostics() const {
   for (auto i : bottom_local_) sum[3] += p_.x[i][ax] - p_.x0[i][ax];
   const ContactStore& c = contacts_;
   double intact = 0, active = 0;
+  // The stored energy needs the stiffnesses only (no damping coefficients).
+  const law::ContactParams springs{m.kn, m.kn * m.kt_over_kn, 0, 0, 0};
   for (std::size_t k = 0; k < c.size(); ++k) {
     if (c.a[k] >= p_.n_owned) continue;  // each pair counted by the owner of its `a` side
     if (c.state[k] == law::BondState::intact) intact += 1;
     if (!c.active[k]) continue;
     active += 1;
-    const law::ContactParams prm = pair_params(c.a[k], c.b[k]);
-    sum[1] += law::contact_elastic_energy(prm, c.delta_c[k], c.f_te[k]);
+    sum[1] += law::contact_elastic_energy(springs, c.delta_c[k], c.f_te[k]);
   }
   for (std::size_t w = 0; w < nw; ++w) {
     const WallState& ws = walls_[w];
