@@ -48,11 +48,12 @@ import csv
 import math
 import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
 import time
+
+from ddem_common import Failure, fail, find_program, launcher_lines, physical_cores
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -63,14 +64,6 @@ MAP_COLUMNS = ["nu", "x", "E_p", "exit_code", "classification", "final_energy_ra
                "reason", "run_dir"]
 PRED_COLUMNS = ["nu", "x0", "E_p", "spectral_radius", "b15", "x_crit", "E_p_min_stable",
                 "omega", "relaxed_factor", "converged"]
-
-
-class Failure(Exception):
-    """An error to report as one message, without a traceback."""
-
-
-def fail(message):
-    raise Failure(message)
 
 
 _print_lock = threading.Lock()
@@ -133,59 +126,8 @@ def parse_x(text):
     return sorted(set(round(v, 12) for v in vals))
 
 
-def physical_cores():
-    try:
-        cpus = sorted(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-    cores = set()
-    for c in cpus:
-        base = f"/sys/devices/system/cpu/cpu{c}/topology"
-        try:
-            with open(f"{base}/physical_package_id") as f:
-                pkg = f.read().strip()
-            with open(f"{base}/core_id") as f:
-                core = f.read().strip()
-        except OSError:
-            return len(cpus)
-        cores.add((pkg, core))
-    return max(1, len(cores))
-
-
-def find_program(name, what, option):
-    if os.sep in name:
-        if not os.path.isfile(name):
-            fail(f"{what} '{name}' does not exist (set it with {option})")
-        if not os.access(name, os.X_OK):
-            fail(f"{what} '{name}' is not executable")
-        return os.path.abspath(name)
-    path = shutil.which(name)
-    if path is None:
-        fail(f"{what} '{name}' is not on PATH (set it with {option})")
-    return path
-
-
-# ---------------------------------------------------------------------------------------------
-# Running ddem
-
-
 def clean_stderr(text):
-    """ddem's own lines, without Open MPI's boxes that only repeat the exit status."""
-    out, box, in_box = [], [], False
-    for line in text.splitlines():
-        if re.fullmatch(r"-{20,}", line.strip()):
-            if in_box:
-                body = "\n".join(box)
-                if not ("Primary job" in body or "exited with non-zero status" in body
-                        or "non-zero exit code" in body):
-                    out += box
-                box, in_box = [], False
-            else:
-                in_box = True
-            continue
-        (box if in_box else out).append(line)
-    out += box
-    return [l for l in out if l.strip()]
+    return launcher_lines(text)
 
 
 def first_error(text):

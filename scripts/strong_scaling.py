@@ -35,10 +35,11 @@ import math
 import os
 import re
 import shlex
-import shutil
 import statistics
 import subprocess
 import sys
+
+from ddem_common import Failure, fail, find_program, launcher_lines, physical_cores
 
 PROG = os.path.basename(sys.argv[0])
 
@@ -48,14 +49,6 @@ SCALING_COLUMNS = (["ranks", "particles", "steps", "repeats", "loop_seconds", "l
                    + PHASES
                    + ["us_per_particle_step", "core_us_per_particle_step", "speedup", "efficiency"])
 RUN_DIR_RE = re.compile(r"^np(\d+)_r(\d+)$")
-
-
-class Failure(Exception):
-    """An error to report as one message, without a traceback."""
-
-
-def fail(message):
-    raise Failure(message)
 
 
 def note(message):
@@ -330,26 +323,6 @@ def finish(table, out_dir, title, write_csv=True):
 # Running
 
 
-def physical_cores():
-    """Physical cores this process may use (Open MPI's slot count without --use-hwthread-cpus)."""
-    try:
-        cpus = sorted(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-    cores = set()
-    for c in cpus:
-        base = f"/sys/devices/system/cpu/cpu{c}/topology"
-        try:
-            with open(f"{base}/physical_package_id") as f:
-                pkg = f.read().strip()
-            with open(f"{base}/core_id") as f:
-                core = f.read().strip()
-        except OSError:
-            return len(cpus)
-        cores.add((pkg, core))
-    return max(1, len(cores))
-
-
 def parse_ranks(text):
     try:
         ranks = [int(t) for t in text.split(",") if t.strip()]
@@ -362,41 +335,8 @@ def parse_ranks(text):
     return sorted(ranks)
 
 
-def find_program(name, what, option):
-    if os.sep in name:
-        if not os.path.isfile(name):
-            fail(f"{what} '{name}' does not exist (set it with {option})")
-        if not os.access(name, os.X_OK):
-            fail(f"{what} '{name}' is not executable")
-        return os.path.abspath(name)
-    path = shutil.which(name)
-    if path is None:
-        fail(f"{what} '{name}' is not on PATH (set it with {option})")
-    return path
-
-
-def strip_launcher_boilerplate(text):
-    """Drop Open MPI's dashed "a process returned a non-zero exit code" boxes, which only
-    repeat the exit status; every other box (no slots, run as root, ...) is kept."""
-    out, box, in_box = [], [], False
-    for line in text.splitlines():
-        if re.fullmatch(r"-{20,}", line.strip()):
-            if in_box:
-                body = "\n".join(box)
-                if not ("Primary job" in body or "exited with non-zero status" in body
-                        or "non-zero exit code" in body):
-                    out += [line] + box + [line]
-                box, in_box = [], False
-            else:
-                in_box = True
-            continue
-        (box if in_box else out).append(line)
-    out += box
-    return "\n".join(out)
-
-
 def tail(text, lines=40):
-    parts = strip_launcher_boilerplate(text).rstrip().splitlines()
+    parts = launcher_lines(text)
     if len(parts) > lines:
         parts = [f"[... {len(parts) - lines} lines cut ...]"] + parts[-lines:]
     return "\n".join("    " + p for p in parts)
