@@ -35,7 +35,8 @@ import subprocess
 import sys
 import time
 
-from ddem_common import Failure, fail, find_program, launcher_lines, physical_cores
+from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
+                         physical_cores)
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -257,14 +258,8 @@ def run_schemes(args):
     ddem = find_program(args.ddem, "ddem program", "--ddem")
     mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
     out_dir = os.path.abspath(args.out)
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create '{out_dir}': {e.strerror}")
-    env = dict(os.environ)
-    if os.geteuid() == 0:
-        env["OMPI_ALLOW_RUN_AS_ROOT"] = "1"
-        env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] = "1"
+    make_dir(out_dir)
+    env = mpi_env()
     launch = [mpirun, "-n", str(args.ranks), "--bind-to", "none"]
     if args.ranks > physical_cores():
         launch.append("--oversubscribe")

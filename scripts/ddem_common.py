@@ -66,3 +66,21 @@ def launcher_lines(text):
         (box if in_box else out).append(line)
     out += box
     return [l.rstrip() for l in out if l.strip()]
+
+
+def make_dir(path):
+    """Creates `path` (and parents) if needed; Failure naming it if that is impossible."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as e:
+        fail(f"cannot create '{path}': {e.strerror}")
+    return path
+
+
+def mpi_env():
+    """The environment for mpirun: Open MPI refuses root without its two consent variables."""
+    env = dict(os.environ)
+    if os.geteuid() == 0:
+        env["OMPI_ALLOW_RUN_AS_ROOT"] = "1"
+        env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] = "1"
+    return env

@@ -53,7 +53,8 @@ import sys
 import threading
 import time
 
-from ddem_common import Failure, fail, find_program, launcher_lines, physical_cores
+from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
+                         physical_cores)
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -143,10 +144,7 @@ class Runner:
         self.ddem = find_program(args.ddem, "ddem program", "--ddem")
         self.mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
         self.ranks = args.ranks
-        self.env = dict(os.environ)
-        if os.geteuid() == 0:
-            self.env["OMPI_ALLOW_RUN_AS_ROOT"] = "1"
-            self.env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] = "1"
+        self.env = mpi_env()
         # Several mpiruns at once must not all pin their ranks to the first cores.
         self.launch = [self.mpirun, "-n", str(self.ranks), "--bind-to", "none"]
         if self.ranks > physical_cores():
@@ -635,10 +633,7 @@ def replot(args):
             fail(f"'{path}': classification '{r['classification']}' is not stable, unstable or "
                  "failed")
     out_dir = os.path.abspath(args.out) if args.out else os.path.dirname(os.path.abspath(path))
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create '{out_dir}': {e.strerror}")
+    make_dir(out_dir)
     pred = []
     p_path = os.path.join(os.path.dirname(os.path.abspath(path)), "stability_prediction.csv")
     if os.path.exists(p_path) and not args.no_predict:

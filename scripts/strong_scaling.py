@@ -39,7 +39,8 @@ import statistics
 import subprocess
 import sys
 
-from ddem_common import Failure, fail, find_program, launcher_lines, physical_cores
+from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
+                         physical_cores)
 
 PROG = os.path.basename(sys.argv[0])
 
@@ -299,10 +300,7 @@ def plot(table, path, title):
 
 
 def finish(table, out_dir, title, write_csv=True):
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create '{out_dir}': {e.strerror}")
+    make_dir(out_dir)
     csv_path = os.path.join(out_dir, "scaling.csv")
     png_path = os.path.join(out_dir, "scaling.png")
     if write_csv:
@@ -363,15 +361,9 @@ def run_study(args):
         fail(f"--extra-mpirun-args: {e}")
     cores = args.cores if args.cores else physical_cores()
     out_dir = os.path.abspath(args.out)
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create '{out_dir}': {e.strerror}")
+    make_dir(out_dir)
 
-    env = dict(os.environ)
-    if os.geteuid() == 0:
-        env["OMPI_ALLOW_RUN_AS_ROOT"] = "1"
-        env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] = "1"
+    env = mpi_env()
 
     runs = {}
     total = len(ranks) * args.repeats
