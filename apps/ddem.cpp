@@ -9,10 +9,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "ddem/checkpoint.hpp"
 #include "ddem/runner.hpp"
 #include "ddem/scenario.hpp"
 #include "ddem/simulation.hpp"
@@ -21,12 +23,16 @@ namespace {
 
 const char* kUsage =
     "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
+    "       ddem run --restart CHECKPOINT.h5 [--set ...] [--quiet] [-- PETSc options]\n"
     "       ddem stability SCENARIO.yaml [--set ...] [--csv PATH] [--iterations N]\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
     "  stability  estimate the spectral radius of the lagged scheme's iteration matrix at t = 0\n"
     "             (Eq. 38-41), the stable range of E_p and a relaxation factor\n"
+    "  --restart  continue a checkpointed run, on any number of ranks; the scenario is the\n"
+    "             checkpoint's, output goes beside the checkpoint; --set may change time.end,\n"
+    "             output.*, checkpoint.*, partition.*, instability.* and title\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n";
@@ -37,6 +43,7 @@ struct Args {
   bool quiet = false;
   std::vector<std::string> petsc;
   std::string csv;
+  std::string restart;
   int iterations = 3000;
   std::string error;
 };
@@ -59,6 +66,12 @@ Args parse_args(int argc, char** argv) {
       a.overrides.push_back(argv[++k]);
     } else if (arg.rfind("--set=", 0) == 0) {
       a.overrides.push_back(arg.substr(6));
+    } else if (arg == "--restart") {
+      if (k + 1 >= argc) {
+        a.error = "--restart needs a checkpoint file";
+        return a;
+      }
+      a.restart = argv[++k];
     } else if (arg == "--csv" && k + 1 < argc) {
       a.csv = argv[++k];
     } else if (arg == "--iterations" && k + 1 < argc) {
@@ -143,6 +156,29 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   return 0;
 }
 
+// The scenario of a restart: the checkpoint's own, written beside the checkpoint unless
+// output.directory is set, with only run-control keys open to --set.
+ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args) {
+  static const char* const kOpen[] = {"time.end",   "output.",      "checkpoint.",
+                                      "partition.", "instability.", "title"};
+  for (const std::string& o : args.overrides) {
+    const std::string key = o.substr(0, o.find('='));
+    bool open = false;
+    for (const char* prefix : kOpen) open = open || key.rfind(prefix, 0) == 0;
+    if (!open)
+      throw ddem::InputError("--set " + o + ": key '" + key +
+                             "' cannot change on a restart (the checkpointed state was computed "
+                             "with it); expected one of time.end, output.*, checkpoint.*, "
+                             "partition.*, instability.*, title");
+  }
+  std::filesystem::path dir = std::filesystem::path(args.restart).parent_path();
+  if (dir.empty()) dir = ".";
+  std::vector<std::string> overrides = {"output.directory=\"" + dir.string() + "\""};
+  overrides.insert(overrides.end(), args.overrides.begin(), args.overrides.end());
+  return ddem::parse_scenario_text(ck.scenario_yaml, args.restart + " (its stored scenario)",
+                                   overrides);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -171,7 +207,15 @@ int main(int argc, char** argv) {
         args.command.empty() ? "no command given" : "unknown command '" + args.command + "'", 2);
   }
   if (!args.error.empty()) return fail(args.error, 2);
-  if (args.scenario.empty()) return fail("run needs a scenario file", 2);
+  if (!args.restart.empty() && args.command != "run")
+    return fail("--restart belongs to the run command", 2);
+  if (!args.restart.empty() && !args.scenario.empty())
+    return fail(
+        "give either a scenario file or --restart CHECKPOINT, not both (a restart uses "
+        "the scenario stored in the checkpoint)",
+        2);
+  if (args.scenario.empty() && args.restart.empty())
+    return fail(args.command + " needs a scenario file", 2);
 
   // PETSc gets exactly the options after "--".
   std::vector<std::string> petsc_store = {argv[0]};
@@ -186,13 +230,27 @@ int main(int argc, char** argv) {
 
   int code = 0;
   try {
+    if (!args.restart.empty()) {
+      // Every rank reads the checkpoint (the same file, the same outcome).
+      const ddem::CheckpointData ck = ddem::read_checkpoint(args.restart);
+      const ddem::Scenario sc = restart_scenario(ck, args);
+      ddem::RunOptions options;
+      options.quiet = args.quiet;
+      options.restart = &ck;
+      code = ddem::run_scenario(MPI_COMM_WORLD, sc, options).exit_code;
+      PetscFinalize();
+      MPI_Finalize();
+      return code;
+    }
     const ddem::Scenario sc = ddem::parse_scenario(args.scenario, args.overrides);
     if (args.command == "stability") {
       code = stability(sc, args);
     } else {
       if (!args.petsc.empty() && sc.scheme == "lagged" && rank == 0)
         std::fprintf(stderr, "ddem: warning: PETSc options are not used by the lagged scheme\n");
-      code = ddem::run_scenario(MPI_COMM_WORLD, sc, args.quiet).exit_code;
+      ddem::RunOptions options;
+      options.quiet = args.quiet;
+      code = ddem::run_scenario(MPI_COMM_WORLD, sc, options).exit_code;
     }
   } catch (const ddem::InputError& e) {
     // Every rank read the same input and failed the same way; rank 0 speaks for all.

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +15,8 @@
 #include <system_error>
 #include <type_traits>
 #include <utility>
+
+#include "hdf5_io.hpp"
 
 namespace ddem {
 
@@ -26,173 +30,6 @@ static_assert(sizeof(Sym3) == 6 * sizeof(double) && std::is_standard_layout_v<Sy
 
 constexpr const char* kVoigtOrder = "xx yy zz xy yz xz";
 constexpr const char* kTensor6Order = "xx xy xz yy yz zz";
-
-// Owns one HDF5 identifier and closes it with the matching H5?close on every path.
-class H5Handle {
- public:
-  using Closer = herr_t (*)(hid_t);
-  H5Handle() = default;
-  H5Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
-  H5Handle(H5Handle&& o) noexcept
-      : id_(std::exchange(o.id_, H5I_INVALID_HID)), closer_(o.closer_) {}
-  H5Handle& operator=(H5Handle&& o) noexcept {
-    if (this != &o) {
-      close();
-      id_ = std::exchange(o.id_, H5I_INVALID_HID);
-      closer_ = o.closer_;
-    }
-    return *this;
-  }
-  H5Handle(const H5Handle&) = delete;
-  H5Handle& operator=(const H5Handle&) = delete;
-  ~H5Handle() { close(); }
-
-  hid_t get() const { return id_; }
-  /// Closes now; the status matters for a file, whose close flushes the data.
-  herr_t close() noexcept {
-    herr_t status = 0;
-    if (id_ >= 0) status = closer_(id_);
-    id_ = H5I_INVALID_HID;
-    return status;
-  }
-
- private:
-  hid_t id_ = H5I_INVALID_HID;
-  Closer closer_ = nullptr;
-};
-
-// Turns HDF5's automatic error-stack printing off for one write (failures become exceptions
-// carrying the stack's innermost message instead) and restores the caller's setting.
-class QuietHdf5Errors {
- public:
-  QuietHdf5Errors() {
-    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  ~QuietHdf5Errors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
-  QuietHdf5Errors(const QuietHdf5Errors&) = delete;
-  QuietHdf5Errors& operator=(const QuietHdf5Errors&) = delete;
-
- private:
-  H5E_auto2_t func_ = nullptr;
-  void* data_ = nullptr;
-};
-
-// The innermost entry of the current HDF5 error stack (the actual cause), then clears it.
-std::string take_hdf5_error() {
-  std::string detail;
-  auto innermost = [](unsigned n, const H5E_error2_t* e, void* out) -> herr_t {
-    if (n == 0 && e->desc != nullptr) *static_cast<std::string*>(out) = e->desc;
-    return 0;
-  };
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
-  H5Eclear2(H5E_DEFAULT);
-  return detail;
-}
-
-// One snapshot file open for a collective write: every rank holds rows [offset, offset + n)
-// of N-row datasets.
-class SnapshotFile {
- public:
-  SnapshotFile(MPI_Comm comm, std::string path, hsize_t n_global, hsize_t offset, hsize_t n_local)
-      : path_(std::move(path)), n_global_(n_global), offset_(offset), n_local_(n_local) {
-    H5Handle fapl = check(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create a file access list");
-    check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), "select the MPI-IO driver");
-    // Metadata written once by one rank rather than by all.
-    check(H5Pset_coll_metadata_write(fapl.get(), true), "enable collective metadata writes");
-    file_ = check(H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
-                  "create the file");
-    dxpl_ = check(H5Pcreate(H5P_DATASET_XFER), H5Pclose, "create a transfer list");
-    check(H5Pset_dxpl_mpio(dxpl_.get(), H5FD_MPIO_COLLECTIVE), "select collective transfers");
-    dcpl_ = check(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create a dataset creation list");
-    // Every element is written right away; a fill pass would write each dataset twice.
-    check(H5Pset_fill_time(dcpl_.get(), H5D_FILL_TIME_NEVER), "disable fill values");
-  }
-
-  /// Collective: creates dataset `name` (N x cols, or N if cols == 1) of file type `file_type`
-  /// and writes this rank's rows from `data` (n_local x cols values of `mem_type`).
-  /// `components`, if given, is stored as a string attribute naming the columns.
-  void dataset(const char* name, hid_t file_type, hid_t mem_type, hsize_t cols, const void* data,
-               const char* components = nullptr) {
-    const std::string what = std::string("dataset '") + name + "'";
-    const int rank = cols == 1 ? 1 : 2;
-    const hsize_t file_dims[2] = {n_global_, cols};
-    H5Handle file_space = check(H5Screate_simple(rank, file_dims, nullptr), H5Sclose,
-                                "create the file dataspace of " + what);
-    H5Handle dset = check(H5Dcreate2(file_.get(), name, file_type, file_space.get(), H5P_DEFAULT,
-                                     dcpl_.get(), H5P_DEFAULT),
-                          H5Dclose, "create " + what);
-    // A rank without rows still takes part, with empty selections (a 0-row dataspace is not a
-    // valid memory space in every HDF5 version, so it gets one row and selects none).
-    const hsize_t mem_dims[2] = {std::max<hsize_t>(n_local_, 1), cols};
-    H5Handle mem_space = check(H5Screate_simple(rank, mem_dims, nullptr), H5Sclose,
-                               "create the memory dataspace of " + what);
-    if (n_local_ > 0) {
-      const hsize_t start[2] = {offset_, 0};
-      const hsize_t count[2] = {n_local_, cols};
-      check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
-            "select this rank's rows of " + what);
-    } else {
-      check(H5Sselect_none(file_space.get()), "select no rows of " + what);
-      check(H5Sselect_none(mem_space.get()), "select no rows of " + what);
-    }
-    // An empty dataset has no storage to write to (HDF5 reports an address overflow); every
-    // rank knows N, so all skip the collective write together.
-    if (n_global_ > 0) {
-      const double dummy = 0;  // some HDF5 versions reject a null buffer even for no elements
-      check(H5Dwrite(dset.get(), mem_type, mem_space.get(), file_space.get(), dxpl_.get(),
-                     data != nullptr ? data : &dummy),
-            "write " + what);
-    }
-    if (components != nullptr) string_attribute(dset.get(), "components", components, what);
-  }
-
-  /// Collective: a scalar attribute of the root group (every rank passes the same value).
-  void scalar_attribute(const char* name, hid_t file_type, hid_t mem_type, const void* value) {
-    const std::string what = std::string("attribute '") + name + "'";
-    H5Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-    H5Handle attr =
-        check(H5Acreate2(file_.get(), name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-              H5Aclose, "create " + what);
-    check(H5Awrite(attr.get(), mem_type, value), "write " + what);
-  }
-
-  /// Collective: closes the file (flushing it); failure throws.
-  void close() {
-    dcpl_.close();
-    dxpl_.close();
-    check(file_.close(), "close (flush) the file");
-  }
-
- private:
-  void string_attribute(hid_t loc, const char* name, const std::string& value,
-                        const std::string& owner) {
-    const std::string what = std::string("attribute '") + name + "' of " + owner;
-    H5Handle type = check(H5Tcopy(H5T_C_S1), H5Tclose, "copy the string type of " + what);
-    check(H5Tset_size(type.get(), value.size()), "size the string type of " + what);
-    H5Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-    H5Handle attr = check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                          H5Aclose, "create " + what);
-    check(H5Awrite(attr.get(), type.get(), value.data()), "write " + what);
-  }
-
-  [[noreturn]] void fail(const std::string& what) const {
-    const std::string detail = take_hdf5_error();
-    throw std::runtime_error("HDF5 snapshot '" + path_ + "': failed to " + what +
-                             (detail.empty() ? "" : " (" + detail + ")"));
-  }
-  H5Handle check(hid_t id, H5Handle::Closer closer, const std::string& what) const {
-    if (id < 0) fail(what);
-    return H5Handle(id, closer);
-  }
-  void check(herr_t status, const std::string& what) const {
-    if (status < 0) fail(what);
-  }
-
-  std::string path_;
-  hsize_t n_global_, offset_, n_local_;
-  H5Handle file_, dxpl_, dcpl_;
-};
 
 std::string snapshot_name(std::int64_t step) {
   char name[48];
@@ -283,24 +120,27 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   for (std::size_t i = 0; i < n; ++i) connectivity[i] = offset + static_cast<std::int64_t>(i);
 
   {
-    QuietHdf5Errors quiet;
-    SnapshotFile file(comm_, tmp_path.string(), static_cast<hsize_t>(n_global),
-                      static_cast<hsize_t>(offset), static_cast<hsize_t>(n_local));
-    file.dataset("id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, p.gid.data());
-    file.dataset("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.x.data());
-    file.dataset("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, displacement.data());
-    file.dataset("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.v.data());
-    file.dataset("angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.w.data());
-    file.dataset("radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, p.radius.data());
-    file.dataset("stress", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.stress.data(), kVoigtOrder);
-    file.dataset("strain", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.strain.data(), kVoigtOrder);
-    file.dataset("contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_contacts.data());
-    file.dataset("broken_bonds", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_broken.data());
-    file.dataset("stress_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6,
-                 to_tensor6(p.stress, n).data(), kTensor6Order);
-    file.dataset("strain_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6,
-                 to_tensor6(p.strain, n).data(), kTensor6Order);
-    file.dataset("connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, connectivity.data());
+    h5::QuietErrors quiet;
+    h5::ParallelWriter file(comm_, tmp_path.string(), "HDF5 snapshot");
+    const auto put = [&](const char* name, hid_t file_type, hid_t mem_type, std::size_t cols,
+                         const void* data, const char* components = nullptr) {
+      file.dataset(name, file_type, mem_type, cols, n, data, components);
+    };
+    put("id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, p.gid.data());
+    put("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.x.data());
+    put("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, displacement.data());
+    put("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.v.data());
+    put("angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.w.data());
+    put("radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, p.radius.data());
+    put("stress", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.stress.data(), kVoigtOrder);
+    put("strain", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.strain.data(), kVoigtOrder);
+    put("contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_contacts.data());
+    put("broken_bonds", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_broken.data());
+    put("stress_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.stress, n).data(),
+        kTensor6Order);
+    put("strain_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.strain, n).data(),
+        kTensor6Order);
+    put("connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, connectivity.data());
     file.scalar_attribute("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time);
     file.scalar_attribute("step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step);
     file.scalar_attribute("n_particles", H5T_STD_I64LE, H5T_NATIVE_INT64, &n_global);
@@ -338,6 +178,42 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   MPI_Bcast(&renamed, 1, MPI_INT, 0, comm_);
   error = broadcast_error(comm_, std::move(error));
   if (renamed) entries_ = std::move(next);
+  if (!error.empty()) throw std::runtime_error(error);
+}
+
+void SnapshotWriter::resume(std::int64_t max_step) {
+  std::string error;
+  if (rank_ == 0) {
+    try {
+      h5::QuietErrors quiet;
+      std::vector<std::pair<std::int64_t, Entry>> found;
+      const fs::path dir = fs::path(directory_) / "snapshots";
+      for (const auto& item : fs::directory_iterator(dir)) {
+        const std::string name = item.path().filename().string();
+        long long step = -1;
+        char tail[8] = {0};
+        if (std::sscanf(name.c_str(), "snap_%lld.h%2s", &step, tail) != 2 ||
+            std::string(tail) != "5" || name != snapshot_name(step))
+          continue;  // not a snapshot (a .tmp left by a killed run, say)
+        if (step > max_step) {
+          fs::remove(item.path());
+          continue;
+        }
+        const h5::Reader r(item.path().string());
+        found.push_back(
+            {step,
+             {"snapshots/" + name, r.double_attribute("time"), r.int64_attribute("n_particles")}});
+      }
+      std::sort(found.begin(), found.end(),
+                [](const auto& l, const auto& r) { return l.first < r.first; });
+      entries_.clear();
+      for (auto& f : found) entries_.push_back(std::move(f.second));
+      write_xdmf(entries_);
+    } catch (const std::exception& e) {
+      error = std::string("cannot continue the snapshots of '") + directory_ + "': " + e.what();
+    }
+  }
+  error = broadcast_error(comm_, std::move(error));
   if (!error.empty()) throw std::runtime_error(error);
 }
 
@@ -413,6 +289,10 @@ void SnapshotWriter::write_xdmf(const std::vector<Entry>& entries) const {
 
 TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
                                    std::vector<std::string> columns)
+    : TimeSeriesWriter(comm, path, std::move(columns), Continue{"", 0.0}) {}
+
+TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
+                                   std::vector<std::string> columns, const Continue& resume)
     : path_(path), n_columns_(columns.size()) {
   MPI_Comm_rank(comm, &rank_);
   if (columns.empty()) throw std::invalid_argument("TimeSeriesWriter '" + path + "': no columns");
@@ -421,20 +301,39 @@ TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
       throw std::invalid_argument("TimeSeriesWriter '" + path + "': bad column name '" + c + "'");
     }
   }
+  std::string header;
+  for (std::size_t i = 0; i < columns.size(); ++i) header += (i ? "," : "") + columns[i];
   int error = 0;
   if (rank_ == 0) {
+    // Rows of the run being continued, up to the resume point.
+    std::string kept;
+    const auto key = std::find(columns.begin(), columns.end(), resume.column);
+    if (!resume.column.empty() && key != columns.end()) {
+      std::ifstream in(path);
+      std::string line;
+      if (in && std::getline(in, line) && line == header) {
+        const std::size_t col = static_cast<std::size_t>(key - columns.begin());
+        while (std::getline(in, line)) {
+          // A row cut short by a killed run has too few fields: it ends the kept part.
+          if (static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1 !=
+              columns.size())
+            break;
+          std::size_t start = 0;
+          for (std::size_t k = 0; k < col; ++k) start = line.find(',', start) + 1;
+          char* end = nullptr;
+          const double v = std::strtod(line.c_str() + start, &end);
+          if (end == line.c_str() + start || v > resume.max_value) break;
+          kept += line + '\n';
+        }
+      }
+    }
     file_ = std::fopen(path.c_str(), "w");
     if (file_ == nullptr) {
       error = errno != 0 ? errno : EIO;
-    } else {
-      std::string header;
-      for (std::size_t i = 0; i < columns.size(); ++i) header += (i ? "," : "") + columns[i];
-      header += '\n';
-      if (std::fputs(header.c_str(), file_) < 0 || std::fflush(file_) != 0) {
-        error = errno != 0 ? errno : EIO;
-        std::fclose(file_);
-        file_ = nullptr;
-      }
+    } else if (std::fputs((header + '\n' + kept).c_str(), file_) < 0 || std::fflush(file_) != 0) {
+      error = errno != 0 ? errno : EIO;
+      std::fclose(file_);
+      file_ = nullptr;
     }
   }
   MPI_Bcast(&error, 1, MPI_INT, 0, comm);

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
+#include "ddem/checkpoint.hpp"
 #include "ddem/output.hpp"
 
 namespace ddem {
@@ -90,9 +93,53 @@ std::string format_duration(double s) {
   return buf;
 }
 
+// The signal that asked the run to stop (0: none). Set by the handler, read by the time loop.
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void remember_stop_signal(int signo) { g_stop_signal = signo; }
+
+// Installs the stop handlers for one run and restores the previous ones afterwards.
+class StopSignals {
+ public:
+  explicit StopSignals(bool enable) : enabled_(enable) {
+    g_stop_signal = 0;
+    if (!enabled_) return;
+    struct sigaction sa {};
+    sa.sa_handler = remember_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGTERM, &sa, &old_term_);
+    sigaction(SIGUSR1, &sa, &old_usr1_);
+  }
+  ~StopSignals() {
+    if (!enabled_) return;
+    sigaction(SIGTERM, &old_term_, nullptr);
+    sigaction(SIGUSR1, &old_usr1_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  bool enabled_;
+  struct sigaction old_term_ {
+  }, old_usr1_{};
+};
+
+const char* signal_name(int signo) {
+  return signo == SIGTERM ? "SIGTERM" : signo == SIGUSR1 ? "SIGUSR1" : "a signal";
+}
+
 }  // namespace
 
-RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
+std::string checkpoint_path(const Scenario& sc) {
+  const std::filesystem::path file(sc.checkpoint.file);
+  return file.is_absolute() ? file.string()
+                            : (std::filesystem::path(sc.output.directory) / file).string();
+}
+
+RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& options) {
+  const bool quiet = options.quiet;
+  const CheckpointData* restart = options.restart;
+  StopSignals signals(options.handle_signals);
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -105,7 +152,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
   MPI_Barrier(comm);
 
   const double t0 = MPI_Wtime();
-  Simulation sim(comm, sc);
+  Simulation sim = restart ? Simulation(comm, sc, *restart) : Simulation(comm, sc);
   const double setup_seconds = MPI_Wtime() - t0;
   const std::int64_t n_steps = static_cast<std::int64_t>(std::ceil(sc.time.end / sim.dt() - 1e-9));
   const std::int64_t snap_every = sc.output.snapshot_every > 0
@@ -115,8 +162,25 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
                                         ? sc.output.series_every
                                         : std::max<std::int64_t>(1, n_steps / 1000);
 
-  const Diagnostics d0 = sim.diagnostics();  // collective: every rank calls it
-  if (talk) {
+  // Collective: every rank calls it. After a restart the per-contact results are those of the
+  // next step's force pass, so the checkpoint's step is not recorded again.
+  const Diagnostics d0 = restart ? Diagnostics{} : sim.diagnostics();
+  if (talk && restart) {
+    std::printf("ddem: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
+    std::printf(
+        "  restarted from step %lld (t = %.6g s) written on %lld rank%s, now on %d rank%s; "
+        "%lld particles, %lld bonds broken so far\n",
+        static_cast<long long>(restart->step), restart->time,
+        static_cast<long long>(restart->ranks), restart->ranks == 1 ? "" : "s", size,
+        size > 1 ? "s" : "", static_cast<long long>(sim.global_particle_count()),
+        static_cast<long long>(restart->bonds_broken));
+    if (size > 1) print_partition(sim.partition_history().front());
+    std::printf("  dt %.4g s, steps %lld..%lld to t = %g s; setup %.2f s\n", sim.dt(),
+                static_cast<long long>(restart->step + 1), static_cast<long long>(n_steps),
+                sc.time.end, setup_seconds);
+    std::fflush(stdout);
+  }
+  if (talk && !restart) {
     std::printf("ddem: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
     std::printf("  particles %lld on %d rank%s, bonds %lld, %s particles, scheme %s\n",
                 static_cast<long long>(sim.global_particle_count()), size, size > 1 ? "s" : "",
@@ -135,9 +199,17 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
 
   // Every rank holds the writers; only rank 0 touches the CSV file.
   SnapshotWriter snapshots(comm, dir);
-  TimeSeriesWriter series(comm, dir + "/series.csv", series_columns(sc));
+  const std::int64_t first_step = restart ? restart->step + 1 : 1;
+  std::unique_ptr<TimeSeriesWriter> series_ptr =
+      restart ? std::make_unique<TimeSeriesWriter>(
+                    comm, dir + "/series.csv", series_columns(sc),
+                    TimeSeriesWriter::Continue{"step", static_cast<double>(restart->step)})
+              : std::make_unique<TimeSeriesWriter>(comm, dir + "/series.csv", series_columns(sc));
+  TimeSeriesWriter& series = *series_ptr;
+  if (restart) snapshots.resume(restart->step);
 
   RunResult result;
+  if (restart) result.max_energy_ratio_second_half_load = restart->max_energy_ratio;
   const double t_ramp = ramp_end(sc);
   auto record = [&](const Diagnostics& d) {
     series.row(series_row(d, MPI_Wtime() - t0));
@@ -145,20 +217,44 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       result.max_energy_ratio_second_half_load =
           std::max(result.max_energy_ratio_second_half_load, d.kinetic / d.elastic);
   };
-  double output_seconds = 0;  // series rows and snapshots inside the time loop, this rank
+  double output_seconds = 0;  // series rows, snapshots and checkpoints in the time loop, this rank
   auto timed_output = [&](auto&& write) {
     const double t = MPI_Wtime();
     write();
     output_seconds += MPI_Wtime() - t;
   };
-  record(d0);  // the t = 0 output is not part of the time loop
-  snapshots.write(sim.particles(), sim.time(), sim.step_count());
+  if (!restart) {
+    record(d0);  // the t = 0 output is not part of the time loop
+    snapshots.write(sim.particles(), sim.time(), sim.step_count());
+  }
+
+  // Checkpoints: every N steps, every T seconds of wall time (rank 0's clock, made collective
+  // through the step's reduction), on SIGTERM/SIGUSR1, and at the end.
+  const CheckpointSpec& cks = sc.checkpoint;
+  const std::string ck_path = checkpoint_path(sc);
+  const bool checkpointing = cks.every > 0 || cks.interval > 0;
+  std::int64_t checkpoints = 0;
+  // False if the state failed the stability test (then nothing is written and the run stops).
+  auto write_ck = [&]() {
+    if (!sim.healthy()) return false;
+    timed_output([&] {
+      CheckpointData data = sim.checkpoint_state();
+      data.max_energy_ratio = result.max_energy_ratio_second_half_load;
+      write_checkpoint(comm, ck_path, data);
+    });
+    ++checkpoints;
+    return true;
+  };
 
   const double loop_start = MPI_Wtime();
-  double last_progress = loop_start;
+  double last_progress = loop_start, last_checkpoint = loop_start;
   Diagnostics last = d0;
-  for (std::int64_t s = 1; s <= n_steps; ++s) {
+  int stopped_by = 0;
+  for (std::int64_t s = first_step; s <= n_steps; ++s) {
     const std::size_t partitions = sim.partition_history().size();
+    if (g_stop_signal != 0) sim.post_request(Simulation::request_stop);
+    if (rank == 0 && cks.interval > 0 && MPI_Wtime() - last_checkpoint >= cks.interval)
+      sim.post_request(Simulation::request_checkpoint);
     sim.step();
     if (sim.unstable()) break;
     if (talk && sim.partition_history().size() > partitions) {
@@ -173,10 +269,24 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
       });
     if (s % snap_every == 0 || last_step)
       timed_output([&] { snapshots.write(sim.particles(), sim.time(), sim.step_count()); });
+    const bool stop = (sim.requests() & Simulation::request_stop) != 0;
+    if (stop || (cks.every > 0 && s % cks.every == 0) ||
+        (sim.requests() & Simulation::request_checkpoint) ||
+        (last_step && checkpointing && cks.at_end)) {
+      if (!write_ck()) break;
+      last_checkpoint = MPI_Wtime();
+    }
+    if (stop && !last_step) {
+      // Which signal: rank 0's, shared so that every rank reports the same.
+      int signo = g_stop_signal;
+      MPI_Bcast(&signo, 1, MPI_INT, 0, comm);
+      stopped_by = signo != 0 ? signo : SIGTERM;
+      break;
+    }
     if (talk && sc.output.progress) {
       const double now = MPI_Wtime();
       if (now - last_progress >= sc.output.progress_interval || last_step) {
-        const double rate = s / (now - loop_start);
+        const double rate = (s - first_step + 1) / (now - loop_start);
         std::printf("  step %lld/%lld  t = %.4e s  %.0f steps/s  ETA %s\n",
                     static_cast<long long>(s), static_cast<long long>(n_steps), sim.time(), rate,
                     format_duration((n_steps - s) / rate).c_str());
@@ -192,10 +302,21 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
   if (sim.unstable()) {
     if (rank == 0) {
       std::fprintf(stderr, "ddem: error: %s\n", sim.instability_message().c_str());
-      std::fprintf(stderr, "ddem: output up to step %lld kept in %s\n",
-                   static_cast<long long>(last.step), dir.c_str());
+      std::fprintf(stderr, "ddem: output up to step %lld kept in %s%s\n",
+                   static_cast<long long>(last.step), dir.c_str(),
+                   checkpoints > 0 || restart ? "; the last checkpoint is of a good state" : "");
     }
     result.exit_code = 3;
+    return result;
+  }
+  if (stopped_by != 0) {
+    if (rank == 0)
+      std::fprintf(stderr,
+                   "ddem: stopped by %s at step %lld (t = %.6g s); checkpoint written to %s\n"
+                   "ddem: continue with: ddem run --restart %s\n",
+                   signal_name(stopped_by), static_cast<long long>(sim.step_count()), sim.time(),
+                   ck_path.c_str(), ck_path.c_str());
+    result.exit_code = 4;
     return result;
   }
 
@@ -206,6 +327,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
   double maxt[9];
   MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm);
   const double loop_seconds = MPI_Wtime() - loop_start;
+  const std::int64_t steps_run = sim.step_count() - (first_step - 1);  // by this process
 
   if (rank == 0) {
     std::ostringstream out;
@@ -237,13 +359,16 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
                   static_cast<long long>(d.bonds_intact), static_cast<long long>(d.bonds_broken),
                   static_cast<long long>(d.contacts_active));
     out << line;
-    const double per =
-        loop_seconds / (static_cast<double>(sim.step_count()) * sim.global_particle_count());
+    const double per = loop_seconds / (static_cast<double>(std::max<std::int64_t>(steps_run, 1)) *
+                                       sim.global_particle_count());
     std::snprintf(line, sizeof line,
-                  "  wall time %.2f s, %lld steps, %.3f us per particle-step (all ranks), %lld "
+                  "  wall time %.2f s, %lld steps%s, %.3f us per particle-step (all ranks), %lld "
                   "neighbour rebuilds\n",
-                  result.wall_seconds, static_cast<long long>(sim.step_count()), per * 1e6 * size,
+                  result.wall_seconds, static_cast<long long>(steps_run),
+                  restart ? " since the restart" : "", per * 1e6 * size,
                   static_cast<long long>(sim.rebuild_count()));
+    if (checkpoints > 0)
+      out << "  checkpoints written: " << checkpoints << " (" << ck_path << ")\n";
     out << line;
     const char* names[9] = {"integrate", "halo",   "neighbour", "contact", "wall",
                             "gather",    "strain", "loads",     "output"};
@@ -259,8 +384,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, bool quiet) {
     timing << "ranks,particles,steps,loop_seconds";
     for (int k = 0; k < 9; ++k) timing << "," << names[k];
     timing << "\n"
-           << size << "," << sim.global_particle_count() << "," << sim.step_count() << ","
-           << loop_seconds;
+           << size << "," << sim.global_particle_count() << "," << steps_run << "," << loop_seconds;
     for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
     timing << "\n";
     if (!quiet) {

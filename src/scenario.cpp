@@ -782,6 +782,29 @@ PartitionSpec read_partition(const Reader& r) {
   return p;
 }
 
+InstabilitySpec read_instability(const Reader& r) {
+  r.reject_unknown({"energy_factor", "max_step_motion"});
+  InstabilitySpec i;
+  i.energy_factor = r.optional_number("energy_factor", i.energy_factor, kAboveOne,
+                                      "times (initial energy + external work)");
+  i.max_step_motion =
+      r.optional_number("max_step_motion", i.max_step_motion,
+                        Check{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }},
+                        "fraction of the smallest radius per step");
+  return i;
+}
+
+CheckpointSpec read_checkpoint_spec(const Reader& r) {
+  r.reject_unknown({"every", "interval", "at_end", "file"});
+  CheckpointSpec c;
+  c.every = to_int(r.optional_integer("every", c.every, 0));
+  c.interval = r.optional_number("interval", c.interval, kNonNegative, "s of wall time");
+  c.at_end = r.optional_bool("at_end", c.at_end);
+  c.file = r.optional_string("file", c.file);
+  if (c.file.empty()) r["file"].fail("a non-empty file name");
+  return c;
+}
+
 ReferenceSpec read_reference(const Reader& r) {
   r.reject_unknown({"shortening", "probe_ux", "source"});
   ReferenceSpec ref;
@@ -794,7 +817,7 @@ ReferenceSpec read_reference(const Reader& r) {
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
                       "loads", "initial_velocities", "walls", "time", "neighbor", "output",
-                      "monitor", "reference", "partition", "lagged"},
+                      "monitor", "reference", "partition", "lagged", "instability", "checkpoint"},
                      "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
@@ -816,6 +839,8 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("monitor")) s.monitor = read_monitor(top["monitor"], s.sets);
   if (top.has("reference")) s.reference = read_reference(top["reference"]);
   if (top.has("partition")) s.partition = read_partition(top["partition"]);
+  if (top.has("instability")) s.instability = read_instability(top["instability"]);
+  if (top.has("checkpoint")) s.checkpoint = read_checkpoint_spec(top["checkpoint"]);
   if (top.has("lagged")) {
     const Reader lagged = top["lagged"];
     lagged.reject_unknown({"relaxation"});
@@ -1032,6 +1057,18 @@ std::string emit_resolved(const Scenario& s) {
   w.flag("enabled", s.partition.enabled);
   w.num("imbalance_threshold", s.partition.imbalance_threshold);
   w.integer("every", s.partition.every);
+  w.end();
+
+  w.begin("instability");
+  w.num("energy_factor", s.instability.energy_factor);
+  w.num("max_step_motion", s.instability.max_step_motion);
+  w.end();
+
+  w.begin("checkpoint");
+  w.integer("every", s.checkpoint.every);
+  w.num("interval", s.checkpoint.interval);
+  w.flag("at_end", s.checkpoint.at_end);
+  w.text("file", s.checkpoint.file);
   w.end();
 
   // Optional parts that are unset are left out: they have no default value to write.

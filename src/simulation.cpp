@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "ddem/boundary.hpp"
+#include "ddem/checkpoint.hpp"
 #include "ddem/specimen.hpp"
 #include "ddem/strain_solver.hpp"
 
@@ -45,6 +46,12 @@ class ScopedTimer {
 }  // namespace
 
 Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
+    : Simulation(comm, scenario, nullptr) {}
+
+Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData& restart)
+    : Simulation(comm, scenario, &restart) {}
+
+Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart)
     : comm_(comm), sc_(scenario), halo_(comm) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
@@ -63,8 +70,18 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
   elasticity_ = {mat.E_p, mat.nu_p};
   strength_ = {mat.bond.normal_strength, mat.bond.shear_strength};
 
-  // Every rank builds the full specimen (deterministic), then keeps the particles it owns.
-  const SpecimenParticles specimen = build_specimen(sc_.specimen);
+  // Every rank holds the full specimen (deterministic), then keeps the particles it owns. Sets
+  // are evaluated on the positions at t = 0: the specimen's, or x0 from the checkpoint.
+  SpecimenParticles specimen;
+  if (restart) {
+    if (restart->scheme != sc_.scheme)
+      throw InputError("checkpoint: written by the " + restart->scheme +
+                       " scheme, the scenario asks for " + sc_.scheme);
+    specimen.x = restart->particles.x0;
+    specimen.radius = restart->particles.radius;
+  } else {
+    specimen = build_specimen(sc_.specimen);
+  }
   n_global_ = static_cast<std::int64_t>(specimen.size());
   rho_min_ = *std::min_element(specimen.radius.begin(), specimen.radius.end());
   rho_max_ = *std::max_element(specimen.radius.begin(), specimen.radius.end());
@@ -72,28 +89,41 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
 
   std::vector<int> owner(specimen.size(), 0);
   {
+    // The partition graph at the current positions (t = 0, or the checkpoint's).
     ParticleStore all;
+    const std::vector<Vec3>& now = restart ? restart->particles.x : specimen.x;
     for (std::size_t i = 0; i < specimen.size(); ++i)
-      all.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
+      all.push_back(static_cast<std::int64_t>(i), now[i], specimen.radius[i], mat.density);
     all.n_owned = all.size();
     std::vector<CandidatePair> graph;
     if (size_ > 1)
       graph = find_candidate_pairs(all, mat.deformable ? sc_.neighbor.strain_margin : 0.0, skin_);
     owner = partition_particles(comm_, specimen.size(), graph, &partition_);
   }
-  for (std::size_t i = 0; i < specimen.size(); ++i)
-    if (owner[i] == rank_)
-      p_.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
+  if (restart) {
+    std::vector<std::size_t> mine;
+    for (std::size_t i = 0; i < specimen.size(); ++i)
+      if (owner[i] == rank_) mine.push_back(i);
+    p_ = restart->particles;
+    p_.select(mine);  // every field exactly as written, ids ascending
+  } else {
+    for (std::size_t i = 0; i < specimen.size(); ++i)
+      if (owner[i] == rank_)
+        p_.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i], mat.density);
+  }
   p_.n_owned = p_.size();
 
-  // Boundary conditions, loads and monitors, from sets evaluated at t = 0.
-  for (const auto& c : sc_.constraints) {
-    const auto ids = select_particles(find_set(sc_.sets, c.set, sc_.file), specimen, sc_.file);
-    for (auto k : owned_members(p_, ids)) p_.fix[k] |= c.fix;
-  }
-  for (const auto& iv : sc_.initial_velocities) {
-    const auto ids = select_particles(find_set(sc_.sets, iv.set, sc_.file), specimen, sc_.file);
-    for (auto k : owned_members(p_, ids)) p_.v[k] = iv.velocity;
+  // Boundary conditions, loads and monitors, from sets evaluated at t = 0. A restart has its
+  // constraints in the particles' fix masks and must not get its initial velocities again.
+  if (!restart) {
+    for (const auto& c : sc_.constraints) {
+      const auto ids = select_particles(find_set(sc_.sets, c.set, sc_.file), specimen, sc_.file);
+      for (auto k : owned_members(p_, ids)) p_.fix[k] |= c.fix;
+    }
+    for (const auto& iv : sc_.initial_velocities) {
+      const auto ids = select_particles(find_set(sc_.sets, iv.set, sc_.file), specimen, sc_.file);
+      for (auto k : owned_members(p_, ids)) p_.v[k] = iv.velocity;
+    }
   }
   for (const auto& l : sc_.loads)
     loads_.push_back(
@@ -122,6 +152,10 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
   }
   for (const auto& w : sc_.walls) walls_.push_back({w, w.point, {}, {}, {}});
 
+  if (restart) {
+    resume(*restart);
+    return;
+  }
   rebuild();
   if (mat.bond.enabled)
     contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
@@ -146,6 +180,84 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario)
     }
   }
   compute_forces();
+  work_local_ = 0;  // the set-up force pass did no work
+  const Diagnostics d0 = diagnostics();
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    kinetic_local_ += balance_kinetic_energy(i, 0.5 * dt_);
+  double kinetic = 0;
+  MPI_Allreduce(&kinetic_local_, &kinetic, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  energy_initial_ = kinetic + d0.elastic;  // the balance's left side at t = 0, plus the springs
+}
+
+void Simulation::resume(const CheckpointData& ck) {
+  for (const WallSpringRecord& s : ck.wall_springs)
+    if (static_cast<std::size_t>(s.wall) >= walls_.size())
+      throw InputError("checkpoint: a wall spring refers to wall " + std::to_string(s.wall) +
+                       ", the scenario has " + std::to_string(walls_.size()) + " walls");
+  time_ = ck.time;
+  step_ = ck.step;
+  dt_ = ck.dt;
+  dt_critical_ = ck.dt_critical;
+  energy_initial_ = ck.energy_initial;
+  energy_input_ = ck.energy_input;
+  rebuilds_ = ck.rebuilds;                           // the rebuild below counts as one more
+  broken_local_ = rank_ == 0 ? ck.bonds_broken : 0;  // only the global sum is reported
+  for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
+  // Histories with an owned end; rebuild() keeps those whose pair it finds.
+  std::vector<ContactRecord> imported;
+  for (const ContactRecord& c : ck.contacts)
+    if (owned_index(p_, c.gid_a) >= 0 || owned_index(p_, c.gid_b) >= 0) imported.push_back(c);
+  for (const WallSpringRecord& s : ck.wall_springs)
+    if (owned_index(p_, s.gid) >= 0)
+      walls_[static_cast<std::size_t>(s.wall)].spring[s.gid] = s.spring;
+  rebuild(imported);
+  report_partition();
+  imbalance_after_partition_ = load_imbalance();
+  // As the last kick of the checkpointed step left it (the next step's stability test reads it).
+  kinetic_local_ = 0;
+  strain_energy_local_ = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    kinetic_local_ += balance_kinetic_energy(i, 0.5 * dt_);
+    if (sc_.material.deformable)
+      strain_energy_local_ +=
+          law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
+  }
+}
+
+CheckpointData Simulation::checkpoint_state() const {
+  CheckpointData d;
+  d.step = step_;
+  d.time = time_;
+  d.dt = dt_;
+  d.dt_critical = dt_critical_;
+  d.n_particles = n_global_;
+  d.scheme = sc_.scheme;
+  // Global sums: bonds broken, and the work not yet folded in by a step's reduction (added the
+  // way the next step would add it, so the budget continues exactly).
+  double local[2] = {static_cast<double>(broken_local_), work_local_}, global[2];
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, comm_);
+  d.bonds_broken = static_cast<std::int64_t>(global[0]);
+  d.rebuilds = rebuilds_;
+  d.energy_initial = energy_initial_;
+  d.energy_input = energy_input_ + global[1];
+  d.scenario_yaml = sc_.resolved_yaml;
+  d.particles = p_;
+  d.particles.truncate_to_owned();
+  // Each pair once: on the rank owning its `a` end, which holds all of that particle's pairs.
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    if (contacts_.a[k] >= p_.n_owned) continue;
+    if (contacts_.state[k] == law::BondState::none && contacts_.f_te[k] == Vec3{}) continue;
+    d.contacts.push_back({contacts_.gid_a[k], contacts_.gid_b[k], contacts_.state[k],
+                          contacts_.d0[k], contacts_.f_te[k]});
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    std::vector<std::int64_t> ids;
+    for (const auto& [gid, spring] : walls_[w].spring) ids.push_back(gid);
+    std::sort(ids.begin(), ids.end());  // unordered_map order is not reproducible
+    for (auto gid : ids)
+      d.wall_springs.push_back({static_cast<std::int32_t>(w), gid, walls_[w].spring.at(gid)});
+  }
+  return d;
 }
 
 double Simulation::ghost_range(double strain_margin) const {
@@ -178,20 +290,30 @@ void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
 }
 
 void Simulation::rebuild_if_needed() {
-  // One small reduction per step: list staleness and instability of the previous step.
-  int flags = tracker_.stale(p_) ? 1 : 0;
-  if (!(max_speed_local_ * dt_ <= 0.5 * rho_min_)) flags |= 2;  // also catches NaN
-  int global = flags;
-  if (size_ > 1) MPI_Allreduce(&flags, &global, 1, MPI_INT, MPI_BOR, comm_);
-  if (global & 2) {
-    check_stability();
-    return;
-  }
+  // One small reduction per step: list staleness, the previous step's speed flag, kinetic energy
+  // and external work, and the run-control requests posted since the last step.
+  const double motion_limit = sc_.instability.max_step_motion * rho_min_;
+  double local[6] = {tracker_.stale(p_) ? 1.0 : 0.0,
+                     max_speed_local_ * dt_ <= motion_limit ? 0.0 : 1.0,  // also catches NaN
+                     kinetic_local_ + strain_energy_local_,
+                     work_local_,
+                     (posted_ & request_stop) ? 1.0 : 0.0,
+                     (posted_ & request_checkpoint) ? 1.0 : 0.0};
+  double global[6];
+  if (size_ > 1)
+    MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, comm_);
+  else
+    std::copy(local, local + 6, global);
+  posted_ = 0;
+  work_local_ = 0;
+  energy_input_ += global[3];
+  requests_ = (global[4] > 0 ? request_stop : 0u) | (global[5] > 0 ? request_checkpoint : 0u);
+  if (!assess_stability(global[2], global[1] > 0)) return;
   const bool periodic = sc_.partition.enabled && sc_.partition.every > 0 && size_ > 1 &&
                         (step_ + 1) % sc_.partition.every == 0;
   if (periodic) {
     repartition();  // rebuilds as well
-  } else if (global & 1) {
+  } else if (global[0] > 0) {
     rebuild();
     maybe_repartition();
   }
@@ -399,34 +521,79 @@ void Simulation::migrate(const std::vector<int>& new_owner) {
   report_partition();
 }
 
-void Simulation::check_stability() {
-  // Worst particle over all ranks.
-  struct {
-    double speed;
-    int rank;
-  } local{0.0, rank_}, worst{0.0, 0};
-  std::int64_t gid = -1;
+double Simulation::energy_bound() const {
+  // A passive system cannot hold more kinetic energy than it started with plus the work done
+  // on it; damping, friction and breakage only remove energy. A factor above 1 absorbs the
+  // integration error, and a floor (one contact compressed by 1e-4 of the smallest radius)
+  // keeps a run that starts at rest from tripping on round-off.
+  const double floor = 0.5 * sc_.material.kn * (1e-4 * rho_min_) * (1e-4 * rho_min_);
+  return sc_.instability.energy_factor * std::max(0.0, energy_initial_ + energy_input_) + floor;
+}
+
+bool Simulation::healthy() {
+  if (unstable()) return false;
+  const double motion_limit = sc_.instability.max_step_motion * rho_min_;
+  double local[2] = {max_speed_local_ * dt_ <= motion_limit ? 0.0 : 1.0,
+                     kinetic_local_ + strain_energy_local_};
+  double global[2];
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, comm_);
+  return assess_stability(global[1], global[0] > 0);
+}
+
+bool Simulation::assess_stability(double kinetic, bool too_fast) {
+  const double bound = energy_bound();
+  const bool energy_runaway = !(kinetic <= bound);  // NaN counts as runaway
+  if (!too_fast && !energy_runaway) return true;
+
+  // The worst particles over all ranks, by speed (NaN first).
+  constexpr int kWorst = 3;
+  struct Worst {
+    double speed, gid, x, y, z;
+  };
+  std::vector<Worst> mine;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    const double s = norm(p_.v[i]);
-    if (!(s <= local.speed)) {  // NaN counts as worst
-      local.speed = std::isfinite(s) ? s : std::numeric_limits<double>::max();
-      gid = p_.gid[i];
-    }
+    const double sp = norm(p_.v[i]);
+    mine.push_back({std::isfinite(sp) ? sp : std::numeric_limits<double>::infinity(),
+                    static_cast<double>(p_.gid[i]), p_.x[i].x, p_.x[i].y, p_.x[i].z});
   }
-  MPI_Allreduce(&local, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm_);
-  MPI_Bcast(&gid, 1, MPI_INT64_T, worst.rank, comm_);
+  const auto faster = [](const Worst& l, const Worst& r) {
+    return l.speed != r.speed ? l.speed > r.speed : l.gid < r.gid;
+  };
+  std::sort(mine.begin(), mine.end(), faster);
+  mine.resize(kWorst, Worst{-1, -1, 0, 0, 0});
+  std::vector<Worst> all(static_cast<std::size_t>(kWorst * size_));
+  MPI_Allgather(mine.data(), 5 * kWorst, MPI_DOUBLE, all.data(), 5 * kWorst, MPI_DOUBLE, comm_);
+  std::sort(all.begin(), all.end(), faster);
+
   std::ostringstream msg;
-  msg << "unstable at step " << step_ << " (t = " << time_ << " s): particle " << gid << " moves "
-      << worst.speed * dt_ << " m per step, more than half the smallest radius. ";
-  msg << "Likely causes: the time step (dt = " << dt_ << " s, critical estimate " << dt_critical_
-      << " s)";
-  if (sc_.material.deformable) {
+  msg << "unstable at step " << step_ << " (t = " << time_ << " s): ";
+  if (energy_runaway)
+    msg << "kinetic " << (sc_.material.deformable ? "+ particle strain energy " : "energy ")
+        << kinetic << " J exceeds " << sc_.instability.energy_factor
+        << " x (initial energy + work of loads and walls = " << energy_initial_ + energy_input_
+        << " J): the integration is creating energy";
+  if (energy_runaway && too_fast) msg << "; ";
+  if (too_fast)
+    msg << "a particle moves more than " << sc_.instability.max_step_motion
+        << " x the smallest radius (" << rho_min_ << " m) per step";
+  msg << ". Fastest particles:";
+  for (int k = 0; k < kWorst && k < static_cast<int>(all.size()); ++k) {
+    if (all[k].gid < 0) break;
+    msg << (k ? "," : "") << " id " << static_cast<long long>(all[k].gid) << " at (" << all[k].x
+        << ", " << all[k].y << ", " << all[k].z << ") m, speed " << all[k].speed << " m/s";
+  }
+  msg << ". Likely causes: the time step (dt = " << dt_ << " s, critical estimate " << dt_critical_
+      << " s; lower time.safety or time.dt)";
+  if (sc_.material.deformable && !solver_) {
     const double c = 3.0 * sc_.material.kn / (M_PI * sc_.material.E_p * rho_min_);
     msg << ", or the lagged DDEM scheme beyond its convergence limit: 3 k_n (1 + nu_p) / (pi E_p "
            "rho_min) = "
-        << c * (1.0 + sc_.material.nu_p) << " (Eq. B16 needs < 1 for a simple cubic packing)";
+        << c * (1.0 + sc_.material.nu_p)
+        << " (Eq. B16 needs < 1 for a simple cubic packing; `ddem stability` computes the limit "
+           "of this specimen, lagged.relaxation or scheme: converged lift it)";
   }
   instability_ = msg.str();
+  return false;
 }
 
 law::ContactParams Simulation::pair_params(std::size_t i, std::size_t j) const {
@@ -450,8 +617,8 @@ void Simulation::step() {
   if (unstable()) return;
   {
     ScopedTimer t(times_.integrate);
-    kick(0.5 * dt_);  // v^{n+1/2} from the forces of step n
-    drift();          // x^{n+1}
+    kick(0.5 * dt_, false);  // v^{n+1/2} from the forces of step n
+    drift();                 // x^{n+1}
   }
   {
     ScopedTimer t(times_.halo);
@@ -490,13 +657,13 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.integrate);
-    kick(0.5 * dt_);  // v^{n+1}
+    kick(0.5 * dt_, true);  // v^{n+1}
   }
   ++step_;
 }
 
-void Simulation::kick(double h) {
-  double vmax = 0;
+void Simulation::kick(double h, bool end_of_step) {
+  double vmax = 0, kinetic = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const double inv_m = h / p_.mass[i];
     Vec3& v = p_.v[i];
@@ -509,7 +676,24 @@ void Simulation::kick(double h) {
     // Written so that a NaN, once seen, stays (a later finite value must not replace it).
     vmax = (s2 > vmax || std::isnan(s2)) && !std::isnan(vmax) ? s2 : vmax;
   }
-  max_speed_local_ = std::sqrt(vmax);  // NaN if any velocity is NaN
+  if (!end_of_step) {
+    max_speed_local_ = std::sqrt(vmax);  // NaN if any velocity is NaN; speed of the drift
+    return;
+  }
+  for (std::size_t i = 0; i < p_.n_owned; ++i) kinetic += balance_kinetic_energy(i, h);
+  kinetic_local_ = kinetic;
+}
+
+double Simulation::balance_kinetic_energy(std::size_t i, double h) const {
+  // Leapfrog's discrete energy balance: KE^{n+1} - h^2 |F^{n+1}|^2 / (2 m) = KE^0 - h^2 |F^0|^2
+  // / (2 m) + the trapezoidal work of the forces over the drifts. The last half kick's share is
+  // paid by the next drift, so it is left out (else a run starting from rest under a load would
+  // seem to create energy in its first step).
+  const std::uint8_t fix = p_.fix[i];
+  const Vec3 f{(fix & fix_x) ? 0.0 : p_.force[i].x, (fix & fix_y) ? 0.0 : p_.force[i].y,
+               (fix & fix_z) ? 0.0 : p_.force[i].z};
+  return 0.5 * (p_.mass[i] * norm2(p_.v[i]) + p_.inertia[i] * norm2(p_.w[i]) -
+                h * h * (norm2(f) / p_.mass[i] + norm2(p_.torque[i]) / p_.inertia[i]));
 }
 
 void Simulation::drift() {
@@ -826,21 +1010,37 @@ void Simulation::solve_strains() {
 void Simulation::update_strains() {
   if (!sc_.material.deformable) return;
   const double w = solver_ ? 1.0 : sc_.lagged_relaxation;
+  double energy = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 fresh = law::strain_from_stress(p_.stress[i], elasticity_);
     // Relaxed lagging: eps = (1 - w) eps_old + w eps_new (w = 1: Eq. 37 as in the paper).
     p_.strain[i] = w == 1.0 ? fresh : (1.0 - w) * p_.strain[i] + w * fresh;
     p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+    energy += law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
   }
+  // A diverging lagged scheme shows first as growing particle strain energy (the strains
+  // oscillate with growing amplitude while the particles barely move): it joins the kinetic
+  // energy in the instability check.
+  strain_energy_local_ = energy;
   ScopedTimer t(times_.halo);
   halo_.refresh_strain(p_);
 }
 
 void Simulation::external_loads_and_damping() {
+  // Work over the drift just made, x^{n+1} - x^n = dt v^{n+1/2}, with the mean of the loads at
+  // both ends (for the instability check's energy budget).
+  double work = 0;
   for (const auto& l : loads_) {
     const Vec3 f = l.spec.curve.at(time_) * l.spec.direction;
-    for (auto i : l.local) p_.force[i] += f;
+    const Vec3 f_mean = 0.5 * (f + l.spec.curve.at(time_ - dt_) * l.spec.direction);
+    for (auto i : l.local) {
+      p_.force[i] += f;
+      work += dot(f_mean, p_.v[i]);
+    }
   }
+  // A moving wall works on the particles with the opposite of the force they exert on it.
+  for (const auto& w : walls_) work -= dot(w.force_on_wall, w.spec.velocity);
+  work_local_ += dt_ * work;
   const DampingSpec& d = sc_.damping;
   if (d.alpha_t == 0.0 && d.alpha_r == 0.0) return;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {

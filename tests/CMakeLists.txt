@@ -61,3 +61,11 @@ add_test(NAME cli_tests
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600 LABELS cli)
+
+# Checkpoint, restart and fault tests through mpirun (signals, SIGKILL mid-write, bad files).
+add_test(NAME cli_restart
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_restart.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/cli_restart)
+set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 900
+                     PROCESSORS 2 LABELS cli)

@@ -34,6 +34,10 @@ class SnapshotWriter {
   /// Writing a step again replaces that snapshot.
   void write(const ParticleStore& particles, double time, std::int64_t step);
   int count() const { return static_cast<int>(entries_.size()); }
+  /// Collective, for a restarted run: adopts the snapshots already in the directory up to
+  /// `max_step` into the XDMF index and deletes later ones (they belong to the trajectory the
+  /// restart replaces). Throws std::runtime_error (on every rank) if one cannot be read.
+  void resume(std::int64_t max_step);
 
  private:
   struct Entry {
@@ -58,6 +62,15 @@ class TimeSeriesWriter {
   /// cannot create the file). Column names must be non-empty and free of commas, quotes and
   /// line breaks (std::invalid_argument otherwise).
   TimeSeriesWriter(MPI_Comm comm, const std::string& path, std::vector<std::string> columns);
+  /// Continues an existing file (a restarted run): if it has the same header, keeps the rows
+  /// whose value in `column` is at most `max_value` and appends after them; otherwise starts a
+  /// new file. Collective.
+  struct Continue {
+    std::string column;
+    double max_value;
+  };
+  TimeSeriesWriter(MPI_Comm comm, const std::string& path, std::vector<std::string> columns,
+                   const Continue& resume);
   ~TimeSeriesWriter();
   TimeSeriesWriter(const TimeSeriesWriter&) = delete;
   TimeSeriesWriter& operator=(const TimeSeriesWriter&) = delete;

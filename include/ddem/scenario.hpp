@@ -170,6 +170,23 @@ struct PartitionSpec {
   bool enabled = true;  ///< false: keep the initial partition for the whole run
 };
 
+/// When a run counts as unstable (checked every step, in the step's one reduction).
+struct InstabilitySpec {
+  /// Kinetic energy plus particle strain energy may not exceed this factor times (initial
+  /// energy + work of loads and walls); > 1 (inf: no energy check).
+  double energy_factor = 4.0;
+  /// No particle may move more than this fraction of the smallest radius per step; in (0, 1].
+  double max_step_motion = 0.5;
+};
+
+/// Checkpoints (top-level `checkpoint`): the complete state, for `ddem run --restart`.
+struct CheckpointSpec {
+  int every = 0;        ///< steps between checkpoints; 0 = none by step count (integer >= 0)
+  double interval = 0;  ///< wall-clock seconds between checkpoints; 0 = none by time (>= 0)
+  bool at_end = true;   ///< also write one when the run ends (if every or interval is set)
+  std::string file = "checkpoint.h5";  ///< relative to output.directory (or absolute)
+};
+
 struct Scenario {
   std::string file;  ///< path the scenario was read from
   std::string title;
@@ -187,6 +204,8 @@ struct Scenario {
   MonitorSpec monitor;
   ReferenceSpec reference;
   PartitionSpec partition;
+  InstabilitySpec instability;
+  CheckpointSpec checkpoint;
   std::string scheme = "lagged";  ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.

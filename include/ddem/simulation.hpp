@@ -9,6 +9,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "ddem/checkpoint.hpp"
 #include "ddem/contacts.hpp"
 #include "ddem/halo.hpp"
 #include "ddem/laws/contact_laws.hpp"
@@ -65,6 +66,26 @@ class Simulation {
   /// Builds the specimen, decomposition, bonds, boundary conditions and time step.
   /// Collective over comm. Throws InputError for inconsistent input (e.g. dt above critical).
   Simulation(MPI_Comm comm, const Scenario& scenario);
+  /// Continues a checkpointed run on any number of ranks (the scenario is the checkpoint's, with
+  /// at most run-control keys changed). The state is restored exactly: for the lagged scheme the
+  /// continued run is bitwise identical to the uninterrupted one. Collective.
+  Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData& restart);
+
+  /// This rank's share of the complete state (see checkpoint.hpp), for write_checkpoint.
+  /// Collective (one reduction).
+  CheckpointData checkpoint_state() const;
+
+  /// Run control from outside the time loop (signals, wall-clock timers), made collective
+  /// without an extra message: a rank posts a request locally at any time; it travels in the
+  /// next step's reduction, after which requests() tells every rank the same thing.
+  enum Request : unsigned { request_stop = 1, request_checkpoint = 2 };
+  void post_request(Request r) { posted_ |= r; }
+  unsigned requests() const { return requests_; }
+
+  /// Collective: tests the current state against the instability criteria (as step() does at
+  /// the start of the next step). Sets the instability message and returns false if it fails;
+  /// used before writing a checkpoint, so that a checkpoint is never of a diverged state.
+  bool healthy();
 
   /// Advances one time step. Collective.
   void step();
@@ -137,7 +158,10 @@ class Simulation {
     std::vector<std::uint32_t> local;  // its owned members (local indices), after each migration
   };
 
-  void kick(double half_dt);
+  Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
+  void resume(const CheckpointData& ck);
+  void kick(double half_dt, bool end_of_step);
+  double balance_kinetic_energy(std::size_t i, double half_dt) const;  // J
   void drift();
   void rebuild_if_needed();
   void rebuild(const std::vector<ContactRecord>& imported = {});
@@ -153,8 +177,11 @@ class Simulation {
   void update_strains();
   void external_loads_and_damping();
   double estimate_critical_dt();
-  void check_stability();
-  void locate_sets();  // owned local indices of the load and monitor sets
+  /// Instability criteria on the globally reduced kinetic energy (J) and speed flag; sets the
+  /// message (collective: gathers the worst particles) and returns false if either fails.
+  bool assess_stability(double kinetic, bool too_fast);
+  double energy_bound() const;  // J
+  void locate_sets();           // owned local indices of the load and monitor sets
   void maybe_repartition();
   void report_partition();  // fills ghost counts and appends to partition_history_
 
@@ -189,8 +216,14 @@ class Simulation {
   std::int64_t rebuilds_ = 0;
   std::int64_t broken_local_ = 0;  // bonds broken on this rank, counted on the owner of `a`
   double max_speed_local_ = 0;
+  double kinetic_local_ = 0;        // kinetic energy of the owned particles after the last kick, J
+  double strain_energy_local_ = 0;  // particle strain energy of the owned particles, J
+  double work_local_ = 0;      // work of loads and walls on this rank since the last reduction, J
+  double energy_initial_ = 0;  // kinetic + elastic at t = 0, J
+  double energy_input_ = 0;    // work of loads and walls so far, all ranks, J
+  unsigned posted_ = 0, requests_ = 0;
   std::string instability_;
-  std::unique_ptr<StrainSolver> solver_;  // converged scheme only
+  std::unique_ptr<StrainSolver> solver_;      // converged scheme only
   std::vector<std::uint8_t> frozen_contact_;  // per contact: may carry force in trial evaluations
   StrainSolver::Result last_solve_;
   std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;

@@ -1,0 +1,139 @@
+#pragma once
+// HDF5 plumbing shared by the snapshot and checkpoint files (internal to the library; knows no
+// physics): handles that close themselves, quiet error stacks turned into exceptions, a
+// collective writer of row-distributed datasets and a serial reader that checks shapes.
+#include <hdf5.h>
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace ddem::h5 {
+
+/// Owns one HDF5 identifier and closes it with the matching H5?close on every path.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, H5I_INVALID_HID)), closer_(o.closer_) {}
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      close();
+      id_ = std::exchange(o.id_, H5I_INVALID_HID);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() { close(); }
+
+  hid_t get() const { return id_; }
+  /// Closes now; the status matters for a file, whose close flushes the data.
+  herr_t close() noexcept {
+    herr_t status = 0;
+    if (id_ >= 0) status = closer_(id_);
+    id_ = H5I_INVALID_HID;
+    return status;
+  }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  Closer closer_ = nullptr;
+};
+
+/// Turns HDF5's automatic error-stack printing off for a scope (failures become exceptions
+/// carrying the stack's innermost message instead) and restores the caller's setting.
+class QuietErrors {
+ public:
+  QuietErrors();
+  ~QuietErrors();
+  QuietErrors(const QuietErrors&) = delete;
+  QuietErrors& operator=(const QuietErrors&) = delete;
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+/// The innermost entry of the current HDF5 error stack (the actual cause), then clears it.
+std::string take_error();
+
+/// One file open for a collective write. Every dataset is distributed by rows: each rank
+/// contributes its own rows, stacked in rank order. Throws std::runtime_error naming `label`
+/// and the file on any HDF5 failure (the same on every rank, as the calls are collective).
+class ParallelWriter {
+ public:
+  ParallelWriter(MPI_Comm comm, std::string path, std::string label);
+
+  /// Collective: dataset `name` of (sum of n_local) x cols elements (1-D if cols == 1) of
+  /// `file_type`, this rank's rows from `data` (n_local x cols values of `mem_type`).
+  /// Returns this rank's first row. `components`, if given, becomes a string attribute.
+  std::int64_t dataset(const char* name, hid_t file_type, hid_t mem_type, std::size_t cols,
+                       std::size_t n_local, const void* data, const char* components = nullptr);
+  /// Collective: a scalar attribute of the root group (every rank passes the same value).
+  void scalar_attribute(const char* name, hid_t file_type, hid_t mem_type, const void* value);
+  /// Collective: a string attribute of the root group (same value on every rank).
+  void string_attribute(const char* name, const std::string& value);
+  /// Collective: a 1-D byte dataset holding `text` (written by rank 0; for texts too long for an
+  /// attribute).
+  void text_dataset(const char* name, const std::string& text);
+  /// Collective: closes the file (flushing it); failure throws.
+  void close();
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const;
+  Handle check(hid_t id, Handle::Closer closer, const std::string& what) const;
+  void check(herr_t status, const std::string& what) const;
+  void string_attribute_on(hid_t loc, const char* name, const std::string& value,
+                           const std::string& owner);
+
+  MPI_Comm comm_;
+  int rank_ = 0;
+  std::string path_, label_;
+  Handle file_, dxpl_, dcpl_, lcpl_;
+};
+
+/// A file opened read-only by one process. Every failure throws std::runtime_error with a
+/// message naming the file and the dataset or attribute and what was expected.
+class Reader {
+ public:
+  /// Throws if the file does not exist, is not HDF5, or is damaged (truncated files are
+  /// detected by HDF5 at open).
+  explicit Reader(const std::string& path);
+
+  bool has(const char* name) const;
+  bool has_attribute(const char* name) const;
+  /// Reads a whole dataset of `expected_cols` columns (1: a 1-D dataset) as doubles, int64 or
+  /// uint8; returns the row count through `rows`. Throws on a missing dataset, a wrong rank or
+  /// column count, or a type that does not convert (strings, compounds).
+  std::vector<double> doubles(const char* name, std::size_t expected_cols, std::size_t& rows) const;
+  std::vector<std::int64_t> int64s(const char* name, std::size_t expected_cols,
+                                   std::size_t& rows) const;
+  std::vector<std::int32_t> int32s(const char* name, std::size_t expected_cols,
+                                   std::size_t& rows) const;
+  std::vector<std::uint8_t> uint8s(const char* name, std::size_t expected_cols,
+                                   std::size_t& rows) const;
+  std::string text(const char* name) const;  ///< a 1-D byte dataset written by text_dataset
+  double double_attribute(const char* name) const;
+  std::int64_t int64_attribute(const char* name) const;
+  std::string string_attribute(const char* name) const;
+  const std::string& path() const { return path_; }
+
+ private:
+  Handle open_dataset(const char* name, std::size_t expected_cols, std::size_t& rows,
+                      H5T_class_t expected_class) const;
+  template <class T>
+  std::vector<T> read_all(const char* name, hid_t mem_type, H5T_class_t expected_class,
+                          std::size_t expected_cols, std::size_t& rows) const;
+  Handle open_attribute(const char* name, H5T_class_t expected_class) const;
+  [[noreturn]] void fail(const std::string& what) const;
+
+  std::string path_;
+  Handle file_;
+};
+
+}  // namespace ddem::h5

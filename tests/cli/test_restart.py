@@ -1,0 +1,256 @@
+#!/usr/bin/python3
+"""Checkpoint, restart and fault tests of the ddem program, through mpirun as a user runs it:
+a run stopped by SIGTERM (as a scheduler does) or killed with SIGKILL in the middle of writing
+a checkpoint continues with `ddem run --restart` on another rank count and ends in the same
+bits as the uninterrupted run; damaged checkpoints and forbidden overrides get one clear
+message; an unstable run keeps its last good checkpoint.
+
+usage: test_restart.py --ddem PATH --mpiexec PATH --work DIR
+"""
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import unittest
+
+import h5py
+import numpy as np
+
+ARGS = None
+
+# A bonded, deformable, frictional specimen crushed by a plate: bonds break, contacts open and
+# close, wall springs load, particles migrate between ranks.
+SCENARIO = """\
+specimen:
+  lattice: {type: simple_cubic, counts: [NX, 4, 7], radius: 1.0e-3,
+            jitter: 0.02, radius_variation: 0.05, seed: 7}
+material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
+           deformable: true, E_p: 2.0e11, nu_p: 0.3,
+           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
+damping: {alpha_t: 0.05, alpha_r: 0.05}
+sets:
+  bottom: {layer: {axis: z, side: min}}
+  corner: {box: {min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0]}}
+constraints: [{set: bottom, fix: [x, y, z]}]
+loads: [{set: corner, direction: [1, 0, 0], curve: [[0, 0], [2.0e-5, 500]]}]
+walls:
+  - {name: plate, point: [0, 0, 0.0132], normal: [0, 0, -1], velocity: [0, 0, -60],
+     kn: 2.0e8, kt: 5.0e7, xi_n: 0.3, friction: 0.3}
+time: {end: TEND}
+output: {directory: OUTDIR, progress: false, snapshot_every: 1000000}
+checkpoint: {every: EVERY}
+"""
+
+
+UNSTABLE = """\
+specimen:
+  lattice: {type: simple_cubic, counts: [6, 6, 8], radius: 1.0e-3}
+material: {density: 9899, kn: 1.0e8, kt_over_kn: 0.1, xi_n: 1.3, deformable: true,
+           E_p: 9.77e10, nu_p: 0.33}
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints: [{set: bottom, fix: [x, y, z]}]
+loads: [{set: top, direction: [0, 0, -1], curve: [[0, 0], [2.0e-5, 1.0e3]]}]
+time: {end: 1.0e-4}
+output: {directory: OUTDIR, progress: false}
+checkpoint: {every: 20}
+"""
+
+
+def env():
+    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+
+
+def command(args, np):
+    return [ARGS.mpiexec, "-n", str(np), "--oversubscribe", ARGS.ddem] + args
+
+
+def run(args, np=1):
+    p = subprocess.run(command(args, np), capture_output=True, text=True, env=env(), timeout=600)
+    return p.returncode, p.stdout, p.stderr
+
+
+def final_snapshot(out_dir):
+    snaps = sorted(f for f in os.listdir(os.path.join(out_dir, "snapshots")) if f.endswith(".h5"))
+    return os.path.join(out_dir, "snapshots", snaps[-1])
+
+
+def sorted_state(path):
+    """Every dataset of a snapshot, rows in id order."""
+    with h5py.File(path, "r") as f:
+        order = np.argsort(f["id"][:])
+        return {k: f[k][:][order] for k in f if k != "connectivity"}, float(f.attrs["time"])
+
+
+class Restart(unittest.TestCase):
+    def setUp(self):
+        self.dir = os.path.join(ARGS.work, self.id().split(".")[-1])
+        shutil.rmtree(self.dir, ignore_errors=True)
+        os.makedirs(self.dir)
+
+    def scenario(self, name, t_end="2.0e-4", every=0, nx=5):
+        path = os.path.join(self.dir, name + ".yaml")
+        out = os.path.join(self.dir, name)
+        with open(path, "w") as f:
+            f.write(SCENARIO.replace("OUTDIR", out).replace("TEND", t_end)
+                    .replace("EVERY", str(every)).replace("NX", str(nx)))
+        return path, out
+
+    def assert_same_bits(self, out_a, out_b):
+        a, ta = sorted_state(final_snapshot(out_a))
+        b, tb = sorted_state(final_snapshot(out_b))
+        self.assertEqual(ta, tb)
+        for k in a:
+            self.assertTrue(a[k].shape == b[k].shape and a[k].tobytes() == b[k].tobytes(),
+                            "dataset %s differs between %s and %s" % (k, out_a, out_b))
+
+    def start(self, args, np):
+        # Own process group, so that the whole job (mpirun and its ranks) can be signalled.
+        return subprocess.Popen(command(args, np), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env(), start_new_session=True)
+
+    def test_sigterm_then_restart_on_other_rank_counts(self):
+        ref_path, ref_out = self.scenario("reference")
+        code, _, err = run(["run", ref_path], np=2)
+        self.assertEqual(code, 0, msg=err)
+        with open(os.path.join(ref_out, "summary.txt")) as f:
+            self.assertNotIn("broken 0,", f.read())  # the run must break bonds
+
+        path, out = self.scenario("stopped")
+        job = self.start(["run", path], np=4)
+        ck = os.path.join(out, "checkpoint.h5")
+        # Let it get going (the series has rows), then stop it the way a scheduler does.
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            series = os.path.join(out, "series.csv")
+            if os.path.exists(series):
+                with open(series) as f:
+                    if sum(1 for _ in f) > 30:
+                        break
+            time.sleep(0.05)
+        os.killpg(job.pid, signal.SIGTERM)
+        _, err = job.communicate(timeout=120)
+        self.assertIn("stopped by SIGTERM at step", err)
+        self.assertIn("ddem run --restart " + ck, err)
+        self.assertTrue(os.path.isfile(ck))
+        with h5py.File(ck, "r") as f:
+            stopped_at = int(f.attrs["step"])
+            self.assertEqual(int(f.attrs["ranks"]), 4)
+        # 4 ranks -> 1 rank: the uninterrupted 2-rank run's bits.
+        code, stdout, err = run(["run", "--restart", ck], np=1)
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("restarted from step %d" % stopped_at, stdout)
+        self.assert_same_bits(ref_out, out)
+        # The series continues without a gap or a duplicate.
+        with open(os.path.join(out, "series.csv")) as f:
+            steps = [int(float(line.split(",")[1])) for line in list(f)[1:]]
+        self.assertEqual(steps, sorted(set(steps)))
+        with open(os.path.join(ref_out, "series.csv")) as f:
+            self.assertEqual(len(steps), sum(1 for _ in f) - 1)
+
+        # A checkpoint at the end continues further (time.end may grow on a restart), 1 -> 2.
+        code, _, err = run(["run", "--restart", ck, "--set", "time.end=2.2e-4", "--set",
+                            "checkpoint.every=500"], np=2)
+        self.assertEqual(code, 0, msg=err)
+
+    def test_sigkill_while_writing_a_checkpoint_keeps_the_previous_one(self):
+        # Big enough and checkpointed often enough that writes are caught in the act.
+        ref_path, ref_out = self.scenario("reference", t_end="1.0e-4", nx=16)
+        code, _, err = run(["run", ref_path], np=1)
+        self.assertEqual(code, 0, msg=err)
+        path, out = self.scenario("killed", t_end="1.0e-4", every=3, nx=16)
+        ck = os.path.join(out, "checkpoint.h5")
+        caught = False
+        for attempt in range(5):
+            shutil.rmtree(out, ignore_errors=True)
+            job = self.start(["run", path], np=2)
+            deadline = time.time() + 60
+            while time.time() < deadline and job.poll() is None:
+                if os.path.exists(ck) and os.path.exists(ck + ".tmp"):
+                    os.killpg(job.pid, signal.SIGKILL)
+                    caught = True
+                    break
+            job.communicate(timeout=60)
+            if caught:
+                break
+        self.assertTrue(caught, "never saw a checkpoint being written")
+        # The previous checkpoint is whole: it restarts (2 -> 4 ranks) to the reference bits.
+        code, _, err = run(["run", "--restart", ck], np=4)
+        self.assertEqual(code, 0, msg=err)
+        self.assert_same_bits(ref_out, out)
+
+    def test_bad_checkpoints_and_overrides(self):
+        path, out = self.scenario("short", t_end="2.0e-5", every=100)
+        code, _, err = run(["run", path], np=2)
+        self.assertEqual(code, 0, msg=err)
+        ck = os.path.join(out, "checkpoint.h5")
+
+        def one_error(args, *fragments):
+            code, _, err = run(args, np=2)
+            self.assertEqual(code, 2, msg=err)
+            self.assertEqual(err.count("ddem: error:"), 1, msg=err)
+            for frag in fragments:
+                self.assertIn(frag, err)
+
+        truncated = os.path.join(self.dir, "truncated.h5")
+        with open(ck, "rb") as f:
+            data = f.read()
+        with open(truncated, "wb") as f:
+            f.write(data[: len(data) // 3])
+        one_error(["run", "--restart", truncated], truncated, "truncated")
+        one_error(["run", "--restart", final_snapshot(out)], "not a ddem checkpoint")
+        one_error(["run", "--restart", path], "is not an HDF5 file")
+        one_error(["run", "--restart", os.path.join(self.dir, "none.h5")], "does not exist")
+        one_error(["run", "--restart", ck, "--set", "material.kn=2e8"], "material.kn",
+                  "cannot change on a restart")
+        one_error(["run", path, "--restart", ck], "not both")
+        one_error(["run", "--restart", ck, "--set", "checkpoint.every=-1"], "checkpoint.every")
+
+    def test_unstable_run_keeps_its_last_good_checkpoint(self):
+        # The lagged scheme beyond Eq. B16 (3 kn (1 + nu) / (pi E rho) = 1.3): the particle
+        # strains oscillate with growing amplitude. The energy check stops it early, on every
+        # rank at the same step, after a few good checkpoints.
+        path = os.path.join(self.dir, "unstable.yaml")
+        out = os.path.join(self.dir, "unstable")
+        with open(path, "w") as f:
+            f.write(UNSTABLE.replace("OUTDIR", out))
+        code, _, err = run(["run", path], np=2)
+        self.assertEqual(code, 3, msg=err)
+        self.assertEqual(err.count("ddem: error:"), 1, msg=err)
+        for frag in ["unstable at step", "particle strain energy", "Fastest particles: id",
+                     "critical estimate", "Eq. B16"]:
+            self.assertIn(frag, err)
+        unstable_step = int(err.split("unstable at step ")[1].split()[0])
+        # Caught while the motion is still small: long before any particle moves half a
+        # radius per step (which happens at step 88 here).
+        self.assertLess(unstable_step, 70)
+        ck = os.path.join(out, "checkpoint.h5")
+        with h5py.File(ck, "r") as f:
+            ck_step = int(f.attrs["step"])
+            self.assertTrue(np.all(np.isfinite(f["particles/x"][:])))
+        self.assertLess(ck_step, unstable_step)
+        self.assertGreaterEqual(ck_step, 20)
+        self.assertFalse(os.path.exists(ck + ".tmp"))
+        # The series is intact up to the last good row.
+        with open(os.path.join(out, "series.csv")) as f:
+            rows = [line.split(",") for line in f]
+        self.assertTrue(all(len(r) == len(rows[0]) for r in rows))
+
+
+def main():
+    global ARGS
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ddem", required=True)
+    ap.add_argument("--mpiexec", required=True)
+    ap.add_argument("--work", required=True)
+    ARGS, rest = ap.parse_known_args()
+    os.makedirs(ARGS.work, exist_ok=True)
+    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
+
+
+if __name__ == "__main__":
+    main()
