@@ -36,6 +36,7 @@ if(NOT HDF5_IS_PARALLEL)
                       "On Debian install libhdf5-openmpi-dev (scripts/install-deps.sh).")
 endif()
 find_package(METIS REQUIRED)
+find_package(Qhull REQUIRED)
 
 # ---- warnings and sanitizers ----
 add_library(ddem_warnings INTERFACE)
@@ -51,7 +52,7 @@ add_library(ddem_core STATIC ${DDEM_SOURCES})
 target_include_directories(ddem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ddem_core
   PUBLIC MPI::MPI_CXX Eigen3::Eigen
-  PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS ddem_warnings)
+  PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS Qhull::qhull_r ddem_warnings)
 target_link_libraries(ddem_core PUBLIC ddem_warnings)
 
 # ---- programs ----

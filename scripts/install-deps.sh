@@ -8,6 +8,7 @@ packages=(
   openmpi-bin libopenmpi-dev
   petsc-dev
   libmetis-dev
+  libqhull-dev
   libhdf5-openmpi-dev hdf5-tools
   libeigen3-dev
   libyaml-cpp-dev

@@ -962,4 +962,8 @@ Diagnostics Simulation::diagnostics() const {
   return d;
 }
 
+micro::AverageStress Simulation::average_stress(double volume) const {
+  return micro::average_stress(comm_, p_, contacts_, volume);
+}
+
 }  // namespace ddem

@@ -13,6 +13,7 @@
 #include "ddem/halo.hpp"
 #include "ddem/laws/contact_laws.hpp"
 #include "ddem/laws/deformation.hpp"
+#include "ddem/micro_macro.hpp"
 #include "ddem/neighbor.hpp"
 #include "ddem/particles.hpp"
 #include "ddem/partition.hpp"
@@ -70,6 +71,10 @@ class Simulation {
   void step();
   /// Collective.
   Diagnostics diagnostics() const;
+  /// Macroscopic stress over the volume V (m^3) from the forces of the current step: Eq. 42
+  /// over the particle-particle contacts and the particle-stress form (Eq. 22), Pa, on every
+  /// rank; see micro::average_stress. Collective.
+  micro::AverageStress average_stress(double volume) const;
 
   /// Extreme eigenvalues of the lagged scheme's iteration matrix (Eq. 38-41): the linearised
   /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
