@@ -176,7 +176,7 @@ TEST(SimulationMicroMacro, BagiStrainAndStressDoNotDependOnTheRankCount) {
 constexpr int kSide = 3, kLayers = 4;
 constexpr double kRho = 1e-3, kForce = 1.0;
 
-std::string point_load_scenario(bool deformable) {
+std::string point_load_scenario(bool deformable, bool bottom_wall = false) {
   return "specimen:\n  lattice: {type: simple_cubic, counts: [" + std::to_string(kSide) + ", " +
          std::to_string(kSide) + ", " + std::to_string(kLayers) + "], radius: " + exact(kRho) +
          "}\n"
@@ -188,12 +188,15 @@ std::string point_load_scenario(bool deformable) {
          "  bottom: {layer: {axis: z, side: min}}\n"
          "  mid_x: {plane: {axis: x, value: 0.0}}\n"
          "  mid_y: {plane: {axis: y, value: 0.0}}\n"
-         "constraints:\n"
-         "  - {set: bottom, fix: [z]}\n"
+         "constraints:\n" +
+         std::string(bottom_wall ? "" : "  - {set: bottom, fix: [z]}\n") +
          "  - {set: mid_x, fix: [x]}\n"
          "  - {set: mid_y, fix: [y]}\n"
          "loads: [{set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " +
-         exact(kForce) + "]]}]\n" + "time: {end: 6.0e-3}\n";
+         exact(kForce) + "]]}]\n" + "time: {end: 6.0e-3}\n" +
+         (bottom_wall ? "walls: [{point: [0, 0, " + exact(-kRho) +
+                            "], normal: [0, 0, 1], kn: 1.0e7, xi_n: 0.7}]\n"
+                      : std::string());
 }
 
 // Mean z of the top and bottom layers (current positions), on every rank.
@@ -259,6 +262,35 @@ TEST_P(PointLoads, AveragedStressEqualsForceOverArea) {
         "= %.3e\n",
         GetParam() ? "deformable" : "rigid", s.contacts.zz / expected - 1,
         s.particles.zz / expected - 1);
+}
+
+// The same lattice resting on a rigid plate instead of fixed bottom centres. Eq. 42 has no term
+// for the plate contacts and still gives -F/A over V = A * (centre height): the plate's
+// reactions act on the bottom particles, whose centres are the lower end of the branch-vector
+// sum. The particle-stress form includes the plate contacts with their arms rho, so it sees
+// the height H_c + rho: with V = A H_c it is larger by rho / H_c (1/6 here); over a specimen
+// between two plates it is the full height H_c + 2 rho that makes it F/A.
+TEST(PlateContacts, ParticleFormIncludesThePlateArms) {
+  const ddem::Scenario sc =
+      ddem::parse_scenario_text(point_load_scenario(false, true), "plate.yaml");
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+  ASSERT_FALSE(sim.unstable());
+  const double area = (kSide * 2 * kRho) * (kSide * 2 * kRho);
+  const double expected = -kSide * kSide * kForce / area;
+  const double hc = centre_height(sim);
+  const ddem::micro::AverageStress s = sim.average_stress(area * hc);
+  ASSERT_EQ(sim.diagnostics().wall_force.size(), 1u);
+  EXPECT_NEAR(s.contacts.zz, expected, 1e-9 * std::abs(expected));
+  EXPECT_NEAR(s.particles.zz / s.contacts.zz - 1, kRho / hc, 2e-3);
+  // Over the height including the plate arm, the particle form is F/A up to the overlaps.
+  const ddem::micro::AverageStress t = sim.average_stress(area * (hc + kRho));
+  EXPECT_NEAR(t.particles.zz, expected, 2e-3 * std::abs(expected));
+  if (rank_of(MPI_COMM_WORLD) == 0)
+    std::printf(
+        "[ measured ] plate: Eq.42 / (-F/A) - 1 = %.3e over A H_c; particle form / "
+        "(-F/A) - 1 = %.3e over A H_c, %.3e over A (H_c + rho)\n",
+        s.contacts.zz / expected - 1, s.particles.zz / expected - 1, t.particles.zz / expected - 1);
 }
 
 INSTANTIATE_TEST_SUITE_P(RigidAndDeformable, PointLoads, ::testing::Values(false, true),
