@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "collective.hpp"
+
 namespace ddem {
 
 BagiStrain::BagiStrain(const std::vector<Vec3>& x0, const BagiOptions& options)
@@ -102,14 +104,6 @@ void gather_by_gid(MPI_Comm comm, const ParticleStore& p, const std::vector<Vec3
   }
 }
 
-// Rank 0's status, broadcast so that every rank throws together: message empty = success.
-void broadcast_error(MPI_Comm comm, std::string& message) {
-  int n = static_cast<int>(message.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, comm);
-  message.resize(static_cast<std::size_t>(n));
-  if (n > 0) MPI_Bcast(message.data(), n, MPI_CHAR, 0, comm);
-}
-
 }  // namespace
 
 ParallelBagiStrain::ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p,
@@ -134,7 +128,7 @@ ParallelBagiStrain::ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p,
       if (error.empty()) error = "ParallelBagiStrain: triangulation failed";
     }
   }
-  broadcast_error(comm_, error);
+  error = broadcast_error(comm_, std::move(error));
   if (!error.empty()) throw std::runtime_error(error);
   std::int64_t counts[5] = {stats_.n_points, stats_.n_cells, stats_.n_flat, stats_.n_flat_used,
                             stats_.n_unused_points};
@@ -159,7 +153,7 @@ Mat3 ParallelBagiStrain::displacement_gradient(const ParticleStore& p) const {
     else
       g = serial_.front().displacement_gradient(sorted);
   }
-  broadcast_error(comm_, error);
+  error = broadcast_error(comm_, std::move(error));
   if (!error.empty()) throw std::runtime_error(error);
   double buf[9];
   for (int a = 0; a < 3; ++a)

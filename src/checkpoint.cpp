@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "collective.hpp"
 #include "ddem/scenario.hpp"
 #include "hdf5_io.hpp"
 
@@ -23,15 +24,6 @@ constexpr std::int64_t kVersion = 1;
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Sym3) == 6 * sizeof(double));
 static_assert(sizeof(law::BondState) == 1);
-
-// Rank 0 decides, every rank learns the outcome: an empty string means success.
-std::string broadcast_error(MPI_Comm comm, std::string error) {
-  unsigned long length = error.size();
-  MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG, 0, comm);
-  error.resize(length);
-  if (length > 0) MPI_Bcast(error.data(), static_cast<int>(length), MPI_CHAR, 0, comm);
-  return error;
-}
 
 // Flushes a closed file's data to stable storage before it gets its final name, so that a node
 // crash right after the rename cannot leave a named but empty checkpoint.

@@ -16,6 +16,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "collective.hpp"
 #include "hdf5_io.hpp"
 
 namespace ddem {
@@ -41,15 +42,6 @@ std::string format_double(double v) {
   char text[32];
   std::snprintf(text, sizeof text, "%.17g", v);
   return text;
-}
-
-// Rank 0 decides, every rank learns the outcome: an empty string means success.
-std::string broadcast_error(MPI_Comm comm, std::string error) {
-  unsigned long length = error.size();
-  MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG, 0, comm);
-  error.resize(length);
-  if (length > 0) MPI_Bcast(error.data(), static_cast<int>(length), MPI_CHAR, 0, comm);
-  return error;
 }
 
 bool store_is_consistent(const ParticleStore& p) {

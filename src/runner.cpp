@@ -70,11 +70,12 @@ std::vector<double> series_row(const Diagnostics& d, double wall) {
   return row;
 }
 
-void print_partition(const std::pair<std::int64_t, PartitionReport>& event) {
+void print_partition(const std::pair<std::int64_t, PartitionReport>& event, bool initial) {
   const PartitionReport& pr = event.second;
-  std::printf("  %s partition at step %lld: edge cut %lld, imbalance %.3f (max/mean work)\n",
-              event.first == 0 ? "METIS" : "METIS re-", static_cast<long long>(event.first),
-              static_cast<long long>(pr.edge_cut), pr.imbalance);
+  std::printf("  %s at step %lld: edge cut %lld, imbalance %.3f (max/mean work)\n",
+              initial ? "METIS partition" : "METIS repartition",
+              static_cast<long long>(event.first), static_cast<long long>(pr.edge_cut),
+              pr.imbalance);
   std::printf("    owned per rank:");
   for (auto n : pr.owned_per_rank) std::printf(" %lld", static_cast<long long>(n));
   std::printf("\n    ghosts per rank:");
@@ -174,7 +175,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
         static_cast<long long>(restart->ranks), restart->ranks == 1 ? "" : "s", size,
         size > 1 ? "s" : "", static_cast<long long>(sim.global_particle_count()),
         static_cast<long long>(restart->bonds_broken));
-    if (size > 1) print_partition(sim.partition_history().front());
+    if (size > 1) print_partition(sim.partition_history().front(), true);
     std::printf("  dt %.4g s, steps %lld..%lld to t = %g s; setup %.2f s\n", sim.dt(),
                 static_cast<long long>(restart->step + 1), static_cast<long long>(n_steps),
                 sc.time.end, setup_seconds);
@@ -187,7 +188,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
                 static_cast<long long>(d0.bonds_intact),
                 sc.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
                 sc.scheme.c_str());
-    if (size > 1) print_partition(sim.partition_history().front());
+    if (size > 1) print_partition(sim.partition_history().front(), true);
     std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
                 sim.dt(), sim.critical_dt(), static_cast<long long>(n_steps), sc.time.end,
                 setup_seconds);
@@ -258,7 +259,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
     sim.step();
     if (sim.unstable()) break;
     if (talk && sim.partition_history().size() > partitions) {
-      print_partition(sim.partition_history().back());
+      print_partition(sim.partition_history().back(), false);
       std::fflush(stdout);
     }
     const bool last_step = s == n_steps;

@@ -66,6 +66,6 @@ set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT
 add_test(NAME cli_restart
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_restart.py
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
-                 --work ${CMAKE_CURRENT_BINARY_DIR}/cli_restart)
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_restart)
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 900
                      PROCESSORS 2 LABELS cli)

@@ -21,27 +21,6 @@
 
 namespace {
 
-// Bonds break, friction and wall springs act, particles deform, the load ramps, a plate moves:
-// every kind of history a checkpoint must carry.
-const char* kScenario = R"(
-specimen:
-  lattice: {type: simple_cubic, counts: [5, 4, 7], radius: 1.0e-3,
-            jitter: 0.02, radius_variation: 0.05, seed: 7}
-material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
-           deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
-damping: {alpha_t: 0.05, alpha_r: 0.05}
-sets:
-  bottom: {layer: {axis: z, side: min}}
-  corner: {box: {min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0]}}
-constraints: [{set: bottom, fix: [x, y, z]}]
-loads: [{set: corner, direction: [1, 0, 0], curve: [[0, 0], [2.0e-5, 500]]}]
-walls:
-  - {name: plate, point: [0, 0, 0.0132], normal: [0, 0, -1], velocity: [0, 0, -60],
-     kn: 2.0e8, kt: 5.0e7, xi_n: 0.3, friction: 0.3}
-time: {end: 6.0e-5}
-)";
-
 constexpr std::int64_t kSteps = 900;       // total steps of every run
 constexpr std::int64_t kCheckpoint = 430;  // the step the interrupted runs stop at
 
@@ -107,7 +86,8 @@ class Checkpoint : public ::testing::Test {
     MPI_Comm_size(MPI_COMM_WORLD, &world_);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     scratch_ = ddem::test::scratch_dir("checkpoint");
-    sc_ = ddem::parse_scenario_text(kScenario, "restart.yaml");
+    sc_ = ddem::parse_scenario(ddem::test::source_path("tests/data/plate_crush.yaml"),
+                               {"time.end=6.0e-5"});
   }
   int world_ = 1, rank_ = 0;
   std::string scratch_;
@@ -164,8 +144,8 @@ TEST_F(Checkpoint, RestartOnAnotherRankCountIsBitwiseIdentical) {
 TEST_F(Checkpoint, ConvergedSchemeRestartsToRoundOff) {
   // The converged scheme's reductions (SNES norms) depend on the decomposition, so the
   // promise is agreement to round-off, not bits.
-  ddem::Scenario sc =
-      ddem::parse_scenario_text(kScenario, "restart.yaml", {"scheme=converged", "time.end=2.0e-5"});
+  ddem::Scenario sc = ddem::parse_scenario(ddem::test::source_path("tests/data/plate_crush.yaml"),
+                                           {"scheme=converged", "time.end=2.0e-5"});
   std::vector<double> ref_x;
   auto positions = [&](const ddem::Simulation& sim) {
     std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());

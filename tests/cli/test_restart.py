@@ -5,7 +5,7 @@ a checkpoint continues with `ddem run --restart` on another rank count and ends 
 bits as the uninterrupted run; damaged checkpoints and forbidden overrides get one clear
 message; an unstable run keeps its last good checkpoint.
 
-usage: test_restart.py --ddem PATH --mpiexec PATH --work DIR
+usage: test_restart.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
 import argparse
 import os
@@ -20,30 +20,6 @@ import h5py
 import numpy as np
 
 ARGS = None
-
-# A bonded, deformable, frictional specimen crushed by a plate: bonds break, contacts open and
-# close, wall springs load, particles migrate between ranks.
-SCENARIO = """\
-specimen:
-  lattice: {type: simple_cubic, counts: [NX, 4, 7], radius: 1.0e-3,
-            jitter: 0.02, radius_variation: 0.05, seed: 7}
-material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
-           deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
-damping: {alpha_t: 0.05, alpha_r: 0.05}
-sets:
-  bottom: {layer: {axis: z, side: min}}
-  corner: {box: {min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0]}}
-constraints: [{set: bottom, fix: [x, y, z]}]
-loads: [{set: corner, direction: [1, 0, 0], curve: [[0, 0], [2.0e-5, 500]]}]
-walls:
-  - {name: plate, point: [0, 0, 0.0132], normal: [0, 0, -1], velocity: [0, 0, -60],
-     kn: 2.0e8, kt: 5.0e7, xi_n: 0.3, friction: 0.3}
-time: {end: TEND}
-output: {directory: OUTDIR, progress: false, snapshot_every: 1000000}
-checkpoint: {every: EVERY}
-"""
-
 
 UNSTABLE = """\
 specimen:
@@ -93,12 +69,13 @@ class Restart(unittest.TestCase):
         os.makedirs(self.dir)
 
     def scenario(self, name, t_end="2.0e-4", every=0, nx=5):
-        path = os.path.join(self.dir, name + ".yaml")
+        """tests/data/plate_crush.yaml with this test's output directory and options."""
         out = os.path.join(self.dir, name)
-        with open(path, "w") as f:
-            f.write(SCENARIO.replace("OUTDIR", out).replace("TEND", t_end)
-                    .replace("EVERY", str(every)).replace("NX", str(nx)))
-        return path, out
+        args = [os.path.join(ARGS.source, "tests", "data", "plate_crush.yaml"),
+                "--set", "output.directory=" + out, "--set", "time.end=" + t_end,
+                "--set", "checkpoint.every=%d" % every,
+                "--set", "specimen.lattice.counts=[%d, 4, 7]" % nx]
+        return args, out
 
     def assert_same_bits(self, out_a, out_b):
         a, ta = sorted_state(final_snapshot(out_a))
@@ -115,13 +92,13 @@ class Restart(unittest.TestCase):
 
     def test_sigterm_then_restart_on_other_rank_counts(self):
         ref_path, ref_out = self.scenario("reference")
-        code, _, err = run(["run", ref_path], np=2)
+        code, _, err = run(["run"] + ref_path, np=2)
         self.assertEqual(code, 0, msg=err)
         with open(os.path.join(ref_out, "summary.txt")) as f:
             self.assertNotIn("broken 0,", f.read())  # the run must break bonds
 
         path, out = self.scenario("stopped")
-        job = self.start(["run", path], np=4)
+        job = self.start(["run"] + path, np=4)
         ck = os.path.join(out, "checkpoint.h5")
         # Let it get going (the series has rows), then stop it the way a scheduler does.
         deadline = time.time() + 120
@@ -160,14 +137,14 @@ class Restart(unittest.TestCase):
     def test_sigkill_while_writing_a_checkpoint_keeps_the_previous_one(self):
         # Big enough and checkpointed often enough that writes are caught in the act.
         ref_path, ref_out = self.scenario("reference", t_end="1.0e-4", nx=16)
-        code, _, err = run(["run", ref_path], np=1)
+        code, _, err = run(["run"] + ref_path, np=1)
         self.assertEqual(code, 0, msg=err)
         path, out = self.scenario("killed", t_end="1.0e-4", every=3, nx=16)
         ck = os.path.join(out, "checkpoint.h5")
         caught = False
         for attempt in range(5):
             shutil.rmtree(out, ignore_errors=True)
-            job = self.start(["run", path], np=2)
+            job = self.start(["run"] + path, np=2)
             deadline = time.time() + 60
             while time.time() < deadline and job.poll() is None:
                 if os.path.exists(ck) and os.path.exists(ck + ".tmp"):
@@ -185,7 +162,7 @@ class Restart(unittest.TestCase):
 
     def test_bad_checkpoints_and_overrides(self):
         path, out = self.scenario("short", t_end="2.0e-5", every=100)
-        code, _, err = run(["run", path], np=2)
+        code, _, err = run(["run"] + path, np=2)
         self.assertEqual(code, 0, msg=err)
         ck = os.path.join(out, "checkpoint.h5")
 
@@ -203,11 +180,11 @@ class Restart(unittest.TestCase):
             f.write(data[: len(data) // 3])
         one_error(["run", "--restart", truncated], truncated, "truncated")
         one_error(["run", "--restart", final_snapshot(out)], "not a ddem checkpoint")
-        one_error(["run", "--restart", path], "is not an HDF5 file")
+        one_error(["run", "--restart", path[0]], "is not an HDF5 file")
         one_error(["run", "--restart", os.path.join(self.dir, "none.h5")], "does not exist")
         one_error(["run", "--restart", ck, "--set", "material.kn=2e8"], "material.kn",
                   "cannot change on a restart")
-        one_error(["run", path, "--restart", ck], "not both")
+        one_error(["run", path[0], "--restart", ck], "not both")
         one_error(["run", "--restart", ck, "--set", "checkpoint.every=-1"], "checkpoint.every")
 
     def test_unstable_run_keeps_its_last_good_checkpoint(self):
@@ -246,6 +223,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ddem", required=True)
     ap.add_argument("--mpiexec", required=True)
+    ap.add_argument("--source", required=True)
     ap.add_argument("--work", required=True)
     ARGS, rest = ap.parse_known_args()
     os.makedirs(ARGS.work, exist_ok=True)
