@@ -4,29 +4,41 @@
 #include <petscsys.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "ddem/packing.hpp"
 #include "ddem/runner.hpp"
 #include "ddem/scenario.hpp"
 #include "ddem/simulation.hpp"
+#include "ddem/specimen_io.hpp"
+#include "ddem/specimen_stats.hpp"
 
 namespace {
 
 const char* kUsage =
     "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
     "       ddem stability SCENARIO.yaml [--set ...] [--csv PATH] [--iterations N]\n"
+    "       ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set ...] [--gap-tolerance T]\n"
+    "       ddem stats FILE.{csv,h5} [--gap-tolerance T] [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1\n"
+    "                  | --bounding-cylinder]\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
     "  stability  estimate the spectral radius of the lagged scheme's iteration matrix at t = 0\n"
     "             (Eq. 38-41), the stable range of E_p and a relaxation factor\n"
+    "  generate   build the scenario's specimen, print its statistics (Table 2) and write it\n"
+    "  stats      statistics of a particle file; porosity in the given domain (m; cylinder\n"
+    "             axis z, bottom centre at the origin), default the spheres' bounding box;\n"
+    "             gap tolerance default 0.05 (contacts: gap <= T (rho_i + rho_j) / 2)\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n";
@@ -143,12 +155,168 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   return 0;
 }
 
+// ---- `ddem generate` and `ddem stats` (serial: rank 0 computes, the others wait) ----
+
+struct SpecimenArgs {
+  std::string input, out;
+  std::vector<std::string> overrides;
+  double gap_tolerance = -1;  // < 0: not given
+  std::optional<ddem::DomainSpec> domain;
+  bool bounding_cylinder = false;
+  bool quiet = false;
+};
+
+double parse_number_arg(const std::string& option, const char* text) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(v))
+    throw ddem::InputError(option + ": expected a number, got '" + text + "'");
+  return v;
+}
+
+SpecimenArgs parse_specimen_args(int argc, char** argv) {
+  SpecimenArgs a;
+  const std::string command = argv[1];
+  auto need = [&](int k, int count, const std::string& what) {
+    if (k + count >= argc)
+      throw ddem::InputError(std::string(argv[k]) + " needs " + what);
+  };
+  for (int k = 2; k < argc; ++k) {
+    const std::string arg = argv[k];
+    if (command == "generate" && arg == "--out") {
+      need(k, 1, "a file name FILE.csv or FILE.h5");
+      a.out = argv[++k];
+    } else if (command == "generate" && arg == "--set") {
+      need(k, 1, "an argument path.to.key=value");
+      a.overrides.push_back(argv[++k]);
+    } else if (command == "generate" && (arg == "--quiet" || arg == "-q")) {
+      a.quiet = true;
+    } else if (arg == "--gap-tolerance") {
+      need(k, 1, "a number >= 0");
+      a.gap_tolerance = parse_number_arg(arg, argv[++k]);
+      if (a.gap_tolerance < 0)
+        throw ddem::InputError("--gap-tolerance: expected a number >= 0, got " +
+                               std::string(argv[k]));
+    } else if (command == "stats" && arg == "--cylinder") {
+      need(k, 2, "a diameter and a height D H (m)");
+      ddem::DomainSpec d;
+      d.shape = ddem::DomainSpec::Shape::cylinder;
+      d.diameter = parse_number_arg(arg, argv[++k]);
+      d.height = parse_number_arg(arg, argv[++k]);
+      if (!(d.diameter > 0 && d.height > 0))
+        throw ddem::InputError("--cylinder: expected D > 0 and H > 0 (m)");
+      a.domain = d;
+    } else if (command == "stats" && arg == "--box") {
+      need(k, 6, "two corners X0 Y0 Z0 X1 Y1 Z1 (m)");
+      ddem::DomainSpec d;
+      d.shape = ddem::DomainSpec::Shape::box;
+      for (int c = 0; c < 3; ++c) d.min[c] = parse_number_arg(arg, argv[++k]);
+      for (int c = 0; c < 3; ++c) d.max[c] = parse_number_arg(arg, argv[++k]);
+      for (int c = 0; c < 3; ++c)
+        if (!(d.max[c] > d.min[c]))
+          throw ddem::InputError("--box: expected X1 > X0, Y1 > Y0 and Z1 > Z0");
+      a.domain = d;
+    } else if (command == "stats" && arg == "--bounding-cylinder") {
+      a.bounding_cylinder = true;
+    } else if (!arg.empty() && arg[0] == '-') {
+      throw ddem::InputError("unknown option '" + arg + "' for " + command);
+    } else if (a.input.empty()) {
+      a.input = arg;
+    } else {
+      throw ddem::InputError("unexpected argument '" + arg + "'");
+    }
+  }
+  if (a.input.empty())
+    throw ddem::InputError(command + " needs " +
+                           (command == "generate" ? "a scenario file" : "a particle file"));
+  if (command == "generate" && a.out.empty())
+    throw ddem::InputError("generate needs --out FILE.csv or --out FILE.h5");
+  if (a.domain && a.bounding_cylinder)
+    throw ddem::InputError("give at most one of --cylinder, --box, --bounding-cylinder");
+  return a;
+}
+
+void print_statistics(const std::string& what, const ddem::SpecimenStatistics& st,
+                      const std::string& domain_note) {
+  std::printf("%s\n%s", what.c_str(), ddem::format_statistics(st).c_str());
+  if (!domain_note.empty()) std::printf("  (%s)\n", domain_note.c_str());
+}
+
+int generate_specimen(const SpecimenArgs& a) {
+  const ddem::Scenario sc = ddem::parse_scenario(a.input, a.overrides);
+  ddem::PackingProgressCallback progress;
+  if (!a.quiet)
+    progress = [](const ddem::PackingProgress& p) {
+      std::printf("  packing: %lld particles, iteration %lld, radius scale %.5f, max overlap "
+                  "%.4f, %.1f s%s\n",
+                  static_cast<long long>(p.particles), static_cast<long long>(p.iteration),
+                  p.scale, p.max_overlap, p.seconds, p.done ? " (done)" : "");
+      std::fflush(stdout);
+    };
+  const auto started = std::chrono::steady_clock::now();
+  const ddem::SpecimenParticles s = ddem::build_specimen(sc.specimen, progress);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : sc.material.bond.gap_tolerance;
+  const ddem::DomainSpec domain = sc.specimen.packing ? sc.specimen.packing->domain
+                                                      : ddem::bounding_box_of_spheres(s);
+  const auto st = ddem::specimen_statistics(s, domain, tol);
+  print_statistics("ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + " (" +
+                       std::to_string(seconds).substr(0, std::to_string(seconds).find('.') + 2) +
+                       " s)",
+                   st,
+                   std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
+                       (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
+                                             : "gap tolerance from material.bond.gap_tolerance"));
+  ddem::write_specimen_file(a.out, s);
+  std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
+  return 0;
+}
+
+int specimen_file_statistics(const SpecimenArgs& a) {
+  const ddem::SpecimenParticles s = ddem::read_specimen_file(a.input);
+  const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : 0.05;
+  const ddem::DomainSpec domain = a.domain              ? *a.domain
+                                  : a.bounding_cylinder ? ddem::bounding_cylinder_of_spheres(s)
+                                                        : ddem::bounding_box_of_spheres(s);
+  const auto st = ddem::specimen_statistics(s, domain, tol);
+  print_statistics("ddem stats: " + a.input, st,
+                   a.domain              ? "porosity in the given domain"
+                   : a.bounding_cylinder ? "porosity in the spheres' bounding cylinder"
+                                         : "porosity in the spheres' bounding box");
+  return 0;
+}
+
+// `ddem generate` / `ddem stats`: everything on rank 0, one message and exit code 2 for bad
+// input; every rank returns the same code.
+int specimen_command(int argc, char** argv, int rank) {
+  int code = 0;
+  if (rank == 0) {
+    try {
+      const SpecimenArgs a = parse_specimen_args(argc, argv);
+      code = std::string(argv[1]) == "generate" ? generate_specimen(a)
+                                                : specimen_file_statistics(a);
+    } catch (const ddem::InputError& e) {
+      std::fprintf(stderr, "ddem: error: %s\n", e.what());
+      code = 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "ddem: error: %s\n", e.what());
+      code = 1;
+    }
+  }
+  MPI_Bcast(&code, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  MPI_Finalize();
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (argc > 1 && (std::strcmp(argv[1], "generate") == 0 || std::strcmp(argv[1], "stats") == 0))
+    return specimen_command(argc, argv, rank);
   const Args args = parse_args(argc, argv);
   auto fail = [&](const std::string& msg, int code) {
     if (rank == 0) std::fprintf(stderr, "ddem: error: %s\n", msg.c_str());

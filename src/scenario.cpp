@@ -458,28 +458,108 @@ LatticeSpec read_lattice(const Reader& r) {
   return l;
 }
 
+RadiusDistributionSpec read_radius_distribution(const Reader& r) {
+  r.reject_unknown({"distribution", "mean", "std", "cov", "min", "max"});
+  RadiusDistributionSpec d;
+  d.kind = r.optional_choice("distribution", d.kind, {"uniform", "normal", "lognormal"});
+  d.min = r.required_number("min", kPositive, "m");
+  d.max = r.required_number("max", kPositive, "m");
+  if (d.max < d.min)
+    r["max"].fail("a number >= radius.min = " + format_number(d.min) + " (m)");
+  if (d.kind == "uniform") {
+    for (const char* key : {"mean", "std", "cov"})
+      if (r.has(key))
+        r[key].fail_message("expected no '" + std::string(key) +
+                            "' for the uniform distribution (uniform in [min, max]), got one");
+    return d;
+  }
+  d.mean = r.required_number("mean", kPositive, "m");
+  if (d.mean < d.min || d.mean > d.max)
+    r["mean"].fail("a number in [radius.min, radius.max] = [" + format_number(d.min) + ", " +
+                   format_number(d.max) + "] (m)");
+  const bool std_dev = r.has("std"), cov = r.has("cov");
+  if (std_dev == cov)
+    (std_dev ? r["cov"] : r)
+        .fail_message("expected exactly one of the keys [std, cov], got " +
+                      std::string(std_dev ? "both" : "neither"));
+  d.std_dev = std_dev ? r.required_number("std", kNonNegative, "m")
+                      : d.mean * r.required_number("cov", kNonNegative);
+  return d;
+}
+
+PackingSpec read_packing(const Reader& r) {
+  r.reject_unknown({"cylinder", "box", "radius", "porosity", "count", "seed", "max_iterations"});
+  PackingSpec p;
+  const bool cylinder = r.has("cylinder"), box = r.has("box");
+  if (cylinder == box)
+    (cylinder ? r["box"] : r)
+        .fail_message("expected exactly one of the keys [cylinder, box], got " +
+                      std::string(cylinder ? "both" : "neither"));
+  double smallest_extent = 0;
+  if (cylinder) {
+    const Reader c = r["cylinder"];
+    c.reject_unknown({"diameter", "height"});
+    p.domain.shape = DomainSpec::Shape::cylinder;
+    p.domain.diameter = c.required_number("diameter", kPositive, "m");
+    p.domain.height = c.required_number("height", kPositive, "m");
+    smallest_extent = std::min(p.domain.diameter, p.domain.height);
+  } else {
+    const Reader b = r["box"];
+    b.reject_unknown({"min", "max"});
+    p.domain.shape = DomainSpec::Shape::box;
+    p.domain.min = b["min"].vec3("m");
+    p.domain.max = b["max"].vec3("m");
+    smallest_extent = kInf;
+    for (int k = 0; k < 3; ++k) {
+      if (!(p.domain.max[k] > p.domain.min[k]))
+        b["max"].fail_message("expected a corner above min = " + format_vec(p.domain.min) +
+                              " in x, y and z, got " + format_vec(p.domain.max));
+      smallest_extent = std::min(smallest_extent, p.domain.max[k] - p.domain.min[k]);
+    }
+  }
+  p.radius = read_radius_distribution(r["radius"]);
+  if (2.0 * p.radius.max > smallest_extent)
+    r["radius"]["max"].fail("a number <= half the smallest domain extent, " +
+                            format_number(0.5 * smallest_extent) + " (m)");
+  if (r.has("porosity") && r.has("count"))
+    r["count"].fail_message("expected only one of the keys [porosity, count], got both");
+  const Check porosity{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; }};
+  p.porosity = r.optional_number("porosity", p.porosity, porosity);
+  if (r.has("count")) p.count = r["count"].integer(1, 20'000'000);
+  if (r.has("seed")) p.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
+  if (r.has("max_iterations"))
+    p.max_iterations = r["max_iterations"].integer(1000, 1'000'000'000);
+  return p;
+}
+
 SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
-  r.reject_unknown({"lattice", "file"});
+  r.reject_unknown({"lattice", "packing", "file"});
   SpecimenSpec s;
-  const bool lattice = r.has("lattice"), file = r.has("file");
-  if (lattice == file) {
-    const Reader at = lattice ? r["file"] : r;
-    at.fail_message("expected exactly one of the keys [lattice, file], got " +
-                    std::string(lattice ? "both" : "neither"));
+  const bool lattice = r.has("lattice"), packing = r.has("packing"), file = r.has("file");
+  if (lattice + packing + file != 1) {
+    const Reader at = file && (lattice || packing) ? r["file"] : (lattice && packing ? r["packing"] : r);
+    at.fail_message("expected exactly one of the keys [lattice, packing, file], got " +
+                    std::string(lattice + packing + file == 0   ? "neither"
+                                : lattice + packing + file == 2 ? "both"
+                                                                : "all three"));
   }
   if (lattice) {
     s.lattice = read_lattice(r["lattice"]);
     return s;
   }
+  if (packing) {
+    s.packing = read_packing(r["packing"]);
+    return s;
+  }
   const Reader f = r["file"];
   const std::string given = f.string();
-  if (given.empty()) f.fail("a path to a CSV particle file");
+  if (given.empty()) f.fail("a path to a CSV or HDF5 (.h5) particle file");
   fs::path p(given);
   if (p.is_relative()) p = ctx.base_dir / p;
   std::error_code ec;
   p = fs::absolute(p, ec).lexically_normal();
   if (ec || !fs::is_regular_file(p, ec)) {
-    f.fail_message("expected an existing CSV particle file, got '" + given + "' (" + p.string() +
+    f.fail_message("expected an existing CSV or HDF5 particle file, got '" + given + "' (" + p.string() +
                    " does not exist or is not a regular file)");
   }
   s.file = p.string();
@@ -911,6 +991,35 @@ std::string emit_resolved(const Scenario& s) {
     w.num("jitter", l.jitter);
     w.num("radius_variation", l.radius_variation);
     out << YAML::Key << "seed" << YAML::Value << std::to_string(l.seed);
+    w.end();
+  } else if (s.specimen.packing) {
+    const PackingSpec& p = *s.specimen.packing;
+    w.begin("packing");
+    if (p.domain.shape == DomainSpec::Shape::cylinder) {
+      w.begin("cylinder");
+      w.num("diameter", p.domain.diameter);
+      w.num("height", p.domain.height);
+    } else {
+      w.begin("box");
+      w.vec("min", p.domain.min);
+      w.vec("max", p.domain.max);
+    }
+    w.end();
+    w.begin("radius");
+    w.word("distribution", p.radius.kind);
+    if (p.radius.kind != "uniform") {
+      w.num("mean", p.radius.mean);
+      w.num("std", p.radius.std_dev);
+    }
+    w.num("min", p.radius.min);
+    w.num("max", p.radius.max);
+    w.end();
+    if (p.count > 0)
+      out << YAML::Key << "count" << YAML::Value << std::to_string(p.count);
+    else
+      w.num("porosity", p.porosity);
+    out << YAML::Key << "seed" << YAML::Value << std::to_string(p.seed);
+    out << YAML::Key << "max_iterations" << YAML::Value << std::to_string(p.max_iterations);
     w.end();
   } else {
     w.text("file", s.specimen.file);

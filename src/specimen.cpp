@@ -7,29 +7,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "ddem/packing.hpp"
+#include "ddem/random.hpp"
+#include "ddem/specimen_io.hpp"
+
 namespace ddem {
 
 namespace {
-
-// splitmix64 (Steele, Lea, Flood 2014; Vigna's reference splitmix64.c): the state starts at the
-// seed and every draw adds the golden-ratio increment, then mixes. Fully specified integer
-// arithmetic, so the stream is the same on every machine, compiler and rank (<random>
-// distributions are implementation-defined and are not used).
-class SplitMix64 {
- public:
-  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
-  std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  /// Uniform in [-1, 1): the top 53 bits as d = (x >> 11) 2^-53 in [0, 1), then 2 d - 1 (exact).
-  double symmetric() { return 2.0 * (static_cast<double>(next() >> 11) * 0x1.0p-53) - 1.0; }
-
- private:
-  std::uint64_t state_;
-};
 
 // Randomised radii and jittered centres, before placement. Four draws per particle in generation
 // order: radius factor, then x, y, z jitter, all four whichever options are on. std::fma makes the
@@ -203,9 +187,10 @@ SpecimenParticles read_particle_csv(const std::string& path) {
   return s;
 }
 
-SpecimenParticles build_specimen(const SpecimenSpec& spec) {
+SpecimenParticles build_specimen(const SpecimenSpec& spec, const PackingProgressCallback& progress) {
   if (spec.lattice) return generate_lattice(*spec.lattice);
-  return read_particle_csv(spec.file);
+  if (spec.packing) return generate_packing(*spec.packing, progress).particles;
+  return read_specimen_file(spec.file);
 }
 
 }  // namespace ddem

@@ -608,7 +608,7 @@ TEST(ScenarioErrors, MissingRequired) {
 TEST(ScenarioErrors, SpecimenNeedsExactlyOneSource) {
   expect_contains(error_of(edit(4, "    radius: 0.5\n  file: x.csv")),
                   {"case.yaml:5: ", "key 'specimen.file'",
-                   "exactly one of the keys [lattice, file]", "got both"});
+                   "exactly one of the keys [lattice, packing, file]", "got both"});
   expect_contains(error_of("specimen: {}\n" + kMinimal.substr(kMinimal.find("material"))),
                   {"case.yaml:1: ", "key 'specimen'", "got neither"});
 }
@@ -719,7 +719,7 @@ TEST(ScenarioErrors, MissingSpecimenFile) {
       error_of("specimen:\n  file: nope.csv\n" + kMinimal.substr(kMinimal.find("material")), {},
                dir + "/case.yaml");
   expect_contains(msg, {dir + "/case.yaml:2: ", "key 'specimen.file'",
-                        "expected an existing CSV particle file", "'nope.csv'", dir + "/nope.csv"});
+                        "expected an existing CSV or HDF5 particle file", "'nope.csv'", dir + "/nope.csv"});
 }
 
 TEST(ScenarioErrors, YamlSyntaxError) {

@@ -43,9 +43,43 @@ struct LatticeSpec {
   std::uint64_t seed = 1;       ///< splitmix64 seed (YAML integer >= 0)
 };
 
+/// A region particles fill: a cylinder (axis z, bottom face centred at `base`) or a box.
+struct DomainSpec {
+  enum class Shape { cylinder, box } shape = Shape::cylinder;
+  double diameter = 0;  ///< cylinder: m, > 0
+  double height = 0;    ///< cylinder: m, > 0
+  Vec3 base{};          ///< cylinder: centre of the bottom face, m (packings: the origin)
+  Vec3 min{}, max{};    ///< box: lowest and highest corners, m (max > min componentwise)
+};
+
+/// Radius distribution of a packing (specimen.packing.radius). Normal and lognormal draws are
+/// truncated to [min, max] by rejection (redrawn until inside), so `mean` and `std_dev` are those
+/// of the parent distribution; uniform draws are uniform in [min, max].
+struct RadiusDistributionSpec {
+  std::string kind = "normal";  ///< uniform | normal | lognormal
+  double mean = 0;              ///< m, > 0 (normal, lognormal)
+  double std_dev = 0;           ///< m, >= 0 (normal, lognormal)
+  double min = 0;               ///< m, > 0
+  double max = 0;               ///< m, >= min
+};
+
+/// Dense random packing generator (specimen.packing); the algorithm is described in packing.hpp.
+struct PackingSpec {
+  DomainSpec domain;
+  RadiusDistributionSpec radius;
+  /// Target porosity 1 - sum(4/3 pi rho^3) / V: radii are drawn until the solid volume reaches
+  /// (1 - porosity) V. In (0, 1). Ignored if `count` > 0.
+  double porosity = 0.36;
+  std::int64_t count = 0;  ///< number of particles (> 0 replaces the porosity target)
+  std::uint64_t seed = 1;  ///< splitmix64 seed (YAML integer >= 0)
+  /// Relaxation effort: the most relaxation iterations in all (integer >= 1000).
+  std::int64_t max_iterations = 200000;
+};
+
 struct SpecimenSpec {
-  std::optional<LatticeSpec> lattice;  ///< exactly one of lattice / file
-  std::string file;                    ///< CSV particle file: x,y,z,radius[,id] (m)
+  std::optional<LatticeSpec> lattice;  ///< exactly one of lattice / packing / file
+  std::optional<PackingSpec> packing;
+  std::string file;  ///< particle file: CSV x,y,z,radius[,id] (m) or HDF5 (.h5, .hdf5)
 };
 
 struct BondSpec {

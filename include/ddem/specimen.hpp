@@ -1,6 +1,8 @@
 #pragma once
-// Specimen construction (infrastructure): lattice generators and the CSV particle file reader.
+// Specimen construction (infrastructure): lattice generators, the CSV particle file reader and
+// the dispatch to packings (packing.hpp) and particle files (specimen_io.hpp).
 // Every rank builds the same full list; global ids are the list positions.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -8,6 +10,9 @@
 #include "ddem/vec3.hpp"
 
 namespace ddem {
+
+struct PackingProgress;  // packing.hpp
+using PackingProgressCallback = std::function<void(const PackingProgress&)>;
 
 struct SpecimenParticles {
   std::vector<Vec3> x;         ///< centres, m
@@ -38,7 +43,9 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec);
 /// file and line for malformed rows, non-positive radii, or bad ids.
 SpecimenParticles read_particle_csv(const std::string& path);
 
-/// The specimen a scenario describes.
-SpecimenParticles build_specimen(const SpecimenSpec& spec);
+/// The specimen a scenario describes: a lattice, a packing (generate_packing; `progress` is
+/// passed on) or a particle file (read_specimen_file: CSV, or HDF5 for .h5 / .hdf5).
+SpecimenParticles build_specimen(const SpecimenSpec& spec,
+                                 const PackingProgressCallback& progress = {});
 
 }  // namespace ddem

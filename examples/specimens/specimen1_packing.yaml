@@ -1,0 +1,38 @@
+# Paper Section 5.2 (Table 2, specimen 1): a dense random packing in a cylinder D = H = 50 mm for
+# the unconfined uniaxial compression test, with the Table 3 parameters of specimen 1.
+#
+# Generate the specimen once, look at its statistics and keep it in a file:
+#   ddem generate examples/specimens/specimen1_packing.yaml --out specimen1.h5
+# (or --out specimen1.csv). Running this scenario directly generates the same packing on every
+# rank first (bitwise the same: the generator is serial and deterministic).
+#
+# The radii follow a normal distribution with the paper's mean radius 1.116637 mm and SD
+# 0.240521 mm, truncated to the paper's [0.39, 2.031] mm. The paper's Labra-Onate packing reached
+# porosity 0.246 and n_c 9.68 (11,118 particles); this frictionless compaction reaches what
+# frictionless spheres can with small overlaps: see README "Dense random packings".
+title: Specimen 1 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
+specimen:
+  packing:
+    cylinder: {diameter: 0.05, height: 0.05}      # m; axis z, bottom at z = 0, centred at x = y = 0
+    radius: {distribution: normal, mean: 1.116637e-3, std: 0.240521e-3, min: 0.39e-3, max: 2.031e-3}
+    porosity: 0.30
+    seed: 1
+material:
+  density: 2780
+  kn: 3.5e7
+  kt_over_kn: 0.1
+  friction: 0.83
+  xi_n: 0.0
+  deformable: true
+  E_p: 7.0e10
+  nu_p: 0.05
+  # Contacts (and bonds) within 5% of the pair's mean radius, as counted for n_c.
+  bond: {enabled: true, normal_strength: 180, shear_strength: 180, gap_tolerance: 0.05,
+         reference: initial}
+damping: {alpha_t: 0.2, alpha_r: 0.2}
+walls:
+  - {name: bottom_plate, point: [0, 0, 0], normal: [0, 0, 1], kn: 9.5e8, kt: 9.5e8, friction: 0.0}
+  - {name: top_plate, point: [0, 0, 0.05], normal: [0, 0, -1], velocity: [0, 0, -0.5],
+     kn: 9.5e8, kt: 9.5e8, friction: 0.0}
+time: {end: 1.0e-3, dt: auto, safety: 0.8}
+output: {directory: out/specimen1}
