@@ -27,6 +27,8 @@ constexpr std::int64_t kMaxParticles = 20'000'000;
 constexpr double kStageOverlap = 1e-4;  // overlap-free enough: largest overlap / smaller radius
 constexpr double kStageForce = 1e-6;    // jammed equilibrium: largest net force / mean radius
 constexpr double kFinalForce = 1e-5;    // final residual / mean radius
+constexpr double kStageBalance = 0.05;  // ... or largest net force / mean contact force
+constexpr double kFinalBalance = 0.01;
 constexpr std::int64_t kStageBudget = 3000;
 constexpr double kGrowthMin = 1e-4, kGrowthMax = 2e-2, kGrowthStart = 1e-2;
 
@@ -102,6 +104,12 @@ class Relaxer {
   const std::vector<Vec3>& positions() const { return x_; }
   double max_force() const { return max_force_; }
   double max_overlap() const { return max_overlap_; }
+  /// Mean overlap of the overlapping pairs at the last force computation, m.
+  double mean_overlap() const { return mean_overlap_; }
+  /// Equilibrium to `relative` of the contact forces, or to `absolute` (m).
+  bool balanced(double relative, double absolute) const {
+    return max_force_ < std::max(relative * mean_overlap_, absolute);
+  }
 
   /// Computes forces at the current positions (max_force, max_overlap), then one FIRE step.
   void step() {
@@ -135,7 +143,8 @@ class Relaxer {
     if (needs_rebuild()) rebuild_pairs();
     const std::size_t n = x_.size();
     for (auto& f : f_) f = Vec3{};
-    double worst = 0;
+    double worst = 0, overlap_sum = 0;
+    std::size_t overlapping = 0;
     for (std::size_t p = 0; p < pair_i_.size(); ++p) {
       const std::uint32_t i = pair_i_[p], j = pair_j_[p];
       const Vec3 d = x_[j] - x_[i];
@@ -145,6 +154,8 @@ class Relaxer {
       const double dist = std::sqrt(dist2);
       const double overlap = reach - dist;
       worst = std::max(worst, overlap / (scale_ * std::min(radius_[i], radius_[j])));
+      overlap_sum += overlap;
+      ++overlapping;
       if (dist > 0) {
         const Vec3 push = (overlap / dist) * d;
         f_[i] -= push;
@@ -157,6 +168,7 @@ class Relaxer {
     for (std::size_t i = 0; i < n; ++i)
       f_[i] += kWallStiffness * wall_push(x_[i], scale_ * radius_[i]);
     max_overlap_ = worst;
+    mean_overlap_ = overlapping > 0 ? overlap_sum / static_cast<double>(overlapping) : 0.0;
     double fmax2 = 0;
     for (const auto& f : f_) fmax2 = std::max(fmax2, norm2(f));
     max_force_ = std::sqrt(fmax2);
@@ -191,24 +203,29 @@ class Relaxer {
     return push;
   }
 
+  // `x` moved the least so that the sphere of radius r lies inside, with the same floating-point
+  // tests specimen_statistics uses: sqrt(dx^2 + dy^2) + r <= D / 2, z - r >= bottom, z + r <= top
+  // (box: x_k - r >= min_k, x_k + r <= max_k).
   Vec3 inside(Vec3 x, double r) const {
+    const auto into = [r](double& c, double lo, double hi) {
+      c = std::clamp(c, lo + r, hi - r);
+      while (c - r < lo) c = std::nextafter(c, kInf);
+      while (c + r > hi) c = std::nextafter(c, -kInf);
+    };
     if (domain_.shape == DomainSpec::Shape::cylinder) {
       const double limit = 0.5 * domain_.diameter - r;
       double dx = x.x - domain_.base.x, dy = x.y - domain_.base.y;
-      double rxy = std::sqrt(dx * dx + dy * dy);
-      for (double shrink = 1.0; rxy + r > 0.5 * domain_.diameter; shrink *= 1.0 - 0x1.0p-40) {
-        const double factor = shrink * limit / rxy;
-        dx *= factor;
-        dy *= factor;
-        x.x = domain_.base.x + dx;
-        x.y = domain_.base.y + dy;
+      for (double shrink = 1.0; std::sqrt(dx * dx + dy * dy) + r > 0.5 * domain_.diameter;
+           shrink *= 1.0 - 0x1.0p-40) {
+        const double factor = shrink * limit / std::sqrt(dx * dx + dy * dy);
+        x.x = domain_.base.x + dx * factor;
+        x.y = domain_.base.y + dy * factor;
         dx = x.x - domain_.base.x;
         dy = x.y - domain_.base.y;
-        rxy = std::sqrt(dx * dx + dy * dy);
       }
-      x.z = std::clamp(x.z, domain_.base.z + r, domain_.base.z + domain_.height - r);
+      into(x.z, domain_.base.z, domain_.base.z + domain_.height);
     } else {
-      for (int k = 0; k < 3; ++k) x[k] = std::clamp(x[k], domain_.min[k] + r, domain_.max[k] - r);
+      for (int k = 0; k < 3; ++k) into(x[k], domain_.min[k], domain_.max[k]);
     }
     return x;
   }
@@ -245,7 +262,7 @@ class Relaxer {
   double mean_radius_ = 0, max_radius_ = 0, skin_ = 0;
   double dt_ = kDtStart, alpha_ = kAlphaStart;
   int positive_steps_ = 0;
-  double max_force_ = 0, max_overlap_ = 0;
+  double max_force_ = 0, max_overlap_ = 0, mean_overlap_ = 0;
 };
 
 // Uniform point in the domain with the sphere of radius r inside.
@@ -406,7 +423,8 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
     for (; stage < kStageBudget && iterations < growth_budget; ++stage) {
       relax.step();
       tick();
-      if (relax.max_overlap() < kStageOverlap || relax.max_force() < kStageForce * rbar) break;
+      if (relax.max_overlap() < kStageOverlap || relax.balanced(kStageBalance, kStageForce * rbar))
+        break;
     }
     if (iterations >= growth_budget) {
       relax.set_scale(1.0);
@@ -420,7 +438,7 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
   }
   for (;;) {
     relax.compute_forces();
-    if (relax.max_force() < kFinalForce * rbar) {
+    if (relax.balanced(kFinalBalance, kFinalForce * rbar)) {
       result.converged = true;
       break;
     }
