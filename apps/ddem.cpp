@@ -28,8 +28,8 @@ const char* kUsage =
     "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
     "       ddem stability SCENARIO.yaml [--set ...] [--csv PATH] [--iterations N]\n"
     "       ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set ...] [--gap-tolerance T]\n"
-    "       ddem stats FILE.{csv,h5} [--gap-tolerance T] [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1\n"
-    "                  | --bounding-cylinder]\n"
+    "       ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
+    "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
@@ -178,8 +178,7 @@ SpecimenArgs parse_specimen_args(int argc, char** argv) {
   SpecimenArgs a;
   const std::string command = argv[1];
   auto need = [&](int k, int count, const std::string& what) {
-    if (k + count >= argc)
-      throw ddem::InputError(std::string(argv[k]) + " needs " + what);
+    if (k + count >= argc) throw ddem::InputError(std::string(argv[k]) + " needs " + what);
   };
   for (int k = 2; k < argc; ++k) {
     const std::string arg = argv[k];
@@ -247,10 +246,11 @@ int generate_specimen(const SpecimenArgs& a) {
   ddem::PackingProgressCallback progress;
   if (!a.quiet)
     progress = [](const ddem::PackingProgress& p) {
-      std::printf("  packing: %lld particles, iteration %lld, radius scale %.5f, max overlap "
-                  "%.4f, %.1f s%s\n",
-                  static_cast<long long>(p.particles), static_cast<long long>(p.iteration),
-                  p.scale, p.max_overlap, p.seconds, p.done ? " (done)" : "");
+      std::printf(
+          "  packing: %lld particles, iteration %lld, radius scale %.5f, max overlap "
+          "%.4f, %.1f s%s\n",
+          static_cast<long long>(p.particles), static_cast<long long>(p.iteration), p.scale,
+          p.max_overlap, p.seconds, p.done ? " (done)" : "");
       std::fflush(stdout);
     };
   const auto started = std::chrono::steady_clock::now();
@@ -258,16 +258,16 @@ int generate_specimen(const SpecimenArgs& a) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : sc.material.bond.gap_tolerance;
-  const ddem::DomainSpec domain = sc.specimen.packing ? sc.specimen.packing->domain
-                                                      : ddem::bounding_box_of_spheres(s);
+  const ddem::DomainSpec domain =
+      sc.specimen.packing ? sc.specimen.packing->domain : ddem::bounding_box_of_spheres(s);
   const auto st = ddem::specimen_statistics(s, domain, tol);
-  print_statistics("ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + " (" +
-                       std::to_string(seconds).substr(0, std::to_string(seconds).find('.') + 2) +
-                       " s)",
-                   st,
-                   std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
-                       (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
-                                             : "gap tolerance from material.bond.gap_tolerance"));
+  char took[32];
+  std::snprintf(took, sizeof took, " (%.1f s)", seconds);
+  print_statistics(
+      "ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + took, st,
+      std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
+          (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
+                                : "gap tolerance from material.bond.gap_tolerance"));
   ddem::write_specimen_file(a.out, s);
   std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
   return 0;
@@ -294,8 +294,8 @@ int specimen_command(int argc, char** argv, int rank) {
   if (rank == 0) {
     try {
       const SpecimenArgs a = parse_specimen_args(argc, argv);
-      code = std::string(argv[1]) == "generate" ? generate_specimen(a)
-                                                : specimen_file_statistics(a);
+      code =
+          std::string(argv[1]) == "generate" ? generate_specimen(a) : specimen_file_statistics(a);
     } catch (const ddem::InputError& e) {
       std::fprintf(stderr, "ddem: error: %s\n", e.what());
       code = 2;

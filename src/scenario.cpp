@@ -464,8 +464,7 @@ RadiusDistributionSpec read_radius_distribution(const Reader& r) {
   d.kind = r.optional_choice("distribution", d.kind, {"uniform", "normal", "lognormal"});
   d.min = r.required_number("min", kPositive, "m");
   d.max = r.required_number("max", kPositive, "m");
-  if (d.max < d.min)
-    r["max"].fail("a number >= radius.min = " + format_number(d.min) + " (m)");
+  if (d.max < d.min) r["max"].fail("a number >= radius.min = " + format_number(d.min) + " (m)");
   if (d.kind == "uniform") {
     for (const char* key : {"mean", "std", "cov"})
       if (r.has(key))
@@ -527,8 +526,7 @@ PackingSpec read_packing(const Reader& r) {
   p.porosity = r.optional_number("porosity", p.porosity, porosity);
   if (r.has("count")) p.count = r["count"].integer(1, 20'000'000);
   if (r.has("seed")) p.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
-  if (r.has("max_iterations"))
-    p.max_iterations = r["max_iterations"].integer(1000, 1'000'000'000);
+  if (r.has("max_iterations")) p.max_iterations = r["max_iterations"].integer(1000, 1'000'000'000);
   return p;
 }
 
@@ -537,7 +535,8 @@ SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
   SpecimenSpec s;
   const bool lattice = r.has("lattice"), packing = r.has("packing"), file = r.has("file");
   if (lattice + packing + file != 1) {
-    const Reader at = file && (lattice || packing) ? r["file"] : (lattice && packing ? r["packing"] : r);
+    const Reader at =
+        file && (lattice || packing) ? r["file"] : (lattice && packing ? r["packing"] : r);
     at.fail_message("expected exactly one of the keys [lattice, packing, file], got " +
                     std::string(lattice + packing + file == 0   ? "neither"
                                 : lattice + packing + file == 2 ? "both"
@@ -559,8 +558,8 @@ SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
   std::error_code ec;
   p = fs::absolute(p, ec).lexically_normal();
   if (ec || !fs::is_regular_file(p, ec)) {
-    f.fail_message("expected an existing CSV or HDF5 particle file, got '" + given + "' (" + p.string() +
-                   " does not exist or is not a regular file)");
+    f.fail_message("expected an existing CSV or HDF5 particle file, got '" + given + "' (" +
+                   p.string() + " does not exist or is not a regular file)");
   }
   s.file = p.string();
   return s;

@@ -187,7 +187,8 @@ SpecimenParticles read_particle_csv(const std::string& path) {
   return s;
 }
 
-SpecimenParticles build_specimen(const SpecimenSpec& spec, const PackingProgressCallback& progress) {
+SpecimenParticles build_specimen(const SpecimenSpec& spec,
+                                 const PackingProgressCallback& progress) {
   if (spec.lattice) return generate_lattice(*spec.lattice);
   if (spec.packing) return generate_packing(*spec.packing, progress).particles;
   return read_specimen_file(spec.file);

@@ -16,19 +16,24 @@
 //  3. Growth with frictionless relaxation. Overlapping pairs and sphere-wall overlaps repel with a
 //     linear spring (potential 1/2 k delta^2 per contact, delta the overlap at the current scale,
 //     wall springs 4 times stiffer), and the potential is minimised with FIRE (Bitzek et al.,
-//     PRL 97, 170201, 2006; unit masses, semi-implicit Euler) over a Verlet pair list built from
-//     a cell grid. After every relaxed stage the scale grows by a factor 1 + g (g adapts between
-//     1e-4 and 2e-2: larger while stages relax quickly, smaller near jamming) until s = 1. A stage
-//     is relaxed when the largest overlap is below 1e-4 of the smaller radius or the largest net
-//     force below 1e-6 mean radius (a jammed equilibrium), or after a stage budget.
-//  4. Final relaxation at s = 1 to a force residual of 1e-7 mean radius (or until
-//     `max_iterations`), then every sphere still protruding through a wall is moved inside,
-//     and the particles are ordered along a cell grid (z, then y, then x) for memory locality.
+//     PRL 97, 170201, 2006; unit masses, semi-implicit Euler) over a Verlet pair list (skin 0.3
+//     mean radius) built from a cell grid. After every relaxed stage the scale grows by a factor
+//     1 + g (g adapts between 1e-4 and 2e-2: x1.5 after a stage of fewer than 100 iterations,
+//     x0.5 after one of more than 1500) until s = 1. A stage is relaxed when the largest overlap
+//     is below 1e-4 of the smaller radius, or the largest net force is below 5% of the mean
+//     contact force or 1e-6 mean radius (a jammed equilibrium), or after 3000 iterations.
+//  4. Final relaxation at s = 1 until the largest net force is below 1% of the mean contact
+//     force or 1e-5 mean radius (or until `max_iterations`; 4/5 of them at most go to step 3).
+//     Then every sphere still protruding through a wall is moved inside along the wall normal
+//     (containment holds exactly in floating point), and the particles are ordered along a cell
+//     grid of edge 2 mean radii (z, then y, then x) for memory locality.
 //
-// If the requested porosity is below what frictionless spheres of that distribution can jam at
-// in the domain (about 0.36-0.40 with walls), the final packing is compressed past jamming and
-// the remaining overlaps measure how far: `PackingResult` reports them. Bonding such a packing
-// with reference distance = initial distance makes it stress free.
+// The porosity is the knob: the lower it is, the further the packing is compressed past the
+// jamming point of frictionless spheres (porosity about 0.37 in the 50 mm cylinder with walls for
+// the paper's specimen-1 radii), so the higher the coordination and the larger the remaining
+// overlaps, which PackingResult and specimen_statistics report. Bonding with reference distance
+// = initial distance makes such a packing stress free. Figures for specimen 1: README, "Dense
+// random packings".
 #include <cstdint>
 #include <functional>
 

@@ -204,6 +204,41 @@ class Cli(unittest.TestCase):
             rows = list(csv.reader(f))
         self.assertTrue(all(len(r) == len(rows[0]) for r in rows))
 
+    def test_generate_and_stats(self):
+        text = SMALL.replace(
+            "  lattice: {type: simple_cubic, counts: [3, 3, 4], radius: 1.0e-3}",
+            "  packing:\n"
+            "    cylinder: {diameter: 0.012, height: 0.012}\n"
+            "    radius: {distribution: normal, mean: 1.0e-3, cov: 0.2, min: 0.5e-3, max: 1.8e-3}\n"
+            "    porosity: 0.4")
+        path = self.scenario(text)
+        h5 = os.path.join(self.dir, "p.h5")
+        code, out, err = run(["generate", path, "--out", h5, "--gap-tolerance", "0.05"], np=2)
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("Coordination number, n_c", out)
+        self.assertIn("cylinder D = 12 mm", out)
+        self.assertEqual(out.count("ddem generate:"), 1)  # rank 0 only
+        n = int(out.split("Number of particles, N_p")[1].split()[0])
+        self.assertIn("wrote %d particles to %s" % (n, h5), out)
+        # stats of the file in the same cylinder repeats the porosity; CSV export via generate.
+        code, out2, err = run(["stats", h5, "--cylinder", "0.012", "0.012"])
+        self.assertEqual(code, 0, msg=err)
+        porosity = lambda text: text.split("Porosity, e")[1].split()[0]
+        self.assertEqual(porosity(out2), porosity(out))
+        csv_path = os.path.join(self.dir, "p.csv")
+        code, out3, err = run(["generate", path, "--out", csv_path, "--quiet"])
+        self.assertEqual(code, 0, msg=err)
+        with open(csv_path) as f:
+            self.assertEqual(len(f.read().splitlines()), n + 1)
+        # Errors: one message, exit code 2.
+        self.assert_input_error(["stats", os.path.join(self.dir, "nope.h5")],
+                                "cannot open particle file", "nope.h5")
+        self.assert_input_error(["generate", path], "--out")
+        self.assert_input_error(["stats", h5, "--cylinder", "0.01"], "--cylinder needs")
+        self.assert_input_error(["generate", path, "--out", h5, "--set",
+                                 "specimen.packing.porosity=2"],
+                                "specimen.packing.porosity", "(0, 1)")
+
 
 def main():
     global ARGS
