@@ -19,7 +19,7 @@
 # To run it on the generated file:
 #   mpirun -n 2 build/ddem run examples/specimens/specimen1_packing.yaml \
 #     --set 'specimen={file: specimen1.h5}'
-# time.end = 1 ms is about 1e5 steps of 10,418 particles: hours on a workstation.
+# time.end = 1 ms is about 1e5 steps of 10,418 particles: about an hour on 2 cores.
 title: Specimen 1 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
 specimen:
   packing:
