@@ -1,8 +1,10 @@
 #pragma once
 // Deterministic random numbers for specimen generation (lattice randomisation, packings).
-// <random> distributions are implementation-defined and are not used: every number here comes
-// from fully specified integer arithmetic plus, for normal deviates, sqrt (correctly rounded) and
-// log, so a seed gives the same stream on every run (and every rank) on one machine.
+// <random> distributions are implementation-defined and are not used. next(), uniform() and
+// symmetric() are fully specified integer arithmetic and exact conversions: the same stream on
+// every machine, compiler and rank. normal() also calls std::log (and the correctly rounded
+// std::sqrt): the same on every run and rank of one machine, possibly an ulp apart between libm
+// versions.
 #include <cmath>
 #include <cstdint>
 
