@@ -28,6 +28,7 @@ const char* kUsage =
     "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
     "       ddem stability SCENARIO.yaml [--set ...] [--csv PATH] [--iterations N]\n"
     "       ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set ...] [--gap-tolerance T]\n"
+    "                     [--quiet]\n"
     "       ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
     "       ddem --help | --version\n"

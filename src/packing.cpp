@@ -32,6 +32,12 @@ constexpr double kFinalBalance = 0.01;
 constexpr std::int64_t kStageBudget = 3000;
 constexpr double kGrowthMin = 1e-4, kGrowthMax = 2e-2, kGrowthStart = 1e-2;
 
+// Radius exchanges after the final relaxation: pair list skin (mean radii; exchanges are between
+// listed pairs whose radii differ by less than it), the most rounds, the energy gain required.
+constexpr double kExchangeSkin = 1.2;
+constexpr int kExchangeRounds = 40;
+constexpr double kExchangeGain = 0.999;
+
 // FIRE parameters (Bitzek et al. 2006), time in units of sqrt(mass / pair stiffness).
 constexpr double kDtStart = 0.05, kDtMax = 0.25;
 constexpr int kFireDelay = 5;
@@ -82,8 +88,8 @@ class RadiusSampler {
 // Frictionless soft-sphere relaxation inside the walls.
 class Relaxer {
  public:
-  Relaxer(const DomainSpec& domain, const std::vector<double>& radius, std::vector<Vec3> x)
-      : domain_(domain), radius_(radius), x_(std::move(x)) {
+  Relaxer(const DomainSpec& domain, std::vector<double> radius, std::vector<Vec3> x)
+      : domain_(domain), radius_(std::move(radius)), x_(std::move(x)) {
     const std::size_t n = x_.size();
     v_.assign(n, Vec3{});
     f_.assign(n, Vec3{});
@@ -102,6 +108,65 @@ class Relaxer {
   double scale() const { return scale_; }
   double mean_radius() const { return mean_radius_; }
   const std::vector<Vec3>& positions() const { return x_; }
+  const std::vector<double>& radii() const { return radius_; }
+
+  /// One pass of radius exchanges at the current positions: for every listed pair (in list
+  /// order) whose radii differ by less than the skin, and neither of which was exchanged in this
+  /// pass, the radii are exchanged if that lowers the overlap energy of the two spheres. The
+  /// radii stay a permutation of the drawn ones. Returns the number of exchanges.
+  std::int64_t exchange_radii() {
+    const double saved_skin = skin_;
+    skin_ = kExchangeSkin * mean_radius_;
+    rebuild_pairs();  // positions = list positions: the list is complete for changes < skin
+    const std::size_t n = x_.size();
+    std::vector<std::uint32_t> start(n + 1, 0), adjacent(2 * pair_i_.size());
+    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
+      ++start[pair_i_[p] + 1];
+      ++start[pair_j_[p] + 1];
+    }
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
+      adjacent[fill[pair_i_[p]]++] = pair_j_[p];
+      adjacent[fill[pair_j_[p]]++] = pair_i_[p];
+    }
+    // Overlap energy of sphere a with radius ra, its partner b taken with radius rb.
+    const auto energy = [&](std::uint32_t a, double ra, std::uint32_t b, double rb) {
+      double e = 0;
+      for (std::uint32_t k = start[a]; k < start[a + 1]; ++k) {
+        const std::uint32_t q = adjacent[k];
+        const double reach = scale_ * (ra + (q == b ? rb : radius_[q]));
+        const double d2 = norm2(x_[q] - x_[a]);
+        if (d2 >= reach * reach) continue;
+        const double overlap = reach - std::sqrt(d2);
+        e += 0.5 * overlap * overlap;
+      }
+      return e + 0.5 * kWallStiffness * norm2(wall_push(x_[a], scale_ * ra));
+    };
+    std::vector<char> exchanged(n, 0);
+    std::int64_t count = 0;
+    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
+      const std::uint32_t i = pair_i_[p], j = pair_j_[p];
+      const double ri = radius_[i], rj = radius_[j];
+      if (exchanged[i] || exchanged[j] || ri == rj || scale_ * std::abs(ri - rj) >= skin_) continue;
+      const double before = energy(i, ri, j, rj) + energy(j, rj, i, ri);
+      if (before == 0) continue;
+      const double after = energy(i, rj, j, ri) + energy(j, ri, i, rj);
+      if (after < kExchangeGain * before) {
+        radius_[i] = rj;
+        radius_[j] = ri;
+        exchanged[i] = exchanged[j] = 1;
+        ++count;
+      }
+    }
+    skin_ = saved_skin;
+    rebuild_pairs();
+    v_.assign(v_.size(), Vec3{});
+    dt_ = kDtStart;
+    alpha_ = kAlphaStart;
+    positive_steps_ = 0;
+    return count;
+  }
   double max_force() const { return max_force_; }
   double max_overlap() const { return max_overlap_; }
   /// Mean overlap of the overlapping pairs at the last force computation, m.
@@ -255,7 +320,7 @@ class Relaxer {
   }
 
   const DomainSpec& domain_;
-  const std::vector<double>& radius_;
+  std::vector<double> radius_;
   std::vector<Vec3> x_, v_, f_, x_built_;
   std::vector<std::uint32_t> pair_i_, pair_j_;
   double scale_ = 1, scale_built_ = 0;
@@ -436,15 +501,22 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
       growth = std::max(growth * 0.5, kGrowthMin);
     relax.set_scale(std::min(1.0, relax.scale() * (1.0 + growth)));
   }
-  for (;;) {
-    relax.compute_forces();
-    if (relax.balanced(kFinalBalance, kFinalForce * rbar)) {
-      result.converged = true;
-      break;
+  const auto relax_fully = [&] {
+    for (;;) {
+      relax.compute_forces();
+      if (relax.balanced(kFinalBalance, kFinalForce * rbar)) return true;
+      if (iterations >= spec.max_iterations) return false;
+      relax.step();
+      tick();
     }
-    if (iterations >= spec.max_iterations) break;
-    relax.step();
-    tick();
+  };
+  result.converged = relax_fully();
+  // Radius exchanges, each round followed by a full relaxation, until none lowers the energy.
+  for (int round = 0; round < kExchangeRounds && iterations < spec.max_iterations; ++round) {
+    const std::int64_t exchanges = relax.exchange_radii();
+    result.exchanges += exchanges;
+    if (exchanges == 0) break;
+    result.converged = relax_fully();
   }
   relax.project_inside();
 
@@ -468,7 +540,7 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
   result.particles.radius.reserve(n);
   for (std::size_t i : order) {
     result.particles.x.push_back(pos[i]);
-    result.particles.radius.push_back(radius[i]);
+    result.particles.radius.push_back(relax.radii()[i]);
   }
 
   // Final overlaps.

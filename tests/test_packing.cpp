@@ -166,8 +166,9 @@ TEST(Packing, LoosePackingHasNoOverlapsAndStaysInside) {
 
 // A small specimen-1 cylinder (D = H = 20 mm, about 600 particles) at porosity 0.36: walls take a
 // larger share here than in the 50 mm specimen, so it is compressed past jamming. Stated
-// figures (measured 0.159 max / 0.039 mean overlap, n_c 6.67 at 5%): n_c >= 6.3, max overlap
-// < 0.25 and mean overlap < 0.06 of the smaller radius, all spheres inside.
+// figures (measured: 0.155 max / 0.036 mean overlap, n_c 6.80 at 5%): n_c >= 6.5, max overlap
+// < 0.22 and mean overlap < 0.045 of the smaller radius, all spheres inside. The radius
+// exchanges keep the radii a permutation of the drawn ones.
 TEST(Packing, SmallSpecimen1CylinderReachesStatedDensity) {
   const PackingSpec p = specimen1_cylinder(20e-3, 0.36);
   int calls = 0;
@@ -188,10 +189,15 @@ TEST(Packing, SmallSpecimen1CylinderReachesStatedDensity) {
   EXPECT_GT(st.particles, 500);
   EXPECT_LE(st.porosity, 0.36);
   EXPECT_GT(st.porosity, 0.355);
-  EXPECT_GE(st.coordination, 6.3);
-  EXPECT_LT(st.max_overlap, 0.25);
-  EXPECT_LT(st.mean_overlap, 0.06);
+  EXPECT_GE(st.coordination, 6.5);
+  EXPECT_LT(st.max_overlap, 0.22);
+  EXPECT_LT(st.mean_overlap, 0.045);
   EXPECT_EQ(st.outside, 0);
+  EXPECT_GT(r.exchanges, 0);
+  std::vector<double> drawn = draw_packing_radii(p), used = r.particles.radius;
+  std::sort(drawn.begin(), drawn.end());
+  std::sort(used.begin(), used.end());
+  EXPECT_EQ(drawn, used);
 }
 
 TEST(Packing, InvalidSpecsAreRejected) {

@@ -9,9 +9,9 @@
 # The radii follow a normal distribution with the paper's mean radius 1.116637 mm and SD
 # 0.240521 mm, truncated to the paper's [0.39, 2.031] mm. The paper's Labra-Onate packing reached
 # porosity 0.246 and n_c 9.68 (11,118 particles). This frictionless compaction gives, at the
-# porosity 0.30 set here: 10,418 particles, n_c 8.12 at gap tolerance 0.05, overlaps of 5.0% of
-# the smaller radius on average (max 29%), in about 45 s. At porosity 0.36 (--set
-# specimen.packing.porosity=0.36) it gives 9,501 particles, n_c 6.97, mean overlap 0.9% (max 6.4%).
+# porosity 0.30 set here: 10,418 particles, n_c 8.23 at gap tolerance 0.05, overlaps of 4.6% of
+# the smaller radius on average (max 25%), in about 45 s. At porosity 0.36 (--set
+# specimen.packing.porosity=0.36) it gives 9,501 particles, n_c 6.99, mean overlap 0.8% (max 5.8%).
 # See README, "specimen.packing".
 #
 # The rest follows Table 3 (E_p = 7e10 Pa, nu_p = 0.05, k_t/k_n = 0.1; plates at 0.5 m/s). It has

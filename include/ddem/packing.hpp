@@ -24,7 +24,13 @@
 //     contact force or 1e-6 mean radius (a jammed equilibrium), or after 3000 iterations.
 //  4. Final relaxation at s = 1 until the largest net force is below 1% of the mean contact
 //     force or 1e-5 mean radius (or until `max_iterations`; 4/5 of them at most go to step 3).
-//     Then every sphere still protruding through a wall is moved inside along the wall normal
+//  5. Radius exchanges (swap moves): for every pair closer than 1.2 mean radii beyond touching
+//     whose radii differ by less than 1.2 mean radii, in pair-list order and each sphere at most
+//     once per round, the two radii are exchanged if that lowers the two spheres' overlap energy
+//     by more than 0.1%; then a full relaxation as in step 4. Up to 40 rounds, until a round
+//     makes no exchange. The radii stay a permutation of the drawn ones (same distribution, same
+//     porosity); squeezed small spheres move to larger holes, which lowers the largest overlaps.
+//  6. Every sphere still protruding through a wall is moved inside along the wall normal
 //     (containment holds exactly in floating point), and the particles are ordered along a cell
 //     grid of edge 2 mean radii (z, then y, then x) for memory locality.
 //
@@ -59,8 +65,9 @@ struct PackingResult {
   double seconds = 0;           ///< wall time, s
   /// The final force residual reached the tolerance (false: stopped at max_iterations).
   bool converged = false;
-  double max_overlap = 0;   ///< largest pair overlap / smaller radius of the pair
-  double mean_overlap = 0;  ///< mean over overlapping pairs of overlap / smaller radius
+  double max_overlap = 0;      ///< largest pair overlap / smaller radius of the pair
+  double mean_overlap = 0;     ///< mean over overlapping pairs of overlap / smaller radius
+  std::int64_t exchanges = 0;  ///< radius exchanges made in step 5
 };
 
 /// Volume of the domain, m^3.
