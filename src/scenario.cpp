@@ -531,8 +531,12 @@ PackingSpec read_packing(const Reader& r) {
 }
 
 SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
-  r.reject_unknown({"lattice", "packing", "file"});
+  r.reject_unknown({"lattice", "packing", "file", "max_overlap"});
   SpecimenSpec s;
+  s.max_overlap =
+      r.optional_number("max_overlap", s.max_overlap,
+                        Check{"a number in [0, 2]", [](double x) { return x >= 0 && x <= 2; }},
+                        "fraction of the smaller radius of a pair");
   const bool lattice = r.has("lattice"), packing = r.has("packing"), file = r.has("file");
   if (lattice + packing + file != 1) {
     const Reader at =
@@ -1048,6 +1052,7 @@ std::string emit_resolved(const Scenario& s) {
   } else {
     w.text("file", s.specimen.file);
   }
+  w.num("max_overlap", s.specimen.max_overlap);
   w.end();
 
   const MaterialSpec& m = s.material;

@@ -157,6 +157,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
     return;
   }
   rebuild();
+  check_initial_overlaps();
   if (mat.bond.enabled)
     contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
   report_partition();
@@ -187,6 +188,35 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   double kinetic = 0;
   MPI_Allreduce(&kinetic_local_, &kinetic, 1, MPI_DOUBLE, MPI_SUM, comm_);
   energy_initial_ = kinetic + d0.elastic;  // the balance's left side at t = 0, plus the springs
+}
+
+void Simulation::check_initial_overlaps() const {
+  // The worst pair over all ranks (each pair judged by the owner of its `a` end).
+  struct {
+    double overlap;
+    int rank;
+  } local{-1.0, rank_}, worst{-1.0, 0};
+  std::int64_t ids[2] = {-1, -1};
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const auto i = contacts_.a[k], j = contacts_.b[k];
+    if (i >= p_.n_owned) continue;
+    const double overlap = (p_.radius[i] + p_.radius[j] - norm(p_.x[j] - p_.x[i])) /
+                           std::min(p_.radius[i], p_.radius[j]);
+    if (overlap > local.overlap) {
+      local.overlap = overlap;
+      ids[0] = p_.gid[i];
+      ids[1] = p_.gid[j];
+    }
+  }
+  MPI_Allreduce(&local, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm_);
+  if (!(worst.overlap > sc_.specimen.max_overlap)) return;
+  MPI_Bcast(ids, 2, MPI_INT64_T, worst.rank, comm_);
+  std::ostringstream msg;
+  msg << sc_.file << ": key 'specimen.max_overlap': particles " << ids[0] << " and " << ids[1]
+      << " overlap by " << worst.overlap << " of the smaller radius at t = 0, expected at most "
+      << sc_.specimen.max_overlap
+      << " (duplicated particles, or radii and positions in different units?)";
+  throw InputError(msg.str());
 }
 
 void Simulation::resume(const CheckpointData& ck) {

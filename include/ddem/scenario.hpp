@@ -80,6 +80,10 @@ struct SpecimenSpec {
   std::optional<LatticeSpec> lattice;  ///< exactly one of lattice / packing / file
   std::optional<PackingSpec> packing;
   std::string file;  ///< particle file: CSV x,y,z,radius[,id] (m) or HDF5 (.h5, .hdf5)
+  /// Largest overlap allowed between two particles at t = 0, as a fraction of the smaller
+  /// radius; in [0, 2]. A sanity check against duplicated particles or mixed units (dense
+  /// packings overlap up to about 0.3).
+  double max_overlap = 0.5;
 };
 
 struct BondSpec {

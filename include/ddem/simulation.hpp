@@ -165,6 +165,7 @@ class Simulation {
 
   Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
   void resume(const CheckpointData& ck);
+  void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
   void kick(double half_dt, bool end_of_step);
   double balance_kinetic_energy(std::size_t i, double half_dt) const;  // J
   void drift();
