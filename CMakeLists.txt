@@ -12,8 +12,16 @@ endif()
 
 option(DDEM_BUILD_TESTS "Build the test suite" ON)
 option(DDEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DDEM_FUZZ "Build only the libFuzzer targets of the input readers (clang)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+# The fuzz build is a separate, self-contained tree: the readers need only yaml-cpp.
+if(DDEM_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 # ---- dependencies (imported targets only) ----
 find_package(MPI REQUIRED COMPONENTS C CXX)
@@ -41,8 +49,10 @@ find_package(METIS REQUIRED)
 add_library(ddem_warnings INTERFACE)
 target_compile_options(ddem_warnings INTERFACE -Wall -Wextra -Wpedantic)
 if(DDEM_SANITIZE)
-  target_compile_options(ddem_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(ddem_warnings INTERFACE -fsanitize=address,undefined)
+  # No recovery: undefined behaviour aborts the test instead of printing and passing.
+  set(DDEM_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  target_compile_options(ddem_warnings INTERFACE ${DDEM_SANITIZE_FLAGS} -fno-omit-frame-pointer)
+  target_link_options(ddem_warnings INTERFACE ${DDEM_SANITIZE_FLAGS})
 endif()
 
 # ---- library ----

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "ddem/leak_check.hpp"
 #include "ddem/runner.hpp"
 #include "ddem/scenario.hpp"
 #include "ddem/simulation.hpp"
@@ -152,6 +153,7 @@ int main(int argc, char** argv) {
   const Args args = parse_args(argc, argv);
   auto fail = [&](const std::string& msg, int code) {
     if (rank == 0) std::fprintf(stderr, "ddem: error: %s\n", msg.c_str());
+    ddem::check_leaks_before_finalize();
     MPI_Finalize();
     return code;
   };
@@ -203,6 +205,7 @@ int main(int argc, char** argv) {
     PetscFinalize();
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
+  ddem::check_leaks_before_finalize();
   PetscFinalize();
   MPI_Finalize();
   return code;

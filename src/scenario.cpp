@@ -2,6 +2,8 @@
 // Scenario back to a fully resolved YAML document.
 #include "ddem/scenario.hpp"
 
+#include <yaml-cpp/depthguard.h>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -803,6 +805,11 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   }
   s.specimen = read_specimen(top["specimen"], ctx);
   s.material = read_material(top["material"]);
+  if (s.scheme == "converged" && !s.material.deformable) {  // here too, for the file:line
+    top["scheme"].fail_message(
+        "expected 'lagged' for rigid particles (material.deformable is false: there is nothing "
+        "to converge), got 'converged'");
+  }
   if (top.has("damping")) s.damping = read_damping(top["damping"]);
   if (top.has("sets")) s.sets = read_sets(top["sets"]);
   if (top.has("constraints")) s.constraints = read_constraints(top["constraints"], s.sets);
@@ -1070,21 +1077,58 @@ std::string emit_resolved(const Scenario& s) {
   return "# resolved by ddem from " + s.file + "\n" + out.c_str() + "\n";
 }
 
+// Counts documents and remembers where each starts; no node tree is built.
+struct DocumentStarts : YAML::EventHandler {
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
+std::string line_of(const std::string& name, const YAML::Mark& mark) {
+  return name + ":" + std::to_string(mark.is_null() ? 1 : mark.line + 1);
+}
+
 YAML::Node load_document(const std::string& yaml, const std::string& name) {
-  std::vector<YAML::Node> docs;
   try {
-    docs = YAML::LoadAll(yaml);
+    // yaml-cpp 0.7 never consumes a stray ',' at the top level: every further document is an
+    // empty one at the same place, so YAML::LoadAll loops (and allocates) forever. Count the
+    // documents first and stop when one starts where the previous one did.
+    std::istringstream in(yaml);
+    YAML::Parser parser(in);
+    DocumentStarts docs;
+    while (parser.HandleNextDocument(docs)) {
+      const auto& s = docs.starts;
+      if (s.size() >= 2 && s[s.size() - 1].pos == s[s.size() - 2].pos) {
+        const auto at = static_cast<std::size_t>(s.back().pos);
+        const std::string token = at < yaml.size() ? std::string(1, yaml[at]) : "end of file";
+        throw InputError(line_of(name, s.back()) + ": YAML syntax error: unexpected '" + token +
+                         "'");
+      }
+    }
+    if (docs.starts.size() > 1) {
+      throw InputError(line_of(name, docs.starts[1]) + ": expected a single YAML document, got " +
+                       std::to_string(docs.starts.size()));
+    }
+    return YAML::Load(yaml);
+  } catch (const YAML::DeepRecursion& e) {
+    // yaml-cpp's own guard against stack overflow; its message just says "bad file".
+    throw InputError(line_of(name, e.mark) + ": YAML syntax error: nesting deeper than " +
+                     std::to_string(e.depth() - 1) + " levels");
   } catch (const YAML::ParserException& e) {
-    throw InputError(name + ":" + std::to_string(e.mark.is_null() ? 1 : e.mark.line + 1) +
-                     ": YAML syntax error: " + e.msg);
+    throw InputError(line_of(name, e.mark) + ": YAML syntax error: " + e.msg);
   } catch (const YAML::Exception& e) {
     throw InputError(name + ": YAML error: " + e.msg);
   }
-  if (docs.size() > 1) {
-    throw InputError(name + ":" + std::to_string(docs[1].Mark().line + 1) +
-                     ": expected a single YAML document, got " + std::to_string(docs.size()));
-  }
-  return docs.empty() ? YAML::Node() : docs[0];
 }
 
 }  // namespace
@@ -1095,12 +1139,17 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
   ctx.file = name;
   ctx.base_dir = fs::path(name).parent_path();
   YAML::Node root = load_document(yaml, name);
-  for (const auto& text : overrides) apply_override(root, text, ctx);
-
   Scenario s;
   s.file = name;
-  read_scenario(Reader(ctx, root, "", ctx.locate("", root.Mark())), ctx, s);
-  s.resolved_yaml = emit_resolved(s);
+  try {
+    for (const auto& text : overrides) apply_override(root, text, ctx);
+    read_scenario(Reader(ctx, root, "", ctx.locate("", root.Mark())), ctx, s);
+    s.resolved_yaml = emit_resolved(s);
+  } catch (const YAML::Exception& e) {
+    // Node access is not expected to throw after a successful load; if yaml-cpp does, it is
+    // still bad input, not a crash.
+    throw InputError(name + ": YAML error: " + e.msg);
+  }
   return s;
 }
 

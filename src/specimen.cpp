@@ -51,6 +51,12 @@ void randomise(SpecimenParticles& s, const LatticeSpec& spec, double spacing) {
   }
 }
 
+// A cell as it appears in messages: quoted, and cut short if it is long.
+std::string quoted(const std::string& cell) {
+  constexpr std::size_t kMax = 40;
+  return "'" + (cell.size() <= kMax ? cell : cell.substr(0, kMax) + "...") + "'";
+}
+
 void place(SpecimenParticles& s, const LatticeSpec& spec) {
   if (s.x.empty()) return;
   Vec3 lo = s.x[0], hi = s.x[0];
@@ -115,69 +121,85 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
 }
 
 SpecimenParticles read_particle_csv(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot open particle file '" + path + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError("cannot read particle file '" + path + "'");
+  return parse_particle_csv(text.str(), path);
+}
+
+SpecimenParticles parse_particle_csv(const std::string& text, const std::string& path) {
+  static constexpr const char* kColumn[] = {"x", "y", "z", "radius", "id"};
+  std::istringstream in(text);
   SpecimenParticles s;
   std::vector<long long> ids;
   std::vector<int> id_lines;  // line of each id, for messages
   std::string line;
   int line_no = 0;
   bool seen_data = false, seen_header_or_data = false;
-  int columns = 0;
+  std::size_t columns = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const auto first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
-    std::vector<double> values;
-    std::stringstream row(line);
-    std::string cell;
-    bool numeric = true;
-    while (std::getline(row, cell, ',')) {
+    // Cells between commas, trimmed; a trailing comma makes an empty last cell.
+    std::vector<std::string> cells;
+    for (std::size_t start = 0;;) {
+      const auto comma = line.find(',', start);
+      const std::string cell =
+          line.substr(start, comma == std::string::npos ? comma : comma - start);
       const auto b = cell.find_first_not_of(" \t"), e = cell.find_last_not_of(" \t");
+      cells.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    std::vector<double> values;
+    for (const auto& cell : cells) {
       double v = 0;
-      if (b == std::string::npos) {
-        numeric = false;
-        break;
-      }
-      const char* begin = cell.data() + b;
-      const char* end = cell.data() + e + 1;
-      const auto res = std::from_chars(begin, end, v);
-      if (res.ec != std::errc() || res.ptr != end) {
-        numeric = false;
-        break;
-      }
+      const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+      if (cell.empty() || res.ec != std::errc() || res.ptr != cell.data() + cell.size()) break;
       values.push_back(v);
     }
     const std::string where = path + ":" + std::to_string(line_no) + ": ";
-    if (!numeric) {
+    // Column k (0-based) named as in messages: "column 3 (z)".
+    auto column = [&](std::size_t k) {
+      return "column " + std::to_string(k + 1) +
+             (k < 5 ? std::string(" (") + kColumn[k] + ")" : "");
+    };
+    if (values.size() < cells.size()) {
       if (!seen_header_or_data) {  // the first line may be a header
         seen_header_or_data = true;
         continue;
       }
-      throw InputError(where + "expected numbers 'x,y,z,radius[,id]', got '" + line + "'");
+      const std::size_t k = values.size();
+      throw InputError(where + column(k) + ": expected a number, got " + quoted(cells[k]) +
+                       " (rows are x,y,z,radius[,id])");
     }
     if (values.size() != 4 && values.size() != 5)
       throw InputError(where + "expected 4 or 5 columns (x,y,z,radius[,id]), got " +
                        std::to_string(values.size()));
-    if (seen_data && static_cast<int>(values.size()) != columns)
+    if (seen_data && values.size() != columns)
       throw InputError(where + "expected " + std::to_string(columns) +
                        " columns like the first row, got " + std::to_string(values.size()));
-    columns = static_cast<int>(values.size());
+    columns = values.size();
     seen_data = true;
     seen_header_or_data = true;
-    for (double v : values)
-      if (!std::isfinite(v))
-        throw InputError(where + "expected finite numbers, got '" + line + "'");
-    if (values[3] <= 0)
-      throw InputError(where + "radius: expected > 0, got " + std::to_string(values[3]));
+    for (std::size_t k = 0; k < values.size(); ++k)
+      if (!std::isfinite(values[k]))
+        throw InputError(where + column(k) + ": expected a finite number, got " + quoted(cells[k]));
+    if (!(values[3] > 0))
+      throw InputError(where + column(3) + ": expected a number > 0 (m), got " + quoted(cells[3]));
     s.x.push_back({values[0], values[1], values[2]});
     s.radius.push_back(values[3]);
     if (values.size() == 5) {
-      if (values[4] < 0 || values[4] != std::floor(values[4]))
-        throw InputError(where + "id: expected a non-negative integer, got " +
-                         std::to_string(values[4]));
-      ids.push_back(static_cast<long long>(values[4]));
+      // Bounded before the conversion: a double beyond long long's range is undefined to cast.
+      const double id = values[4];
+      if (!(id >= 0 && id <= 0x1p53 && id == std::floor(id)))
+        throw InputError(where + column(4) + ": expected an integer in [0, 2^53], got " +
+                         quoted(cells[4]));
+      ids.push_back(static_cast<long long>(id));
       id_lines.push_back(line_no);
     }
   }

@@ -13,6 +13,15 @@ target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sup
 
 # Environment every MPI launch needs here: Open MPI refuses root without these.
 set(DDEM_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+if(DDEM_SANITIZE)
+  # Leak checking stays on; Open MPI's exit-time allocations are suppressed by library name.
+  # The slow unwinder on malloc: Open MPI has no frame pointers, and with the fast one the stacks
+  # stop before the library frames the suppressions match.
+  list(APPEND DDEM_TEST_ENV
+       "ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0:check_initialization_order=1:strict_init_order=1"
+       "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/support/lsan.supp:print_suppressions=0"
+       "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+endif()
 
 # ddem_add_test(<name> <source> [RANKS n...] [LABELS l...] [TIMEOUT s])
 function(ddem_add_test name source)
@@ -47,11 +56,17 @@ endforeach()
 file(GLOB_RECURSE DDEM_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpitest_*.cpp)
 foreach(src IN LISTS DDEM_MPI_TESTS)
   get_filename_component(name ${src} NAME_WE)
+  # Label `long`: the Section 5.1 verification runs and the converged-scheme runs take 10-100 s
+  # each in Release and many minutes under the sanitizers, which leave them out (-LE long).
+  set(labels)
+  if(name MATCHES "^mpitest_(simple_cubic|converged)$")
+    set(labels long)
+  endif()
   # The decomposition-invariance tests also run at 3 ranks (an odd split).
   if(name MATCHES "rank_invariance|migration")
-    ddem_add_test(${name} ${src} RANKS 1 2 3 4)
+    ddem_add_test(${name} ${src} RANKS 1 2 3 4 LABELS ${labels})
   else()
-    ddem_add_test(${name} ${src} RANKS 1 2 4)
+    ddem_add_test(${name} ${src} RANKS 1 2 4 LABELS ${labels})
   endif()
 endforeach()
 
@@ -61,3 +76,11 @@ add_test(NAME cli_tests
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(cli_tests PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600 LABELS cli)
+
+# Bad-input corpus (tests/cli/bad_inputs): each case exits 2 with its one expected message.
+add_test(NAME cli_bad_inputs
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_bad_inputs.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
+set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
+                                               LABELS cli)

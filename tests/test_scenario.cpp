@@ -677,7 +677,8 @@ TEST(ScenarioErrors, DuplicateNames) {
 }
 
 TEST(ScenarioErrors, UnknownScheme) {
-  EXPECT_EQ(ddem::parse_scenario_text(kMinimal + "scheme: converged\n", "case.yaml").scheme,
+  const std::string deformable = edit(7, "  kn: 1.0e8\n  deformable: true\n  E_p: 1e9");
+  EXPECT_EQ(ddem::parse_scenario_text(deformable + "scheme: converged\n", "case.yaml").scheme,
             "converged");
   expect_contains(error_of(kMinimal + "scheme: newton\n"),
                   {"case.yaml:10: ", "key 'scheme'", "one of lagged | converged", "got 'newton'"});
@@ -725,6 +726,34 @@ TEST(ScenarioErrors, MissingSpecimenFile) {
 TEST(ScenarioErrors, YamlSyntaxError) {
   expect_contains(error_of(edit(6, "  density: 2500: 3")), {"case.yaml:6: ", "YAML syntax error"});
   expect_contains(error_of(edit(6, "  density: [2500")), {"case.yaml:7: ", "YAML syntax error"});
+}
+
+// Found by fuzzing: yaml-cpp 0.7 never consumes a stray ',' at the top level, so reading all
+// documents looped forever; now it is a syntax error at its line.
+TEST(ScenarioErrors, StrayCommaIsASyntaxErrorNotAHang) {
+  expect_contains(error_of(","), {"case.yaml:1: ", "YAML syntax error: unexpected ','"});
+  expect_contains(error_of("# c\n, material: {}\n"), {"case.yaml:2: ", "unexpected ','"});
+  expect_contains(error_of(kMinimal + "...\n,\n"), {"case.yaml:11: ", "unexpected ','"});
+}
+
+TEST(ScenarioErrors, MoreThanOneDocument) {
+  expect_contains(error_of(kMinimal + "---\ntitle: x\n"),
+                  {"case.yaml:10: ", "expected a single YAML document, got 2"});
+  expect_contains(error_of(kMinimal + "---\n---\n"), {"got 3"});
+}
+
+// Deep nesting is refused by yaml-cpp's depth guard before the stack runs out.
+TEST(ScenarioErrors, DeepNesting) {
+  const std::string deep = "title: " + std::string(100000, '[') + std::string(100000, ']') + "\n";
+  expect_contains(error_of(kMinimal + deep), {"case.yaml:10: ", "nesting deeper than"});
+}
+
+TEST(ScenarioErrors, ConvergedSchemeNeedsDeformableParticles) {
+  expect_contains(error_of("scheme: converged\n" + kMinimal),
+                  {"case.yaml:1: ", "key 'scheme'", "expected 'lagged' for rigid particles",
+                   "got 'converged'"});
+  expect_contains(error_of(kMinimal, {"scheme=converged"}),
+                  {"--set scheme: ", "key 'scheme'", "expected 'lagged'"});
 }
 
 TEST(ScenarioErrors, UnreadableFile) {

@@ -501,6 +501,50 @@ TEST(ReadParticleCsv, MissingAndEmptyFiles) {
   }
 }
 
+// The in-memory reader (the fuzz target's entry) is the file reader's rules on the text.
+TEST(ParseParticleCsv, SameAsTheFileReader) {
+  const std::string text = "x,y,z,radius,id\n# c\n1,0,0,2,1\r\n0,0,0,1,0\n";
+  const SpecimenParticles a = parse_particle_csv(text, "mem.csv");
+  const SpecimenParticles b = read_particle_csv(write_file("same.csv", text));
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(a.x[i], b.x[i]);
+    EXPECT_EQ(a.radius[i], b.radius[i]);
+  }
+  EXPECT_EQ(a.radius[0], 1.0);
+}
+
+// Messages name the column and quote the cell as written.
+TEST(ParseParticleCsv, MessagesNameTheColumn) {
+  auto error = [](const std::string& text) {
+    try {
+      parse_particle_csv(text, "m.csv");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error("x,y,z,r\n0,0,abc,1\n"),
+            "m.csv:2: column 3 (z): expected a number, got 'abc' (rows are x,y,z,radius[,id])");
+  EXPECT_EQ(error("0,0,0,-1e-3\n"),
+            "m.csv:1: column 4 (radius): expected a number > 0 (m), "
+            "got '-1e-3'");
+  EXPECT_EQ(error("0,0,0,1\n0,nan,0,1\n"),
+            "m.csv:2: column 2 (y): expected a finite number, got 'nan'");
+  EXPECT_EQ(error("0,0,0,1\n1,0,0,1,\n"),
+            "m.csv:2: column 5 (id): expected a number, got '' (rows are x,y,z,radius[,id])");
+  EXPECT_EQ(error("0,0,0,1,0\n1,0,0,1,1.5\n"),
+            "m.csv:2: column 5 (id): expected an integer in [0, 2^53], got '1.5'");
+  // Found by fuzzing: an id beyond long long's range was converted anyway (undefined).
+  EXPECT_EQ(error("0,0,0,1,1e300\n"),
+            "m.csv:1: column 5 (id): expected an integer in [0, 2^53], got '1e300'");
+  const std::string long_cell(100, '7');
+  EXPECT_EQ(error("0,0,0,1\n0,0,0,x" + long_cell + "\n"),
+            "m.csv:2: column 4 (radius): expected a number, got 'x" + long_cell.substr(0, 39) +
+                "...' (rows are x,y,z,radius[,id])");
+}
+
 // build_specimen dispatches to the lattice or the file.
 TEST(BuildSpecimen, LatticeOrFile) {
   SpecimenSpec a;

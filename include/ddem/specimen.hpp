@@ -38,6 +38,9 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec);
 /// file and line for malformed rows, non-positive radii, or bad ids.
 SpecimenParticles read_particle_csv(const std::string& path);
 
+/// The same rules on text already in memory; `name` stands for the file in messages.
+SpecimenParticles parse_particle_csv(const std::string& text, const std::string& name);
+
 /// The specimen a scenario describes.
 SpecimenParticles build_specimen(const SpecimenSpec& spec);
 

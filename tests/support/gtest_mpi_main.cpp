@@ -5,6 +5,8 @@
 #include <mpi.h>
 #include <petscsys.h>
 
+#include "ddem/leak_check.hpp"
+
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   // PETSc for the converged scheme; it reads no options here (tests set what they need).
@@ -13,6 +15,7 @@ int main(int argc, char** argv) {
   const int local = RUN_ALL_TESTS();
   int global = 0;
   MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  ddem::check_leaks_before_finalize();
   PetscFinalize();
   MPI_Finalize();
   return global;
