@@ -49,8 +49,10 @@ find_package(METIS REQUIRED)
 add_library(ddem_warnings INTERFACE)
 target_compile_options(ddem_warnings INTERFACE -Wall -Wextra -Wpedantic)
 if(DDEM_SANITIZE)
-  # No recovery: undefined behaviour aborts the test instead of printing and passing.
-  set(DDEM_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  # No recovery: undefined behaviour aborts the test instead of printing and passing. GCC leaves
+  # float-cast-overflow out of "undefined"; clang has it in.
+  set(DDEM_SANITIZE_FLAGS -fsanitize=address,undefined,float-cast-overflow
+                          -fno-sanitize-recover=undefined,float-cast-overflow)
   target_compile_options(ddem_warnings INTERFACE ${DDEM_SANITIZE_FLAGS} -fno-omit-frame-pointer)
   target_link_options(ddem_warnings INTERFACE ${DDEM_SANITIZE_FLAGS})
 endif()

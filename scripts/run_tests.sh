@@ -3,7 +3,7 @@
 #
 #   release   build/       Release build, the whole ctest suite
 #   asan      build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g), the suite
-#                          without the tests labelled `long`
+#                          without the tests labelled `long` and the 4-rank runs
 #   valgrind  build/       valgrind memcheck on a few serial unit tests of the Release build
 #   fuzz      build-fuzz/  clang libFuzzer targets of the input readers: replay of the seed and
 #                          regression corpora, then a short bounded fuzzing run per target
@@ -83,10 +83,11 @@ stage_asan() {
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" &&
     cmake --build build-asan -j "$jobs" || return 1
   # ASAN_OPTIONS, LSAN_OPTIONS (Open MPI suppressions) and UBSAN_OPTIONS come from the tests'
-  # ENVIRONMENT property. Tests labelled `long` are left out (they pass the same code paths as
-  # the shorter ones, at 5-10 times their run time here).
-  echo "$prog: ctest --output-on-failure -LE long $*"
-  (cd build-asan && ctest --output-on-failure -LE long "$@")
+  # ENVIRONMENT property. Left out, for time: tests labelled `long`, and the 4-rank runs (two
+  # ranks per core, minutes each under the sanitizers; the 1-, 2- and 3-rank runs take the same
+  # code paths).
+  echo "$prog: ctest --output-on-failure -LE long -E '_np4\$' $*"
+  (cd build-asan && ctest --output-on-failure -LE long -E '_np4$' "$@")
 }
 
 # Serial unit tests under valgrind memcheck. Open MPI's allocations from MPI_Init that it keeps
