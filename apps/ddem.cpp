@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "ddem/checkpoint.hpp"
+#include "ddem/leak_check.hpp"
 #include "ddem/packing.hpp"
 #include "ddem/runner.hpp"
 #include "ddem/scenario.hpp"
@@ -357,6 +358,7 @@ int main(int argc, char** argv) {
   const Args args = parse_args(argc, argv);
   auto fail = [&](const std::string& msg, int code) {
     if (rank == 0) std::fprintf(stderr, "ddem: error: %s\n", msg.c_str());
+    ddem::check_leaks_before_finalize();
     MPI_Finalize();
     return code;
   };
@@ -430,6 +432,7 @@ int main(int argc, char** argv) {
     PetscFinalize();
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
+  ddem::check_leaks_before_finalize();
   PetscFinalize();
   MPI_Finalize();
   return code;

@@ -92,7 +92,7 @@ TEST(SpecimenCsv, UnwritablePathAndBadRows) {
   }
   const std::string path = dir + "/bad.csv";
   std::ofstream(path) << "x,y,z,radius\n1,2,3,0.5\n1,2,3,-0.5\n";
-  expect_contains(error_of(path), {path + ":3: ", "radius", "expected > 0"});
+  expect_contains(error_of(path), {path + ":3: ", "radius", "expected a number > 0"});
 }
 
 TEST(SpecimenHdf5, RoundTripBitwiseWithBonds) {
