@@ -56,7 +56,7 @@ target_link_libraries(ddem_core
 target_link_libraries(ddem_core PUBLIC ddem_warnings)
 
 # ---- programs ----
-add_executable(ddem apps/ddem.cpp)
+add_executable(ddem apps/ddem.cpp apps/analyze.cpp)
 target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
 
 find_package(benchmark QUIET)

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "analyze.hpp"
 #include "ddem/checkpoint.hpp"
 #include "ddem/packing.hpp"
 #include "ddem/runner.hpp"
@@ -34,6 +35,7 @@ const char* kUsage =
     "                     [--quiet]\n"
     "       ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
+    "       ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate]\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
@@ -46,6 +48,9 @@ const char* kUsage =
     "  stats      statistics of a particle file; porosity in the given domain (m; cylinder\n"
     "             axis z, bottom centre at the origin), default the spheres' bounding box;\n"
     "             gap tolerance default 0.05 (contacts: gap <= T (rho_i + rho_j) / 2)\n"
+    "  analyze    E and nu of a run with a `macro` section over the linear range (default plate\n"
+    "             stress 10-50% of the peak; --range: axial strains, compression positive),\n"
+    "             their dimensionless forms, Voigt's estimates and the peak stress\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n";
@@ -352,6 +357,13 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (argc > 1 && std::strcmp(argv[1], "analyze") == 0) {
+    const int code = rank == 0 ? analyze_command(argc, argv) : 0;
+    int shared = code;
+    MPI_Bcast(&shared, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    MPI_Finalize();
+    return shared;
+  }
   if (argc > 1 && (std::strcmp(argv[1], "generate") == 0 || std::strcmp(argv[1], "stats") == 0))
     return specimen_command(argc, argv, rank);
   const Args args = parse_args(argc, argv);

@@ -11,6 +11,7 @@
 
 #include "ddem/checkpoint.hpp"
 #include "ddem/output.hpp"
+#include "ddem/uniaxial.hpp"
 
 namespace ddem {
 
@@ -224,6 +225,15 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
     write();
     output_seconds += MPI_Wtime() - t;
   };
+  // Uniaxial compression measurements (scenario `macro`), at the series cadence by default.
+  std::unique_ptr<UniaxialRecorder> macro;
+  if (sc.macro) {
+    MacroSpec spec = *sc.macro;
+    if (spec.every <= 0) spec.every = static_cast<int>(series_every);
+    macro =
+        std::make_unique<UniaxialRecorder>(comm, sim, spec, dir, restart ? restart->step : -1, d0);
+    if (!restart) macro->record(sim, d0);
+  }
   if (!restart) {
     record(d0);  // the t = 0 output is not part of the time loop
     snapshots.write(sim.particles(), sim.time(), sim.step_count());
@@ -263,10 +273,13 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
       std::fflush(stdout);
     }
     const bool last_step = s == n_steps;
-    if (s % series_every == 0 || last_step)
+    const bool series_due = s % series_every == 0 || last_step;
+    const bool macro_due = macro && (s % macro->every() == 0 || last_step);
+    if (series_due || macro_due)
       timed_output([&] {
         last = sim.diagnostics();
-        record(last);
+        if (series_due) record(last);
+        if (macro_due) macro->record(sim, last);
       });
     if (s % snap_every == 0 || last_step)
       timed_output([&] { snapshots.write(sim.particles(), sim.time(), sim.step_count()); });
@@ -356,6 +369,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
                   "  max kinetic/elastic energy ratio over the second half of the loading: %.4f\n",
                   result.max_energy_ratio_second_half_load);
     if (t_ramp > 0) out << line;
+    if (macro) out << uniaxial_summary(*macro);
     std::snprintf(line, sizeof line, "  bonds intact %lld, broken %lld, active contacts %lld\n",
                   static_cast<long long>(d.bonds_intact), static_cast<long long>(d.bonds_broken),
                   static_cast<long long>(d.contacts_active));

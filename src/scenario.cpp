@@ -884,6 +884,35 @@ CheckpointSpec read_checkpoint_spec(const Reader& r) {
   return c;
 }
 
+MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
+  r.reject_unknown({"plate", "base", "axis", "cylinder", "every"});
+  MacroSpec m;
+  auto wall_ref = [&](const char* key) {
+    const Reader w = r[key];
+    const std::string name = w.string();
+    for (const auto& spec : walls)
+      if (spec.name == name) return name;
+    std::string names;
+    for (const auto& spec : walls) names += (names.empty() ? "" : ", ") + spec.name;
+    w.fail("the name of a wall among [" + names + "]");
+  };
+  m.plate = wall_ref("plate");
+  m.base = wall_ref("base");
+  if (m.base == m.plate) r["base"].fail("a wall other than the plate '" + m.plate + "'");
+  m.axis = r.has("axis") ? r["axis"].axis() : m.axis;
+  if (r.has("cylinder")) {
+    const Reader c = r["cylinder"];
+    if (!(c.node().IsScalar() && c.node().Scalar() == "auto")) {
+      if (!c.node().IsMap()) c.fail("auto or a map {diameter, height} (m)");
+      c.reject_unknown({"diameter", "height"});
+      m.diameter = c.required_number("diameter", kPositive, "m");
+      m.height = c.required_number("height", kPositive, "m");
+    }
+  }
+  m.every = to_int(r.optional_integer("every", m.every, 0));
+  return m;
+}
+
 ReferenceSpec read_reference(const Reader& r) {
   r.reject_unknown({"shortening", "probe_ux", "source"});
   ReferenceSpec ref;
@@ -894,10 +923,12 @@ ReferenceSpec read_reference(const Reader& r) {
 }
 
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
-  top.reject_unknown({"title", "scheme", "specimen", "material", "damping", "sets", "constraints",
-                      "loads", "initial_velocities", "walls", "time", "neighbor", "output",
-                      "monitor", "reference", "partition", "lagged", "instability", "checkpoint"},
-                     "a map of scenario sections (specimen, material, time, ...)");
+  top.reject_unknown(
+      {"title",       "scheme",  "specimen",           "material",  "damping", "sets",
+       "constraints", "loads",   "initial_velocities", "walls",     "time",    "neighbor",
+       "output",      "monitor", "reference",          "partition", "lagged",  "instability",
+       "checkpoint",  "macro"},
+      "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) {
     const Reader scheme = top["scheme"];
@@ -920,6 +951,7 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("partition")) s.partition = read_partition(top["partition"]);
   if (top.has("instability")) s.instability = read_instability(top["instability"]);
   if (top.has("checkpoint")) s.checkpoint = read_checkpoint_spec(top["checkpoint"]);
+  if (top.has("macro")) s.macro = read_macro(top["macro"], s.walls);
   if (top.has("lagged")) {
     const Reader lagged = top["lagged"];
     lagged.reject_unknown({"relaxation"});
@@ -1200,6 +1232,23 @@ std::string emit_resolved(const Scenario& s) {
       w.vec("position", *mon.probe_position);
       w.end();
     }
+    w.end();
+  }
+
+  if (s.macro) {
+    w.begin("macro");
+    w.text("plate", s.macro->plate);
+    w.text("base", s.macro->base);
+    w.word("axis", axis_name(s.macro->axis));
+    if (s.macro->diameter > 0) {
+      w.begin("cylinder");
+      w.num("diameter", s.macro->diameter);
+      w.num("height", s.macro->height);
+      w.end();
+    } else {
+      w.word("cylinder", "auto");
+    }
+    w.integer("every", s.macro->every);
     w.end();
   }
 

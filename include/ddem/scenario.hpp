@@ -221,6 +221,18 @@ struct CheckpointSpec {
   std::string file = "checkpoint.h5";  ///< relative to output.directory (or absolute)
 };
 
+/// Uniaxial compression measurements (top-level `macro`, paper Section 5.2, Eq. 42, 55-58):
+/// written to macro.csv every `every` steps. The specimen is a cylinder between two walls.
+struct MacroSpec {
+  std::string plate;  ///< name of the loading wall (its force gives Eq. 55)
+  std::string base;   ///< name of the opposite wall
+  int axis = 2;       ///< cylinder axis, 0 = x, 1 = y, 2 = z
+  /// Cylinder of Eq. 55 and of the averaging volume, m; 0 and 0 ("auto"): diameter of the
+  /// spheres' bounding cylinder about the axis, height the distance of the two walls at t = 0.
+  double diameter = 0, height = 0;
+  int every = 0;  ///< steps between rows; 0 -> the series cadence (output.series_every)
+};
+
 struct Scenario {
   std::string file;  ///< path the scenario was read from
   std::string title;
@@ -240,7 +252,8 @@ struct Scenario {
   PartitionSpec partition;
   InstabilitySpec instability;
   CheckpointSpec checkpoint;
-  std::string scheme = "lagged";  ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
+  std::optional<MacroSpec> macro;  ///< uniaxial compression measurements, if set
+  std::string scheme = "lagged";   ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.
   double lagged_relaxation = 1.0;

@@ -1,0 +1,7 @@
+#pragma once
+// `ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate]`: elastic constants of a uniaxial
+// compression run (paper Section 5.2) beside Voigt's estimates (Eq. 44-48, 59).
+
+/// Runs on the calling process only (no MPI). argv[1] is "analyze". Returns the exit code:
+/// 0 done, 2 bad arguments, not a run directory, no macro data or too few samples in range.
+int analyze_command(int argc, char** argv);
