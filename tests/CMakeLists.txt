@@ -69,3 +69,11 @@ add_test(NAME cli_restart
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_restart)
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 900
                      PROCESSORS 2 LABELS cli)
+
+# `ddem analyze` and the `macro` section through the program (2 ranks).
+add_test(NAME cli_analyze
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_analyze.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/cli_analyze)
+set_tests_properties(cli_analyze PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     PROCESSORS 2 LABELS cli)

@@ -1,0 +1,140 @@
+#!/usr/bin/python3
+"""`ddem analyze` and the `macro` scenario section through the program: a short rigid
+compression of a small random packing on 2 ranks, then the analysis (E, nu, Voigt, peak), the
+validation of the `macro` keys, and exit code 2 for directories that are not runs or have no
+macro data.
+
+usage: test_analyze.py --ddem PATH --mpiexec PATH --work DIR
+"""
+import argparse
+import csv
+import os
+import re
+import shutil
+import subprocess
+import sys
+import unittest
+
+ARGS = None
+
+SCENARIO = """\
+title: analyze test
+specimen:
+  packing:
+    cylinder: {diameter: 0.012, height: 0.012}
+    radius: {distribution: normal, mean: 1.0e-3, std: 0.15e-3, min: 0.7e-3, max: 1.3e-3}
+    porosity: 0.36
+    seed: 3
+material: {density: 2780, kn: 3.136e7, kt_over_kn: 0.2, friction: 0.5, xi_n: 0.3, xi_t: 0.3,
+           bond: {gap_tolerance: 0.05}}
+damping: {alpha_t: 0.2, alpha_r: 0.2}
+walls:
+  - {name: base, point: [0, 0, 0], normal: [0, 0, 1], kn: 3.0e8}
+  - {name: top_plate, point: [0, 0, 0.012], normal: [0, 0, -1], velocity: [0, 0, -0.05],
+     kn: 3.0e8}
+MACRO
+time: {end: 8.0e-5}
+output: {directory: OUTDIR, snapshot_every: 100000000, progress: false}
+"""
+MACRO = "macro: {plate: top_plate, base: base, axis: z, cylinder: auto, every: 200}"
+
+
+def run(*args, ranks=None):
+    cmd = [ARGS.ddem, *args]
+    if ranks:
+        cmd = [ARGS.mpiexec, "-n", str(ranks), "--oversubscribe", *cmd]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def write(name, text):
+    path = os.path.join(ARGS.work, name)
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+class Analyze(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.out = os.path.join(ARGS.work, "run")
+        shutil.rmtree(cls.out, ignore_errors=True)
+        path = write("run.yaml", SCENARIO.replace("MACRO", MACRO).replace("OUTDIR", cls.out))
+        cls.result = run("run", path, "--quiet", ranks=2)
+
+    def test_run_writes_macro_data(self):
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        with open(os.path.join(self.out, "macro.csv")) as f:
+            rows = list(csv.DictReader(f))
+        self.assertGreater(len(rows), 10)
+        last = rows[-1]
+        self.assertGreater(float(last["stress_plate"]), 0)
+        self.assertGreater(float(last["strain_axial"]), 0)
+        self.assertLess(float(last["strain_radial"]), 0)
+        self.assertAlmostEqual(float(last["strain_plate"]), 0.05 * 8e-5 / 0.012, delta=1e-9)
+        with open(os.path.join(self.out, "specimen_stats.csv")) as f:
+            stats = next(csv.DictReader(f))
+        self.assertGreater(int(stats["contacts"]), int(stats["particles"]))
+        with open(os.path.join(self.out, "summary.txt")) as f:
+            self.assertIn("peak axial stress", f.read())
+        with open(os.path.join(self.out, "scenario.resolved.yaml")) as f:
+            self.assertIn("cylinder: auto", f.read())
+
+    def test_analyze_prints_fit_voigt_and_peak(self):
+        r = run("analyze", self.out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        m = re.search(r"^  E = (\S+) Pa \(bagi strain\), correlation (\S+)", r.stdout, re.M)
+        self.assertIsNotNone(m, r.stdout)
+        E, corr = float(m.group(1)), float(m.group(2))
+        v = re.search(r"Voigt E = (\S+) Pa", r.stdout)
+        self.assertGreater(E, 0)
+        self.assertGreater(corr, 0.99)
+        # Voigt's hypothesis is an upper bound for rigid particles (kinematic constraint).
+        self.assertLess(E, float(v.group(1)))
+        self.assertRegex(r.stdout, r"Voigt nu 0\.177778 \(Eq\. 45\)")  # (1 - 0.2) / 4.2
+        self.assertIn("peak stress", r.stdout)
+        r2 = run("analyze", self.out, "--range", "1e-4", "3e-4", "--strain", "plate")
+        self.assertEqual(r2.returncode, 0, r2.stderr)
+        self.assertIn("plate strain in [0.0001, 0.0003]", r2.stdout)
+
+    def test_analyze_errors(self):
+        r = run("analyze", os.path.join(ARGS.work, "does-not-exist"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("is not a run directory", r.stderr)
+        plain = os.path.join(ARGS.work, "plain")
+        os.makedirs(plain, exist_ok=True)
+        with open(os.path.join(plain, "scenario.resolved.yaml"), "w") as f:
+            f.write("title: x\n")
+        r = run("analyze", plain)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("has no macro data", r.stderr)
+        r = run("analyze", self.out, "--range", "1e-4")
+        self.assertEqual(r.returncode, 2)
+        r = run("analyze", self.out, "--range", "0.5", "0.6")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("samples in the linear range", r.stderr)
+
+    def test_macro_keys_are_validated(self):
+        bad = {
+            "macro: {plate: nowhere, base: base}": "the name of a wall among [base, top_plate]",
+            "macro: {plate: base, base: base}": "a wall other than the plate",
+            "macro: {plate: top_plate, base: base, cylinder: {diameter: 0.01}}": "height",
+            "macro: {plate: top_plate, base: base, cylinder: big}": "auto or a map",
+            "macro: {plate: top_plate, base: base, every: -1}": "an integer >= 0",
+            "macro: {plate: top_plate, base: base, axis: w}": "one of x | y | z",
+            "macro: {plate: top_plate, base: base, colour: red}": "unknown key 'colour'",
+        }
+        for text, message in bad.items():
+            path = write("bad.yaml", SCENARIO.replace("MACRO", text).replace("OUTDIR", "x"))
+            r = run("run", path, "--quiet")
+            self.assertEqual(r.returncode, 2, text)
+            self.assertIn(message, r.stderr, text)
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser()
+    p.add_argument("--ddem", required=True)
+    p.add_argument("--mpiexec", required=True)
+    p.add_argument("--work", required=True)
+    ARGS, rest = p.parse_known_args()
+    os.makedirs(ARGS.work, exist_ok=True)
+    unittest.main(argv=[sys.argv[0], *rest])
