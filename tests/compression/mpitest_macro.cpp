@@ -31,6 +31,9 @@ TEST(MacroRecord, IndependentOfTheRankCountWithCompressionPositive) {
   const ddem::Scenario sc_all =
       ddem::parse_scenario_text(ddem::test::compression_scenario(c, out_all), "macro.yaml");
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_WORLD, sc_all, true).exit_code, 0);
+  // scratch_dir is collective: every rank makes the reference directory before rank 0 alone
+  // runs the one-rank reference.
+  const std::string out_one = ddem::test::scratch_dir("macro_ref");
   if (rank_of(MPI_COMM_WORLD) != 0) return;
   const auto all = ddem::test::read_macro_csv(out_all + "/macro.csv");
   const auto& sp = all.at("stress_plate");
@@ -47,7 +50,6 @@ TEST(MacroRecord, IndependentOfTheRankCountWithCompressionPositive) {
   EXPECT_LT(all.at("strain_radial").back(), 0);  // lateral expansion
   if (size == 1) return;
 
-  const std::string out_one = ddem::test::scratch_dir("macro_np1_ref" + std::to_string(size));
   const ddem::Scenario sc_one =
       ddem::parse_scenario_text(ddem::test::compression_scenario(c, out_one), "macro.yaml");
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_SELF, sc_one, true).exit_code, 0);
