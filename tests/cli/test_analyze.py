@@ -96,7 +96,7 @@ class Analyze(unittest.TestCase):
         ev = (4 * float(st["contacts"]) * float(st["mean_square_radius"]) * 3.136e7
               / (3 * float(st["volume"])) * (2 + 3 * ratio) / (4 + ratio))
         self.assertAlmostEqual(float(v.group(1)) / ev, 1.0, delta=1e-5)
-        self.assertRegex(r.stdout, r"Voigt nu 0\.177778 \(Eq\. 45\)")  # (1 - 0.2) / 4.2
+        self.assertRegex(r.stdout, r"Voigt nu 0\.190476 \(Eq\. 45\)")  # (1 - 0.2) / 4.2
         self.assertIn("peak stress", r.stdout)
         r2 = run("analyze", self.out, "--range", "1e-4", "3e-4", "--strain", "plate")
         self.assertEqual(r2.returncode, 0, r2.stderr)
