@@ -50,7 +50,12 @@ file(GLOB_RECURSE DDEM_SERIAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 list(FILTER DDEM_SERIAL_TESTS EXCLUDE REGEX "/support/")
 foreach(src IN LISTS DDEM_SERIAL_TESTS)
   get_filename_component(name ${src} NAME_WE)
-  ddem_add_test(${name} ${src})
+  # test_compression runs eight small compressions (about a minute in Release): `long` too.
+  if(name STREQUAL "test_compression")
+    ddem_add_test(${name} ${src} LABELS long)
+  else()
+    ddem_add_test(${name} ${src})
+  endif()
 endforeach()
 
 file(GLOB_RECURSE DDEM_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpitest_*.cpp)
@@ -92,3 +97,11 @@ add_test(NAME cli_bad_inputs
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
                                                LABELS cli)
+
+# `ddem analyze` and the `macro` section through the program (2 ranks).
+add_test(NAME cli_analyze
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_analyze.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/cli_analyze)
+set_tests_properties(cli_analyze PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     PROCESSORS 2 LABELS "cli;long")
