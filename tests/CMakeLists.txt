@@ -87,8 +87,10 @@ add_test(NAME cli_restart
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_restart.py
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_restart)
+# Label `long` keeps it out of the sanitizer stage (about 9 minutes there); the checkpoint code
+# runs under the sanitizers through mpitest_checkpoint.
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 900
-                     PROCESSORS 2 LABELS cli)
+                     PROCESSORS 2 LABELS "cli;long")
 
 # Bad-input corpus (tests/cli/bad_inputs): each case exits 2 with its one expected message.
 add_test(NAME cli_bad_inputs

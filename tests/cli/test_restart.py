@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Checkpoint, restart and fault tests of the ddem program, through mpirun as a user runs it:
-a run stopped by SIGTERM (as a scheduler does) or killed with SIGKILL in the middle of writing
-a checkpoint continues with `ddem run --restart` on another rank count and ends in the same
+a run stopped by SIGTERM or SIGUSR1 (as schedulers do) or killed with SIGKILL in the middle
+of writing a checkpoint continues with `ddem run --restart` on another rank count and ends in the same
 bits as the uninterrupted run; damaged checkpoints and forbidden overrides get one clear
 message; an unstable run keeps its last good checkpoint.
 
@@ -85,42 +85,96 @@ class Restart(unittest.TestCase):
             self.assertTrue(a[k].shape == b[k].shape and a[k].tobytes() == b[k].tobytes(),
                             "dataset %s differs between %s and %s" % (k, out_a, out_b))
 
-    def start(self, args, np):
-        # Own process group, so that the whole job (mpirun and its ranks) can be signalled.
+    def start(self, args, np, extra_env=None):
+        # Own process group, so that the whole job (mpirun and its ranks) can be killed.
+        e = env()
+        e.update(extra_env or {})
         return subprocess.Popen(command(args, np), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, env=env(), start_new_session=True)
+                                text=True, env=e, start_new_session=True)
 
-    def test_sigterm_then_restart_on_other_rank_counts(self):
+    def wait_for_rows(self, out, rows):
+        deadline = time.time() + 120
+        series = os.path.join(out, "series.csv")
+        while time.time() < deadline:
+            if os.path.exists(series):
+                with open(series) as f:
+                    if sum(1 for _ in f) > rows:
+                        return
+            time.sleep(0.02)
+        self.fail("the run did not get going")
+
+    def rank_pids(self, job):
+        """The ddem processes below mpirun (its descendants; they get sessions of their own)."""
+        parent, argv0 = {}, {}
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit():
+                continue
+            try:
+                with open("/proc/%s/status" % entry) as f:
+                    ppid = next(int(l.split()[1]) for l in f if l.startswith("PPid:"))
+                with open("/proc/%s/cmdline" % entry, "rb") as f:
+                    argv0[int(entry)] = f.read().split(b"\0")[0].decode(errors="replace")
+                parent[int(entry)] = ppid
+            except (OSError, StopIteration, ValueError):
+                pass
+
+        def below_job(pid):
+            while pid in parent and pid > 1:
+                pid = parent[pid]
+                if pid == job.pid:
+                    return True
+            return False
+        return [pid for pid in parent if argv0.get(pid) == ARGS.ddem and below_job(pid)]
+
+    def test_signals_then_restart_on_other_rank_counts(self):
         ref_path, ref_out = self.scenario("reference")
         code, _, err = run(["run"] + ref_path, np=2)
         self.assertEqual(code, 0, msg=err)
         with open(os.path.join(ref_out, "summary.txt")) as f:
             self.assertNotIn("broken 0,", f.read())  # the run must break bonds
-
         path, out = self.scenario("stopped")
-        job = self.start(["run"] + path, np=4)
         ck = os.path.join(out, "checkpoint.h5")
-        # Let it get going (the series has rows), then stop it the way a scheduler does.
-        deadline = time.time() + 120
-        while time.time() < deadline:
-            series = os.path.join(out, "series.csv")
-            if os.path.exists(series):
-                with open(series) as f:
-                    if sum(1 for _ in f) > 30:
-                        break
-            time.sleep(0.05)
-        os.killpg(job.pid, signal.SIGTERM)
-        _, err = job.communicate(timeout=120)
+
+        # 1. SIGTERM to every rank, as SLURM delivers it to the tasks of a job step. (mpirun
+        # itself answers SIGTERM by killing the job after 1 s; see the README.)
+        job = self.start(["run"] + path, np=4)
+        self.wait_for_rows(out, 30)
+        ranks = self.rank_pids(job)
+        self.assertEqual(len(ranks), 4)
+        for pid in ranks:
+            os.kill(pid, signal.SIGTERM)
+        _, err = job.communicate(timeout=300)
         self.assertIn("stopped by SIGTERM at step", err)
         self.assertIn("ddem run --restart " + ck, err)
-        self.assertTrue(os.path.isfile(ck))
         with h5py.File(ck, "r") as f:
-            stopped_at = int(f.attrs["step"])
+            first_stop = int(f.attrs["step"])
             self.assertEqual(int(f.attrs["ranks"]), 4)
-        # 4 ranks -> 1 rank: the uninterrupted 2-rank run's bits.
+
+        # 2. Continue on 2 ranks; SIGUSR1 to mpirun, which forwards it to the ranks.
+        job = self.start(["run", "--restart", ck], np=2)
+        deadline = time.time() + 120
+        while time.time() < deadline:  # until the continued run has written a new row
+            try:  # the file is being rewritten and appended to: tolerate a partial view
+                with open(os.path.join(out, "series.csv")) as f:
+                    last = f.read().splitlines()[-1]
+                if int(float(last.split(",")[1])) > first_stop + 60:
+                    break
+            except (IndexError, ValueError, OSError):
+                pass
+            time.sleep(0.02)
+        os.kill(job.pid, signal.SIGUSR1)
+        _, err = job.communicate(timeout=300)
+        self.assertEqual(job.returncode, 4, msg=err)
+        self.assertIn("stopped by SIGUSR1 at step", err)
+        with h5py.File(ck, "r") as f:
+            second_stop = int(f.attrs["step"])
+            self.assertEqual(int(f.attrs["ranks"]), 2)
+        self.assertGreater(second_stop, first_stop)
+
+        # 3. To the end on 1 rank: the uninterrupted 2-rank run's bits.
         code, stdout, err = run(["run", "--restart", ck], np=1)
         self.assertEqual(code, 0, msg=err)
-        self.assertIn("restarted from step %d" % stopped_at, stdout)
+        self.assertIn("restarted from step %d" % second_stop, stdout)
         self.assert_same_bits(ref_out, out)
         # The series continues without a gap or a duplicate.
         with open(os.path.join(out, "series.csv")) as f:
