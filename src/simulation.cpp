@@ -702,16 +702,19 @@ void Simulation::kick(double h, bool end_of_step) {
     v.y = (fix & fix_y) ? 0.0 : v.y + inv_m * p_.force[i].y;
     v.z = (fix & fix_z) ? 0.0 : v.z + inv_m * p_.force[i].z;
     p_.w[i] += (h / p_.inertia[i]) * p_.torque[i];
+    if (end_of_step) {
+      kinetic += balance_kinetic_energy(i, h);
+      continue;
+    }
     const double s2 = norm2(v);
     // Written so that a NaN, once seen, stays (a later finite value must not replace it).
     vmax = (s2 > vmax || std::isnan(s2)) && !std::isnan(vmax) ? s2 : vmax;
   }
-  if (!end_of_step) {
-    max_speed_local_ = std::sqrt(vmax);  // NaN if any velocity is NaN; speed of the drift
-    return;
-  }
-  for (std::size_t i = 0; i < p_.n_owned; ++i) kinetic += balance_kinetic_energy(i, h);
-  kinetic_local_ = kinetic;
+  // The first half kick gives the speed of the drift, the second the energy of the step's end.
+  if (end_of_step)
+    kinetic_local_ = kinetic;
+  else
+    max_speed_local_ = std::sqrt(vmax);  // NaN if any velocity is NaN
 }
 
 double Simulation::balance_kinetic_energy(std::size_t i, double h) const {
