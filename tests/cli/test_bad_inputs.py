@@ -6,13 +6,14 @@ must exit with status 2 and exactly one `ddem: error:` line on stderr, containin
 
 usage: test_bad_inputs.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
-import argparse
 import glob
 import os
 import shlex
 import subprocess
 import sys
 import unittest
+
+import cli_common
 
 ARGS = None
 RANKS = 2
@@ -48,7 +49,7 @@ def read_case(path):
 
 
 def run_ddem(argv, cwd):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = cli_common.mpirun_env()
     cmd = [ARGS.mpiexec, "-n", str(RANKS), "--oversubscribe", ARGS.ddem] + argv
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
     return p.returncode, p.stderr
@@ -88,17 +89,5 @@ class BadInputs(unittest.TestCase):
             read_case(bad)
 
 
-def main():
-    global ARGS
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--ddem", required=True)
-    ap.add_argument("--mpiexec", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    ARGS, rest = ap.parse_known_args()
-    os.makedirs(ARGS.work, exist_ok=True)
-    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
-
-
 if __name__ == "__main__":
-    main()
+    cli_common.main(sys.modules[__name__])

@@ -4,13 +4,14 @@ overrides and outputs work, an unstable run stops cleanly with exit code 3 and i
 
 usage: test_cli.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
-import argparse
 import csv
 import os
 import shutil
 import subprocess
 import sys
 import unittest
+
+import cli_common
 
 ARGS = None
 
@@ -42,7 +43,7 @@ monitor:
 
 
 def run(args, np=1, cwd=None):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = cli_common.mpirun_env()
     cmd = [ARGS.mpiexec, "-n", str(np), "--oversubscribe", ARGS.ddem] + args
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
     return p.returncode, p.stdout, p.stderr
@@ -240,17 +241,5 @@ class Cli(unittest.TestCase):
                                 "specimen.packing.porosity", "(0, 1)")
 
 
-def main():
-    global ARGS
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--ddem", required=True)
-    ap.add_argument("--mpiexec", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    ARGS, rest = ap.parse_known_args()
-    os.makedirs(ARGS.work, exist_ok=True)
-    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
-
-
 if __name__ == "__main__":
-    main()
+    cli_common.main(sys.modules[__name__])

@@ -7,7 +7,6 @@ message; an unstable run keeps its last good checkpoint.
 
 usage: test_restart.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
-import argparse
 import os
 import shutil
 import signal
@@ -16,6 +15,7 @@ import sys
 import time
 import unittest
 
+import cli_common
 import h5py
 import numpy as np
 
@@ -38,7 +38,7 @@ checkpoint: {every: 20}
 
 
 def env():
-    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    return cli_common.mpirun_env()
 
 
 def command(args, np):
@@ -272,17 +272,5 @@ class Restart(unittest.TestCase):
         self.assertTrue(all(len(r) == len(rows[0]) for r in rows))
 
 
-def main():
-    global ARGS
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--ddem", required=True)
-    ap.add_argument("--mpiexec", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    ARGS, rest = ap.parse_known_args()
-    os.makedirs(ARGS.work, exist_ok=True)
-    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
-
-
 if __name__ == "__main__":
-    main()
+    cli_common.main(sys.modules[__name__])
