@@ -128,7 +128,14 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   ddem::Scenario lagged = sc;
   lagged.scheme = "lagged";
   ddem::Simulation sim(MPI_COMM_WORLD, lagged);
-  const auto spec = sim.lagged_spectrum(args.iterations);
+  const auto at_rest = sim.lagged_spectrum(args.iterations);
+  // Under load the plates touch the particles next to them: linearise about that contact too
+  // (within the bond gap tolerance, or 5% of a radius).
+  const bool any_deformed_wall =
+      std::any_of(sc.walls.begin(), sc.walls.end(), [](const auto& w) { return w.deformed_overlap; });
+  const double reach = sc.material.bond.enabled ? std::max(sc.material.bond.gap_tolerance, 0.05) : 0.05;
+  const auto loaded = any_deformed_wall ? sim.lagged_spectrum(args.iterations, 1e-7, reach) : at_rest;
+  const auto& spec = std::abs(loaded.dominant) > std::abs(at_rest.dominant) ? loaded : at_rest;
   if (rank != 0) return 0;
 
   const double E = sc.material.E_p, nu = sc.material.nu_p, kn = sc.material.kn;
@@ -152,6 +159,19 @@ int stability(const ddem::Scenario& sc, const Args& args) {
       "  spectral radius of the lagged iteration matrix rho(B) = %.6f (%d power iterations%s)\n",
       radius, spec.iterations, spec.converged ? "" : ", NOT converged: raise --iterations");
   std::printf("  eigenvalues range over [%.6f, %.6f]\n", lo, hi);
+  if (any_deformed_wall) {
+    std::printf(
+        "  contacts at t = 0 only: rho(B) = %.6f; with the walls touching every particle within "
+        "%.3g radii of them: rho(B) = %.6f%s\n",
+        std::abs(at_rest.dominant), reach, std::abs(loaded.dominant),
+        &spec == &loaded ? " (used below)" : "");
+    for (const auto& w : sc.walls)
+      if (w.deformed_overlap)
+        std::printf(
+            "  wall '%s': one contact alone gives 3 k_w / (4 pi E_p rho_min) = %.4f (walls: "
+            "{deformed_overlap: false} removes the particle-wall loop)\n",
+            w.name.c_str(), 3 * w.kn / (4 * 3.14159265358979323846 * E * rho));
+  }
   std::printf(
       "  Eq. B15 (infinite simple-cubic lattice of the smallest radius): 3 k_n (1 + nu_p) / "
       "(pi E_p rho) = %.6f (ratio %.4f)\n",

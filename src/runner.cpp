@@ -9,6 +9,7 @@
 #include <memory>
 #include <sstream>
 
+#include "ddem/broken_bonds.hpp"
 #include "ddem/checkpoint.hpp"
 #include "ddem/output.hpp"
 #include "ddem/uniaxial.hpp"
@@ -209,6 +210,19 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
               : std::make_unique<TimeSeriesWriter>(comm, dir + "/series.csv", series_columns(sc));
   TimeSeriesWriter& series = *series_ptr;
   if (restart) snapshots.resume(restart->step);
+  // The bond failure log, flushed with every snapshot and checkpoint.
+  std::unique_ptr<BrokenBondWriter> breaks;
+  if (sc.material.bond.enabled) {
+    breaks = std::make_unique<BrokenBondWriter>(comm, dir);
+    if (restart) breaks->resume(restart->step);
+  }
+  auto write_snapshot = [&]() {
+    snapshots.write(sim.particles(), sim.time(), sim.step_count());
+    if (breaks) {
+      breaks->add(sim.take_bond_breaks());
+      breaks->write(sim.time(), sim.step_count());
+    }
+  };
 
   RunResult result;
   if (restart) result.max_energy_ratio_second_half_load = restart->max_energy_ratio;
@@ -236,7 +250,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
   }
   if (!restart) {
     record(d0);  // the t = 0 output is not part of the time loop
-    snapshots.write(sim.particles(), sim.time(), sim.step_count());
+    write_snapshot();
   }
 
   // Checkpoints: every N steps, every T seconds of wall time (rank 0's clock, made collective
@@ -249,6 +263,10 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
   auto write_ck = [&]() {
     if (!sim.healthy()) return false;
     timed_output([&] {
+      if (breaks) {
+        breaks->add(sim.take_bond_breaks());
+        breaks->write(sim.time(), sim.step_count(), false);
+      }
       CheckpointData data = sim.checkpoint_state();
       data.max_energy_ratio = result.max_energy_ratio_second_half_load;
       write_checkpoint(comm, ck_path, data);
@@ -282,7 +300,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
         if (macro_due) macro->record(sim, last);
       });
     if (s % snap_every == 0 || last_step)
-      timed_output([&] { snapshots.write(sim.particles(), sim.time(), sim.step_count()); });
+      timed_output(write_snapshot);
     const bool stop = (sim.requests() & Simulation::request_stop) != 0;
     if (stop || (cks.every > 0 && s % cks.every == 0) ||
         (sim.requests() & Simulation::request_checkpoint) ||
@@ -404,8 +422,8 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
     timing << "\n";
     if (!quiet) {
       std::fputs(out.str().c_str(), stdout);
-      std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt}\n",
-                  dir.c_str());
+      std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt%s}\n",
+                  dir.c_str(), breaks ? ", broken_bonds.h5, broken_bonds.xdmf" : "");
       std::fflush(stdout);
     }
   }

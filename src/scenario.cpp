@@ -768,7 +768,8 @@ std::vector<WallSpec> read_walls(const Reader& r) {
   for (std::size_t i = 0; i < n; ++i) {
     const Reader w = r.item(i);
     w.reject_unknown(
-        {"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction"});
+        {"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction",
+                      "deformed_overlap"});
     WallSpec spec;
     spec.name = w.optional_string("name", "wall" + std::to_string(i));
     for (const auto& other : out) {
@@ -785,6 +786,7 @@ std::vector<WallSpec> read_walls(const Reader& r) {
     spec.xi_n = w.optional_number("xi_n", spec.xi_n, kNonNegative);
     spec.xi_t = w.optional_number("xi_t", spec.xi_t, kNonNegative);
     spec.friction = w.optional_number("friction", spec.friction, kNonNegative);
+    spec.deformed_overlap = w.optional_bool("deformed_overlap", spec.deformed_overlap);
     out.push_back(spec);
   }
   return out;
@@ -1173,6 +1175,7 @@ std::string emit_resolved(const Scenario& s) {
     w.num("xi_n", wall.xi_n);
     w.num("xi_t", wall.xi_t);
     w.num("friction", wall.friction);
+    w.flag("deformed_overlap", wall.deformed_overlap);
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;

@@ -759,7 +759,12 @@ void Simulation::contact_forces_kernel() {
     double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
     if constexpr (Deformable)
       deform = law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n);
-    const double delta_free = ri + rj - dist + deform;  // deformed overlap from touching
+    // Deformed overlap from touching. A bond made between overlapping spheres (d0 < ri + rj)
+    // leaves a pair that touches at d0 once it breaks: the initial overlap was the packing's,
+    // not a load, and counting it would release it as a repulsive kick.
+    const double touch =
+        c.state[k] == law::BondState::none ? ri + rj : std::min(ri + rj, c.d0[k]);
+    const double delta_free = touch - dist + deform;
     const bool bonded = c.state[k] == law::BondState::intact;
     // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
     const bool frozen_touching = !Commit && !bonded && frozen_contact_[k];
@@ -790,9 +795,11 @@ void Simulation::contact_forces_kernel() {
                : law::frictional_contact(prm, kin, spring);
     if (Commit && f.broke) {
       c.state[k] = law::BondState::broken;
-      if (i < p_.n_owned) {
+      if (i < p_.n_owned) {  // the owner of `a` (the lower id) records the event
         ++broken_local_;
         ++p_.n_broken[i];
+        bond_breaks_.push_back({step_ + 1, time_, c.gid_a[k], c.gid_b[k], p_.x[i] + ri * n, n,
+                                f.failure_fn, f.failure_ft, f.failure});
       }
       if (j < p_.n_owned) ++p_.n_broken[j];
     }
@@ -838,7 +845,9 @@ void Simulation::wall_forces() {
       const double gap_dist = dot(p_.x[i] - w.point, ws.normal);
       const double delta = rho - gap_dist;
       const double delta_c =
-          deformable ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i]) : delta;
+          deformable && ws.deformed_overlap
+              ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i])
+              : delta;
       const bool frozen_touching = !Commit && w.frozen[i];
       if ((delta_c <= 0.0 && !frozen_touching) || (!Commit && !frozen_touching)) {
         if (Commit && !w.spring.empty()) w.spring.erase(p_.gid[i]);
@@ -898,7 +907,8 @@ void Simulation::strain_residual(const double* eps, double* r) {
   }
 }
 
-Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance) {
+Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance,
+                                                       double wall_reach) {
   if (!sc_.material.deformable) return {};
   const std::size_t n = 6 * p_.n_owned;
   // Saved state: the evaluations below overwrite strains, stresses and forces.
@@ -908,6 +918,12 @@ Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, doubl
   const ContactStore contacts = contacts_;
 
   freeze_topology();  // linearise about the current contact state
+  // Particles within wall_reach radii of a wall count as touching it, as loading will make them.
+  if (wall_reach > 0)
+    for (auto& w : walls_)
+      for (std::size_t i = 0; i < p_.n_owned; ++i)
+        if (dot(p_.x[i] - w.point, w.spec.normal) <= (1.0 + wall_reach) * p_.radius[i])
+          w.frozen[i] = 1;
   std::vector<double> eps0(n), g0(n), trial(n), r(n);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3& e = strain[i];
@@ -991,15 +1007,19 @@ void Simulation::freeze_topology() {
     const Vec3 n = (1.0 / dist) * d;
     const double deform =
         deformable ? law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n) : 0.0;
-    frozen_contact_[k] = p_.radius[i] + p_.radius[j] - dist + deform > 0.0 ? 1 : 0;
+    const double touch = contacts_.state[k] == law::BondState::none
+                             ? p_.radius[i] + p_.radius[j]
+                             : std::min(p_.radius[i] + p_.radius[j], contacts_.d0[k]);
+    frozen_contact_[k] = touch - dist + deform > 0.0 ? 1 : 0;
   }
   for (auto& w : walls_) {
     w.frozen.assign(p_.n_owned, 0);
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
       const double delta = p_.radius[i] - dot(p_.x[i] - w.point, w.spec.normal);
       const double delta_c =
-          deformable ? law::deformed_wall_overlap(delta, w.spec.normal, p_.radius[i], p_.strain[i])
-                     : delta;
+          deformable && w.spec.deformed_overlap
+              ? law::deformed_wall_overlap(delta, w.spec.normal, p_.radius[i], p_.strain[i])
+              : delta;
       w.frozen[i] = delta_c > 0.0 ? 1 : 0;
     }
   }
@@ -1157,9 +1177,10 @@ Diagnostics Simulation::diagnostics() const {
     sum[9 + 3 * w] = ws.force_on_wall.z;
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
       const double delta = p_.radius[i] - dot(p_.x[i] - ws.point, ws.spec.normal);
-      const double dc = m.deformable ? law::deformed_wall_overlap(delta, ws.spec.normal,
-                                                                  p_.radius[i], p_.strain[i])
-                                     : delta;
+      const double dc = m.deformable && ws.spec.deformed_overlap
+                            ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i],
+                                                         p_.strain[i])
+                            : delta;
       if (dc <= 0) continue;
       const auto it = ws.spring.find(p_.gid[i]);
       const Vec3 spring = it == ws.spring.end() ? Vec3{} : it->second;

@@ -9,7 +9,9 @@ add_library(ddem_test_main STATIC support/gtest_mpi_main.cpp support/paths.cpp)
 target_link_libraries(ddem_test_main PUBLIC ddem_core GTest::gtest HDF5::HDF5 PETSc::PETSc)
 target_compile_definitions(ddem_test_main PUBLIC
   DDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# White-box tests also reach the library's internal headers (src/, e.g. the HDF5 reader).
+target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
+                                                 ${PROJECT_SOURCE_DIR}/src)
 
 # Environment every MPI launch needs here: Open MPI refuses root without these.
 set(DDEM_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")

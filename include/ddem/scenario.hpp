@@ -162,6 +162,12 @@ struct WallSpec {
   double xi_n = 0;       ///< damping ratio, >= 0
   double xi_t = 0;
   double friction = 0;  ///< >= 0
+  /// Deformable particles: whether the wall contact sees the particle's strain (Eq. 29-31 with
+  /// the wall as the partner, no strain of its own). The wall force always enters the particle
+  /// stress (Eq. 22). With `false` the contact uses the undeformed overlap, which removes the
+  /// particle-wall loop of the lagged scheme, 3 k_w / (4 pi E_p rho) per particle: a stiff plate
+  /// (Table 3's 950 MN/m on 0.4-2 mm particles at E_p = 7e10 Pa gives 3 to 8) makes it diverge.
+  bool deformed_overlap = true;
 };
 
 struct TimeSpec {

@@ -7,8 +7,10 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
+#include "ddem/broken_bonds.hpp"
 #include "ddem/checkpoint.hpp"
 #include "ddem/contacts.hpp"
 #include "ddem/halo.hpp"
@@ -101,14 +103,17 @@ class Simulation {
   /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
   /// same nonzero spectrum as the force iteration matrix B. Matrix-free power iterations (the
   /// second one shifted by the first eigenvalue to reach the other end of the spectrum).
-  /// Leaves the simulation state unchanged. Collective.
+  /// `wall_reach` > 0 also linearises about contact with every wall for the particles within
+  /// wall_reach radii of it (a plate touching at zero overlap is not in contact at t = 0, but
+  /// will be once it moves). Leaves the simulation state unchanged. Collective.
   struct LaggedSpectrum {
     double dominant = 0;   ///< eigenvalue of largest magnitude; spectral radius = |dominant|
     double other_end = 0;  ///< the eigenvalue farthest from `dominant`
     int iterations = 0;    ///< power iterations used, both together
     bool converged = false;
   };
-  LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7);
+  LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7,
+                                 double wall_reach = 0);
 
   /// The converged scheme's last solve (all zero for the lagged scheme).
   const StrainSolver::Result& last_solve() const { return last_solve_; }
@@ -116,6 +121,9 @@ class Simulation {
   std::int64_t solver_function_evals_total() const { return solver_evals_total_; }
 
   /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
+  /// The bond breakages found on this rank since the last call (each bond once, on the rank
+  /// owning its lower-id particle), in the order found.
+  std::vector<BondBreak> take_bond_breaks() { return std::exchange(bond_breaks_, {}); }
   bool unstable() const { return !instability_.empty(); }
   const std::string& instability_message() const { return instability_; }
 
@@ -221,6 +229,7 @@ class Simulation {
   std::int64_t n_global_ = 0;
   std::int64_t rebuilds_ = 0;
   std::int64_t broken_local_ = 0;  // bonds broken on this rank, counted on the owner of `a`
+  std::vector<BondBreak> bond_breaks_;  // recorded with broken_local_, until taken
   double max_speed_local_ = 0;
   double kinetic_local_ = 0;        // kinetic energy of the owned particles after the last kick, J
   double strain_energy_local_ = 0;  // particle strain energy of the owned particles, J

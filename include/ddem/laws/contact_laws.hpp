@@ -68,6 +68,10 @@ struct ContactForce {
   bool active = false;    ///< the contact transmits force this step
   bool broke = false;     ///< an intact bond failed this step (Eq. 20-21)
   bool sliding = false;   ///< the Coulomb limit was reached
+  /// When `broke`: 1 tensile (Eq. 20), 2 shear (Eq. 21), 3 both; with the bond's normal force
+  /// (compression positive) and tangential force magnitude that failed it, N.
+  std::uint8_t failure = 0;
+  double failure_fn = 0, failure_ft = 0;
 };
 
 /// Rotates the tangential spring force of the previous step into the current contact plane
@@ -140,10 +144,14 @@ inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s
   const bool tensile_failure = -out.fn >= s.normal;
   const bool shear_failure = norm2(f_t) >= s.shear * s.shear;  // inf * inf stays inf
   if (tensile_failure || shear_failure) {
+    const double fn_bond = out.fn, ft_bond = norm(f_t);
     ContactKinematics free = k;
     free.delta_c = k.delta_c_free;
     out = detail::frictional_from_trial(p, free, v_rt, f_te);
     out.broke = true;
+    out.failure = static_cast<std::uint8_t>((tensile_failure ? 1 : 0) | (shear_failure ? 2 : 0));
+    out.failure_fn = fn_bond;
+    out.failure_ft = ft_bond;
     return out;
   }
   out.force_i = f_t - out.fn * k.n;
