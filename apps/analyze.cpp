@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -76,9 +77,14 @@ int analyze(int argc, char** argv) {
   bool range_given = false;
   double lo = 0, hi = 0;
   std::string strain = "bagi";
+  std::string json_path;
   for (int k = 2; k < argc; ++k) {
     const std::string arg = argv[k];
-    if (arg == "--range") {
+    if (arg == "--json") {
+      if (k + 1 >= argc) throw InputError("--json needs a file name");
+      json_path = argv[++k];
+      if (json_path.empty()) throw InputError("--json needs a file name");
+    } else if (arg == "--range") {
       if (k + 2 >= argc) throw InputError("--range needs two strains LO HI");
       lo = parse_number(argv[k + 1], "--range LO");
       hi = parse_number(argv[k + 2], "--range HI");
@@ -192,6 +198,71 @@ int analyze(int argc, char** argv) {
       "  peak stress = %.6e Pa (plate, Eq. 55) at plate strain %.6e, Bagi strain %.6e; "
       "averaged %.6e Pa\n",
       peak, ep[ipk], ea[ipk], avg[ipk]);
+
+  if (!json_path.empty()) {
+    // Every printed value, at full precision, for scripts (micro_macro_sweep.py).
+    std::ofstream js(json_path);
+    if (!js) throw InputError("cannot write --json file '" + json_path + "'");
+    js << std::setprecision(17);
+    auto num = [&](const char* key, double v, bool last = false) {
+      js << "  \"" << key << "\": ";
+      if (std::isfinite(v))
+        js << v;
+      else
+        js << "null";
+      js << (last ? "\n" : ",\n");
+    };
+    auto str = [&](const char* key, const std::string& v) {
+      std::string q;
+      for (const char c : v) {
+        if (c == '"' || c == '\\') q += '\\';
+        if (static_cast<unsigned char>(c) >= 0x20) q += c;
+      }
+      js << "  \"" << key << "\": \"" << q << "\",\n";
+    };
+    js << "{\n";
+    str("run_dir", dir);
+    num("macro_rows", static_cast<double>(stress.size()));
+    num("particles", np);
+    num("contacts", nc_count);
+    num("coordination", nc);
+    num("porosity", e);
+    num("mean_radius", rho);
+    num("mean_square_radius", rho2);
+    num("volume", volume);
+    num("kn", m.kn);
+    num("kt_over_kn", r);
+    js << "  \"deformable\": " << (m.deformable ? "true" : "false") << ",\n";
+    num("E_p", m.deformable ? m.E_p : std::numeric_limits<double>::quiet_NaN());
+    num("nu_p", m.deformable ? m.nu_p : std::numeric_limits<double>::quiet_NaN());
+    num("kn_over_Ep_rho",
+        m.deformable ? m.kn / (m.E_p * rho) : std::numeric_limits<double>::quiet_NaN());
+    str("range_kind", range_given ? "strain" : "stress_fraction");
+    str("strain", strain);
+    num("range_lo", range_given ? std::min(lo, hi) : 0.1);
+    num("range_hi", range_given ? std::max(lo, hi) : 0.5);
+    num("range_samples", static_cast<double>(xs.size()));
+    num("E", fit.E);
+    num("E_correlation", fit.stress_strain.correlation);
+    num("E_plate", fit_plate.E);
+    num("E_plate_correlation", fit_plate.stress_strain.correlation);
+    num("nu", fit.nu);
+    num("nu_correlation", fit.lateral.correlation);
+    num("E_hat", e_hat);
+    num("voigt_E_hat", voigt_e_hat);
+    num("voigt_phi_E", ddem::micro::voigt_phi_E(r));
+    num("voigt_E", voigt_E);
+    num("voigt_E_eq48", voigt_E_eq);
+    num("voigt_nu", voigt_nu);
+    num("E_over_voigt_E", fit.E / voigt_E);
+    num("nu_minus_voigt_nu", fit.nu - voigt_nu);
+    num("peak_stress", peak);
+    num("peak_strain_plate", ep[ipk]);
+    num("peak_strain_bagi", ea[ipk]);
+    num("peak_stress_avg", avg[ipk], true);
+    js << "}\n";
+    if (!js) throw InputError("cannot write --json file '" + json_path + "'");
+  }
   return 0;
 }
 

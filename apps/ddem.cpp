@@ -36,7 +36,7 @@ const char* kUsage =
     "                     [--quiet]\n"
     "       ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
-    "       ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate]\n"
+    "       ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate] [--json FILE]\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
@@ -51,7 +51,8 @@ const char* kUsage =
     "             gap tolerance default 0.05 (contacts: gap <= T (rho_i + rho_j) / 2)\n"
     "  analyze    E and nu of a run with a `macro` section over the linear range (default plate\n"
     "             stress 10-50% of the peak; --range: axial strains, compression positive),\n"
-    "             their dimensionless forms, Voigt's estimates and the peak stress\n"
+    "             their dimensionless forms, Voigt's estimates and the peak stress; --json FILE\n"
+    "             also writes every printed value to FILE (JSON, full precision)\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n";

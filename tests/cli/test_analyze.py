@@ -2,12 +2,14 @@
 """`ddem analyze` and the `macro` scenario section through the program: a short rigid
 compression of a small random packing on 2 ranks, then the analysis (E, nu, Voigt, peak), the
 validation of the `macro` keys, and exit code 2 for directories that are not runs or have no
-macro data.
+macro data, and that `ddem analyze --json` writes the printed values.
 
 usage: test_analyze.py --ddem PATH --mpiexec PATH --work DIR
 """
 import argparse
 import csv
+import json
+import math
 import os
 import re
 import shutil
@@ -101,6 +103,75 @@ class Analyze(unittest.TestCase):
         r2 = run("analyze", self.out, "--range", "1e-4", "3e-4", "--strain", "plate")
         self.assertEqual(r2.returncode, 0, r2.stderr)
         self.assertIn("plate strain in [0.0001, 0.0003]", r2.stdout)
+
+    def test_analyze_json_matches_printed_values(self):
+        path = os.path.join(ARGS.work, "analyze.json")
+        if os.path.exists(path):
+            os.remove(path)
+        r = run("analyze", self.out, "--json", path)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        plain = run("analyze", self.out)
+        self.assertEqual(r.stdout, plain.stdout)  # the text output does not change
+        with open(path) as f:
+            j = json.load(f)
+        num = r"([-+0-9.eE]+)"
+        printed = {  # regex on the text output -> JSON key (group order)
+            r"N_p " + num + r", N_c " + num + r", n_c " + num + r" \(Eq\. 46\), porosity e "
+            + num: ["particles", "contacts", "coordination", "porosity"],
+            r"mean radius " + num + r" m, mean square radius " + num:
+                ["mean_radius", "mean_square_radius"],
+            r"k_n " + num + r" N/m, r = k_t/k_n " + num: ["kn", "kt_over_kn"],
+            r"\[10%, 50%\] of the peak, (\d+) samples": ["range_samples"],
+            r"  E = " + num + r" Pa \(bagi strain\), correlation " + num:
+                ["E", "E_correlation"],
+            r"E_plate = " + num + r" Pa \(plate strain, Eq\. 57\), correlation " + num:
+                ["E_plate", "E_plate_correlation"],
+            r"  nu = " + num + r" \(Bagi.*correlation " + num: ["nu", "nu_correlation"],
+            r"= " + num + r" \(Eq\. 51/53\);  Voigt " + num + r" \(Eq\. 44 \+ 59\), " + num:
+                ["E_hat", "voigt_E_hat", "voigt_phi_E"],
+            r"Voigt E = " + num + r" Pa \(Eq\. 44 with Eq\. 59\), " + num:
+                ["voigt_E", "voigt_E_eq48"],
+            r"Voigt nu " + num: ["voigt_nu"],
+            r"E / E_Voigt = " + num + r", nu - nu_Voigt = " + num:
+                ["E_over_voigt_E", "nu_minus_voigt_nu"],
+            r"peak stress = " + num + r" Pa \(plate, Eq\. 55\) at plate strain " + num
+            + r", Bagi strain " + num + r"; averaged " + num:
+                ["peak_stress", "peak_strain_plate", "peak_strain_bagi", "peak_stress_avg"],
+            r"\((\d+) rows of macro\.csv\)": ["macro_rows"],
+        }
+        checked = set()
+        for pattern, keys in printed.items():
+            m = re.search(pattern, r.stdout)
+            self.assertIsNotNone(m, pattern + "\n" + r.stdout)
+            for k, text in zip(keys, m.groups()):
+                v = float(text)
+                # The text has 4-7 significant digits: agree to the last printed one.
+                digits = len(text.lower().split("e")[0].replace("-", "").replace("+", "")
+                             .replace(".", "").lstrip("0")) or 1
+                tol = 0.51 * 10.0 ** (math.floor(math.log10(abs(v))) - digits + 1) if v else 1e-6
+                if "." in text and "e" not in text.lower():
+                    tol = 0.51 * 10.0 ** -len(text.split(".")[1])
+                self.assertAlmostEqual(j[k], v, delta=tol, msg=f"{k}: json {j[k]} text {text}")
+                checked.add(k)
+        self.assertEqual(j["deformable"], False)
+        self.assertIsNone(j["E_p"])  # rigid: no particle modulus
+        self.assertIsNone(j["kn_over_Ep_rho"])
+        self.assertEqual(j["strain"], "bagi")
+        self.assertEqual(j["range_kind"], "stress_fraction")
+        self.assertEqual((j["range_lo"], j["range_hi"]), (0.1, 0.5))
+        self.assertEqual(j["run_dir"], self.out)
+        self.assertGreaterEqual(len(checked), 28)
+        # --range is reported as given; a missing file name is an error.
+        r2 = run("analyze", self.out, "--range", "1e-4", "3e-4", "--strain", "plate", "--json",
+                 path)
+        self.assertEqual(r2.returncode, 0, r2.stderr)
+        with open(path) as f:
+            j2 = json.load(f)
+        self.assertEqual((j2["range_kind"], j2["strain"]), ("strain", "plate"))
+        self.assertEqual((j2["range_lo"], j2["range_hi"]), (1e-4, 3e-4))
+        r3 = run("analyze", self.out, "--json")
+        self.assertEqual(r3.returncode, 2)
+        self.assertIn("--json needs a file name", r3.stderr)
 
     def test_analyze_errors(self):
         r = run("analyze", os.path.join(ARGS.work, "does-not-exist"))
