@@ -693,7 +693,7 @@ def similarity(rows, plan, out_dir, log):
                  key=lambda r: -r["scale"])
     curves = []
     for r in sim:
-        if r["status"] != "ok":
+        if "E_hat" not in r:  # no analysis (the run failed): no curve
             return None, curves
         e, s = read_macro(os.path.join(out_dir, r["run_dir"], "macro.csv"))
         curves.append(dict(scale=r["scale"], kn=r["kn"], rho=r["mean_radius"], strain=e,
@@ -990,7 +990,12 @@ def study(args):
             f25, f26 = os.path.join(out_dir, "fig25.png"), os.path.join(out_dir, "fig26.png")
             fig_similarity(curves, plan["sim_label"], f25, f26, worst)
             figures += [f25, f26]
-            sim_ok = worst <= args.similarity_tolerance
+            sim_bad = [r for r in rows if "similar" in r["groups"].split("+")
+                       and r["status"] != "ok"]
+            sim_ok = worst <= args.similarity_tolerance and not sim_bad
+            if sim_bad:
+                say("Similarity runs that failed a check (their curves are still compared): " +
+                    ", ".join(f"{r['name']} ({r['status']})" for r in sim_bad), log)
             scales_text = ", ".join(f"{c['scale']:g}" for c in curves)
             say(f"Similarity (Fig. 25-26), {plan['sim_label']}, scales "
                 f"{scales_text}: largest relative difference "

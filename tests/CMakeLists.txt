@@ -107,3 +107,13 @@ add_test(NAME cli_analyze
                  --work ${CMAKE_CURRENT_BINARY_DIR}/cli_analyze)
 set_tests_properties(cli_analyze PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
                      PROCESSORS 2 LABELS "cli;long")
+
+# scripts/micro_macro_sweep.py (the Section 5.2 study) on its two built-in ~250-particle
+# packings over a minimal grid (19 runs, 2 at once): trends, similarity, results.csv, figures,
+# resume and exit status. About 30 s in Release; `long` keeps it out of the sanitizer stage.
+add_test(NAME scripts_micro_macro_sweep
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_micro_macro_sweep.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/micro_macro_sweep)
+set_tests_properties(scripts_micro_macro_sweep PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 300 PROCESSORS 2 LABELS "cli;long")

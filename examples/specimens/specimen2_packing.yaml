@@ -1,0 +1,38 @@
+# Paper Section 5.2 (Table 2, specimen 2): the narrower size dispersion (COV 0.174 against
+# specimen 1's 0.215), a dense random packing in a cylinder D = H = 50 mm. Only the specimen
+# section is meant to be used: generate it once and give the file to the study script,
+#   ddem generate examples/specimens/specimen2_packing.yaml --out specimen2.h5
+#   scripts/micro_macro_sweep.py --specimen s1=specimen1.h5 --specimen s2=specimen2.h5 --out ...
+# (or pass this file as --specimen s2=examples/specimens/specimen2_packing.yaml: the script
+# generates and caches it). Radii: normal with Table 2's mean 0.824765 mm and SD 0.143870 mm,
+# truncated to [0.363, 1.41568] mm, porosity 0.30 as for specimen 1 (the paper's 0.247 is not
+# reached by this frictionless compaction without large overlaps, see README "specimen.packing").
+# Not generated here yet: expect about 2.5 times specimen 1's particle count (about 25,000) and
+# generation time (about 2.5 ms of CPU per particle).
+# The material and walls below are Table 3's specimen-2 column (E_p 1.1e11 Pa, nu_p 0.45,
+# k_t/k_n 0.2, plates at 0.5 m/s), for a direct run.
+title: Specimen 2 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
+specimen:
+  packing:
+    cylinder: {diameter: 0.05, height: 0.05}
+    radius: {distribution: normal, mean: 0.824765e-3, std: 0.143870e-3, min: 0.363e-3, max: 1.41568e-3}
+    porosity: 0.30
+    seed: 2
+material:
+  density: 2780
+  kn: 3.5e7
+  kt_over_kn: 0.2
+  friction: 0.83
+  xi_n: 0.0
+  deformable: true
+  E_p: 1.1e11
+  nu_p: 0.45
+  bond: {enabled: true, normal_strength: 100, shear_strength: 100, gap_tolerance: 0.05,
+         reference: initial}
+damping: {alpha_t: 0.2, alpha_r: 0.2}
+walls:
+  - {name: bottom_plate, point: [0, 0, 0], normal: [0, 0, 1], kn: 7.0e8, kt: 7.0e8, friction: 0.0}
+  - {name: top_plate, point: [0, 0, 0.05], normal: [0, 0, -1], velocity: [0, 0, -0.5],
+     kn: 7.0e8, kt: 7.0e8, friction: 0.0}
+time: {end: 1.0e-3, dt: auto, safety: 0.8}
+output: {directory: out/specimen2}
