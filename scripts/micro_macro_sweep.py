@@ -777,11 +777,11 @@ def fig_grid(good, plan, x0, key, path, ylabel, title):
             if kx:
                 ax.plot(kx, ky, ls, marker=mk, mfc="none", color=colours[ni],
                         label=f"{spec}: DDEM $\\nu_p$ = {nu:g}")
-        vx, ve, vn = voigt_curves(good, spec, plan["kts"])
-        ax.plot(vx, ve if key == "E_hat" else vn, ls, color="tab:red", lw=1,
-                label=f"{spec}: Voigt" + (" (Eq. 44, 59)" if key == "E_hat" else " (Eq. 45)"))
-        if key != "E_hat":
-            break  # Voigt nu is the same for every specimen
+        if key == "E_hat" or si == 0:  # Voigt's nu (Eq. 45) is the same for every specimen
+            vx, ve, vn = voigt_curves(good, spec, plan["kts"])
+            ax.plot(vx, ve if key == "E_hat" else vn, ls, color="tab:red", lw=1,
+                    label=(f"{spec}: Voigt (Eq. 44, 59)" if key == "E_hat"
+                           else "Voigt (Eq. 45)"))
     ax.set_xlabel(r"$k_t/k_n$")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
