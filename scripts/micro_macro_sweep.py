@@ -45,8 +45,9 @@ a chattering lagged scheme: with stiff plates the lagged scheme can settle into 
 period-2 oscillation that `ddem stability` at t = 0 does not see, because the plate contacts form
 later; hence the margin --relaxation-margin 0.6 on its proposal). A run failing a check gets a
 status other than ok and is left out of the figures and trends.
-The script is resumable: a run whose analysis.json exists is not run again, whatever its status
-(delete the run's directory to redo it; --force redoes all).
+The script is resumable: a run whose analysis.json exists (ddem finished and was analysed) is
+not run again, whatever the checks said (delete the run's directory to redo it; --force redoes
+all); a run that did not finish (unstable, error, interrupted) has none and is run again.
 
 Output, in DIR:
   results.csv     one row per run: specimen, group(s), parameters, status, bonds broken, wall
@@ -464,6 +465,7 @@ class Study:
                    kn=kn, E_p=E_p if run["model"] != "rigid" else "", relaxation=w,
                    run_dir=os.path.relpath(run_dir, self.out_dir))
         skipped = os.path.exists(analysis) and os.path.exists(info_path) and not self.args.force
+        tmp = analysis + ".tmp"
         if not skipped:
             make_dir(run_dir)
             for p in (analysis, info_path):
@@ -481,7 +483,6 @@ class Study:
                     info["bonds_broken"] = int(m.group(2)) if m else ""
                 except OSError:
                     pass
-                tmp = analysis + ".tmp"
                 ap, _ = self.runner.run(["analyze", run_dir, "--json", tmp], parallel=False)
                 info["imbalance"] = force_imbalance(os.path.join(run_dir, "macro.csv"))
                 if ap.returncode == 0:
