@@ -12,6 +12,7 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -432,6 +433,10 @@ Vec3 unit_vector(const Reader& r) {
   if (!(n > 0) || !std::isfinite(n)) {
     r.fail_message("expected a non-zero vector [x, y, z], got " + format_vec(v));
   }
+  // A vector that is already unit to rounding is kept as it is: normalising is then idempotent,
+  // so the resolved scenario (which holds the normalised vector) parses back to the same bits,
+  // and a restart applies exactly the same loads and wall normals.
+  if (std::abs(norm2(v) - 1.0) <= 8 * std::numeric_limits<double>::epsilon()) return v;
   return (1.0 / n) * v;
 }
 

@@ -95,6 +95,10 @@ SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainS
       ++st.overlapping;
       overlap_sum += ratio;
       st.max_overlap = std::max(st.max_overlap, ratio);
+      // The lens common to two spheres at distance d (sum of its two caps).
+      const double d = ri + rj + gap, h = -gap;
+      st.lens_volume += kPi * h * h * (d * d + 2 * d * (ri + rj) - 3 * (ri - rj) * (ri - rj)) /
+                        (12 * d);
     }
   });
   st.coordination = 2.0 * static_cast<double>(st.contacts) / static_cast<double>(n);
@@ -103,6 +107,7 @@ SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainS
   st.domain = domain;
   st.domain_volume = domain_volume(domain);
   st.porosity = 1.0 - st.solid_volume / st.domain_volume;
+  st.porosity_overlaps_once = 1.0 - (st.solid_volume - st.lens_volume) / st.domain_volume;
   for (std::size_t i = 0; i < n; ++i) st.outside += inside(domain, s.x[i], s.radius[i]) ? 0 : 1;
   return st;
 }
@@ -143,6 +148,7 @@ std::string format_statistics(const SpecimenStatistics& st) {
       static_cast<long long>(st.contacts));
   row("Coordination number, n_c", "%.6f", st.coordination);
   row("Porosity, e", "%.6f", st.porosity);
+  row("Porosity, overlaps counted once", "%.6f", st.porosity_overlaps_once);
   row("Overlapping pairs", "%lld", static_cast<long long>(st.overlapping));
   row("Max overlap / smaller radius", "%.6f", st.max_overlap);
   row("Mean overlap / smaller radius", "%.6f", st.mean_overlap);

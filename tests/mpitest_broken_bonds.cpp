@@ -204,20 +204,16 @@ TEST(BrokenBonds, RestartContinuesTheLog) {
   if (rank_of(MPI_COMM_WORLD) != 0) return;
   const Log a = read_log(whole), b = read_log(split);
   EXPECT_GT(a.step.size(), 0u);
-  // Frames differ (the split run has one at the checkpoint); the events must not: the same
-  // bonds at the same steps by the same criterion. Forces and points to 1e-9 relative only: a
-  // restart of this point-loaded scenario drifts by a few ulps (see the issue notes; the plate
-  // scenario of mpitest_checkpoint restarts bitwise).
+  // Frames differ (the split run has one at the checkpoint); the events must not, to the bit.
   EXPECT_EQ(a.step, b.step);
   EXPECT_EQ(a.id_a, b.id_a);
   EXPECT_EQ(a.id_b, b.id_b);
   EXPECT_EQ(a.mode, b.mode);
-  ASSERT_EQ(a.point.size(), b.point.size());
-  for (std::size_t k = 0; k < a.step.size(); ++k) {
-    EXPECT_NEAR(a.fn[k], b.fn[k], 1e-9 * std::abs(a.fn[k])) << "event " << k;
-    EXPECT_NEAR(a.ft[k], b.ft[k], 1e-9 * std::abs(a.ft[k]) + 1e-9) << "event " << k;
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.point[3 * k + c], b.point[3 * k + c], 1e-15);
-  }
+  EXPECT_EQ(a.time, b.time);
+  EXPECT_EQ(a.point, b.point);
+  EXPECT_EQ(a.normal, b.normal);
+  EXPECT_EQ(a.fn, b.fn);
+  EXPECT_EQ(a.ft, b.ft);
 }
 
 }  // namespace

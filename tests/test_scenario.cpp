@@ -816,6 +816,26 @@ TEST(Scenario, SpecimenFileIsResolvedAgainstTheScenarioDirectory) {
   EXPECT_EQ(again.resolved_yaml, s.resolved_yaml);
 }
 
+// The resolved scenario holds normalised directions; parsing it again must give the same bits
+// (a restart re-parses it, and one ulp in a load direction made restarts drift).
+TEST(Scenario, NormalisedDirectionsParseBackToTheSameBits) {
+  const Scenario a = parse_scenario_text(
+      kMinimal + "sets: {top: {layer: {axis: z, side: max}}}\n"
+                 "loads: [{set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [1, 1]]}]\n"
+                 "walls: [{point: [0, 0, 0], normal: [0.2, -0.7, 3.1], kn: 1.0e8}]\n",
+      "dir.yaml");
+  Scenario b = parse_scenario_text(a.resolved_yaml, "dir.yaml");
+  for (int round = 0; round < 3; ++round) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(b.loads.at(0).direction[c], a.loads.at(0).direction[c]) << c;
+      EXPECT_EQ(b.walls.at(0).normal[c], a.walls.at(0).normal[c]) << c;
+    }
+    b = parse_scenario_text(b.resolved_yaml, "dir.yaml");
+  }
+  EXPECT_NEAR(norm(a.loads[0].direction), 1.0, 1e-15);
+  EXPECT_NEAR(a.walls[0].normal.z, 3.1 / std::sqrt(0.04 + 0.49 + 9.61), 1e-15);
+}
+
 TEST(Scenario, ResolvedYamlRoundTrips) {
   for (const std::string& text :
        {kFull, kMinimal, kMinimal + "monitor: {probe: {id: 3}}\n",

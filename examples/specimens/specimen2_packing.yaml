@@ -30,9 +30,16 @@ material:
   bond: {enabled: true, normal_strength: 100, shear_strength: 100, gap_tolerance: 0.05,
          reference: initial}
 damping: {alpha_t: 0.2, alpha_r: 0.2}
+# Plates: Table 3's stiffness. Their contacts use the undeformed overlap (deformed_overlap: false):
+# with it, one plate contact alone gives the lagged iteration the factor 3 k_w / (4 pi E_p rho),
+# about 8 for the smallest particles, and the run diverges in a few steps (`ddem stability` shows
+# it). The plate force still enters the particle stress (Eq. 22).
 walls:
-  - {name: bottom_plate, point: [0, 0, 0], normal: [0, 0, 1], kn: 7.0e8, kt: 7.0e8, friction: 0.0}
+  - {name: bottom_plate, point: [0, 0, 0], normal: [0, 0, 1], kn: 7.0e8, kt: 7.0e8, friction: 0.0,
+     deformed_overlap: false}
   - {name: top_plate, point: [0, 0, 0.05], normal: [0, 0, -1], velocity: [0, 0, -0.5],
-     kn: 7.0e8, kt: 7.0e8, friction: 0.0}
-time: {end: 1.0e-3, dt: auto, safety: 0.8}
-output: {directory: out/specimen2}
+     kn: 7.0e8, kt: 7.0e8, friction: 0.0, deformed_overlap: false}
+# Plate stress (Eq. 55), averaged stress (Eq. 42), Bagi strain (Eq. 43, 58), nu (Eq. 56).
+macro: {plate: top_plate, base: bottom_plate, cylinder: auto, every: 200}
+time: {end: 1.3e-3, dt: auto, safety: 0.8}   # 0.65 mm of plate travel: through the peak
+output: {directory: out/specimen2, snapshot_every: 10000}

@@ -29,6 +29,10 @@ struct SpecimenStatistics {
   double domain_volume = 0;      ///< m^3
   double solid_volume = 0;       ///< sum 4/3 pi rho^3 (overlaps counted twice), m^3
   double porosity = 0;           ///< 1 - solid_volume / domain_volume
+  double lens_volume = 0;        ///< sum over overlapping pairs of their common lens, m^3
+  /// 1 - (solid_volume - lens_volume) / domain_volume: overlaps counted once (pairwise; triple
+  /// overlaps and parts outside the domain are not corrected)
+  double porosity_overlaps_once = 0;
   std::int64_t outside = 0;      ///< spheres not entirely inside the domain
 };
 
