@@ -2,7 +2,8 @@
 """Plot a ddem time series (series.csv) to PNG files.
 
 Writes <out>/series.png with one subplot per column against time, and, when the series has
-both applied_load and shortening columns, <out>/load_shortening.png (load against shortening).
+both applied_load and shortening columns, <out>/load_shortening.png (load against shortening);
+for a macro.csv (columns force_plate and height), <out>/force_displacement.png with the peak.
 """
 import argparse
 import csv
@@ -141,18 +142,32 @@ def main():
     fig.savefig(written[-1], dpi=args.dpi)
     plt.close(fig)
 
-    if "applied_load" in data and "shortening" in data:
+    def xy_plot(x, y, xlabel, ylabel, title, name, peak=False):
         fig, ax = plt.subplots(figsize=(6, 4.5))
-        ax.plot(data["shortening"], data["applied_load"], lw=1.5)
-        ax.set_xlabel("shortening")
-        ax.set_ylabel("applied_load")
-        ax.set_title("load vs shortening")
+        ax.plot(x, y, lw=1.5)
+        if peak and y:
+            k = max(range(len(y)), key=lambda i: y[i])
+            ax.plot([x[k]], [y[k]], "o", color="C3", label=f"peak {y[k]:.4g} at {x[k]:.4g}")
+            ax.legend()
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
         ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
         ax.grid(True, alpha=0.3)
         fig.tight_layout()
-        written.append(os.path.join(out_dir, "load_shortening.png"))
+        written.append(os.path.join(out_dir, name))
         fig.savefig(written[-1], dpi=args.dpi)
         plt.close(fig)
+
+    if "applied_load" in data and "shortening" in data:
+        xy_plot(data["shortening"], data["applied_load"], "shortening", "applied_load",
+                "load vs shortening", "load_shortening.png")
+    # macro.csv of a plate compression: the paper's Figure 14 (force against plate displacement).
+    if "force_plate" in data and "height" in data and data["height"]:
+        h0 = data["height"][0]
+        xy_plot([h0 - h for h in data["height"]], data["force_plate"],
+                "plate displacement (m)", "force on the plate (N)",
+                "force vs plate displacement", "force_displacement.png", peak=True)
 
     for f in written:
         print(f)

@@ -14,12 +14,13 @@
 # specimen.packing.porosity=0.36) it gives 9,501 particles, n_c 6.99, mean overlap 0.8% (max 5.8%).
 # See README, "specimen.packing".
 #
-# The rest follows Table 3 (E_p = 7e10 Pa, nu_p = 0.05, k_t/k_n = 0.1; plates at 0.5 m/s). It has
-# only been checked to start (42,304 bonds, stable first steps), not against the paper's Figure 14.
-# To run it on the generated file:
+# The rest follows Table 3 (E_p = 7e10 Pa, nu_p = 0.05, k_t/k_n = 0.1; plates at 0.5 m/s).
+# To run it on the generated file (relative specimen paths are relative to this file):
 #   mpirun -n 2 build/ddem run examples/specimens/specimen1_packing.yaml \
-#     --set 'specimen={file: specimen1.h5}'
-# time.end = 1 ms is about 1e5 steps of 10,418 particles: about an hour on 2 cores.
+#     --set "specimen={file: $PWD/specimen1.h5}" [--set material.deformable=false]
+# 1.3 ms is 141,230 steps: 140 s rigid and 181 s deformable on 2 ranks here (README, "Failure of
+# specimen 1 and wall times"). The rigid specimen peaks at 102.6 MPa at 1.06% plate strain; the
+# deformable one later (time.end=1.8e-3 to see its post-peak). Broken bonds: broken_bonds.xdmf.
 title: Specimen 1 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
 specimen:
   packing:

@@ -81,6 +81,19 @@ class Analyze(unittest.TestCase):
         with open(os.path.join(self.out, "scenario.resolved.yaml")) as f:
             self.assertIn("cylinder: auto", f.read())
 
+    def test_force_displacement_plot(self):
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        plots = os.path.join(ARGS.work, "plots")
+        shutil.rmtree(plots, ignore_errors=True)
+        script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts",
+                              "plot_series.py")
+        p = subprocess.run(["/usr/bin/python3", script, os.path.join(self.out, "macro.csv"),
+                            "--out", plots],
+                           capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("force_displacement.png", p.stdout)
+        self.assertGreater(os.path.getsize(os.path.join(plots, "force_displacement.png")), 1000)
+
     def test_analyze_prints_fit_voigt_and_peak(self):
         r = run("analyze", self.out)
         self.assertEqual(r.returncode, 0, r.stderr)
