@@ -132,10 +132,12 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   const auto at_rest = sim.lagged_spectrum(args.iterations);
   // Under load the plates touch the particles next to them: linearise about that contact too
   // (within the bond gap tolerance, or 5% of a radius).
-  const bool any_deformed_wall =
-      std::any_of(sc.walls.begin(), sc.walls.end(), [](const auto& w) { return w.deformed_overlap; });
-  const double reach = sc.material.bond.enabled ? std::max(sc.material.bond.gap_tolerance, 0.05) : 0.05;
-  const auto loaded = any_deformed_wall ? sim.lagged_spectrum(args.iterations, 1e-7, reach) : at_rest;
+  const bool any_deformed_wall = std::any_of(sc.walls.begin(), sc.walls.end(),
+                                             [](const auto& w) { return w.deformed_overlap; });
+  const double reach =
+      sc.material.bond.enabled ? std::max(sc.material.bond.gap_tolerance, 0.05) : 0.05;
+  const auto loaded =
+      any_deformed_wall ? sim.lagged_spectrum(args.iterations, 1e-7, reach) : at_rest;
   const auto& spec = std::abs(loaded.dominant) > std::abs(at_rest.dominant) ? loaded : at_rest;
   if (rank != 0) return 0;
 

@@ -185,8 +185,7 @@ void BrokenBondWriter::write_files() const {
       x << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << dims
         << "\" Type=\"HyperSlab\">\n"
         << "            <DataItem Dimensions=\"3 " << (cols == 1 ? 1 : 2) << "\" Format=\"XML\">"
-        << (cols == 1 ? "0 1 " + c : "0 0 1 1 " + c + " " + std::to_string(cols))
-        << "</DataItem>\n"
+        << (cols == 1 ? "0 1 " + c : "0 0 1 1 " + c + " " + std::to_string(cols)) << "</DataItem>\n"
         << "            <DataItem Dimensions=\"" << full << "\" NumberType=\"" << type
         << "\" Precision=\"" << precision << "\" Format=\"HDF\">broken_bonds.h5:/" << dataset
         << "</DataItem>\n"

@@ -216,12 +216,15 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
     breaks = std::make_unique<BrokenBondWriter>(comm, dir);
     if (restart) breaks->resume(restart->step);
   }
+  // A checkpoint flushes the log without adding a frame (frames follow the snapshots).
+  auto flush_breaks = [&](bool new_frame) {
+    if (!breaks) return;
+    breaks->add(sim.take_bond_breaks());
+    breaks->write(sim.time(), sim.step_count(), new_frame);
+  };
   auto write_snapshot = [&]() {
     snapshots.write(sim.particles(), sim.time(), sim.step_count());
-    if (breaks) {
-      breaks->add(sim.take_bond_breaks());
-      breaks->write(sim.time(), sim.step_count());
-    }
+    flush_breaks(true);
   };
 
   RunResult result;
@@ -263,10 +266,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
   auto write_ck = [&]() {
     if (!sim.healthy()) return false;
     timed_output([&] {
-      if (breaks) {
-        breaks->add(sim.take_bond_breaks());
-        breaks->write(sim.time(), sim.step_count(), false);
-      }
+      flush_breaks(false);
       CheckpointData data = sim.checkpoint_state();
       data.max_energy_ratio = result.max_energy_ratio_second_half_load;
       write_checkpoint(comm, ck_path, data);
@@ -299,8 +299,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
         if (series_due) record(last);
         if (macro_due) macro->record(sim, last);
       });
-    if (s % snap_every == 0 || last_step)
-      timed_output(write_snapshot);
+    if (s % snap_every == 0 || last_step) timed_output(write_snapshot);
     const bool stop = (sim.requests() & Simulation::request_stop) != 0;
     if (stop || (cks.every > 0 && s % cks.every == 0) ||
         (sim.requests() & Simulation::request_checkpoint) ||

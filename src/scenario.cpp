@@ -12,11 +12,11 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
-#include <limits>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -772,8 +772,7 @@ std::vector<WallSpec> read_walls(const Reader& r) {
   const std::size_t n = r.list_size("a list of wall maps");
   for (std::size_t i = 0; i < n; ++i) {
     const Reader w = r.item(i);
-    w.reject_unknown(
-        {"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction",
+    w.reject_unknown({"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction",
                       "deformed_overlap"});
     WallSpec spec;
     spec.name = w.optional_string("name", "wall" + std::to_string(i));

@@ -762,8 +762,7 @@ void Simulation::contact_forces_kernel() {
     // Deformed overlap from touching. A bond made between overlapping spheres (d0 < ri + rj)
     // leaves a pair that touches at d0 once it breaks: the initial overlap was the packing's,
     // not a load, and counting it would release it as a repulsive kick.
-    const double touch =
-        c.state[k] == law::BondState::none ? ri + rj : std::min(ri + rj, c.d0[k]);
+    const double touch = c.state[k] == law::BondState::none ? ri + rj : std::min(ri + rj, c.d0[k]);
     const double delta_free = touch - dist + deform;
     const bool bonded = c.state[k] == law::BondState::intact;
     // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
@@ -844,10 +843,9 @@ void Simulation::wall_forces() {
       const double rho = p_.radius[i];
       const double gap_dist = dot(p_.x[i] - w.point, ws.normal);
       const double delta = rho - gap_dist;
-      const double delta_c =
-          deformable && ws.deformed_overlap
-              ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i])
-              : delta;
+      const double delta_c = deformable && ws.deformed_overlap
+                                 ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i])
+                                 : delta;
       const bool frozen_touching = !Commit && w.frozen[i];
       if ((delta_c <= 0.0 && !frozen_touching) || (!Commit && !frozen_touching)) {
         if (Commit && !w.spring.empty()) w.spring.erase(p_.gid[i]);
@@ -1177,10 +1175,10 @@ Diagnostics Simulation::diagnostics() const {
     sum[9 + 3 * w] = ws.force_on_wall.z;
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
       const double delta = p_.radius[i] - dot(p_.x[i] - ws.point, ws.spec.normal);
-      const double dc = m.deformable && ws.spec.deformed_overlap
-                            ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i],
-                                                         p_.strain[i])
-                            : delta;
+      const double dc =
+          m.deformable && ws.spec.deformed_overlap
+              ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i], p_.strain[i])
+              : delta;
       if (dc <= 0) continue;
       const auto it = ws.spring.find(p_.gid[i]);
       const Vec3 spring = it == ws.spring.end() ? Vec3{} : it->second;

@@ -97,8 +97,8 @@ SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainS
       st.max_overlap = std::max(st.max_overlap, ratio);
       // The lens common to two spheres at distance d (sum of its two caps).
       const double d = ri + rj + gap, h = -gap;
-      st.lens_volume += kPi * h * h * (d * d + 2 * d * (ri + rj) - 3 * (ri - rj) * (ri - rj)) /
-                        (12 * d);
+      st.lens_volume +=
+          kPi * h * h * (d * d + 2 * d * (ri + rj) - 3 * (ri - rj) * (ri - rj)) / (12 * d);
     }
   });
   st.coordination = 2.0 * static_cast<double>(st.contacts) / static_cast<double>(n);

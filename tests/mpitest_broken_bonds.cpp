@@ -182,7 +182,8 @@ TEST(BrokenBonds, RestartContinuesTheLog) {
   const std::int64_t half = full.steps / 2 + 1;
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_WORLD,
                                scenario(split, {"checkpoint.every=" + std::to_string(half),
-                                                "checkpoint.at_end=false"}), true)
+                                                "checkpoint.at_end=false"}),
+                               true)
                 .exit_code,
             0);
   const ddem::CheckpointData ck = ddem::read_checkpoint(split + "/checkpoint.h5");
@@ -198,8 +199,8 @@ TEST(BrokenBonds, RestartContinuesTheLog) {
   o.quiet = true;
   o.handle_signals = false;
   o.restart = &ck;
-  const ddem::Scenario rest = ddem::parse_scenario_text(
-      ck.scenario_yaml, "checkpoint", {"output.directory=\"" + split + "\""});
+  const ddem::Scenario rest = ddem::parse_scenario_text(ck.scenario_yaml, "checkpoint",
+                                                        {"output.directory=\"" + split + "\""});
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_WORLD, rest, o).exit_code, 0);
   if (rank_of(MPI_COMM_WORLD) != 0) return;
   const Log a = read_log(whole), b = read_log(split);

@@ -282,7 +282,8 @@ TEST(SpecimenStatistics, HandComputedRadiiContactsOverlaps) {
   EXPECT_NEAR(st.porosity, 1 - solid / (19.8e-3 * 8e-3 * 8e-3), 1e-12);
   // The lens of spheres 1 and 2 (radii 2, 3 mm, d = 4.5 mm) as two caps of heights h1, h2.
   const double d = 4.5e-3, r1 = 2e-3, r2 = 3e-3;
-  const double h1 = (r2 - r1 + d) * (r2 + r1 - d) / (2 * d), h2 = (r1 - r2 + d) * (r1 + r2 - d) / (2 * d);
+  const double h1 = (r2 - r1 + d) * (r2 + r1 - d) / (2 * d),
+               h2 = (r1 - r2 + d) * (r1 + r2 - d) / (2 * d);
   const double lens = kPi * h1 * h1 * (3 * r1 - h1) / 3 + kPi * h2 * h2 * (3 * r2 - h2) / 3;
   EXPECT_NEAR(st.lens_volume, lens, 1e-12 * lens);
   EXPECT_NEAR(st.porosity_overlaps_once, 1 - (solid - lens) / (19.8e-3 * 8e-3 * 8e-3), 1e-12);

@@ -719,8 +719,9 @@ TEST(ScenarioErrors, MissingSpecimenFile) {
   const std::string msg =
       error_of("specimen:\n  file: nope.csv\n" + kMinimal.substr(kMinimal.find("material")), {},
                dir + "/case.yaml");
-  expect_contains(msg, {dir + "/case.yaml:2: ", "key 'specimen.file'",
-                        "expected an existing CSV or HDF5 particle file", "'nope.csv'", dir + "/nope.csv"});
+  expect_contains(
+      msg, {dir + "/case.yaml:2: ", "key 'specimen.file'",
+            "expected an existing CSV or HDF5 particle file", "'nope.csv'", dir + "/nope.csv"});
 }
 
 TEST(ScenarioErrors, YamlSyntaxError) {
@@ -820,9 +821,10 @@ TEST(Scenario, SpecimenFileIsResolvedAgainstTheScenarioDirectory) {
 // (a restart re-parses it, and one ulp in a load direction made restarts drift).
 TEST(Scenario, NormalisedDirectionsParseBackToTheSameBits) {
   const Scenario a = parse_scenario_text(
-      kMinimal + "sets: {top: {layer: {axis: z, side: max}}}\n"
-                 "loads: [{set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [1, 1]]}]\n"
-                 "walls: [{point: [0, 0, 0], normal: [0.2, -0.7, 3.1], kn: 1.0e8}]\n",
+      kMinimal +
+          "sets: {top: {layer: {axis: z, side: max}}}\n"
+          "loads: [{set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [1, 1]]}]\n"
+          "walls: [{point: [0, 0, 0], normal: [0.2, -0.7, 3.1], kn: 1.0e8}]\n",
       "dir.yaml");
   Scenario b = parse_scenario_text(a.resolved_yaml, "dir.yaml");
   for (int round = 0; round < 3; ++round) {

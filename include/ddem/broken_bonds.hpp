@@ -16,13 +16,13 @@ namespace ddem {
 /// One bond breakage (Eq. 20-21), recorded once, by the rank owning the lower-id particle.
 struct BondBreak {
   std::int64_t step = 0;
-  double time = 0;                ///< s, the end of the step in which the bond failed
+  double time = 0;                  ///< s, the end of the step in which the bond failed
   std::int64_t id_a = 0, id_b = 0;  ///< global particle ids, id_a < id_b
-  Vec3 point;                     ///< contact point: centre of a plus rho_a along the normal, m
-  Vec3 normal;                    ///< unit normal from a to b
-  double normal_force = 0;        ///< bond normal force at failure, compression positive, N
-  double shear_force = 0;         ///< magnitude of the bond tangential force at failure, N
-  std::int32_t mode = 0;          ///< 1 tensile (Eq. 20), 2 shear (Eq. 21), 3 both at once
+  Vec3 point;                       ///< contact point: centre of a plus rho_a along the normal, m
+  Vec3 normal;                      ///< unit normal from a to b
+  double normal_force = 0;          ///< bond normal force at failure, compression positive, N
+  double shear_force = 0;           ///< magnitude of the bond tangential force at failure, N
+  std::int32_t mode = 0;            ///< 1 tensile (Eq. 20), 2 shear (Eq. 21), 3 both at once
 };
 
 /// File layout of broken_bonds.h5 (M events sorted by step, then id_a, id_b; F frames):

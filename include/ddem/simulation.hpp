@@ -228,7 +228,7 @@ class Simulation {
   std::int64_t step_ = 0;
   std::int64_t n_global_ = 0;
   std::int64_t rebuilds_ = 0;
-  std::int64_t broken_local_ = 0;  // bonds broken on this rank, counted on the owner of `a`
+  std::int64_t broken_local_ = 0;       // bonds broken on this rank, counted on the owner of `a`
   std::vector<BondBreak> bond_breaks_;  // recorded with broken_local_, until taken
   double max_speed_local_ = 0;
   double kinetic_local_ = 0;        // kinetic energy of the owned particles after the last kick, J

@@ -33,7 +33,7 @@ struct SpecimenStatistics {
   /// 1 - (solid_volume - lens_volume) / domain_volume: overlaps counted once (pairwise; triple
   /// overlaps and parts outside the domain are not corrected)
   double porosity_overlaps_once = 0;
-  std::int64_t outside = 0;      ///< spheres not entirely inside the domain
+  std::int64_t outside = 0;  ///< spheres not entirely inside the domain
 };
 
 /// The statistics of `s` (at least one particle) with porosity relative to `domain`.
