@@ -62,6 +62,15 @@ def sorted_state(path):
         return {k: f[k][:][order] for k in f if k != "connectivity"}, float(f.attrs["time"])
 
 
+def running(pid):
+    """True while the process exists and is not a zombie (which can no longer write)."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
+
+
 class Restart(unittest.TestCase):
     def setUp(self):
         self.dir = os.path.join(ARGS.work, self.id().split(".")[-1])
@@ -202,10 +211,23 @@ class Restart(unittest.TestCase):
             deadline = time.time() + 60
             while time.time() < deadline and job.poll() is None:
                 if os.path.exists(ck) and os.path.exists(ck + ".tmp"):
+                    # The ranks have sessions of their own: killing mpirun's group alone leaves
+                    # them running (and writing checkpoints into `out`) for a while.
+                    ranks = self.rank_pids(job)
                     os.killpg(job.pid, signal.SIGKILL)
+                    for pid in ranks:
+                        try:
+                            os.kill(pid, signal.SIGKILL)
+                        except ProcessLookupError:
+                            pass
                     caught = True
                     break
             job.communicate(timeout=60)
+            if caught:  # nothing of the killed job may touch `out` any more
+                gone = time.time() + 30
+                while any(running(pid) for pid in ranks):
+                    self.assertLess(time.time(), gone, "the killed ranks did not exit")
+                    time.sleep(0.05)
             if caught:
                 break
         self.assertTrue(caught, "never saw a checkpoint being written")
