@@ -68,6 +68,16 @@ def launcher_lines(text):
     return [l.rstrip() for l in out if l.strip()]
 
 
+def first_error(text):
+    """The first line of a run's output that mentions an error, without the "ddem: error: "
+    prefix (or its last line, or "(no message)")."""
+    lines = launcher_lines(text)
+    for l in lines:
+        if "error" in l:
+            return re.sub(r"^ddem: error: ", "", l.strip())
+    return lines[-1].strip() if lines else "(no message)"
+
+
 def make_dir(path):
     """Creates `path` (and parents) if needed; Failure naming it if that is impossible."""
     try:

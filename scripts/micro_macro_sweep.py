@@ -85,7 +85,7 @@ import sys
 import threading
 import time
 
-from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
+from ddem_common import (Failure, fail, find_program, first_error, make_dir, mpi_env,
                          physical_cores)
 
 PROG = os.path.basename(sys.argv[0])
@@ -173,14 +173,6 @@ def parse_list(text, option, lo=None, hi=None, lo_open=False, allow_empty=False)
                 (hi is not None and v >= hi):
             fail(f"{option}: {v:g} is out of range")
     return sorted(set(vals))
-
-
-def first_error(text):
-    lines = launcher_lines(text)
-    for l in lines:
-        if "error" in l:
-            return re.sub(r"^ddem: error: ", "", l.strip())
-    return lines[-1].strip() if lines else "(no message)"
 
 
 class Runner:

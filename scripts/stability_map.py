@@ -53,7 +53,7 @@ import sys
 import threading
 import time
 
-from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
+from ddem_common import (Failure, fail, find_program, first_error, make_dir, mpi_env,
                          physical_cores)
 
 PROG = os.path.basename(sys.argv[0])
@@ -125,18 +125,6 @@ def parse_x(text):
         if not (math.isfinite(v) and v > 0):
             fail(f"--x: {v:g} is not a positive number (x = k_n / (E_p rho))")
     return sorted(set(round(v, 12) for v in vals))
-
-
-def clean_stderr(text):
-    return launcher_lines(text)
-
-
-def first_error(text):
-    lines = clean_stderr(text)
-    for l in lines:
-        if "error" in l:
-            return re.sub(r"^ddem: error: ", "", l.strip())
-    return lines[-1].strip() if lines else "(no message)"
 
 
 class Runner:

@@ -14,6 +14,7 @@
 
 #include "collective.hpp"
 #include "hdf5_io.hpp"
+#include "text_file.hpp"
 
 namespace ddem {
 
@@ -53,12 +54,6 @@ bool before(const BondBreak& l, const BondBreak& r) {
   if (l.step != r.step) return l.step < r.step;
   if (l.id_a != r.id_a) return l.id_a < r.id_a;
   return l.id_b < r.id_b;
-}
-
-std::string format_double(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.17g", v);
-  return text;
 }
 
 }  // namespace
@@ -199,7 +194,7 @@ void BrokenBondWriter::write_files() const {
       x << "        </Attribute>\n";
     };
     x << "      <Grid Name=\"broken_" << f.step << "\" GridType=\"Uniform\">\n"
-      << "        <Time Value=\"" << format_double(f.time) << "\"/>\n"
+      << "        <Time Value=\"" << exact_decimal(f.time) << "\"/>\n"
       << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << c
       << "\" NodesPerElement=\"1\">\n";
     slab("connectivity", 1, "Int", 8);
@@ -215,18 +210,7 @@ void BrokenBondWriter::write_files() const {
     x << "      </Grid>\n";
   }
   x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
-  const fs::path xdmf = fs::path(directory_) / "broken_bonds.xdmf";
-  const fs::path xdmf_tmp = fs::path(xdmf.string() + ".tmp");
-  {
-    std::ofstream out(xdmf_tmp);
-    out << x.str();
-    out.close();
-    if (!out) throw std::runtime_error("cannot write '" + xdmf_tmp.string() + "'");
-  }
-  fs::rename(xdmf_tmp, xdmf, ec);
-  if (ec)
-    throw std::runtime_error("cannot rename '" + xdmf_tmp.string() + "' to '" + xdmf.string() +
-                             "': " + ec.message());
+  write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf", x.str(), "XDMF index");
 }
 
 void BrokenBondWriter::resume(std::int64_t max_step) {

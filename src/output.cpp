@@ -18,6 +18,7 @@
 
 #include "collective.hpp"
 #include "hdf5_io.hpp"
+#include "text_file.hpp"
 
 namespace ddem {
 
@@ -36,12 +37,6 @@ std::string snapshot_name(std::int64_t step) {
   char name[48];
   std::snprintf(name, sizeof name, "snap_%09lld.h5", static_cast<long long>(step));
   return name;
-}
-
-std::string format_double(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.17g", v);
-  return text;
 }
 
 bool store_is_consistent(const ParticleStore& p) {
@@ -237,7 +232,7 @@ void SnapshotWriter::write_xdmf(const std::vector<Entry>& entries) const {
       x << "        </Attribute>\n";
     };
     x << "      <Grid Name=\"" << name << "\" GridType=\"Uniform\">\n"
-      << "        <Time Value=\"" << format_double(e.time) << "\"/>\n"
+      << "        <Time Value=\"" << exact_decimal(e.time) << "\"/>\n"
       << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
       << "\" NodesPerElement=\"1\">\n";
     item("connectivity", "", "Int", 8);
@@ -260,21 +255,7 @@ void SnapshotWriter::write_xdmf(const std::vector<Entry>& entries) const {
        "  </Domain>\n"
        "</Xdmf>\n";
 
-  const fs::path path = fs::path(directory_) / "particles.xdmf";
-  const fs::path tmp = fs::path(path.string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    const std::string text = x.str();
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.close();
-    if (!out) throw std::runtime_error("cannot write XDMF index '" + tmp.string() + "'");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    throw std::runtime_error("cannot rename '" + tmp.string() + "' to '" + path.string() +
-                             "': " + ec.message());
-  }
+  write_text_atomically(fs::path(directory_) / "particles.xdmf", x.str(), "XDMF index");
 }
 
 // ---- TimeSeriesWriter ----

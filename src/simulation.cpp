@@ -759,10 +759,8 @@ void Simulation::contact_forces_kernel() {
     double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
     if constexpr (Deformable)
       deform = law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n);
-    // Deformed overlap from touching. A bond made between overlapping spheres (d0 < ri + rj)
-    // leaves a pair that touches at d0 once it breaks: the initial overlap was the packing's,
-    // not a load, and counting it would release it as a repulsive kick.
-    const double touch = c.state[k] == law::BondState::none ? ri + rj : std::min(ri + rj, c.d0[k]);
+    // Deformed overlap from touching (for broken bonds: from d0 if shorter).
+    const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
     const double delta_free = touch - dist + deform;
     const bool bonded = c.state[k] == law::BondState::intact;
     // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
@@ -833,19 +831,24 @@ void Simulation::gather_resultants() {
   }
 }
 
+// Overlap of owned particle i with wall w at the current positions (deformed by its strain
+// when the particles and the wall contact are deformable, Eq. 29-31), m.
+double Simulation::wall_overlap(const WallState& w, std::size_t i) const {
+  const double rho = p_.radius[i];
+  const double delta = rho - dot(p_.x[i] - w.point, w.spec.normal);
+  return sc_.material.deformable && w.spec.deformed_overlap
+             ? law::deformed_wall_overlap(delta, w.spec.normal, rho, p_.strain[i])
+             : delta;
+}
+
 template <bool Commit>
 void Simulation::wall_forces() {
-  const bool deformable = sc_.material.deformable;
   for (auto& w : walls_) {
     w.force_on_wall = {};
     const WallSpec& ws = w.spec;
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
       const double rho = p_.radius[i];
-      const double gap_dist = dot(p_.x[i] - w.point, ws.normal);
-      const double delta = rho - gap_dist;
-      const double delta_c = deformable && ws.deformed_overlap
-                                 ? law::deformed_wall_overlap(delta, ws.normal, rho, p_.strain[i])
-                                 : delta;
+      const double delta_c = wall_overlap(w, i);
       const bool frozen_touching = !Commit && w.frozen[i];
       if ((delta_c <= 0.0 && !frozen_touching) || (!Commit && !frozen_touching)) {
         if (Commit && !w.spring.empty()) w.spring.erase(p_.gid[i]);
@@ -1005,20 +1008,14 @@ void Simulation::freeze_topology() {
     const Vec3 n = (1.0 / dist) * d;
     const double deform =
         deformable ? law::deformation_dot_nn(p_.deformation[i] + p_.deformation[j], n) : 0.0;
-    const double touch = contacts_.state[k] == law::BondState::none
-                             ? p_.radius[i] + p_.radius[j]
-                             : std::min(p_.radius[i] + p_.radius[j], contacts_.d0[k]);
+    const double touch =
+        law::touching_distance(contacts_.state[k], p_.radius[i], p_.radius[j], contacts_.d0[k]);
     frozen_contact_[k] = touch - dist + deform > 0.0 ? 1 : 0;
   }
   for (auto& w : walls_) {
     w.frozen.assign(p_.n_owned, 0);
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
-      const double delta = p_.radius[i] - dot(p_.x[i] - w.point, w.spec.normal);
-      const double delta_c =
-          deformable && w.spec.deformed_overlap
-              ? law::deformed_wall_overlap(delta, w.spec.normal, p_.radius[i], p_.strain[i])
-              : delta;
-      w.frozen[i] = delta_c > 0.0 ? 1 : 0;
+      w.frozen[i] = wall_overlap(w, i) > 0.0 ? 1 : 0;
     }
   }
 }
@@ -1174,11 +1171,7 @@ Diagnostics Simulation::diagnostics() const {
     sum[8 + 3 * w] = ws.force_on_wall.y;
     sum[9 + 3 * w] = ws.force_on_wall.z;
     for (std::size_t i = 0; i < p_.n_owned; ++i) {
-      const double delta = p_.radius[i] - dot(p_.x[i] - ws.point, ws.spec.normal);
-      const double dc =
-          m.deformable && ws.spec.deformed_overlap
-              ? law::deformed_wall_overlap(delta, ws.spec.normal, p_.radius[i], p_.strain[i])
-              : delta;
+      const double dc = wall_overlap(ws, i);
       if (dc <= 0) continue;
       const auto it = ws.spring.find(p_.gid[i]);
       const Vec3 spring = it == ws.spring.end() ? Vec3{} : it->second;

@@ -187,6 +187,7 @@ class Simulation {
   void strain_residual(const double* eps, double* r);
   template <bool Commit>
   void wall_forces();
+  double wall_overlap(const WallState& w, std::size_t i) const;
   void gather_resultants();
   void update_strains();
   void external_loads_and_damping();

@@ -5,6 +5,7 @@
 // for interpenetration; normal force scalars are positive in compression; the force vector a law
 // returns is the force on particle i (particle j receives its negative). The relative velocity is
 // that of j's contact point with respect to i's, so v_rn = v_rel.n > 0 means separation.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -156,6 +157,14 @@ inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s
   }
   out.force_i = f_t - out.fn * k.n;
   return out;
+}
+
+/// Centre distance at which a pair starts to touch, m: rho_i + rho_j, or for a broken bond its
+/// reference distance d0 if shorter. A bond made between overlapping spheres (a compacted
+/// packing) leaves a pair that touches at d0 once it breaks: the initial overlap was the
+/// packing's, not a load, and counting it would release it as a repulsive kick.
+inline double touching_distance(BondState state, double rho_i, double rho_j, double d0) {
+  return state == BondState::none ? rho_i + rho_j : std::min(rho_i + rho_j, d0);
 }
 
 /// Unbonded (never bonded or broken) contact: exists while delta_c > 0; elastic normal force
