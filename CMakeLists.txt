@@ -61,7 +61,8 @@ endif()
 # ---- library ----
 file(GLOB_RECURSE DDEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ddem_core STATIC ${DDEM_SOURCES})
-target_include_directories(ddem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(ddem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ddem_core
   PUBLIC MPI::MPI_CXX Eigen3::Eigen
   PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS Qhull::qhull_r ddem_warnings)

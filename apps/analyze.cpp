@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "ddem/micro_macro.hpp"
-#include "ddem/scenario.hpp"
+#include "ddem/analysis/micro_macro.hpp"
+#include "ddem/io/scenario.hpp"
 
 namespace {
 

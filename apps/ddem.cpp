@@ -17,14 +17,14 @@
 #include <vector>
 
 #include "analyze.hpp"
-#include "ddem/checkpoint.hpp"
-#include "ddem/leak_check.hpp"
-#include "ddem/packing.hpp"
-#include "ddem/runner.hpp"
-#include "ddem/scenario.hpp"
-#include "ddem/simulation.hpp"
-#include "ddem/specimen_io.hpp"
-#include "ddem/specimen_stats.hpp"
+#include "ddem/io/checkpoint.hpp"
+#include "ddem/core/leak_check.hpp"
+#include "ddem/specimen/packing.hpp"
+#include "ddem/run/runner.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/simulation.hpp"
+#include "ddem/specimen/specimen_io.hpp"
+#include "ddem/specimen/specimen_stats.hpp"
 
 namespace {
 

@@ -11,7 +11,7 @@
 #include <fstream>
 #include <string>
 
-#include "ddem/simulation.hpp"
+#include "ddem/solver/simulation.hpp"
 
 namespace {
 

@@ -119,3 +119,9 @@ add_test(NAME scripts_micro_macro_sweep
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/micro_macro_sweep)
 set_tests_properties(scripts_micro_macro_sweep PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 300 PROCESSORS 2 LABELS "cli;long")
+
+# The layer rule of docs/architecture.md: no include runs back up a layer.
+add_test(NAME architecture_layers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_layers.py
+                 --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(architecture_layers PROPERTIES LABELS architecture TIMEOUT 60)

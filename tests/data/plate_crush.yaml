@@ -1,7 +1,7 @@
 # A bonded, deformable, frictional lattice crushed by a moving plate while a corner is pulled
 # sideways: bonds break, contacts open and close, friction and wall springs load, particles
 # migrate between ranks. Every kind of history a checkpoint must carry. Used by
-# tests/mpitest_checkpoint.cpp and tests/cli/test_restart.py (which add output and checkpoint
+# tests/io/mpitest_checkpoint.cpp and tests/cli/test_restart.py (which add output and checkpoint
 # keys with --set).
 specimen:
   lattice: {type: simple_cubic, counts: [5, 4, 7], radius: 1.0e-3,

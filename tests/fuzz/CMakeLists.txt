@@ -15,11 +15,12 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 
 set(DDEM_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
                     -fno-omit-frame-pointer)
-add_library(ddem_readers STATIC ${PROJECT_SOURCE_DIR}/src/scenario.cpp
-                                ${PROJECT_SOURCE_DIR}/src/specimen.cpp
-                                ${PROJECT_SOURCE_DIR}/src/packing.cpp
-                                ${PROJECT_SOURCE_DIR}/src/specimen_io.cpp)
-target_include_directories(ddem_readers PUBLIC ${PROJECT_SOURCE_DIR}/include)
+add_library(ddem_readers STATIC ${PROJECT_SOURCE_DIR}/src/io/scenario.cpp
+                                ${PROJECT_SOURCE_DIR}/src/specimen/specimen.cpp
+                                ${PROJECT_SOURCE_DIR}/src/specimen/packing.cpp
+                                ${PROJECT_SOURCE_DIR}/src/specimen/specimen_io.cpp)
+target_include_directories(ddem_readers PUBLIC ${PROJECT_SOURCE_DIR}/include
+                                        PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(ddem_readers PRIVATE -Wall -Wextra -Wpedantic
                        -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                        -fno-omit-frame-pointer)

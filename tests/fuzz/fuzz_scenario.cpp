@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "ddem/scenario.hpp"
-#include "ddem/specimen.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/specimen/specimen.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "ddem/laws/deformation.hpp"
-#include "ddem/particles.hpp"
+#include "ddem/core/particles.hpp"
 
 namespace ddem::law {
 namespace {

@@ -5,7 +5,7 @@
 #include <mpi.h>
 #include <petscsys.h>
 
-#include "ddem/leak_check.hpp"
+#include "ddem/core/leak_check.hpp"
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);

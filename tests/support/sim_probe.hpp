@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "ddem/simulation.hpp"
+#include "ddem/solver/simulation.hpp"
 
 namespace ddem::test {
 

@@ -8,9 +8,9 @@
 #include <cmath>
 #include <string>
 
-#include "ddem/runner.hpp"
-#include "ddem/scenario.hpp"
-#include "ddem/simulation.hpp"
+#include "ddem/run/runner.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace {

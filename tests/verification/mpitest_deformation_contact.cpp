@@ -10,7 +10,7 @@
 #include <fstream>
 #include <string>
 
-#include "ddem/simulation.hpp"
+#include "ddem/solver/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace {

@@ -8,8 +8,8 @@
 #include <cmath>
 #include <string>
 
-#include "ddem/runner.hpp"
-#include "ddem/simulation.hpp"
+#include "ddem/run/runner.hpp"
+#include "ddem/solver/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace {

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <string>
 
-#include "ddem/simulation.hpp"
+#include "ddem/solver/simulation.hpp"
 #include "sim_probe.hpp"
 #include "test_paths.hpp"
 

@@ -10,7 +10,8 @@
 #include <cstdint>
 #include <limits>
 
-#include "ddem/vec3.hpp"
+#include "ddem/core/bond_state.hpp"
+#include "ddem/core/vec3.hpp"
 
 namespace ddem::law {
 
@@ -38,12 +39,7 @@ inline double critical_damping(double mi, double mj, double k) {
 /// inf).
 inline double critical_damping_wall(double m, double k) { return 2.0 * std::sqrt(m * k); }
 
-/// Interaction state kept per contact between steps.
-enum class BondState : std::uint8_t {
-  none = 0,    ///< never bonded: frictional contact while the deformed overlap is positive
-  intact = 1,  ///< bonded: carries tension, no friction limit
-  broken = 2,  ///< was bonded, broke: behaves as `none` from then on
-};
+using ddem::BondState;  // core/bond_state.hpp
 
 /// Kinematic input of one contact law evaluation.
 struct ContactKinematics {

@@ -1,6 +1,6 @@
 #pragma once
 // Stateless laws of the deformable part of DDEM (paper Section 3, PHYSICS.md corrections).
-#include "ddem/vec3.hpp"
+#include "ddem/core/vec3.hpp"
 
 namespace ddem::law {
 

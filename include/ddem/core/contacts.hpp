@@ -1,0 +1,66 @@
+#pragma once
+// Per-pair interaction storage with history, keyed by the two global ids in canonical order
+// (lower id first). Holds every Verlet candidate pair of the rank plus every intact bond; a
+// pair shared by two ranks (owned on one, ghost on the other) is stored and updated identically
+// on both, so no force needs sending back.
+#include <cstdint>
+#include <vector>
+
+#include "ddem/core/bond_state.hpp"
+#include "ddem/core/candidate_pair.hpp"
+#include "ddem/core/particles.hpp"
+#include "ddem/core/vec3.hpp"
+
+namespace ddem {
+
+/// The history of one pair, as carried across rebuilds and migrations.
+struct ContactRecord {
+  std::int64_t gid_a = 0, gid_b = 0;  ///< gid_a < gid_b
+  BondState state = BondState::none;
+  double d0 = 0;  ///< bond reference distance, m
+  Vec3 f_te;      ///< tangential spring force on a, N
+};
+
+struct ContactStore {
+  // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
+  std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]
+  std::vector<std::int64_t> gid_a, gid_b;
+  // History, carried across rebuilds by key.
+  std::vector<BondState> state;
+  std::vector<double> d0;  ///< bond reference distance, m
+  std::vector<Vec3> f_te;  ///< tangential spring force on a, N (Eq. 13)
+  // Results of the current step.
+  std::vector<Vec3> force;           ///< contact force on a, N (b receives -force)
+  std::vector<double> delta_c;       ///< deformed overlap, m
+  std::vector<std::uint8_t> active;  ///< transmits force this step
+  // Per owned particle, its contacts in order of partner gid (CSR): adjacency of particle p is
+  // adj_contact[adj_offset[p] .. adj_offset[p+1]); adj_is_a tells whether p is the `a` side.
+  // Summing in this order makes every particle's resultant independent of the decomposition.
+  std::vector<std::uint32_t> adj_offset, adj_contact;
+  std::vector<std::uint8_t> adj_is_a;
+
+  std::size_t size() const { return a.size(); }
+
+  /// Replaces the topology by `pairs` plus the intact bonds held (here or in `imported`) that
+  /// have an owned end, keeping the history of every pair present before and after. `imported`
+  /// brings histories that arrived with migrating particles. Throws std::runtime_error if an
+  /// intact bond with an owned end has lost its partner (a lost bond is a bug, never dropped).
+  void rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+               const std::vector<ContactRecord>& imported = {});
+
+  /// Every pair with a non-trivial history (bonded, broken, or a loaded tangential spring).
+  std::vector<ContactRecord> history() const;
+
+  /// Bonds every pair whose gap at the current positions is at most
+  /// gap_tolerance * (rho_a + rho_b) / 2; reference distance = current distance, or
+  /// rho_a + rho_b when `touching_reference`.
+  void create_bonds(const ParticleStore& p, double gap_tolerance, bool touching_reference);
+
+  /// Bytes per stored contact (for the benchmark).
+  static std::size_t bytes_per_contact();
+
+ private:
+  void build_adjacency(const ParticleStore& p);
+};
+
+}  // namespace ddem

@@ -1,0 +1,45 @@
+#pragma once
+// Neighbour search (infrastructure, no physics): cell lists producing a Verlet candidate list
+// with a skin, and the test that decides when it must be rebuilt.
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "ddem/core/candidate_pair.hpp"
+#include "ddem/core/particles.hpp"
+
+namespace ddem {
+
+/// Search distance of a pair: (rho_a + rho_b) (1 + strain_margin) + skin. A contact can only
+/// form between particles closer than (rho_a + rho_b)(1 + max |n.eps.n|), so the list stays
+/// complete while no particle moved more than skin/2 and no strain exceeds strain_margin.
+inline double search_distance(double rho_a, double rho_b, double strain_margin, double skin) {
+  return (rho_a + rho_b) * (1.0 + strain_margin) + skin;
+}
+
+/// All pairs (at least one owned) closer than search_distance, sorted by (gid[a], gid[b]).
+/// Cell lists with cells no smaller than the largest search distance: O(N).
+std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double strain_margin,
+                                                double skin);
+
+/// Reference O(N^2) implementation, for tests.
+std::vector<CandidatePair> find_candidate_pairs_brute_force(const ParticleStore& p,
+                                                            double strain_margin, double skin);
+
+/// Remembers where the particles were at the last build; tells when the list is stale.
+class VerletTracker {
+ public:
+  /// Records the build state. `strain_margin` is the margin the list was built with.
+  void record(const ParticleStore& p, double skin, double strain_margin);
+  /// True when an owned particle moved more than skin/2 or its strain exceeds the margin
+  /// (local answer: the caller combines it over ranks).
+  bool stale(const ParticleStore& p) const;
+  double strain_margin() const { return strain_margin_; }
+
+ private:
+  std::vector<Vec3> x_build_;
+  double half_skin2_ = 0;
+  double strain_margin_ = 0;
+};
+
+}  // namespace ddem

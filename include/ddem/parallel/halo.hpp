@@ -1,0 +1,50 @@
+#pragma once
+// Ghost layer (infrastructure, no physics). Verbs:
+//   build           collective; replaces the ghosts by every particle owned elsewhere that lies
+//                   within `range` of this rank's owned particles (bounding-box test), with all
+//                   their fields. Pre: owned particles valid. Post: ghosts [static][motion][strain]
+//                   valid, in order of source rank then source order.
+//   refresh_motion  neighbour ranks only; post: ghost x, v, w equal their owners'.
+//   refresh_strain  neighbour ranks only; post: ghost deformation equals their owners'.
+//   refresh_values  neighbour ranks only; post: ghost entries of a per-particle array equal
+//                   their owners'.
+// On one rank there are no ghosts and every verb returns at once.
+#include <mpi.h>
+
+#include <vector>
+
+#include "ddem/core/particles.hpp"
+
+namespace ddem {
+
+class Halo {
+ public:
+  explicit Halo(MPI_Comm comm);
+
+  void build(ParticleStore& p, double range);
+  void refresh_motion(ParticleStore& p);
+  void refresh_strain(ParticleStore& p);
+  /// Neighbour ranks only; `values` has one entry per local particle: post: ghost entries equal
+  /// their owners'. For per-particle quantities the physics needs on ghosts only now and then.
+  void refresh_values(ParticleStore& p, std::vector<double>& values);
+
+  /// Ranks this rank exchanges ghosts with.
+  std::size_t neighbour_count() const { return peers_.size(); }
+
+ private:
+  struct Peer {
+    int rank = 0;
+    std::vector<std::uint32_t> send;  // local owned indices sent to this peer
+    std::size_t recv_begin = 0;       // first ghost slot received from this peer
+    std::size_t recv_count = 0;
+  };
+  template <class Pack, class Unpack>
+  void exchange(ParticleStore& p, int doubles_per_particle, Pack pack, Unpack unpack, int tag);
+
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  std::vector<Peer> peers_;
+  std::vector<double> send_buf_, recv_buf_;
+};
+
+}  // namespace ddem

@@ -1,0 +1,44 @@
+#pragma once
+// A whole run of a scenario: output directory, time loop, time series, snapshots, progress,
+// the final comparison with reference values and the per-phase timing table.
+#include <mpi.h>
+
+#include "ddem/io/checkpoint.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/simulation.hpp"
+
+namespace ddem {
+
+struct RunResult {
+  int exit_code = 0;        ///< 0 finished, 3 unstable, 4 stopped by a signal (checkpoint written)
+  Diagnostics final_state;  ///< diagnostics at the last good step
+  double max_energy_ratio_second_half_load = 0;  ///< max KE/elastic for t in [t_ramp/2, t_ramp]
+  double wall_seconds = 0;
+  std::int64_t steps = 0;
+};
+
+struct RunOptions {
+  bool quiet = false;  ///< no progress or summary on the terminal
+  /// Continue this checkpoint (read on every rank) instead of starting at t = 0. The scenario
+  /// must be the checkpoint's (run-control keys may differ).
+  const CheckpointData* restart = nullptr;
+  /// SIGTERM and SIGUSR1 (what batch schedulers send before the wall-time limit) make the run
+  /// write a checkpoint and stop with exit code 4. Off for embedding in other programs.
+  bool handle_signals = true;
+};
+
+/// Runs the scenario to time.end. Collective. Rank 0 prints unless `quiet`.
+/// Writes into scenario.output.directory: scenario.resolved.yaml, series.csv, particles.xdmf,
+/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint.
+RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, const RunOptions& options);
+inline RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, bool quiet) {
+  RunOptions o;
+  o.quiet = quiet;
+  o.handle_signals = false;
+  return run_scenario(comm, scenario, o);
+}
+
+/// The checkpoint file of a scenario: checkpoint.file, relative to output.directory.
+std::string checkpoint_path(const Scenario& scenario);
+
+}  // namespace ddem

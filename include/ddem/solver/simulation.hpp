@@ -1,0 +1,249 @@
+#pragma once
+// The DDEM time loop (paper Sections 2-3): particles, contacts, walls, loads and the lagged
+// nonlocal scheme (Eq. 37). step() reads like the algorithm; each phase is timed.
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "ddem/io/broken_bonds.hpp"
+#include "ddem/io/checkpoint.hpp"
+#include "ddem/core/contacts.hpp"
+#include "ddem/parallel/halo.hpp"
+#include "ddem/laws/contact_laws.hpp"
+#include "ddem/laws/deformation.hpp"
+#include "ddem/analysis/micro_macro.hpp"
+#include "ddem/neighbor/neighbor.hpp"
+#include "ddem/core/particles.hpp"
+#include "ddem/parallel/partition.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/strain_solver.hpp"
+#include "ddem/laws/timestep.hpp"
+
+namespace ddem {
+
+/// Wall-clock seconds spent per phase, summed over steps (this rank).
+struct PhaseTimes {
+  double integrate = 0;  ///< kicks, drift, constraints
+  double halo = 0;       ///< ghost refreshes
+  double neighbor = 0;   ///< rebuild test, ghost build, cell lists, contact merge
+  double contact = 0;    ///< particle-particle contact laws
+  double wall = 0;       ///< particle-wall contacts
+  double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
+  double strain = 0;     ///< DDEM strains (Eq. 24-26)
+  double loads = 0;      ///< external loads and non-viscous damping
+  double solve = 0;      ///< converged scheme: the nonlinear strain solve (its passes included)
+  double total() const {
+    return integrate + halo + neighbor + contact + wall + gather + strain + loads + solve;
+  }
+};
+
+/// Global quantities for the time series (collective to compute).
+struct Diagnostics {
+  double time = 0;
+  std::int64_t step = 0;
+  double applied_load = 0;          ///< sum of the point loads' magnitudes, N
+  double kinetic = 0;               ///< J
+  double elastic = 0;               ///< contact springs + particle strain energy, J
+  double shortening = 0;            ///< mean u(bottom) - mean u(top) along the monitor axis, m
+  Vec3 probe_u;                     ///< probe particle displacement, m
+  std::vector<Vec3> wall_force;     ///< force the particles exert on each wall, N
+  std::vector<double> wall_travel;  ///< wall displacement along its normal, m
+  std::int64_t bonds_intact = 0;
+  std::int64_t bonds_broken = 0;
+  std::int64_t contacts_active = 0;
+  double max_speed = 0;  ///< m/s
+  // Converged scheme, the last step's strain solve (zero for the lagged scheme):
+  int solver_iterations = 0;         ///< nonlinear iterations
+  int solver_linear_iterations = 0;  ///< Krylov iterations
+  int solver_function_evals = 0;     ///< residual evaluations (force passes)
+  double solver_residual = 0;        ///< final residual 2-norm (strain units)
+};
+
+class Simulation {
+ public:
+  /// Builds the specimen, decomposition, bonds, boundary conditions and time step.
+  /// Collective over comm. Throws InputError for inconsistent input (e.g. dt above critical).
+  Simulation(MPI_Comm comm, const Scenario& scenario);
+  /// Continues a checkpointed run on any number of ranks (the scenario is the checkpoint's, with
+  /// at most run-control keys changed). The state is restored exactly: for the lagged scheme the
+  /// continued run is bitwise identical to the uninterrupted one. Collective.
+  Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData& restart);
+
+  /// This rank's share of the complete state (see checkpoint.hpp), for write_checkpoint.
+  /// Collective (one reduction).
+  CheckpointData checkpoint_state() const;
+
+  /// Run control from outside the time loop (signals, wall-clock timers), made collective
+  /// without an extra message: a rank posts a request locally at any time; it travels in the
+  /// next step's reduction, after which requests() tells every rank the same thing.
+  enum Request : unsigned { request_stop = 1, request_checkpoint = 2 };
+  void post_request(Request r) { posted_ |= r; }
+  unsigned requests() const { return requests_; }
+
+  /// Collective: tests the current state against the instability criteria (as step() does at
+  /// the start of the next step). Sets the instability message and returns false if it fails;
+  /// used before writing a checkpoint, so that a checkpoint is never of a diverged state.
+  bool healthy();
+
+  /// Advances one time step. Collective.
+  void step();
+  /// Collective.
+  Diagnostics diagnostics() const;
+  /// Macroscopic stress over the volume V (m^3) from the forces of the current step: Eq. 42
+  /// over the particle-particle contacts and the particle-stress form (Eq. 22), Pa, on every
+  /// rank; see micro::average_stress. Collective.
+  micro::AverageStress average_stress(double volume) const;
+
+  /// Extreme eigenvalues of the lagged scheme's iteration matrix (Eq. 38-41): the linearised
+  /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
+  /// same nonzero spectrum as the force iteration matrix B. Matrix-free power iterations (the
+  /// second one shifted by the first eigenvalue to reach the other end of the spectrum).
+  /// `wall_reach` > 0 also linearises about contact with every wall for the particles within
+  /// wall_reach radii of it (a plate touching at zero overlap is not in contact at t = 0, but
+  /// will be once it moves). Leaves the simulation state unchanged. Collective.
+  struct LaggedSpectrum {
+    double dominant = 0;   ///< eigenvalue of largest magnitude; spectral radius = |dominant|
+    double other_end = 0;  ///< the eigenvalue farthest from `dominant`
+    int iterations = 0;    ///< power iterations used, both together
+    bool converged = false;
+  };
+  LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7,
+                                 double wall_reach = 0);
+
+  /// The converged scheme's last solve (all zero for the lagged scheme).
+  const StrainSolver::Result& last_solve() const { return last_solve_; }
+  std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
+  std::int64_t solver_function_evals_total() const { return solver_evals_total_; }
+
+  /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
+  /// The bond breakages found on this rank since the last call (each bond once, on the rank
+  /// owning its lower-id particle), in the order found.
+  std::vector<BondBreak> take_bond_breaks() { return std::exchange(bond_breaks_, {}); }
+  bool unstable() const { return !instability_.empty(); }
+  const std::string& instability_message() const { return instability_; }
+
+  const ParticleStore& particles() const { return p_; }
+  const ContactStore& contacts() const { return contacts_; }
+  const Scenario& scenario() const { return sc_; }
+  double time() const { return time_; }
+  double dt() const { return dt_; }
+  double critical_dt() const { return dt_critical_; }
+  std::int64_t step_count() const { return step_; }
+  std::int64_t global_particle_count() const { return n_global_; }
+  double min_radius() const { return rho_min_; }  ///< over the whole specimen, m
+  const PhaseTimes& times() const { return times_; }
+  const PartitionReport& partition_report() const { return partition_; }
+  std::int64_t rebuild_count() const { return rebuilds_; }
+  MPI_Comm comm() const { return comm_; }
+
+  /// Runs the force pass without moving (for tests and the initial state).
+  void compute_forces();
+
+  /// Collective: moves every particle to the rank new_owner[gid] (same vector on all ranks),
+  /// with all its state, its contacts' histories and its wall springs, then rebuilds ghosts and
+  /// contacts. The dynamics do not change: only who computes what.
+  void migrate(const std::vector<int>& new_owner);
+  /// Collective: METIS k-way partition of the current interaction graph, then migrate().
+  void repartition();
+  /// Partition events so far (the initial one first), with the step they happened at.
+  const std::vector<std::pair<std::int64_t, PartitionReport>>& partition_history() const {
+    return partition_history_;
+  }
+  /// Max over mean of per-rank work (owned particles plus their contacts). Collective.
+  double load_imbalance() const;
+
+ private:
+  struct WallState {
+    WallSpec spec;
+    Vec3 point;                                     // current point of the plane
+    std::unordered_map<std::int64_t, Vec3> spring;  // tangential spring per particle gid
+    Vec3 force_on_wall;                             // this rank's share, current step
+    std::vector<std::uint8_t> frozen;  // trial evaluations: owned particle may touch (1) or not
+  };
+  struct LoadState {
+    LoadSpec spec;
+    std::vector<std::int64_t> gids;    // the load set, ascending
+    std::vector<std::uint32_t> local;  // its owned members (local indices), after each migration
+  };
+
+  Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
+  void resume(const CheckpointData& ck);
+  void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
+  void kick(double half_dt, bool end_of_step);
+  double balance_kinetic_energy(std::size_t i, double half_dt) const;  // J
+  void drift();
+  void rebuild_if_needed();
+  void rebuild(const std::vector<ContactRecord>& imported = {});
+  void contact_forces();
+  template <bool Deformable, bool Commit>
+  void contact_forces_kernel();
+  void solve_strains();
+  void freeze_topology();  // which pairs may carry force during trial evaluations
+  void strain_residual(const double* eps, double* r);
+  template <bool Commit>
+  void wall_forces();
+  double wall_overlap(const WallState& w, std::size_t i) const;
+  void gather_resultants();
+  void update_strains();
+  void external_loads_and_damping();
+  double estimate_critical_dt();
+  /// Instability criteria on the globally reduced kinetic energy (J) and speed flag; sets the
+  /// message (collective: gathers the worst particles) and returns false if either fails.
+  bool assess_stability(double kinetic, bool too_fast);
+  double energy_bound() const;  // J
+  void locate_sets();           // owned local indices of the load and monitor sets
+  void maybe_repartition();
+  void report_partition();  // fills ghost counts and appends to partition_history_
+
+  law::ContactParams pair_params(std::size_t i, std::size_t j) const;
+  double ghost_range(double strain_margin) const;
+
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  Scenario sc_;
+  ParticleStore p_;
+  ContactStore contacts_;
+  Halo halo_;
+  VerletTracker tracker_;
+  std::vector<Vec3> contact_normal_;             // unit normal per contact, current step
+  std::vector<double> contact_cn_, contact_ct_;  // damping coefficients per contact, N s/m
+  std::vector<WallState> walls_;
+  std::vector<LoadState> loads_;
+  std::vector<std::int64_t> top_gids_, bottom_gids_;  // monitor sets, ascending
+  std::vector<std::uint32_t> top_local_, bottom_local_;
+  std::int64_t probe_gid_ = -1;
+  PartitionReport partition_;
+  std::vector<std::pair<std::int64_t, PartitionReport>> partition_history_;
+  double imbalance_after_partition_ = 1.0;
+  law::ParticleElasticity elasticity_;
+  law::BondStrength strength_;
+  double rho_min_ = 0, rho_max_ = 0;  // over the whole specimen, m
+  double skin_ = 0;                   // m
+  double dt_ = 0, dt_critical_ = 0;
+  double time_ = 0;
+  std::int64_t step_ = 0;
+  std::int64_t n_global_ = 0;
+  std::int64_t rebuilds_ = 0;
+  std::int64_t broken_local_ = 0;       // bonds broken on this rank, counted on the owner of `a`
+  std::vector<BondBreak> bond_breaks_;  // recorded with broken_local_, until taken
+  double max_speed_local_ = 0;
+  double kinetic_local_ = 0;        // kinetic energy of the owned particles after the last kick, J
+  double strain_energy_local_ = 0;  // particle strain energy of the owned particles, J
+  double work_local_ = 0;      // work of loads and walls on this rank since the last reduction, J
+  double energy_initial_ = 0;  // kinetic + elastic at t = 0, J
+  double energy_input_ = 0;    // work of loads and walls so far, all ranks, J
+  unsigned posted_ = 0, requests_ = 0;
+  std::string instability_;
+  std::unique_ptr<StrainSolver> solver_;      // converged scheme only
+  std::vector<std::uint8_t> frozen_contact_;  // per contact: may carry force in trial evaluations
+  StrainSolver::Result last_solve_;
+  std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;
+  PhaseTimes times_;
+};
+
+}  // namespace ddem

@@ -1,0 +1,90 @@
+#pragma once
+// Dense random polydisperse sphere packings in a cylinder or a box (specimen.packing).
+//
+// Algorithm (serial and deterministic: same spec -> bitwise the same packing on a machine, on
+// every run and every MPI rank; nothing depends on the rank count):
+//
+//  1. Radii. A splitmix64 stream with state `seed` draws radii from the distribution (uniform in
+//     [min, max]; normal or lognormal with the given mean and standard deviation, redrawn until
+//     inside [min, max]). With `count` > 0 exactly `count` radii are drawn; otherwise radii are
+//     drawn until the solid volume sum(4/3 pi rho^3) reaches (1 - porosity) V. The porosity of the
+//     result is therefore fixed before any particle moves; the rest of the algorithm only
+//     arranges the spheres so that they overlap as little as possible.
+//  2. Dilute start. All radii are scaled by s0 = min(1, (0.2 / phi)^(1/3)), phi the final solid
+//     fraction, and the centres are drawn uniformly inside the domain (inset by the scaled
+//     radius) from the same stream, so the start is a random gas at solid fraction <= 0.2.
+//  3. Growth with frictionless relaxation. Overlapping pairs and sphere-wall overlaps repel with a
+//     linear spring (potential 1/2 k delta^2 per contact, delta the overlap at the current scale,
+//     wall springs 4 times stiffer), and the potential is minimised with FIRE (Bitzek et al.,
+//     PRL 97, 170201, 2006; unit masses, semi-implicit Euler) over a Verlet pair list (skin 0.3
+//     mean radius) built from a cell grid. After every relaxed stage the scale grows by a factor
+//     1 + g (g adapts between 1e-4 and 2e-2: x1.5 after a stage of fewer than 100 iterations,
+//     x0.5 after one of more than 1500) until s = 1. A stage is relaxed when the largest overlap
+//     is below 1e-4 of the smaller radius, or the largest net force is below 5% of the mean
+//     contact force or 1e-6 mean radius (a jammed equilibrium), or after 3000 iterations.
+//  4. Final relaxation at s = 1 until the largest net force is below 1% of the mean contact
+//     force or 1e-5 mean radius (or until `max_iterations`; 4/5 of them at most go to step 3).
+//  5. Radius exchanges (swap moves): for every pair closer than 1.2 mean radii beyond touching
+//     whose radii differ by less than 1.2 mean radii, in pair-list order and each sphere at most
+//     once per round, the two radii are exchanged if that lowers the two spheres' overlap energy
+//     by more than 0.1%; then a full relaxation as in step 4. Up to 40 rounds, until a round
+//     makes no exchange. The radii stay a permutation of the drawn ones (same distribution, same
+//     porosity); squeezed small spheres move to larger holes, which lowers the largest overlaps.
+//  6. Every sphere still protruding through a wall is moved inside along the wall normal
+//     (containment holds exactly in floating point), and the particles are ordered along a cell
+//     grid of edge 2 mean radii (z, then y, then x) for memory locality.
+//
+// The porosity is the knob: the lower it is, the further the packing is compressed past the
+// jamming point of frictionless spheres (porosity about 0.37 in the 50 mm cylinder with walls for
+// the paper's specimen-1 radii), so the higher the coordination and the larger the remaining
+// overlaps, which PackingResult and specimen_statistics report. Bonding with reference distance
+// = initial distance makes such a packing stress free. Figures for specimen 1: README, "Dense
+// random packings".
+#include <cstdint>
+#include <functional>
+
+#include "ddem/io/scenario.hpp"
+#include "ddem/specimen/specimen_particles.hpp"
+
+namespace ddem {
+
+/// Progress of generate_packing, passed to the callback.
+struct PackingProgress {
+  std::int64_t iteration = 0;  ///< relaxation iterations so far
+  std::int64_t particles = 0;  ///< number of particles
+  double scale = 0;            ///< current radius scale s in (0, 1]
+  double max_overlap = 0;      ///< largest pair overlap / smaller radius at the current scale
+  double seconds = 0;          ///< wall time since the start, s
+  bool done = false;           ///< true for the last call
+};
+using PackingProgressCallback = std::function<void(const PackingProgress&)>;
+
+struct PackingResult {
+  SpecimenParticles particles;
+  std::int64_t iterations = 0;  ///< relaxation iterations used
+  double seconds = 0;           ///< wall time, s
+  /// The final force residual reached the tolerance (false: stopped at max_iterations).
+  bool converged = false;
+  double max_overlap = 0;      ///< largest pair overlap / smaller radius of the pair
+  double mean_overlap = 0;     ///< mean over overlapping pairs of overlap / smaller radius
+  std::int64_t exchanges = 0;  ///< radius exchanges made in step 5
+};
+
+/// Volume of the domain, m^3.
+double domain_volume(const DomainSpec& domain);
+
+/// Throws InputError (naming the specimen.packing key) if the spec is unusable: non-positive or
+/// inverted sizes, a distribution whose parameters are out of range, a largest sphere that does
+/// not fit into the domain, a porosity outside (0, 1) or more than 20 million particles.
+void validate_packing(const PackingSpec& spec);
+
+/// The radii of step 1, in draw order (m).
+std::vector<double> draw_packing_radii(const PackingSpec& spec);
+
+/// Generates the packing. `progress`, if set, is called about every `progress_interval` seconds
+/// of wall time and once at the end (done = true); the library prints nothing itself.
+PackingResult generate_packing(const PackingSpec& spec,
+                               const PackingProgressCallback& progress = {},
+                               double progress_interval = 2.0);
+
+}  // namespace ddem

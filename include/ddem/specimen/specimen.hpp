@@ -1,0 +1,37 @@
+#pragma once
+// Specimen construction (infrastructure): lattice generators, the CSV particle file reader and
+// the dispatch to packings (packing.hpp) and particle files (specimen_io.hpp).
+// Every rank builds the same full list; global ids are the list positions.
+#include <string>
+#include <vector>
+
+#include "ddem/io/scenario.hpp"
+#include "ddem/specimen/packing.hpp"
+#include "ddem/specimen/specimen_io.hpp"
+#include "ddem/specimen/specimen_particles.hpp"
+
+namespace ddem {
+
+/// Simple cubic: counts[k] particles along axis k at `spacing`. Body-centred cubic: counts[k]
+/// corner points along k with cell size `spacing` (default 4 rho / sqrt 3, touching along the
+/// body diagonal) plus the cell centres. Face-centred cubic: counts[k] corner points, cell size
+/// default 2 sqrt 2 rho, plus face centres inside the box. Placement "centred_xy": x-y centre
+/// at 0, lowest layer at z = 0; "origin": lowest corner at `origin`.
+///
+/// Randomised lattices (`jitter`, `radius_variation`, `seed`): if either option is non-zero, a
+/// splitmix64 generator with state `seed` gives, per particle in generation order, four numbers
+/// u = 2 ((x >> 11) 2^-53) - 1 in [-1, 1): u_r, u_x, u_y, u_z. Then radius = rho *
+/// fma(radius_variation, u_r, 1) and centre_k = fma(jitter * spacing, u_k, centre_k), with
+/// `spacing` the one used (SC centre distance, BCC/FCC cell size). Jitter is applied before
+/// placement, so the placement rules hold for the jittered centres. Both 0: no draws, the perfect
+/// lattice bit for bit. The result depends only on the spec (same on every machine and rank).
+/// Throws InputError for an unknown type, jitter outside [0, 0.5) or radius_variation outside
+/// [0, 1).
+SpecimenParticles generate_lattice(const LatticeSpec& spec);
+
+/// The specimen a scenario describes: a lattice, a packing (generate_packing; `progress` is
+/// passed on) or a particle file (read_specimen_file: CSV, or HDF5 for .h5 / .hdf5).
+SpecimenParticles build_specimen(const SpecimenSpec& spec,
+                                 const PackingProgressCallback& progress = {});
+
+}  // namespace ddem

@@ -1,0 +1,54 @@
+#pragma once
+// Specimen files: CSV (x,y,z,radius) and HDF5 (datasets `position`, `radius`, optional `bonds`).
+// Serial; call from one rank to write, from any number of ranks to read.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ddem/specimen/specimen_particles.hpp"
+
+namespace ddem {
+
+/// A specimen file's content: particles (ids = row order) and optional bonds (pairs of ids).
+struct SpecimenFile {
+  SpecimenParticles particles;
+  std::vector<std::array<std::int64_t, 2>> bonds;
+};
+
+/// True if `path` ends in .h5 or .hdf5 (any case): the HDF5 format; anything else is CSV.
+bool is_hdf5_path(const std::string& path);
+
+/// Writes the header `x,y,z,radius` and one row per particle, every number with %.17g (reads
+/// back bit for bit with read_particle_csv). Throws InputError if the file cannot be written.
+void write_particle_csv(const std::string& path, const SpecimenParticles& s);
+
+/// Writes an HDF5 file with datasets `position` (N x 3, 64-bit float, m), `radius` (N, m) and,
+/// if `bonds` is not empty, `bonds` (M x 2, 64-bit integer particle ids). Replaces an existing
+/// file. Throws InputError if the file cannot be written.
+void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
+                         const std::vector<std::array<std::int64_t, 2>>& bonds = {});
+
+/// Reads an HDF5 specimen: `position` (N x 3 floating point) or the three datasets `x`, `y`, `z`
+/// (N each), `radius` (N, every value finite and > 0) and optionally `bonds` (M x 2 integers,
+/// ids in [0, N), no self bonds). Throws InputError naming the file and the dataset for a
+/// missing dataset, a wrong shape or type or a bad value, and for a file that is missing or is
+/// not HDF5. HDF5's own error printing is off during the call.
+SpecimenFile read_specimen_hdf5(const std::string& path);
+
+/// read_specimen_hdf5 for .h5 / .hdf5 paths (bonds dropped), read_particle_csv otherwise.
+SpecimenParticles read_specimen_file(const std::string& path);
+
+/// write_specimen_hdf5 for .h5 / .hdf5 paths, write_particle_csv otherwise.
+void write_specimen_file(const std::string& path, const SpecimenParticles& s);
+
+/// Reads `x,y,z,radius[,id]` rows (m). A first line that does not parse as numbers is a header;
+/// blank lines and lines starting with '#' are skipped. If ids are given they must be a
+/// permutation of 0..N-1 and the particles are returned in id order. Throws InputError with
+/// file and line for malformed rows, non-positive radii, or bad ids.
+SpecimenParticles read_particle_csv(const std::string& path);
+
+/// The same rules on text already in memory; `name` stands for the file in messages.
+SpecimenParticles parse_particle_csv(const std::string& text, const std::string& name);
+
+}  // namespace ddem

@@ -1,0 +1,149 @@
+#include "ddem/core/contacts.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+
+namespace ddem {
+
+std::vector<ContactRecord> ContactStore::history() const {
+  std::vector<ContactRecord> out;
+  for (std::size_t c = 0; c < size(); ++c)
+    if (state[c] != BondState::none || !(f_te[c] == Vec3{}))
+      out.push_back({gid_a[c], gid_b[c], state[c], d0[c], f_te[c]});
+  return out;
+}
+
+void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                           const std::vector<ContactRecord>& imported) {
+  // Every history worth keeping, sorted by key: this rank's own plus what migration brought.
+  // A pair held on two ranks has the same history on both, so duplicates are interchangeable.
+  std::vector<ContactRecord> hist = history();
+  hist.insert(hist.end(), imported.begin(), imported.end());
+  const auto key_less = [](const ContactRecord& l, const ContactRecord& r) {
+    return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
+  };
+  std::stable_sort(hist.begin(), hist.end(), key_less);
+  hist.erase(std::unique(hist.begin(), hist.end(),
+                         [](const ContactRecord& l, const ContactRecord& r) {
+                           return l.gid_a == r.gid_a && l.gid_b == r.gid_b;
+                         }),
+             hist.end());
+
+  struct Key {
+    std::int64_t ga, gb;
+    std::uint32_t a, b;
+  };
+  std::vector<Key> keys;
+  keys.reserve(pairs.size() + hist.size());
+  for (const auto& pr : pairs) keys.push_back({p.gid[pr.a], p.gid[pr.b], pr.a, pr.b});
+  // Intact bonds must survive even if they left the search distance.
+  std::unordered_map<std::int64_t, std::uint32_t> local;
+  for (const auto& h : hist) {
+    if (h.state != BondState::intact) continue;
+    if (local.empty()) {
+      local.reserve(p.size());
+      for (std::size_t i = 0; i < p.size(); ++i)
+        local.emplace(p.gid[i], static_cast<std::uint32_t>(i));
+    }
+    const auto ia = local.find(h.gid_a), ib = local.find(h.gid_b);
+    const bool a_owned = ia != local.end() && ia->second < p.n_owned;
+    const bool b_owned = ib != local.end() && ib->second < p.n_owned;
+    if (!a_owned && !b_owned) continue;  // neither end lives here any more
+    if (ia == local.end() || ib == local.end())
+      throw std::runtime_error("contact rebuild: bond " + std::to_string(h.gid_a) + "-" +
+                               std::to_string(h.gid_b) +
+                               " lost its partner particle (stretched beyond the ghost layer)");
+    keys.push_back({h.gid_a, h.gid_b, ia->second, ib->second});
+  }
+  std::sort(keys.begin(), keys.end(),
+            [](const Key& l, const Key& r) { return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb; });
+  keys.erase(std::unique(keys.begin(), keys.end(),
+                         [](const Key& l, const Key& r) { return l.ga == r.ga && l.gb == r.gb; }),
+             keys.end());
+
+  // Merge the history (both lists sorted by key).
+  std::vector<BondState> new_state(keys.size(), BondState::none);
+  std::vector<double> new_d0(keys.size(), 0.0);
+  std::vector<Vec3> new_fte(keys.size());
+  std::size_t o = 0;
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    while (o < hist.size() && (hist[o].gid_a < keys[k].ga ||
+                               (hist[o].gid_a == keys[k].ga && hist[o].gid_b < keys[k].gb)))
+      ++o;
+    if (o < hist.size() && hist[o].gid_a == keys[k].ga && hist[o].gid_b == keys[k].gb) {
+      new_state[k] = hist[o].state;
+      new_d0[k] = hist[o].d0;
+      new_fte[k] = hist[o].f_te;
+    }
+  }
+
+  const std::size_t n = keys.size();
+  a.resize(n);
+  b.resize(n);
+  gid_a.resize(n);
+  gid_b.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    a[k] = keys[k].a;
+    b[k] = keys[k].b;
+    gid_a[k] = keys[k].ga;
+    gid_b[k] = keys[k].gb;
+  }
+  state = std::move(new_state);
+  d0 = std::move(new_d0);
+  f_te = std::move(new_fte);
+  force.assign(n, Vec3{});
+  delta_c.assign(n, 0.0);
+  active.assign(n, 0);
+  build_adjacency(p);
+}
+
+void ContactStore::build_adjacency(const ParticleStore& p) {
+  const std::size_t n_owned = p.n_owned;
+  adj_offset.assign(n_owned + 1, 0);
+  for (std::size_t c = 0; c < size(); ++c) {
+    if (a[c] < n_owned) ++adj_offset[a[c] + 1];
+    if (b[c] < n_owned) ++adj_offset[b[c] + 1];
+  }
+  std::partial_sum(adj_offset.begin(), adj_offset.end(), adj_offset.begin());
+  adj_contact.assign(adj_offset.back(), 0);
+  adj_is_a.assign(adj_offset.back(), 0);
+  std::vector<std::uint32_t> fill(adj_offset.begin(), adj_offset.end() - 1);
+  for (std::size_t c = 0; c < size(); ++c) {
+    if (a[c] < n_owned) {
+      adj_contact[fill[a[c]]] = static_cast<std::uint32_t>(c);
+      adj_is_a[fill[a[c]]++] = 1;
+    }
+    if (b[c] < n_owned) {
+      adj_contact[fill[b[c]]] = static_cast<std::uint32_t>(c);
+      adj_is_a[fill[b[c]]++] = 0;
+    }
+  }
+  // No sort needed: the list is ordered by (gid_a, gid_b), so a particle's contacts where it is
+  // `b` come first, ordered by partner gid_a < its own gid, then those where it is `a`,
+  // ordered by partner gid_b. Its adjacency is therefore already in partner-gid order.
+}
+
+void ContactStore::create_bonds(const ParticleStore& p, double gap_tolerance,
+                                bool touching_reference) {
+  for (std::size_t c = 0; c < size(); ++c) {
+    const double ra = p.radius[a[c]], rb = p.radius[b[c]];
+    const double dist = norm(p.x[b[c]] - p.x[a[c]]);
+    const double gap = dist - ra - rb;
+    if (gap <= gap_tolerance * 0.5 * (ra + rb)) {
+      state[c] = BondState::intact;
+      d0[c] = touching_reference ? ra + rb : dist;
+      f_te[c] = {};
+    }
+  }
+}
+
+std::size_t ContactStore::bytes_per_contact() {
+  return 2 * sizeof(std::uint32_t) + 2 * sizeof(std::int64_t) + sizeof(BondState) +
+         2 * sizeof(double) + 2 * sizeof(Vec3) + sizeof(std::uint8_t) +
+         2 * (sizeof(std::uint32_t) + sizeof(std::uint8_t));
+}
+
+}  // namespace ddem

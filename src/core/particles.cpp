@@ -1,0 +1,39 @@
+#include "ddem/core/particles.hpp"
+
+#include <type_traits>
+
+namespace ddem {
+
+void ParticleStore::resize(std::size_t n) {
+  for_each_field([n](auto& field) { field.resize(n); });
+  if (n_owned > n) n_owned = n;
+}
+
+void ParticleStore::select(const std::vector<std::size_t>& order) {
+  for_each_field([&order](auto& field) {
+    std::remove_reference_t<decltype(field)> out;
+    out.reserve(order.size());
+    for (auto i : order) out.push_back(field[i]);
+    field = std::move(out);
+  });
+  n_owned = order.size();
+}
+
+std::size_t ParticleStore::push_back(std::int64_t id, const Vec3& pos, double rho, double density) {
+  const std::size_t k = size();
+  resize(k + 1);
+  gid[k] = id;
+  radius[k] = rho;
+  mass[k] = density * sphere_volume(rho);
+  inertia[k] = 0.4 * mass[k] * rho * rho;
+  x0[k] = pos;
+  x[k] = pos;
+  return k;
+}
+
+std::size_t ParticleStore::bytes_per_particle() {
+  return sizeof(std::int64_t) + 3 * sizeof(double) + 5 * sizeof(Vec3) + 3 * sizeof(Sym3) +
+         sizeof(std::uint8_t) + 2 * sizeof(std::int32_t);
+}
+
+}  // namespace ddem

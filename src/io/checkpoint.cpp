@@ -1,0 +1,294 @@
+#include "ddem/io/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+#include <stdexcept>
+#include <system_error>
+
+#include "parallel/collective.hpp"
+#include "ddem/io/scenario.hpp"
+#include "io/hdf5_io.hpp"
+
+namespace ddem {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kFormat = "ddem checkpoint";
+constexpr std::int64_t kVersion = 1;
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Sym3) == 6 * sizeof(double));
+static_assert(sizeof(BondState) == 1);
+
+// Flushes a closed file's data to stable storage before it gets its final name, so that a node
+// crash right after the rename cannot leave a named but empty checkpoint.
+std::string sync_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) return "cannot open '" + path + "' to sync it";
+  const int status = ::fsync(fd);
+  ::close(fd);
+  return status == 0 ? std::string() : "cannot sync '" + path + "' to disk";
+}
+
+}  // namespace
+
+void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& d) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  const std::string tmp = path + ".tmp";
+  const ParticleStore& p = d.particles;
+  const std::size_t n = p.n_owned;
+
+  std::string error;
+  try {
+    h5::QuietErrors quiet;
+    h5::ParallelWriter f(comm, tmp, "checkpoint");
+    f.string_attribute("format", kFormat);
+    const std::int64_t ints[] = {kVersion, d.step, d.n_particles, size, d.bonds_broken, d.rebuilds};
+    const char* int_names[] = {"version", "step",         "n_particles",
+                               "ranks",   "bonds_broken", "rebuilds"};
+    for (int k = 0; k < 6; ++k)
+      f.scalar_attribute(int_names[k], H5T_STD_I64LE, H5T_NATIVE_INT64, &ints[k]);
+    const double reals[] = {d.time,           d.dt,           d.dt_critical,
+                            d.energy_initial, d.energy_input, d.max_energy_ratio};
+    const char* real_names[] = {"time",           "dt",           "dt_critical",
+                                "energy_initial", "energy_input", "max_energy_ratio"};
+    for (int k = 0; k < 6; ++k)
+      f.scalar_attribute(real_names[k], H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &reals[k]);
+    f.string_attribute("scheme", d.scheme);
+    f.text_dataset("scenario", d.scenario_yaml);
+
+    const auto dbl = [&](const char* name, std::size_t cols, std::size_t rows, const void* data) {
+      f.dataset(name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, cols, rows, data);
+    };
+    f.dataset("particles/id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, n, p.gid.data());
+    dbl("particles/radius", 1, n, p.radius.data());
+    dbl("particles/mass", 1, n, p.mass.data());
+    dbl("particles/inertia", 1, n, p.inertia.data());
+    f.dataset("particles/fix", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, n, p.fix.data());
+    f.dataset("particles/n_contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, n, p.n_contacts.data());
+    f.dataset("particles/n_broken", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, n, p.n_broken.data());
+    dbl("particles/x0", 3, n, p.x0.data());
+    dbl("particles/x", 3, n, p.x.data());
+    dbl("particles/v", 3, n, p.v.data());
+    dbl("particles/w", 3, n, p.w.data());
+    dbl("particles/force", 3, n, p.force.data());
+    dbl("particles/torque", 3, n, p.torque.data());
+    dbl("particles/strain", 6, n, p.strain.data());
+    dbl("particles/deformation", 6, n, p.deformation.data());
+    dbl("particles/stress", 6, n, p.stress.data());
+
+    const std::size_t nc = d.contacts.size();
+    std::vector<std::int64_t> ids(2 * nc);
+    std::vector<std::uint8_t> state(nc);
+    std::vector<double> d0(nc), fte(3 * nc);
+    for (std::size_t k = 0; k < nc; ++k) {
+      const ContactRecord& c = d.contacts[k];
+      ids[2 * k] = c.gid_a;
+      ids[2 * k + 1] = c.gid_b;
+      state[k] = static_cast<std::uint8_t>(c.state);
+      d0[k] = c.d0;
+      fte[3 * k] = c.f_te.x, fte[3 * k + 1] = c.f_te.y, fte[3 * k + 2] = c.f_te.z;
+    }
+    f.dataset("contacts/ids", H5T_STD_I64LE, H5T_NATIVE_INT64, 2, nc, ids.data());
+    f.dataset("contacts/state", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, nc, state.data());
+    dbl("contacts/d0", 1, nc, d0.data());
+    dbl("contacts/f_te", 3, nc, fte.data());
+
+    const std::size_t ns = d.wall_springs.size();
+    std::vector<std::int32_t> wall(ns);
+    std::vector<std::int64_t> wid(ns);
+    std::vector<double> spring(3 * ns);
+    for (std::size_t k = 0; k < ns; ++k) {
+      const WallSpringRecord& s = d.wall_springs[k];
+      wall[k] = s.wall;
+      wid[k] = s.gid;
+      spring[3 * k] = s.spring.x, spring[3 * k + 1] = s.spring.y, spring[3 * k + 2] = s.spring.z;
+    }
+    f.dataset("wall_springs/wall", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, ns, wall.data());
+    f.dataset("wall_springs/id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, ns, wid.data());
+    dbl("wall_springs/spring", 3, ns, spring.data());
+    f.close();
+  } catch (const std::exception& e) {
+    error = e.what();  // the same on every rank: the calls above are collective
+  }
+  if (!error.empty()) {
+    if (rank == 0) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+    }
+    throw std::runtime_error(error);
+  }
+
+  // Every rank has closed the file; rank 0 makes it durable and gives it its name.
+  MPI_Barrier(comm);
+  if (rank == 0) {
+    error = sync_file(tmp);
+    if (error.empty()) {
+      std::error_code ec;
+      fs::rename(tmp, path, ec);
+      if (ec) error = "cannot rename checkpoint '" + tmp + "' to '" + path + "': " + ec.message();
+    }
+  }
+  error = broadcast_error(comm, std::move(error));
+  if (!error.empty()) throw std::runtime_error(error);
+}
+
+CheckpointData read_checkpoint(const std::string& path) {
+  const std::string head = "checkpoint " + path;
+  h5::QuietErrors quiet;
+  CheckpointData d;
+  try {
+    h5::Reader f(path);
+    if (!f.has_attribute("format") || f.string_attribute("format") != kFormat)
+      throw InputError(head + ": not a ddem checkpoint (no attribute format = '" +
+                       std::string(kFormat) + "'; a snapshot or another program's file?)");
+    const std::int64_t version = f.int64_attribute("version");
+    if (version != kVersion)
+      throw InputError(head + ": checkpoint format version " + std::to_string(version) +
+                       ", this ddem reads version " + std::to_string(kVersion));
+    d.step = f.int64_attribute("step");
+    d.n_particles = f.int64_attribute("n_particles");
+    d.bonds_broken = f.int64_attribute("bonds_broken");
+    d.rebuilds = f.int64_attribute("rebuilds");
+    d.ranks = f.int64_attribute("ranks");
+    d.time = f.double_attribute("time");
+    d.dt = f.double_attribute("dt");
+    d.dt_critical = f.double_attribute("dt_critical");
+    d.energy_initial = f.double_attribute("energy_initial");
+    d.energy_input = f.double_attribute("energy_input");
+    d.max_energy_ratio = f.double_attribute("max_energy_ratio");
+    d.scheme = f.string_attribute("scheme");
+    d.scenario_yaml = f.text("scenario");
+    if (d.step < 0 || d.n_particles <= 0 || !(d.dt > 0) || !(d.time >= 0))
+      throw InputError(head + ": inconsistent header (step " + std::to_string(d.step) +
+                       ", particles " + std::to_string(d.n_particles) + ", dt " +
+                       std::to_string(d.dt) + ")");
+
+    // Particles, put in id order.
+    const std::size_t n = static_cast<std::size_t>(d.n_particles);
+    std::size_t rows = 0;
+    auto expect_rows = [&](const char* name, std::size_t got, std::size_t want) {
+      if (got != want)
+        throw InputError(head + ": dataset '" + name + "' has " + std::to_string(got) +
+                         " rows, expected " + std::to_string(want));
+    };
+    const std::vector<std::int64_t> id = f.int64s("particles/id", 1, rows);
+    expect_rows("particles/id", rows, n);
+    std::vector<std::size_t> row_of(n, n);
+    for (std::size_t r = 0; r < n; ++r) {
+      if (id[r] < 0 || id[r] >= d.n_particles || row_of[id[r]] != n)
+        throw InputError(head + ": particle ids are not a permutation of 0.." +
+                         std::to_string(n - 1) + " (row " + std::to_string(r) + ")");
+      row_of[id[r]] = r;
+    }
+    ParticleStore& p = d.particles;
+    p.resize(n);
+    p.n_owned = n;
+    for (std::size_t i = 0; i < n; ++i) p.gid[i] = static_cast<std::int64_t>(i);
+    auto scalars = [&](const char* name, std::vector<double>& out) {
+      const auto v = f.doubles(name, 1, rows);
+      expect_rows(name, rows, n);
+      for (std::size_t i = 0; i < n; ++i) out[i] = v[row_of[i]];
+    };
+    auto vectors = [&](const char* name, std::vector<Vec3>& out) {
+      const auto v = f.doubles(name, 3, rows);
+      expect_rows(name, rows, n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const double* s = &v[3 * row_of[i]];
+        out[i] = {s[0], s[1], s[2]};
+      }
+    };
+    auto tensors = [&](const char* name, std::vector<Sym3>& out) {
+      const auto v = f.doubles(name, 6, rows);
+      expect_rows(name, rows, n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const double* s = &v[6 * row_of[i]];
+        out[i] = {s[0], s[1], s[2], s[3], s[4], s[5]};
+      }
+    };
+    scalars("particles/radius", p.radius);
+    scalars("particles/mass", p.mass);
+    scalars("particles/inertia", p.inertia);
+    {
+      const auto fix = f.uint8s("particles/fix", 1, rows);
+      expect_rows("particles/fix", rows, n);
+      const auto nc = f.int32s("particles/n_contacts", 1, rows);
+      expect_rows("particles/n_contacts", rows, n);
+      const auto nb = f.int32s("particles/n_broken", 1, rows);
+      expect_rows("particles/n_broken", rows, n);
+      for (std::size_t i = 0; i < n; ++i) {
+        p.fix[i] = fix[row_of[i]];
+        p.n_contacts[i] = nc[row_of[i]];
+        p.n_broken[i] = nb[row_of[i]];
+      }
+    }
+    vectors("particles/x0", p.x0);
+    vectors("particles/x", p.x);
+    vectors("particles/v", p.v);
+    vectors("particles/w", p.w);
+    vectors("particles/force", p.force);
+    vectors("particles/torque", p.torque);
+    tensors("particles/strain", p.strain);
+    tensors("particles/deformation", p.deformation);
+    tensors("particles/stress", p.stress);
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(p.radius[i] > 0) || !(p.mass[i] > 0))
+        throw InputError(head + ": particle " + std::to_string(i) +
+                         " has a non-positive radius or mass");
+
+    // Contact histories, sorted by key.
+    const auto ids = f.int64s("contacts/ids", 2, rows);
+    const std::size_t nc = rows;
+    const auto state = f.uint8s("contacts/state", 1, rows);
+    expect_rows("contacts/state", rows, nc);
+    const auto d0 = f.doubles("contacts/d0", 1, rows);
+    expect_rows("contacts/d0", rows, nc);
+    const auto fte = f.doubles("contacts/f_te", 3, rows);
+    expect_rows("contacts/f_te", rows, nc);
+    d.contacts.resize(nc);
+    for (std::size_t k = 0; k < nc; ++k) {
+      const std::int64_t a = ids[2 * k], b = ids[2 * k + 1];
+      if (a < 0 || b >= d.n_particles || a >= b || state[k] > 2)
+        throw InputError(head + ": contact row " + std::to_string(k) + " is inconsistent (ids " +
+                         std::to_string(a) + ", " + std::to_string(b) + ", state " +
+                         std::to_string(state[k]) + ")");
+      d.contacts[k] = {a,
+                       b,
+                       static_cast<BondState>(state[k]),
+                       d0[k],
+                       {fte[3 * k], fte[3 * k + 1], fte[3 * k + 2]}};
+    }
+    std::sort(d.contacts.begin(), d.contacts.end(),
+              [](const ContactRecord& l, const ContactRecord& r) {
+                return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
+              });
+
+    const auto wall = f.int32s("wall_springs/wall", 1, rows);
+    const std::size_t ns = rows;
+    const auto wid = f.int64s("wall_springs/id", 1, rows);
+    expect_rows("wall_springs/id", rows, ns);
+    const auto spring = f.doubles("wall_springs/spring", 3, rows);
+    expect_rows("wall_springs/spring", rows, ns);
+    d.wall_springs.resize(ns);
+    for (std::size_t k = 0; k < ns; ++k) {
+      if (wall[k] < 0 || wid[k] < 0 || wid[k] >= d.n_particles)
+        throw InputError(head + ": wall spring row " + std::to_string(k) + " is inconsistent");
+      d.wall_springs[k] = {wall[k], wid[k], {spring[3 * k], spring[3 * k + 1], spring[3 * k + 2]}};
+    }
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // The HDF5 reader's messages start with the quoted path.
+    throw InputError("checkpoint " + std::string(e.what()));
+  }
+  return d;
+}
+
+}  // namespace ddem

@@ -1,0 +1,281 @@
+#include "io/hdf5_io.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+
+namespace ddem::h5 {
+
+QuietErrors::QuietErrors() {
+  H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
+
+QuietErrors::~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+
+std::string take_error() {
+  std::string detail;
+  auto innermost = [](unsigned n, const H5E_error2_t* e, void* out) -> herr_t {
+    if (n == 0 && e->desc != nullptr) *static_cast<std::string*>(out) = e->desc;
+    return 0;
+  };
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
+  H5Eclear2(H5E_DEFAULT);
+  return detail;
+}
+
+// ---- ParallelWriter ----
+
+ParallelWriter::ParallelWriter(MPI_Comm comm, std::string path, std::string label)
+    : comm_(comm), path_(std::move(path)), label_(std::move(label)) {
+  MPI_Comm_rank(comm_, &rank_);
+  Handle fapl = check(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create a file access list");
+  check(H5Pset_fapl_mpio(fapl.get(), comm_, MPI_INFO_NULL), "select the MPI-IO driver");
+  // Metadata written once by one rank rather than by all.
+  check(H5Pset_coll_metadata_write(fapl.get(), true), "enable collective metadata writes");
+  file_ = check(H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
+                "create the file");
+  dxpl_ = check(H5Pcreate(H5P_DATASET_XFER), H5Pclose, "create a transfer list");
+  check(H5Pset_dxpl_mpio(dxpl_.get(), H5FD_MPIO_COLLECTIVE), "select collective transfers");
+  dcpl_ = check(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create a dataset creation list");
+  // Every element is written right away; a fill pass would write each dataset twice.
+  check(H5Pset_fill_time(dcpl_.get(), H5D_FILL_TIME_NEVER), "disable fill values");
+  // Dataset names may contain groups ("particles/x"), created on first use.
+  lcpl_ = check(H5Pcreate(H5P_LINK_CREATE), H5Pclose, "create a link creation list");
+  check(H5Pset_create_intermediate_group(lcpl_.get(), 1), "enable intermediate groups");
+}
+
+std::int64_t ParallelWriter::dataset(const char* name, hid_t file_type, hid_t mem_type,
+                                     std::size_t cols, std::size_t n_local, const void* data,
+                                     const char* components) {
+  const std::string what = std::string("dataset '") + name + "'";
+  const auto local = static_cast<std::int64_t>(n_local);
+  std::int64_t offset = 0, n_global = 0;
+  MPI_Exscan(&local, &offset, 1, MPI_INT64_T, MPI_SUM, comm_);
+  if (rank_ == 0) offset = 0;  // MPI_Exscan leaves rank 0's result undefined
+  MPI_Allreduce(&local, &n_global, 1, MPI_INT64_T, MPI_SUM, comm_);
+
+  const int rank = cols == 1 ? 1 : 2;
+  const hsize_t file_dims[2] = {static_cast<hsize_t>(n_global), cols};
+  Handle file_space = check(H5Screate_simple(rank, file_dims, nullptr), H5Sclose,
+                            "create the file dataspace of " + what);
+  Handle dset = check(H5Dcreate2(file_.get(), name, file_type, file_space.get(), lcpl_.get(),
+                                 dcpl_.get(), H5P_DEFAULT),
+                      H5Dclose, "create " + what);
+  // A rank without rows still takes part, with empty selections (a 0-row dataspace is not a
+  // valid memory space in every HDF5 version, so it gets one row and selects none).
+  const hsize_t mem_dims[2] = {std::max<hsize_t>(n_local, 1), cols};
+  Handle mem_space = check(H5Screate_simple(rank, mem_dims, nullptr), H5Sclose,
+                           "create the memory dataspace of " + what);
+  if (n_local > 0) {
+    const hsize_t start[2] = {static_cast<hsize_t>(offset), 0};
+    const hsize_t count[2] = {n_local, cols};
+    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
+          "select this rank's rows of " + what);
+  } else {
+    check(H5Sselect_none(file_space.get()), "select no rows of " + what);
+    check(H5Sselect_none(mem_space.get()), "select no rows of " + what);
+  }
+  // An empty dataset has no storage to write to (HDF5 reports an address overflow); every
+  // rank knows the global count, so all skip the collective write together.
+  if (n_global > 0) {
+    const double dummy = 0;  // some HDF5 versions reject a null buffer even for no elements
+    check(H5Dwrite(dset.get(), mem_type, mem_space.get(), file_space.get(), dxpl_.get(),
+                   data != nullptr && n_local > 0 ? data : &dummy),
+          "write " + what);
+  }
+  if (components != nullptr) string_attribute_on(dset.get(), "components", components, what);
+  return offset;
+}
+
+void ParallelWriter::scalar_attribute(const char* name, hid_t file_type, hid_t mem_type,
+                                      const void* value) {
+  const std::string what = std::string("attribute '") + name + "'";
+  Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
+  Handle attr =
+      check(H5Acreate2(file_.get(), name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+            H5Aclose, "create " + what);
+  check(H5Awrite(attr.get(), mem_type, value), "write " + what);
+}
+
+void ParallelWriter::string_attribute(const char* name, const std::string& value) {
+  string_attribute_on(file_.get(), name, value, "the file");
+}
+
+void ParallelWriter::text_dataset(const char* name, const std::string& text) {
+  dataset(name, H5T_NATIVE_UCHAR, H5T_NATIVE_UCHAR, 1, rank_ == 0 ? text.size() : 0, text.data());
+}
+
+void ParallelWriter::close() {
+  lcpl_.close();
+  dcpl_.close();
+  dxpl_.close();
+  check(file_.close(), "close (flush) the file");
+}
+
+void ParallelWriter::string_attribute_on(hid_t loc, const char* name, const std::string& value,
+                                         const std::string& owner) {
+  const std::string what = std::string("attribute '") + name + "' of " + owner;
+  Handle type = check(H5Tcopy(H5T_C_S1), H5Tclose, "copy the string type of " + what);
+  check(H5Tset_size(type.get(), std::max<std::size_t>(value.size(), 1)),
+        "size the string type of " + what);
+  Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
+  Handle attr = check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                      H5Aclose, "create " + what);
+  const std::string padded = value.empty() ? std::string(1, '\0') : value;
+  check(H5Awrite(attr.get(), type.get(), padded.data()), "write " + what);
+}
+
+void ParallelWriter::fail(const std::string& what) const {
+  const std::string detail = take_error();
+  throw std::runtime_error(label_ + " '" + path_ + "': failed to " + what +
+                           (detail.empty() ? "" : " (" + detail + ")"));
+}
+
+Handle ParallelWriter::check(hid_t id, Handle::Closer closer, const std::string& what) const {
+  if (id < 0) fail(what);
+  return Handle(id, closer);
+}
+
+void ParallelWriter::check(herr_t status, const std::string& what) const {
+  if (status < 0) fail(what);
+}
+
+// ---- Reader ----
+
+Reader::Reader(const std::string& path) : path_(path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw std::runtime_error("'" + path + "' does not exist or is not a regular file");
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    H5Eclear2(H5E_DEFAULT);
+    throw std::runtime_error("'" + path + "' is not an HDF5 file (or its superblock is damaged)");
+  }
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0) {
+    const std::string detail = take_error();
+    throw std::runtime_error("'" + path +
+                             "': HDF5 cannot open it, the file is truncated or damaged" +
+                             (detail.empty() ? "" : " (" + detail + ")"));
+  }
+  file_ = Handle(id, H5Fclose);
+}
+
+void Reader::fail(const std::string& what) const {
+  const std::string detail = take_error();
+  throw std::runtime_error("'" + path_ + "': " + what +
+                           (detail.empty() ? "" : " (" + detail + ")"));
+}
+
+bool Reader::has(const char* name) const {
+  const htri_t e = H5Lexists(file_.get(), name, H5P_DEFAULT);
+  H5Eclear2(H5E_DEFAULT);
+  return e > 0;
+}
+
+bool Reader::has_attribute(const char* name) const {
+  const htri_t e = H5Aexists(file_.get(), name);
+  H5Eclear2(H5E_DEFAULT);
+  return e > 0;
+}
+
+Handle Reader::open_dataset(const char* name, std::size_t expected_cols, std::size_t& rows,
+                            H5T_class_t expected_class) const {
+  const std::string what = std::string("dataset '") + name + "'";
+  if (!has(name)) fail("missing " + what);
+  const hid_t id = H5Dopen2(file_.get(), name, H5P_DEFAULT);
+  if (id < 0) fail("cannot open " + what);
+  Handle dset(id, H5Dclose);
+  Handle type(H5Dget_type(dset.get()), H5Tclose);
+  if (type.get() < 0 || H5Tget_class(type.get()) != expected_class)
+    fail(what + ": expected " +
+         std::string(expected_class == H5T_FLOAT ? "floating-point" : "integer") + " values");
+  Handle space(H5Dget_space(dset.get()), H5Sclose);
+  const int ndims = space.get() < 0 ? -1 : H5Sget_simple_extent_ndims(space.get());
+  hsize_t dims[2] = {0, 0};
+  const int want = expected_cols == 1 ? 1 : 2;
+  if (ndims != want || H5Sget_simple_extent_dims(space.get(), dims, nullptr) < 0 ||
+      (want == 2 && dims[1] != expected_cols))
+    fail(what + ": expected " +
+         (want == 1 ? std::string("a 1-D dataset")
+                    : "an N x " + std::to_string(expected_cols) + " dataset") +
+         ", got " + std::to_string(ndims) + " dimension(s)" +
+         (ndims == 2 ? " of width " + std::to_string(dims[1]) : ""));
+  rows = static_cast<std::size_t>(dims[0]);
+  return dset;
+}
+
+template <class T>
+std::vector<T> Reader::read_all(const char* name, hid_t mem_type, H5T_class_t expected_class,
+                                std::size_t expected_cols, std::size_t& rows) const {
+  Handle dset = open_dataset(name, expected_cols, rows, expected_class);
+  std::vector<T> out(rows * expected_cols);
+  if (!out.empty() && H5Dread(dset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+    fail(std::string("cannot read dataset '") + name + "' (truncated or damaged file)");
+  return out;
+}
+
+std::vector<double> Reader::doubles(const char* name, std::size_t cols, std::size_t& rows) const {
+  return read_all<double>(name, H5T_NATIVE_DOUBLE, H5T_FLOAT, cols, rows);
+}
+std::vector<std::int64_t> Reader::int64s(const char* name, std::size_t cols,
+                                         std::size_t& rows) const {
+  return read_all<std::int64_t>(name, H5T_NATIVE_INT64, H5T_INTEGER, cols, rows);
+}
+std::vector<std::int32_t> Reader::int32s(const char* name, std::size_t cols,
+                                         std::size_t& rows) const {
+  return read_all<std::int32_t>(name, H5T_NATIVE_INT32, H5T_INTEGER, cols, rows);
+}
+std::vector<std::uint8_t> Reader::uint8s(const char* name, std::size_t cols,
+                                         std::size_t& rows) const {
+  return read_all<std::uint8_t>(name, H5T_NATIVE_UINT8, H5T_INTEGER, cols, rows);
+}
+
+std::string Reader::text(const char* name) const {
+  std::size_t rows = 0;
+  const std::vector<std::uint8_t> bytes = uint8s(name, 1, rows);
+  return std::string(bytes.begin(), bytes.end());
+}
+
+Handle Reader::open_attribute(const char* name, H5T_class_t expected_class) const {
+  const std::string what = std::string("attribute '") + name + "'";
+  if (!has_attribute(name)) fail("missing " + what);
+  Handle attr(H5Aopen(file_.get(), name, H5P_DEFAULT), H5Aclose);
+  if (attr.get() < 0) fail("cannot open " + what);
+  Handle type(H5Aget_type(attr.get()), H5Tclose);
+  if (type.get() < 0 || H5Tget_class(type.get()) != expected_class)
+    fail(what + " has an unexpected type");
+  return attr;
+}
+
+double Reader::double_attribute(const char* name) const {
+  Handle attr = open_attribute(name, H5T_FLOAT);
+  double v = 0;
+  if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &v) < 0)
+    fail(std::string("cannot read attribute '") + name + "'");
+  return v;
+}
+
+std::int64_t Reader::int64_attribute(const char* name) const {
+  Handle attr = open_attribute(name, H5T_INTEGER);
+  std::int64_t v = 0;
+  if (H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
+    fail(std::string("cannot read attribute '") + name + "'");
+  return v;
+}
+
+std::string Reader::string_attribute(const char* name) const {
+  Handle attr = open_attribute(name, H5T_STRING);
+  Handle type(H5Aget_type(attr.get()), H5Tclose);
+  if (H5Tis_variable_str(type.get()) > 0)
+    fail(std::string("attribute '") + name + "' is a variable-length string");
+  const std::size_t size = H5Tget_size(type.get());
+  std::string v(size, '\0');
+  if (size == 0 || H5Aread(attr.get(), type.get(), v.data()) < 0)
+    fail(std::string("cannot read attribute '") + name + "'");
+  v.resize(v.find('\0') == std::string::npos ? v.size() : v.find('\0'));
+  return v;
+}
+
+}  // namespace ddem::h5

@@ -1,0 +1,209 @@
+// Results do not depend on the number of ranks: the same deformable, bonded, loaded lattice
+// (randomised radii, jittered centres) run
+// on all ranks of MPI_COMM_WORLD and on rank 0 alone (MPI_COMM_SELF) gives bitwise identical
+// positions, velocities and strains. (Pairs are computed in canonical orientation and each
+// particle's sums run in partner-id order, so nothing depends on the decomposition.)
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "ddem/run/runner.hpp"
+#include "ddem/solver/simulation.hpp"
+#include "test_paths.hpp"
+
+namespace {
+
+const char* kScenario = R"(
+specimen:
+  lattice: {type: simple_cubic, counts: [5, 4, 7], radius: 1.0e-3,
+            jitter: 0.02, radius_variation: 0.05, seed: 7}
+material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
+           deformable: true, E_p: 2.0e11, nu_p: 0.3,
+           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
+damping: {alpha_t: 0.05, alpha_r: 0.05}
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+  corner: {box: {min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0]}}
+constraints: [{set: bottom, fix: [x, y, z]}]
+loads:
+  - {set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [2.0e-5, 3.0e3]]}
+  - {set: corner, direction: [1, 0, 0], curve: [[0, 0], [2.0e-5, 500]]}
+time: {end: 3.0e-5}
+)";
+
+// gid -> (x, v, strain) of every particle, on rank 0 of comm.
+std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, MPI_Comm comm) {
+  const ddem::ParticleStore& p = sim.particles();
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    double gid;
+    const long long g = p.gid[i];
+    std::memcpy(&gid, &g, sizeof gid);
+    const ddem::Sym3& e = p.strain[i];
+    mine.insert(mine.end(), {gid, p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, e.xx,
+                             e.yy, e.zz, e.xy, e.yz, e.xz});
+  }
+  int size = 1, rank = 0;
+  MPI_Comm_size(comm, &size);
+  MPI_Comm_rank(comm, &rank);
+  int n = static_cast<int>(mine.size());
+  std::vector<int> counts(size), displs(size, 0);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+  for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
+  std::vector<double> all(rank == 0 ? displs[size - 1] + counts[size - 1] : 0);
+  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
+              comm);
+  std::map<long long, std::vector<double>> out;
+  for (std::size_t k = 0; k + 13 <= all.size(); k += 13) {
+    long long g;
+    std::memcpy(&g, &all[k], sizeof g);
+    out[g] = std::vector<double>(all.begin() + k + 1, all.begin() + k + 13);
+  }
+  return out;
+}
+
+std::map<long long, std::vector<double>> run(MPI_Comm comm, const ddem::Scenario& sc,
+                                             long long* broken) {
+  ddem::Simulation sim(comm, sc);
+  while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+  EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+  *broken = sim.diagnostics().bonds_broken;
+  return collect(sim, comm);
+}
+
+// Runs `sc` on all ranks and on rank 0 alone; every value must match bit for bit.
+void expect_bitwise_equal(const ddem::Scenario& sc, std::size_t particles, bool expect_breakage) {
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  long long broken_n = 0, broken_1 = 0;
+  const auto distributed = run(MPI_COMM_WORLD, sc, &broken_n);
+  if (rank != 0) return;
+  const auto single = run(MPI_COMM_SELF, sc, &broken_1);
+  if (expect_breakage) {
+    EXPECT_GT(broken_1, 0) << "the load is meant to break some bonds";
+  }
+  EXPECT_EQ(broken_n, broken_1);
+  ASSERT_EQ(distributed.size(), single.size());
+  ASSERT_EQ(single.size(), particles);
+  for (const auto& [gid, values] : single) {
+    const auto it = distributed.find(gid);
+    ASSERT_NE(it, distributed.end()) << gid;
+    for (std::size_t k = 0; k < values.size(); ++k)
+      ASSERT_EQ(std::memcmp(&values[k], &it->second[k], sizeof(double)), 0)
+          << "particle " << gid << " component " << k << ": " << values[k] << " vs "
+          << it->second[k];
+  }
+}
+
+// Randomised radii, jittered centres, compressed and sheared until bonds break.
+TEST(RankInvariance, BitwiseEqualToOneRank) {
+  expect_bitwise_equal(ddem::parse_scenario_text(kScenario, "invariance.yaml"), 140, true);
+}
+
+// The same with METIS repartitioning every few steps.
+TEST(RankInvariance, BitwiseEqualToOneRankWithRepartitioning) {
+  expect_bitwise_equal(
+      ddem::parse_scenario_text(kScenario, "invariance.yaml", {"partition.every=11"}), 140, true);
+}
+
+// The paper's simple-cubic specimen (Section 5.1), the first 2500 steps of the shipped example.
+TEST(RankInvariance, SimpleCubicBitwiseEqualToOneRank) {
+  expect_bitwise_equal(
+      ddem::parse_scenario(ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
+                           {"time.end=1.14e-4"}),
+      1620, false);
+}
+
+// Raw bytes of every row of `name`, rows ordered by particle id.
+std::vector<std::vector<unsigned char>> rows_by_id(const std::string& file, const char* name) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(f, 0) << file;
+  auto read_all = [&](const char* dataset, std::vector<unsigned char>& bytes, hsize_t& rows) {
+    const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+    const hid_t space = H5Dget_space(d);
+    hsize_t dims[2] = {0, 1};
+    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+    const hid_t type = H5Dget_type(d);
+    const std::size_t elem = H5Tget_size(type);
+    rows = dims[0];
+    bytes.resize(dims[0] * (rank == 2 ? dims[1] : 1) * elem);
+    H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(d);
+  };
+  std::vector<unsigned char> id_bytes, data;
+  hsize_t n = 0, m = 0;
+  read_all("id", id_bytes, n);
+  read_all(name, data, m);
+  H5Fclose(f);
+  EXPECT_EQ(n, m);
+  std::vector<std::int64_t> ids(n);
+  std::memcpy(ids.data(), id_bytes.data(), n * sizeof(std::int64_t));
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return ids[a] < ids[b]; });
+  const std::size_t row = n ? data.size() / n : 0;
+  std::vector<std::vector<unsigned char>> out;
+  for (auto k : order) out.emplace_back(data.begin() + k * row, data.begin() + (k + 1) * row);
+  return out;
+}
+
+// HDF5 snapshots hold the same data whatever the rank count, once sorted by id.
+TEST(RankInvariance, SnapshotsEqualToOneRankSortedById) {
+  const std::string dir_n = ddem::test::scratch_dir("invariance_snapshots");
+  ddem::Scenario sc = ddem::parse_scenario_text(kScenario, "invariance.yaml",
+                                                {"output.directory=" + dir_n + "/many"});
+  ASSERT_EQ(ddem::run_scenario(MPI_COMM_WORLD, sc, true).exit_code, 0);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank != 0) return;
+  sc.output.directory = dir_n + "/one";
+  ASSERT_EQ(ddem::run_scenario(MPI_COMM_SELF, sc, true).exit_code, 0);
+  std::string last;
+  for (const auto& e : std::filesystem::directory_iterator(dir_n + "/one/snapshots"))
+    last = std::max(last, e.path().filename().string());
+  ASSERT_FALSE(last.empty());
+  const std::string one = dir_n + "/one/snapshots/" + last,
+                    many = dir_n + "/many/snapshots/" + last;
+  for (const char* name : {"id", "position", "displacement", "velocity", "angular_velocity",
+                           "radius", "stress", "strain", "contacts", "broken_bonds"})
+    EXPECT_EQ(rows_by_id(one, name), rows_by_id(many, name)) << name << " in " << last;
+}
+
+// More ranks than particles: ranks without particles take part in every collective.
+TEST(RankInvariance, RanksWithoutParticles) {
+  const char* column = R"(
+specimen:
+  lattice: {type: simple_cubic, counts: [1, 1, 3], radius: 1.0e-3}
+material: {density: 7800, kn: 1.0e8, xi_n: 0.5, deformable: true, E_p: 2.0e11, nu_p: 0.3}
+sets: {top: {layer: {axis: z, side: max}}, bottom: {layer: {axis: z, side: min}}}
+constraints: [{set: bottom, fix: [x, y, z]}]
+loads: [{set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-5, 100]]}]
+partition: {every: 50}
+time: {end: 2.0e-5}
+)";
+  const ddem::Scenario sc = ddem::parse_scenario_text(column, "column.yaml");
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+  ASSERT_FALSE(sim.unstable());
+  const ddem::Diagnostics d = sim.diagnostics();
+  EXPECT_EQ(d.bonds_intact, 2);
+  // Static check against the springs in series: rigid column force 100 N per bond.
+  EXPECT_GT(d.elastic, 0.0);
+  if (sim.partition_history().front().second.owned_per_rank.size() > 3) {
+    const auto& owned = sim.partition_history().back().second.owned_per_rank;
+    EXPECT_GE(std::count(owned.begin(), owned.end(), 0), 1) << "some rank must be empty";
+  }
+}
+
+}  // namespace
