@@ -94,7 +94,7 @@ stage_asan() {
 # until exit are suppressed (tests/support/valgrind.supp and Open MPI's own file); any other
 # invalid access, use of uninitialised memory or definite leak fails.
 valgrind_tests=(test_contact_laws test_deformation test_scenario test_specimen test_neighbor
-                test_contacts test_boundary test_timestep)
+                test_contacts test_sets test_timestep)
 stage_valgrind() {
   echo "$prog: valgrind memcheck on ${valgrind_tests[*]} (Release build in build/)"
   configure_release || return 1

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "parallel/collective.hpp"
+#include "ddem/parallel/collective.hpp"
 
 namespace ddem {
 

@@ -5,12 +5,13 @@
 namespace ddem {
 
 void ParticleStore::resize(std::size_t n) {
-  for_each_field([n](auto& field) { field.resize(n); });
+  for_each_particle_field([&](const auto& row) { (this->*row.data).resize(n); });
   if (n_owned > n) n_owned = n;
 }
 
 void ParticleStore::select(const std::vector<std::size_t>& order) {
-  for_each_field([&order](auto& field) {
+  for_each_particle_field([&](const auto& row) {
+    auto& field = this->*row.data;
     std::remove_reference_t<decltype(field)> out;
     out.reserve(order.size());
     for (auto i : order) out.push_back(field[i]);
@@ -31,9 +32,6 @@ std::size_t ParticleStore::push_back(std::int64_t id, const Vec3& pos, double rh
   return k;
 }
 
-std::size_t ParticleStore::bytes_per_particle() {
-  return sizeof(std::int64_t) + 3 * sizeof(double) + 5 * sizeof(Vec3) + 3 * sizeof(Sym3) +
-         sizeof(std::uint8_t) + 2 * sizeof(std::int32_t);
-}
+std::size_t ParticleStore::bytes_per_particle() { return packed_bytes(sync_all); }
 
 }  // namespace ddem

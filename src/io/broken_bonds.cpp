@@ -12,7 +12,7 @@
 #include <system_error>
 #include <utility>
 
-#include "parallel/collective.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/text_file.hpp"
 

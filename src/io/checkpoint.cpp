@@ -4,12 +4,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstring>
+#include <string_view>
 #include <filesystem>
 #include <numeric>
 #include <stdexcept>
 #include <system_error>
 
-#include "parallel/collective.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "ddem/io/scenario.hpp"
 #include "io/hdf5_io.hpp"
 
@@ -35,6 +37,91 @@ std::string sync_file(const std::string& path) {
   return status == 0 ? std::string() : "cannot sync '" + path + "' to disk";
 }
 
+// How each field type of the particle table is stored: HDF5 types and columns per row.
+template <class T>
+struct Stored;
+template <>
+struct Stored<double> {
+  static constexpr std::size_t cols = 1;
+  static hid_t file_type() { return H5T_IEEE_F64LE; }
+  static hid_t mem_type() { return H5T_NATIVE_DOUBLE; }
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.doubles(name, cols, rows);
+  }
+};
+template <>
+struct Stored<Vec3> : Stored<double> {
+  static constexpr std::size_t cols = 3;
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.doubles(name, cols, rows);
+  }
+};
+template <>
+struct Stored<Sym3> : Stored<double> {
+  static constexpr std::size_t cols = 6;
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.doubles(name, cols, rows);
+  }
+};
+template <>
+struct Stored<std::int64_t> {
+  static constexpr std::size_t cols = 1;
+  static hid_t file_type() { return H5T_STD_I64LE; }
+  static hid_t mem_type() { return H5T_NATIVE_INT64; }
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.int64s(name, cols, rows);
+  }
+};
+template <>
+struct Stored<std::int32_t> {
+  static constexpr std::size_t cols = 1;
+  static hid_t file_type() { return H5T_STD_I32LE; }
+  static hid_t mem_type() { return H5T_NATIVE_INT32; }
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.int32s(name, cols, rows);
+  }
+};
+template <>
+struct Stored<std::uint8_t> {
+  static constexpr std::size_t cols = 1;
+  static hid_t file_type() { return H5T_STD_U8LE; }
+  static hid_t mem_type() { return H5T_NATIVE_UINT8; }
+  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
+    return f.uint8s(name, cols, rows);
+  }
+};
+
+std::string particle_dataset(const char* field) { return std::string("particles/") + field; }
+
+// Every field of the particle table as particles/<name>, n rows of this rank.
+void write_particles(h5::ParallelWriter& f, const ParticleStore& p) {
+  for_each_particle_field([&](const auto& row) {
+    using S = Stored<typename std::decay_t<decltype(row)>::value_type>;
+    f.dataset(particle_dataset(row.name).c_str(), S::file_type(), S::mem_type(), S::cols,
+              p.n_owned, (p.*row.data).data());
+  });
+}
+
+// Every field but the id, put in id order (row_of[id] is the id's row in the file).
+void read_particles(const h5::Reader& f, const std::string& head,
+                    const std::vector<std::size_t>& row_of, ParticleStore& p) {
+  const std::size_t n = row_of.size();
+  for_each_particle_field([&](const auto& row) {
+    using T = typename std::decay_t<decltype(row)>::value_type;
+    using S = Stored<T>;
+    if (std::string_view(row.name) == "id") return;  // the permutation itself
+    const std::string name = particle_dataset(row.name);
+    std::size_t rows = 0;
+    const auto stored = S::read(f, name.c_str(), rows);
+    if (rows != n)
+      throw InputError(head + ": dataset '" + name + "' has " + std::to_string(rows) +
+                       " rows, expected " + std::to_string(n));
+    auto& field = p.*row.data;
+    for (std::size_t i = 0; i < n; ++i)
+      std::memcpy(static_cast<void*>(&field[i]), &stored[S::cols * row_of[i]], sizeof(T));
+  });
+}
+
 }  // namespace
 
 void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& d) {
@@ -43,7 +130,6 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
   MPI_Comm_size(comm, &size);
   const std::string tmp = path + ".tmp";
   const ParticleStore& p = d.particles;
-  const std::size_t n = p.n_owned;
 
   std::string error;
   try {
@@ -67,22 +153,7 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
     const auto dbl = [&](const char* name, std::size_t cols, std::size_t rows, const void* data) {
       f.dataset(name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, cols, rows, data);
     };
-    f.dataset("particles/id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, n, p.gid.data());
-    dbl("particles/radius", 1, n, p.radius.data());
-    dbl("particles/mass", 1, n, p.mass.data());
-    dbl("particles/inertia", 1, n, p.inertia.data());
-    f.dataset("particles/fix", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, n, p.fix.data());
-    f.dataset("particles/n_contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, n, p.n_contacts.data());
-    f.dataset("particles/n_broken", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, n, p.n_broken.data());
-    dbl("particles/x0", 3, n, p.x0.data());
-    dbl("particles/x", 3, n, p.x.data());
-    dbl("particles/v", 3, n, p.v.data());
-    dbl("particles/w", 3, n, p.w.data());
-    dbl("particles/force", 3, n, p.force.data());
-    dbl("particles/torque", 3, n, p.torque.data());
-    dbl("particles/strain", 6, n, p.strain.data());
-    dbl("particles/deformation", 6, n, p.deformation.data());
-    dbl("particles/stress", 6, n, p.stress.data());
+    write_particles(f, p);
 
     const std::size_t nc = d.contacts.size();
     std::vector<std::int64_t> ids(2 * nc);
@@ -192,52 +263,7 @@ CheckpointData read_checkpoint(const std::string& path) {
     p.resize(n);
     p.n_owned = n;
     for (std::size_t i = 0; i < n; ++i) p.gid[i] = static_cast<std::int64_t>(i);
-    auto scalars = [&](const char* name, std::vector<double>& out) {
-      const auto v = f.doubles(name, 1, rows);
-      expect_rows(name, rows, n);
-      for (std::size_t i = 0; i < n; ++i) out[i] = v[row_of[i]];
-    };
-    auto vectors = [&](const char* name, std::vector<Vec3>& out) {
-      const auto v = f.doubles(name, 3, rows);
-      expect_rows(name, rows, n);
-      for (std::size_t i = 0; i < n; ++i) {
-        const double* s = &v[3 * row_of[i]];
-        out[i] = {s[0], s[1], s[2]};
-      }
-    };
-    auto tensors = [&](const char* name, std::vector<Sym3>& out) {
-      const auto v = f.doubles(name, 6, rows);
-      expect_rows(name, rows, n);
-      for (std::size_t i = 0; i < n; ++i) {
-        const double* s = &v[6 * row_of[i]];
-        out[i] = {s[0], s[1], s[2], s[3], s[4], s[5]};
-      }
-    };
-    scalars("particles/radius", p.radius);
-    scalars("particles/mass", p.mass);
-    scalars("particles/inertia", p.inertia);
-    {
-      const auto fix = f.uint8s("particles/fix", 1, rows);
-      expect_rows("particles/fix", rows, n);
-      const auto nc = f.int32s("particles/n_contacts", 1, rows);
-      expect_rows("particles/n_contacts", rows, n);
-      const auto nb = f.int32s("particles/n_broken", 1, rows);
-      expect_rows("particles/n_broken", rows, n);
-      for (std::size_t i = 0; i < n; ++i) {
-        p.fix[i] = fix[row_of[i]];
-        p.n_contacts[i] = nc[row_of[i]];
-        p.n_broken[i] = nb[row_of[i]];
-      }
-    }
-    vectors("particles/x0", p.x0);
-    vectors("particles/x", p.x);
-    vectors("particles/v", p.v);
-    vectors("particles/w", p.w);
-    vectors("particles/force", p.force);
-    vectors("particles/torque", p.torque);
-    tensors("particles/strain", p.strain);
-    tensors("particles/deformation", p.deformation);
-    tensors("particles/stress", p.stress);
+    read_particles(f, head, row_of, p);
     for (std::size_t i = 0; i < n; ++i)
       if (!(p.radius[i] > 0) || !(p.mass[i] > 0))
         throw InputError(head + ": particle " + std::to_string(i) +

@@ -16,7 +16,7 @@
 #include <type_traits>
 #include <utility>
 
-#include "parallel/collective.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/text_file.hpp"
 

@@ -22,34 +22,6 @@ double distance2(const Box& b, const Vec3& x) {
   return d2;
 }
 
-constexpr int kStaticDoubles = 1 + 3 + 3;  // gid (bit-copied), radius/mass/inertia, x0
-constexpr int kMotionDoubles = 9;          // x, v, w
-constexpr int kStrainDoubles = 6;
-
-void put(double*& out, const Vec3& v) {
-  *out++ = v.x;
-  *out++ = v.y;
-  *out++ = v.z;
-}
-Vec3 take(const double*& in) {
-  Vec3 v{in[0], in[1], in[2]};
-  in += 3;
-  return v;
-}
-void put(double*& out, const Sym3& s) {
-  *out++ = s.xx;
-  *out++ = s.yy;
-  *out++ = s.zz;
-  *out++ = s.xy;
-  *out++ = s.yz;
-  *out++ = s.xz;
-}
-Sym3 take_sym(const double*& in) {
-  Sym3 s{in[0], in[1], in[2], in[3], in[4], in[5]};
-  in += 6;
-  return s;
-}
-
 }  // namespace
 
 Halo::Halo(MPI_Comm comm) : comm_(comm) {
@@ -58,31 +30,31 @@ Halo::Halo(MPI_Comm comm) : comm_(comm) {
 }
 
 template <class Pack, class Unpack>
-void Halo::exchange(ParticleStore& p, int per, Pack pack, Unpack unpack, int tag) {
+void Halo::exchange(ParticleStore& p, std::size_t per, Pack pack, Unpack unpack, int tag) {
   std::size_t n_send = 0;
   for (const auto& peer : peers_) n_send += peer.send.size();
   send_buf_.resize(n_send * per);
   recv_buf_.resize(p.n_ghost() * per);
   std::vector<MPI_Request> req;
   req.reserve(2 * peers_.size());
-  double* recv_base = recv_buf_.data();
+  unsigned char* recv_base = recv_buf_.data();
   for (const auto& peer : peers_) {
     if (peer.recv_count == 0) continue;
     req.emplace_back();
     MPI_Irecv(recv_base + (peer.recv_begin - p.n_owned) * per,
-              static_cast<int>(peer.recv_count * per), MPI_DOUBLE, peer.rank, tag, comm_,
+              static_cast<int>(peer.recv_count * per), MPI_BYTE, peer.rank, tag, comm_,
               &req.back());
   }
-  double* out = send_buf_.data();
+  unsigned char* out = send_buf_.data();
   for (const auto& peer : peers_) {
-    double* begin = out;
+    unsigned char* begin = out;
     for (auto i : peer.send) pack(out, i);
     if (peer.send.empty()) continue;
     req.emplace_back();
-    MPI_Isend(begin, static_cast<int>(out - begin), MPI_DOUBLE, peer.rank, tag, comm_, &req.back());
+    MPI_Isend(begin, static_cast<int>(out - begin), MPI_BYTE, peer.rank, tag, comm_, &req.back());
   }
   MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
-  const double* in = recv_buf_.data();
+  const unsigned char* in = recv_buf_.data();
   for (std::size_t g = p.n_owned; g < p.size(); ++g) unpack(in, g);
 }
 
@@ -129,63 +101,38 @@ void Halo::build(ParticleStore& p, double range) {
   }
   p.resize(p.n_owned + n_ghost);
 
-  constexpr int per = kStaticDoubles + kMotionDoubles + kStrainDoubles;
+  exchange_fields<sync_ghost>(p, 101);
+}
+
+template <SyncMask Mask>
+void Halo::exchange_fields(ParticleStore& p, int tag) {
   exchange(
-      p, per,
-      [&](double*& out, std::uint32_t i) {
-        std::memcpy(out++, &p.gid[i], sizeof(double));
-        *out++ = p.radius[i];
-        *out++ = p.mass[i];
-        *out++ = p.inertia[i];
-        put(out, p.x0[i]);
-        put(out, p.x[i]);
-        put(out, p.v[i]);
-        put(out, p.w[i]);
-        put(out, p.deformation[i]);
-      },
-      [&](const double*& in, std::size_t g) {
-        std::memcpy(&p.gid[g], in++, sizeof(double));
-        p.radius[g] = *in++;
-        p.mass[g] = *in++;
-        p.inertia[g] = *in++;
-        p.x0[g] = take(in);
-        p.x[g] = take(in);
-        p.v[g] = take(in);
-        p.w[g] = take(in);
-        p.deformation[g] = take_sym(in);
-      },
-      101);
+      p, packed_bytes(Mask),
+      [&](unsigned char*& out, std::uint32_t i) { pack_particle<Mask>(p, i, out); },
+      [&](const unsigned char*& in, std::size_t g) { unpack_particle<Mask>(p, g, in); }, tag);
 }
 
 void Halo::refresh_motion(ParticleStore& p) {
-  if (peers_.empty()) return;
-  exchange(
-      p, kMotionDoubles,
-      [&](double*& out, std::uint32_t i) {
-        put(out, p.x[i]);
-        put(out, p.v[i]);
-        put(out, p.w[i]);
-      },
-      [&](const double*& in, std::size_t g) {
-        p.x[g] = take(in);
-        p.v[g] = take(in);
-        p.w[g] = take(in);
-      },
-      102);
+  if (!peers_.empty()) exchange_fields<static_cast<SyncMask>(GhostSync::motion)>(p, 102);
 }
 
 void Halo::refresh_values(ParticleStore& p, std::vector<double>& values) {
   if (peers_.empty()) return;
   exchange(
-      p, 1, [&](double*& out, std::uint32_t i) { *out++ = values[i]; },
-      [&](const double*& in, std::size_t g) { values[g] = *in++; }, 105);
+      p, sizeof(double),
+      [&](unsigned char*& out, std::uint32_t i) {
+        std::memcpy(out, &values[i], sizeof(double));
+        out += sizeof(double);
+      },
+      [&](const unsigned char*& in, std::size_t g) {
+        std::memcpy(&values[g], in, sizeof(double));
+        in += sizeof(double);
+      },
+      105);
 }
 
 void Halo::refresh_strain(ParticleStore& p) {
-  if (peers_.empty()) return;
-  exchange(
-      p, kStrainDoubles, [&](double*& out, std::uint32_t i) { put(out, p.deformation[i]); },
-      [&](const double*& in, std::size_t g) { p.deformation[g] = take_sym(in); }, 103);
+  if (!peers_.empty()) exchange_fields<static_cast<SyncMask>(GhostSync::strain)>(p, 103);
 }
 
 }  // namespace ddem

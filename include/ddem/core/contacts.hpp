@@ -21,6 +21,13 @@ struct ContactRecord {
   Vec3 f_te;      ///< tangential spring force on a, N
 };
 
+/// One tangential wall spring (Simulation's per-wall, per-particle history).
+struct WallSpringRecord {
+  std::int32_t wall = 0;
+  std::int64_t gid = 0;
+  Vec3 spring;  ///< N
+};
+
 struct ContactStore {
   // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
   std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]

@@ -1,12 +1,13 @@
 #pragma once
 // Structure-of-arrays particle storage: owned particles first [0, n_owned), ghosts after
-// [n_owned, size()). Each field says when its ghost entries are valid:
-//   [static] copied when the ghost layer is built, never changes after
-//   [motion] refreshed every step by Halo::refresh_motion (after the drift)
-//   [strain] refreshed every step by Halo::refresh_strain (after the strain update)
-//   [owned]  meaningful for owned particles only; ghost entries are unspecified
+// [n_owned, size()). Every field is listed once in `particle_fields` below, with its ghost
+// freshness class (GhostSync); halo packing, migration and checkpoints all walk that table, so
+// adding a field is one member plus one table row (a static_assert catches a missing row).
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <tuple>
+#include <type_traits>
 #include <vector>
 
 #include "ddem/core/vec3.hpp"
@@ -15,6 +16,25 @@ namespace ddem {
 
 /// Bit mask of prescribed (zero) displacement components.
 enum FixMask : std::uint8_t { fix_none = 0, fix_x = 1, fix_y = 2, fix_z = 4 };
+
+/// When the ghost entries of a field are valid (waLBerla mesa_pd's sync modes).
+enum class GhostSync : std::uint8_t {
+  at_build = 1,  ///< [static] copied when the ghost layer is built, never changes after
+  motion = 2,    ///< [motion] refreshed every step by Halo::refresh_motion (after the drift)
+  strain = 4,    ///< [strain] refreshed by Halo::refresh_strain (after each strain update)
+  owned = 8,     ///< [owned]  meaningful for owned particles only; ghost entries unspecified
+};
+/// A set of GhostSync classes (bitwise or of their values).
+using SyncMask = unsigned;
+constexpr SyncMask operator|(GhostSync a, GhostSync b) {
+  return static_cast<SyncMask>(a) | static_cast<SyncMask>(b);
+}
+constexpr SyncMask operator|(SyncMask a, GhostSync b) { return a | static_cast<SyncMask>(b); }
+/// Every class: the whole state of a particle (migration, checkpoints).
+constexpr SyncMask sync_all = GhostSync::at_build | GhostSync::motion | GhostSync::strain |
+                              GhostSync::owned;
+/// What a fresh ghost receives: everything but the owner-only fields.
+constexpr SyncMask sync_ghost = GhostSync::at_build | GhostSync::motion | GhostSync::strain;
 
 struct ParticleStore {
   std::size_t n_owned = 0;
@@ -49,16 +69,89 @@ struct ParticleStore {
   void select(const std::vector<std::size_t>& order);
   /// Drops all ghosts (keeps owned particles).
   void truncate_to_owned() { resize(n_owned); }
-  /// Calls f(field) for every per-particle array (the one list to extend with a new field).
-  template <class F>
-  void for_each_field(F&& f) {
-    f(gid), f(radius), f(mass), f(inertia), f(x0), f(x), f(v), f(w), f(strain), f(deformation);
-    f(force), f(torque), f(stress), f(fix), f(n_contacts), f(n_broken);
-  }
 
   /// Bytes of heap memory held per particle slot (for the benchmark).
   static std::size_t bytes_per_particle();
 };
+
+static_assert(std::is_trivially_copyable_v<Vec3> && std::is_trivially_copyable_v<Sym3>,
+              "fields are packed as raw bytes");
+
+/// One row of the field table: the array, its name (the checkpoint dataset particles/<name>)
+/// and its ghost freshness class.
+template <class T>
+struct ParticleField {
+  using value_type = T;
+  std::vector<T> ParticleStore::*data;
+  const char* name;
+  GhostSync sync;
+};
+
+/// The field table: every per-particle array of ParticleStore, once.
+inline constexpr auto particle_fields = std::make_tuple(
+    ParticleField<std::int64_t>{&ParticleStore::gid, "id", GhostSync::at_build},
+    ParticleField<double>{&ParticleStore::radius, "radius", GhostSync::at_build},
+    ParticleField<double>{&ParticleStore::mass, "mass", GhostSync::at_build},
+    ParticleField<double>{&ParticleStore::inertia, "inertia", GhostSync::at_build},
+    ParticleField<Vec3>{&ParticleStore::x0, "x0", GhostSync::at_build},
+    ParticleField<Vec3>{&ParticleStore::x, "x", GhostSync::motion},
+    ParticleField<Vec3>{&ParticleStore::v, "v", GhostSync::motion},
+    ParticleField<Vec3>{&ParticleStore::w, "w", GhostSync::motion},
+    ParticleField<Sym3>{&ParticleStore::strain, "strain", GhostSync::owned},
+    ParticleField<Sym3>{&ParticleStore::deformation, "deformation", GhostSync::strain},
+    ParticleField<Vec3>{&ParticleStore::force, "force", GhostSync::owned},
+    ParticleField<Vec3>{&ParticleStore::torque, "torque", GhostSync::owned},
+    ParticleField<Sym3>{&ParticleStore::stress, "stress", GhostSync::owned},
+    ParticleField<std::uint8_t>{&ParticleStore::fix, "fix", GhostSync::owned},
+    ParticleField<std::int32_t>{&ParticleStore::n_contacts, "n_contacts", GhostSync::owned},
+    ParticleField<std::int32_t>{&ParticleStore::n_broken, "n_broken", GhostSync::owned});
+
+// A member without its table row would be lost by halo, migration and checkpoints.
+static_assert(sizeof(ParticleStore) ==
+                  sizeof(std::size_t) + std::tuple_size_v<decltype(particle_fields)> *
+                                            sizeof(std::vector<double>),
+              "every ParticleStore array needs a row in particle_fields");
+
+/// Calls f(row) for every row of the field table, in table order.
+template <class F>
+constexpr void for_each_particle_field(F&& f) {
+  std::apply([&](const auto&... row) { (f(row), ...); }, particle_fields);
+}
+
+/// Bytes one particle takes when the fields of the classes in `mask` are packed.
+constexpr std::size_t packed_bytes(SyncMask mask) {
+  std::size_t bytes = 0;
+  for_each_particle_field([&](const auto& row) {
+    if (mask & static_cast<SyncMask>(row.sync))
+      bytes += sizeof(typename std::decay_t<decltype(row)>::value_type);
+  });
+  return bytes;
+}
+
+/// Copies the fields of the classes in `Mask` of particle i to `out` (raw bytes, table order)
+/// and advances it. Bit-exact: unpack() restores the same values.
+template <SyncMask Mask>
+inline void pack_particle(const ParticleStore& p, std::size_t i, unsigned char*& out) {
+  for_each_particle_field([&](const auto& row) {
+    if (Mask & static_cast<SyncMask>(row.sync)) {
+      using T = typename std::decay_t<decltype(row)>::value_type;
+      std::memcpy(out, &(p.*row.data)[i], sizeof(T));
+      out += sizeof(T);
+    }
+  });
+}
+
+/// The inverse of pack_particle: fills particle slot i from `in` and advances it.
+template <SyncMask Mask>
+inline void unpack_particle(ParticleStore& p, std::size_t i, const unsigned char*& in) {
+  for_each_particle_field([&](const auto& row) {
+    if (Mask & static_cast<SyncMask>(row.sync)) {
+      using T = typename std::decay_t<decltype(row)>::value_type;
+      std::memcpy(static_cast<void*>(&(p.*row.data)[i]), in, sizeof(T));
+      in += sizeof(T);
+    }
+  });
+}
 
 inline double sphere_volume(double rho) { return 4.18879020478639098 * rho * rho * rho; }
 

@@ -21,13 +21,6 @@
 
 namespace ddem {
 
-/// One tangential wall spring (Simulation's per-wall, per-particle history).
-struct WallSpringRecord {
-  std::int32_t wall = 0;
-  std::int64_t gid = 0;
-  Vec3 spring;  ///< N
-};
-
 struct CheckpointData {
   std::int64_t step = 0;
   double time = 0, dt = 0, dt_critical = 0;  ///< s

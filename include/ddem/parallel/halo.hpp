@@ -1,9 +1,10 @@
 #pragma once
 // Ghost layer (infrastructure, no physics). Verbs:
 //   build           collective; replaces the ghosts by every particle owned elsewhere that lies
-//                   within `range` of this rank's owned particles (bounding-box test), with all
-//                   their fields. Pre: owned particles valid. Post: ghosts [static][motion][strain]
-//                   valid, in order of source rank then source order.
+//                   within `range` of this rank's owned particles (bounding-box test), with the
+//                   fields of sync_ghost (particles.hpp). Pre: owned particles valid. Post:
+//                   ghosts [static][motion][strain] valid, in order of source rank then source
+//                   order.
 //   refresh_motion  neighbour ranks only; post: ghost x, v, w equal their owners'.
 //   refresh_strain  neighbour ranks only; post: ghost deformation equals their owners'.
 //   refresh_values  neighbour ranks only; post: ghost entries of a per-particle array equal
@@ -39,12 +40,16 @@ class Halo {
     std::size_t recv_count = 0;
   };
   template <class Pack, class Unpack>
-  void exchange(ParticleStore& p, int doubles_per_particle, Pack pack, Unpack unpack, int tag);
+  void exchange(ParticleStore& p, std::size_t bytes_per_particle, Pack pack, Unpack unpack,
+                int tag);
+  /// Sends the fields of the classes in Mask (particle_fields) of every ghost from its owner.
+  template <SyncMask Mask>
+  void exchange_fields(ParticleStore& p, int tag);
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
   std::vector<Peer> peers_;
-  std::vector<double> send_buf_, recv_buf_;
+  std::vector<unsigned char> send_buf_, recv_buf_;  // packed fields, raw bytes
 };
 
 }  // namespace ddem

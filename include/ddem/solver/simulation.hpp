@@ -1,40 +1,48 @@
 #pragma once
 // The DDEM time loop (paper Sections 2-3): particles, contacts, walls, loads and the lagged
-// nonlocal scheme (Eq. 37). step() reads like the algorithm; each phase is timed.
+// (Eq. 37) or converged (Eq. 32) nonlocal scheme. step() reads like the algorithm; each phase
+// is timed. The work is done by parts with one job each: ContactPass (pair laws and resultants),
+// the wall pass (walls.hpp), EnergyMonitor (instability), Rebalancer (load balance) and
+// migrate_particles (parallel layer); Simulation owns the state and the order of the phases.
 #include <mpi.h>
 
 #include <cstdint>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
+#include "ddem/analysis/micro_macro.hpp"
+#include "ddem/analysis/spectrum.hpp"
+#include "ddem/core/contacts.hpp"
+#include "ddem/core/particles.hpp"
 #include "ddem/io/broken_bonds.hpp"
 #include "ddem/io/checkpoint.hpp"
-#include "ddem/core/contacts.hpp"
-#include "ddem/parallel/halo.hpp"
+#include "ddem/io/scenario.hpp"
 #include "ddem/laws/contact_laws.hpp"
 #include "ddem/laws/deformation.hpp"
-#include "ddem/analysis/micro_macro.hpp"
 #include "ddem/neighbor/neighbor.hpp"
-#include "ddem/core/particles.hpp"
+#include "ddem/parallel/halo.hpp"
 #include "ddem/parallel/partition.hpp"
-#include "ddem/io/scenario.hpp"
+#include "ddem/solver/contact_pass.hpp"
+#include "ddem/solver/energy_monitor.hpp"
+#include "ddem/solver/rebalancer.hpp"
 #include "ddem/solver/strain_solver.hpp"
-#include "ddem/laws/timestep.hpp"
+#include "ddem/solver/walls.hpp"
+#include "ddem/specimen/specimen_particles.hpp"
 
 namespace ddem {
 
 /// Wall-clock seconds spent per phase, summed over steps (this rank).
 struct PhaseTimes {
   double integrate = 0;  ///< kicks, drift, constraints
-  double halo = 0;       ///< ghost refreshes
-  double neighbor = 0;   ///< rebuild test, ghost build, cell lists, contact merge
+  double halo = 0;       ///< ghost refreshes (motion after the drift, strains after the update)
+  double neighbor = 0;   ///< the step's reduction and stability test, ghost build, cell lists,
+                         ///< contact merge, repartitioning
   double contact = 0;    ///< particle-particle contact laws
   double wall = 0;       ///< particle-wall contacts
   double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
-  double strain = 0;     ///< DDEM strains (Eq. 24-26)
+  double strain = 0;     ///< DDEM strains (Eq. 24-26), without their ghost refresh
   double loads = 0;      ///< external loads and non-viscous damping
   double solve = 0;      ///< converged scheme: the nonlinear strain solve (its passes included)
   double total() const {
@@ -106,12 +114,7 @@ class Simulation {
   /// `wall_reach` > 0 also linearises about contact with every wall for the particles within
   /// wall_reach radii of it (a plate touching at zero overlap is not in contact at t = 0, but
   /// will be once it moves). Leaves the simulation state unchanged. Collective.
-  struct LaggedSpectrum {
-    double dominant = 0;   ///< eigenvalue of largest magnitude; spectral radius = |dominant|
-    double other_end = 0;  ///< the eigenvalue farthest from `dominant`
-    int iterations = 0;    ///< power iterations used, both together
-    bool converged = false;
-  };
+  using LaggedSpectrum = ExtremeEigenvalues;
   LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7,
                                  double wall_reach = 0);
 
@@ -123,7 +126,7 @@ class Simulation {
   /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
   /// The bond breakages found on this rank since the last call (each bond once, on the rank
   /// owning its lower-id particle), in the order found.
-  std::vector<BondBreak> take_bond_breaks() { return std::exchange(bond_breaks_, {}); }
+  std::vector<BondBreak> take_bond_breaks() { return std::exchange(breaks_.pending, {}); }
   bool unstable() const { return !instability_.empty(); }
   const std::string& instability_message() const { return instability_; }
 
@@ -137,7 +140,7 @@ class Simulation {
   std::int64_t global_particle_count() const { return n_global_; }
   double min_radius() const { return rho_min_; }  ///< over the whole specimen, m
   const PhaseTimes& times() const { return times_; }
-  const PartitionReport& partition_report() const { return partition_; }
+  const PartitionReport& partition_report() const { return rebalancer_.current(); }
   std::int64_t rebuild_count() const { return rebuilds_; }
   MPI_Comm comm() const { return comm_; }
 
@@ -152,19 +155,12 @@ class Simulation {
   void repartition();
   /// Partition events so far (the initial one first), with the step they happened at.
   const std::vector<std::pair<std::int64_t, PartitionReport>>& partition_history() const {
-    return partition_history_;
+    return rebalancer_.history();
   }
   /// Max over mean of per-rank work (owned particles plus their contacts). Collective.
   double load_imbalance() const;
 
  private:
-  struct WallState {
-    WallSpec spec;
-    Vec3 point;                                     // current point of the plane
-    std::unordered_map<std::int64_t, Vec3> spring;  // tangential spring per particle gid
-    Vec3 force_on_wall;                             // this rank's share, current step
-    std::vector<std::uint8_t> frozen;  // trial evaluations: owned particle may touch (1) or not
-  };
   struct LoadState {
     LoadSpec spec;
     std::vector<std::int64_t> gids;    // the load set, ascending
@@ -172,75 +168,74 @@ class Simulation {
   };
 
   Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
+  // Set-up (simulation_setup.cpp), in the order the constructor calls them.
+  void choose_scheme();
+  SpecimenParticles initial_specimen(const CheckpointData* restart) const;
+  void distribute(const SpecimenParticles& specimen, const CheckpointData* restart);
+  void apply_sets(const SpecimenParticles& specimen, bool restart);
+  void locate_probe(const SpecimenParticles& specimen);
+  void start();
+  void choose_time_step();
   void resume(const CheckpointData& ck);
   void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
+  void locate_sets();                   // owned local indices of the load and monitor sets
+
+  // The time loop's phases (simulation.cpp).
   void kick(double half_dt, bool end_of_step);
-  double balance_kinetic_energy(std::size_t i, double half_dt) const;  // J
   void drift();
-  void rebuild_if_needed();
+  bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
+  void update_neighbors(bool list_stale);
   void rebuild(const std::vector<ContactRecord>& imported = {});
   void contact_forces();
-  template <bool Deformable, bool Commit>
-  void contact_forces_kernel();
+  void wall_pass();
+  void external_loads_and_damping();
+  PassClock clock() const { return {dt_, step_ + 1, time_}; }
+  bool lagged_deformable() const { return sc_.material.deformable && !solver_; }
+  void report_instability(double energy, bool too_fast);
+
+  // Strains (strains.cpp): the lagged update, the converged solve and its residual.
+  void update_strains();
   void solve_strains();
   void freeze_topology();  // which pairs may carry force during trial evaluations
   void strain_residual(const double* eps, double* r);
-  template <bool Commit>
-  void wall_forces();
-  double wall_overlap(const WallState& w, std::size_t i) const;
-  void gather_resultants();
-  void update_strains();
-  void external_loads_and_damping();
-  double estimate_critical_dt();
-  /// Instability criteria on the globally reduced kinetic energy (J) and speed flag; sets the
-  /// message (collective: gathers the worst particles) and returns false if either fails.
-  bool assess_stability(double kinetic, bool too_fast);
-  double energy_bound() const;  // J
-  void locate_sets();           // owned local indices of the load and monitor sets
-  void maybe_repartition();
-  void report_partition();  // fills ghost counts and appends to partition_history_
+  void set_strains(const double* eps);
 
-  law::ContactParams pair_params(std::size_t i, std::size_t j) const;
+  double estimate_critical_dt();  // diagnostics.cpp
   double ghost_range(double strain_margin) const;
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
   Scenario sc_;
+  // State: particles (owned, then ghosts), pairs, walls.
   ParticleStore p_;
   ContactStore contacts_;
+  std::vector<WallState> walls_;
+  // Infrastructure.
   Halo halo_;
   VerletTracker tracker_;
-  std::vector<Vec3> contact_normal_;             // unit normal per contact, current step
-  std::vector<double> contact_cn_, contact_ct_;  // damping coefficients per contact, N s/m
-  std::vector<WallState> walls_;
+  // Parts with one job each.
+  ContactPass pass_;
+  EnergyMonitor monitor_;
+  Rebalancer rebalancer_;
+  std::unique_ptr<StrainSolver> solver_;  // converged scheme only
+  // Boundary conditions and monitors.
   std::vector<LoadState> loads_;
   std::vector<std::int64_t> top_gids_, bottom_gids_;  // monitor sets, ascending
   std::vector<std::uint32_t> top_local_, bottom_local_;
   std::int64_t probe_gid_ = -1;
-  PartitionReport partition_;
-  std::vector<std::pair<std::int64_t, PartitionReport>> partition_history_;
-  double imbalance_after_partition_ = 1.0;
+  // Constants of the run.
   law::ParticleElasticity elasticity_;
-  law::BondStrength strength_;
   double rho_min_ = 0, rho_max_ = 0;  // over the whole specimen, m
   double skin_ = 0;                   // m
-  double dt_ = 0, dt_critical_ = 0;
+  double dt_ = 0, dt_critical_ = 0;   // s
+  std::int64_t n_global_ = 0;
+  // Progress.
   double time_ = 0;
   std::int64_t step_ = 0;
-  std::int64_t n_global_ = 0;
   std::int64_t rebuilds_ = 0;
-  std::int64_t broken_local_ = 0;       // bonds broken on this rank, counted on the owner of `a`
-  std::vector<BondBreak> bond_breaks_;  // recorded with broken_local_, until taken
-  double max_speed_local_ = 0;
-  double kinetic_local_ = 0;        // kinetic energy of the owned particles after the last kick, J
-  double strain_energy_local_ = 0;  // particle strain energy of the owned particles, J
-  double work_local_ = 0;      // work of loads and walls on this rank since the last reduction, J
-  double energy_initial_ = 0;  // kinetic + elastic at t = 0, J
-  double energy_input_ = 0;    // work of loads and walls so far, all ranks, J
+  BondBreakLog breaks_;  // count: bonds broken on this rank, counted on the owner of `a`
   unsigned posted_ = 0, requests_ = 0;
   std::string instability_;
-  std::unique_ptr<StrainSolver> solver_;      // converged scheme only
-  std::vector<std::uint8_t> frozen_contact_;  // per contact: may carry force in trial evaluations
   StrainSolver::Result last_solve_;
   std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;
   PhaseTimes times_;

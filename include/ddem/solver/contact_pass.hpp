@@ -1,0 +1,68 @@
+#pragma once
+// The particle-particle force pass (kernel layer): loops over the contact store and calls the
+// contact laws (Eq. 8-21) with the deformed overlap (Eq. 29-31), then sums each owned
+// particle's resultants (Eq. 4, 5) and average stress (Eq. 22). Owns the per-contact scratch of
+// the current step.
+#include <cstdint>
+#include <vector>
+
+#include "ddem/core/contacts.hpp"
+#include "ddem/core/particles.hpp"
+#include "ddem/io/broken_bonds.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/laws/contact_laws.hpp"
+
+namespace ddem {
+
+/// Bond breakages found on this rank (each bond once, on the owner of its lower-id particle).
+struct BondBreakLog {
+  std::int64_t count = 0;          ///< since the start of the run (this rank's share)
+  std::vector<BondBreak> pending;  ///< events not yet taken by the output
+};
+
+/// When a committed pass runs: the step it completes (for the failure records).
+struct PassClock {
+  double dt = 0;          ///< s
+  std::int64_t step = 0;  ///< the step being computed (completed steps + 1)
+  double time = 0;        ///< s, the end of that step
+};
+
+class ContactPass {
+ public:
+  /// Material constants of the pair laws (one material for every pair).
+  void configure(const MaterialSpec& m);
+
+  /// After every rebuild: sizes the scratch and computes each pair's damping coefficients
+  /// (Eq. 19, they depend only on the masses). Reads mass of owned and ghost particles.
+  void prepare(const ParticleStore& p, const ContactStore& c);
+
+  /// The contact laws over every stored pair.
+  ///   Reads: x, v, w, radius, deformation (Deformable) of owned and ghost particles; pair
+  ///          topology, state, d0, f_te.
+  ///   Writes: c.force, c.delta_c, c.active, the pair normals; Commit also f_te, state (bond
+  ///           breakage, Eq. 20-21), n_broken of the owned ends and `log`.
+  /// Commit = false: a trial evaluation of the converged scheme. Topology and bond states are
+  /// frozen (freeze()), tangential springs are advanced on copies.
+  template <bool Deformable, bool Commit>
+  void compute(ParticleStore& p, ContactStore& c, const PassClock& clock, BondBreakLog& log);
+
+  /// Per owned particle, in the order of its adjacency (decomposition independent): force,
+  /// torque, average stress (Eq. 22) and the count of active contacts. Overwrites them.
+  void gather(ParticleStore& p, const ContactStore& c) const;
+
+  /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
+  /// the converged scheme exactly those may carry force, so the map being solved is smooth.
+  void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
+
+  /// Pair parameters of particles i and j (stiffness, damping, friction).
+  law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
+
+ private:
+  double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
+  law::BondStrength strength_;
+  std::vector<Vec3> normal_;            // unit normal per contact, current step
+  std::vector<double> cn_, ct_;         // damping coefficients per contact, N s/m
+  std::vector<std::uint8_t> frozen_;    // per contact: may carry force in trial evaluations
+};
+
+}  // namespace ddem

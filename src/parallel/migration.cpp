@@ -1,0 +1,149 @@
+#include "ddem/parallel/migration.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <numeric>
+
+namespace ddem {
+
+namespace {
+
+// Byte stream of trivially copyable values (MPI_BYTE messages).
+struct Writer {
+  std::vector<unsigned char>& buf;
+  template <class T>
+  void put(const T& value) {
+    const std::size_t at = buf.size();
+    buf.resize(at + sizeof(T));
+    std::memcpy(buf.data() + at, &value, sizeof(T));
+  }
+};
+struct Reader {
+  const unsigned char* at;
+  template <class T>
+  T take() {
+    T value;
+    std::memcpy(&value, at, sizeof(T));
+    at += sizeof(T);
+    return value;
+  }
+};
+
+// One destination's message: counts, the particles (packed fields), then the histories field
+// by field (no struct padding goes on the wire).
+std::vector<unsigned char> pack_message(const ParticleStore& p,
+                                        const std::vector<std::uint32_t>& leaving,
+                                        const TravellingHistories& h) {
+  std::vector<unsigned char> buf;
+  Writer w{buf};
+  w.put<std::uint64_t>(leaving.size());
+  w.put<std::uint64_t>(h.contacts.size());
+  w.put<std::uint64_t>(h.wall_springs.size());
+  const std::size_t at = buf.size();
+  buf.resize(at + leaving.size() * packed_bytes(sync_all));
+  unsigned char* out = buf.data() + at;
+  for (auto i : leaving) pack_particle<sync_all>(p, i, out);
+  for (const ContactRecord& c : h.contacts) {
+    w.put(c.gid_a), w.put(c.gid_b), w.put(c.state), w.put(c.d0), w.put(c.f_te);
+  }
+  for (const WallSpringRecord& s : h.wall_springs) w.put(s.wall), w.put(s.gid), w.put(s.spring);
+  return buf;
+}
+
+void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
+                    TravellingHistories& arrived) {
+  Reader r{buf.data()};
+  const auto np = r.take<std::uint64_t>(), nc = r.take<std::uint64_t>(),
+             ns = r.take<std::uint64_t>();
+  for (std::uint64_t q = 0; q < np; ++q) {
+    const std::size_t k = p.size();
+    p.resize(k + 1);
+    unpack_particle<sync_all>(p, k, r.at);
+  }
+  for (std::uint64_t q = 0; q < nc; ++q) {
+    ContactRecord c;
+    c.gid_a = r.take<std::int64_t>();
+    c.gid_b = r.take<std::int64_t>();
+    c.state = r.take<BondState>();
+    c.d0 = r.take<double>();
+    c.f_te = r.take<Vec3>();
+    arrived.contacts.push_back(c);
+  }
+  for (std::uint64_t q = 0; q < ns; ++q) {
+    WallSpringRecord s;
+    s.wall = r.take<std::int32_t>();
+    s.gid = r.take<std::int64_t>();
+    s.spring = r.take<Vec3>();
+    arrived.wall_springs.push_back(s);
+  }
+}
+
+// Point-to-point exchange of one message per peer (sizes first; runs only at repartitioning).
+std::vector<std::vector<unsigned char>> exchange_messages(MPI_Comm comm,
+                                                 const std::vector<std::vector<unsigned char>>& out) {
+  const int size = static_cast<int>(out.size());
+  std::vector<long long> send_n(size), recv_n(size);
+  for (int r = 0; r < size; ++r) send_n[r] = static_cast<long long>(out[r].size());
+  MPI_Alltoall(send_n.data(), 1, MPI_LONG_LONG, recv_n.data(), 1, MPI_LONG_LONG, comm);
+  std::vector<std::vector<unsigned char>> in(size);
+  std::vector<MPI_Request> req;
+  for (int r = 0; r < size; ++r) {
+    if (recv_n[r] > 0) {
+      in[r].resize(static_cast<std::size_t>(recv_n[r]));
+      req.emplace_back();
+      MPI_Irecv(in[r].data(), static_cast<int>(recv_n[r]), MPI_BYTE, r, 104, comm, &req.back());
+    }
+    if (send_n[r] > 0) {
+      req.emplace_back();
+      MPI_Isend(out[r].data(), static_cast<int>(send_n[r]), MPI_BYTE, r, 104, comm, &req.back());
+    }
+  }
+  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+  return in;
+}
+
+}  // namespace
+
+TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
+                                      const std::vector<int>& new_owner,
+                                      const CollectHistories& collect) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  std::vector<std::vector<std::uint32_t>> leaving(size);
+  std::vector<std::uint8_t> stays(p.n_owned, 1);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const int to = new_owner[static_cast<std::size_t>(p.gid[i])];
+    if (to == rank) continue;
+    stays[i] = 0;
+    leaving[to].push_back(static_cast<std::uint32_t>(i));
+  }
+  std::vector<std::vector<unsigned char>> out(size);
+  for (int r = 0; r < size; ++r) {
+    if (leaving[r].empty()) continue;
+    TravellingHistories h;
+    for (auto i : leaving[r]) collect(i, h);
+    out[r] = pack_message(p, leaving[r], h);
+  }
+  const auto in = exchange_messages(comm, out);
+
+  // Keep the staying particles, append the arrivals, restore ascending gid order.
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    if (stays[i]) keep.push_back(i);
+  p.truncate_to_owned();
+  p.select(keep);
+  TravellingHistories arrived;
+  for (int r = 0; r < size; ++r)
+    if (!in[r].empty()) unpack_message(in[r], p, arrived);
+  p.n_owned = p.size();
+  std::vector<std::size_t> order(p.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t l, std::size_t r) { return p.gid[l] < p.gid[r]; });
+  p.select(order);
+  return arrived;
+}
+
+}  // namespace ddem

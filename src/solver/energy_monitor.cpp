@@ -1,0 +1,109 @@
+#include "ddem/solver/energy_monitor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include "ddem/parallel/collective.hpp"
+
+namespace ddem {
+
+void StepFlags::reduce(MPI_Comm comm) {
+  global_sum_in_place(comm, &list_stale, sizeof(StepFlags) / sizeof(double));
+}
+
+double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double h) {
+  const std::uint8_t fix = p.fix[i];
+  const Vec3 f{(fix & fix_x) ? 0.0 : p.force[i].x, (fix & fix_y) ? 0.0 : p.force[i].y,
+               (fix & fix_z) ? 0.0 : p.force[i].z};
+  return 0.5 * (p.mass[i] * norm2(p.v[i]) + p.inertia[i] * norm2(p.w[i]) -
+                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / p.inertia[i]));
+}
+
+StepFlags EnergyMonitor::local_flags(double dt, double rho_min,
+                                     const InstabilitySpec& spec) const {
+  StepFlags f;
+  const double motion_limit = spec.max_step_motion * rho_min;
+  f.too_fast = max_speed_local * dt <= motion_limit ? 0.0 : 1.0;  // also catches NaN
+  f.energy = kinetic_local + strain_energy_local;
+  f.work = work_local;
+  return f;
+}
+
+double EnergyMonitor::bound(const MaterialSpec& m, const InstabilitySpec& spec,
+                            double rho_min) const {
+  // A factor above 1 absorbs the integration error, and a floor (one contact compressed by 1e-4
+  // of the smallest radius) keeps a run that starts at rest from tripping on round-off.
+  const double floor = 0.5 * m.kn * (1e-4 * rho_min) * (1e-4 * rho_min);
+  return spec.energy_factor * std::max(0.0, energy_initial + energy_input) + floor;
+}
+
+bool EnergyMonitor::accept(const StepFlags& global, const MaterialSpec& m,
+                           const InstabilitySpec& spec, double rho_min) {
+  energy_runaway_ = !(global.energy <= bound(m, spec, rho_min));  // NaN counts as runaway
+  return !energy_runaway_ && !(global.too_fast > 0);
+}
+
+namespace {
+
+struct Worst {
+  double speed, gid, x, y, z;
+};
+
+// The kWorst fastest particles over all ranks (NaN first, ties by id).
+std::vector<Worst> fastest_particles(MPI_Comm comm, const ParticleStore& p, int count) {
+  std::vector<Worst> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const double sp = norm(p.v[i]);
+    mine.push_back({std::isfinite(sp) ? sp : std::numeric_limits<double>::infinity(),
+                    static_cast<double>(p.gid[i]), p.x[i].x, p.x[i].y, p.x[i].z});
+  }
+  const auto faster = [](const Worst& l, const Worst& r) {
+    return l.speed != r.speed ? l.speed > r.speed : l.gid < r.gid;
+  };
+  std::sort(mine.begin(), mine.end(), faster);
+  mine.resize(static_cast<std::size_t>(count), Worst{-1, -1, 0, 0, 0});
+  std::vector<Worst> all = all_gather_equal(comm, mine);
+  std::sort(all.begin(), all.end(), faster);
+  return all;
+}
+
+}  // namespace
+
+std::string instability_message(MPI_Comm comm, const ParticleStore& p, const InstabilityReport& r,
+                                const Scenario& sc, double rho_min) {
+  constexpr int kWorst = 3;
+  const std::vector<Worst> all = fastest_particles(comm, p, kWorst);
+  std::ostringstream msg;
+  msg << "unstable at step " << r.step << " (t = " << r.time << " s): ";
+  if (r.energy_runaway)
+    msg << "kinetic " << (sc.material.deformable ? "+ particle strain energy " : "energy ")
+        << r.energy << " J exceeds " << sc.instability.energy_factor
+        << " x (initial energy + work of loads and walls = " << r.budget
+        << " J): the integration is creating energy";
+  if (r.energy_runaway && r.too_fast) msg << "; ";
+  if (r.too_fast)
+    msg << "a particle moves more than " << sc.instability.max_step_motion
+        << " x the smallest radius (" << rho_min << " m) per step";
+  msg << ". Fastest particles:";
+  for (int k = 0; k < kWorst && k < static_cast<int>(all.size()); ++k) {
+    if (all[k].gid < 0) break;
+    msg << (k ? "," : "") << " id " << static_cast<long long>(all[k].gid) << " at (" << all[k].x
+        << ", " << all[k].y << ", " << all[k].z << ") m, speed " << all[k].speed << " m/s";
+  }
+  msg << ". Likely causes: the time step (dt = " << r.dt << " s, critical estimate "
+      << r.dt_critical << " s; lower time.safety or time.dt)";
+  if (r.lagged_deformable) {
+    const double c = 3.0 * sc.material.kn / (M_PI * sc.material.E_p * rho_min);
+    msg << ", or the lagged DDEM scheme beyond its convergence limit: 3 k_n (1 + nu_p) / (pi E_p "
+           "rho_min) = "
+        << c * (1.0 + sc.material.nu_p)
+        << " (Eq. B16 needs < 1 for a simple cubic packing; `ddem stability` computes the limit "
+           "of this specimen, lagged.relaxation or scheme: converged lift it)";
+  }
+  return msg.str();
+}
+
+}  // namespace ddem

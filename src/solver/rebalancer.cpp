@@ -1,0 +1,67 @@
+#include "ddem/solver/rebalancer.hpp"
+
+#include <algorithm>
+
+#include "ddem/parallel/collective.hpp"
+
+namespace ddem {
+
+double Rebalancer::load_imbalance(MPI_Comm comm, const ParticleStore& p, const ContactStore& c) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  const double work = static_cast<double>(p.n_owned) + static_cast<double>(c.adj_contact.size());
+  const double sum = global_sum(comm, work), max = global_max(comm, work);
+  const double mean = sum / size;
+  return mean > 0 ? max / mean : 1.0;
+}
+
+void Rebalancer::report(MPI_Comm comm, const ParticleStore& p, const ContactStore& c,
+                        std::int64_t step) {
+  const std::vector<std::int64_t> counts = {static_cast<std::int64_t>(p.n_owned),
+                                            static_cast<std::int64_t>(p.n_ghost())};
+  const std::vector<std::int64_t> all = all_gather_equal(comm, counts);
+  const std::size_t ranks = all.size() / 2;
+  current_.owned_per_rank.resize(ranks);
+  current_.ghost_per_rank.resize(ranks);
+  for (std::size_t r = 0; r < ranks; ++r) {
+    current_.owned_per_rank[r] = all[2 * r];
+    current_.ghost_per_rank[r] = all[2 * r + 1];
+  }
+  current_.imbalance = load_imbalance(comm, p, c);
+  history_.push_back({step, current_});
+}
+
+bool Rebalancer::periodic_due(const PartitionSpec& spec, int ranks, std::int64_t step) {
+  return spec.enabled && spec.every > 0 && ranks > 1 && (step + 1) % spec.every == 0;
+}
+
+bool Rebalancer::worth_repartitioning(MPI_Comm comm, const PartitionSpec& spec,
+                                      const ParticleStore& p, const ContactStore& c) const {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  if (!spec.enabled || size == 1) return false;
+  const double imbalance = load_imbalance(comm, p, c);
+  return imbalance > spec.imbalance_threshold && imbalance > 1.05 * imbalance_after_partition_;
+}
+
+std::vector<int> Rebalancer::partition_interaction_graph(MPI_Comm comm, const ParticleStore& p,
+                                                         const ContactStore& c,
+                                                         std::int64_t n_global) {
+  std::vector<std::int64_t> edges;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    if (c.a[k] < p.n_owned) {
+      edges.push_back(c.gid_a[k]);
+      edges.push_back(c.gid_b[k]);
+    }
+  const std::vector<std::int64_t> all = all_gather_varying(comm, edges);
+  std::vector<CandidatePair> graph(all.size() / 2);
+  for (std::size_t e = 0; e < graph.size(); ++e)
+    graph[e] = {static_cast<std::uint32_t>(all[2 * e]), static_cast<std::uint32_t>(all[2 * e + 1])};
+  // Canonical edge order, so that METIS sees the same graph whatever the decomposition.
+  std::sort(graph.begin(), graph.end(), [](const CandidatePair& l, const CandidatePair& r) {
+    return l.a != r.a ? l.a < r.a : l.b < r.b;
+  });
+  return partition_particles(comm, static_cast<std::size_t>(n_global), graph, &current_);
+}
+
+}  // namespace ddem

@@ -1,0 +1,152 @@
+// The nonlocal deformation (paper Section 3): the lagged strain update (Eq. 37, optionally
+// relaxed), the converged scheme's fixed point (Eq. 32) and the lagged iteration's spectrum.
+#include <sstream>
+
+#include "ddem/parallel/collective.hpp"
+#include "ddem/solver/simulation.hpp"
+
+namespace ddem {
+
+namespace {
+
+void strains_to_vector(const ParticleStore& p, std::vector<double>& eps) {
+  eps.resize(6 * p.n_owned);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const Sym3& e = p.strain[i];
+    double* out = eps.data() + 6 * i;
+    out[0] = e.xx, out[1] = e.yy, out[2] = e.zz, out[3] = e.xy, out[4] = e.yz, out[5] = e.xz;
+  }
+}
+
+}  // namespace
+
+void Simulation::update_strains() {
+  if (!sc_.material.deformable) return;
+  const double w = solver_ ? 1.0 : sc_.lagged_relaxation;
+  double energy = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const Sym3 fresh = law::strain_from_stress(p_.stress[i], elasticity_);
+    // Relaxed lagging: eps = (1 - w) eps_old + w eps_new (w = 1: Eq. 37 as in the paper).
+    p_.strain[i] = w == 1.0 ? fresh : (1.0 - w) * p_.strain[i] + w * fresh;
+    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+    energy += law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
+  }
+  // A diverging lagged scheme shows first as growing particle strain energy (the strains
+  // oscillate with growing amplitude while the particles barely move): it joins the kinetic
+  // energy in the instability check.
+  monitor_.strain_energy_local = energy;
+}
+
+void Simulation::set_strains(const double* eps) {
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double* e = eps + 6 * i;
+    p_.strain[i] = {e[0], e[1], e[2], e[3], e[4], e[5]};
+    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
+  }
+  halo_.refresh_strain(p_);
+}
+
+void Simulation::strain_residual(const double* eps, double* r) {
+  set_strains(eps);
+  BondBreakLog no_breaks;  // trials never break bonds
+  pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);
+  pass_.gather(p_, contacts_);
+  wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
+    const double* e = eps + 6 * i;
+    double* out = r + 6 * i;
+    out[0] = e[0] - g.xx;
+    out[1] = e[1] - g.yy;
+    out[2] = e[2] - g.zz;
+    out[3] = e[3] - g.xy;
+    out[4] = e[4] - g.yz;
+    out[5] = e[5] - g.xz;
+  }
+}
+
+void Simulation::freeze_topology() {
+  // Contacts touching at the current strains (the solve's initial guess) may carry force during
+  // the trial evaluations; the others stay open. Without this, a pair at zero overlap (a plate
+  // touching a layer, say) switches on and off between evaluations and the map is not smooth.
+  pass_.freeze(p_, contacts_, sc_.material.deformable);
+  freeze_wall_contacts(walls_, p_, sc_.material.deformable);
+}
+
+void Simulation::solve_strains() {
+  // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
+  // of the previous step. Topology and bond states stay frozen until the commit pass.
+  freeze_topology();
+  std::vector<double> eps;
+  strains_to_vector(p_, eps);
+  const StrainSolver::Result res = solver_->solve(
+      eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); });
+  last_solve_ = res;
+  solver_iterations_total_ += res.iterations;
+  solver_evals_total_ += res.function_evals;
+  if (!res.converged) {
+    std::ostringstream msg;
+    msg << "the converged scheme's nonlinear solve failed at step " << step_ + 1
+        << " (t = " << time_ << " s): SNES reason " << res.reason << " after " << res.iterations
+        << " iterations, residual norm " << res.residual_norm
+        << ". Try more iterations (-ddem_snes_max_it 200), another method (-ddem_snes_type "
+           "ngmres or anderson), a line search (-ddem_snes_linesearch_type bt), or a smaller "
+           "time step; -ddem_snes_monitor -ddem_snes_converged_reason show the iterations";
+    instability_ = msg.str();
+    return;
+  }
+  set_strains(eps.data());  // the converged strains, for the commit pass
+}
+
+Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance,
+                                                       double wall_reach) {
+  if (!sc_.material.deformable) return {};
+  const std::size_t n = 6 * p_.n_owned;
+  // Saved state: the evaluations below overwrite strains, stresses and forces.
+  const ParticleStore saved = p_;
+  const ContactStore contacts = contacts_;
+
+  freeze_topology();  // linearise about the current contact state
+  // Particles within wall_reach radii of a wall count as touching it, as loading will make them.
+  if (wall_reach > 0)
+    for (auto& w : walls_)
+      for (std::size_t i = 0; i < p_.n_owned; ++i)
+        if (dot(p_.x[i] - w.point, w.spec.normal) <= (1.0 + wall_reach) * p_.radius[i])
+          w.frozen[i] = 1;
+  std::vector<double> eps0, g0(n), trial(n), r(n);
+  strains_to_vector(p_, eps0);
+  auto G = [&](const std::vector<double>& eps, std::vector<double>& g) {
+    strain_residual(eps.data(), r.data());
+    for (std::size_t k = 0; k < n; ++k) g[k] = eps[k] - r[k];
+  };
+  G(eps0, g0);
+  // J v by a difference: exact up to round-off where the map is affine (bonded contacts).
+  const double step = 1e-6;
+  const LinearMap apply = [&](const std::vector<double>& v, std::vector<double>& out) {
+    for (std::size_t k = 0; k < n; ++k) trial[k] = eps0[k] + step * v[k];
+    G(trial, out);
+    for (std::size_t k = 0; k < n; ++k) out[k] = (out[k] - g0[k]) / step;
+  };
+  // Start vector from the global ids, so that it is the same on any number of ranks.
+  std::vector<double> start(n);
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (int c = 0; c < 6; ++c) {
+      std::uint64_t z = static_cast<std::uint64_t>(p_.gid[i]) * 6 + c + 0x9E3779B97F4A7C15ULL;
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+      start[6 * i + c] = static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53 - 0.5;
+    }
+  const LaggedSpectrum out = extreme_eigenvalues(comm_, apply, start, max_iterations, tolerance);
+
+  p_.strain = saved.strain;
+  p_.deformation = saved.deformation;
+  p_.stress = saved.stress;
+  p_.force = saved.force;
+  p_.torque = saved.torque;
+  p_.n_contacts = saved.n_contacts;
+  contacts_ = contacts;
+  halo_.refresh_strain(p_);
+  return out;
+}
+
+}  // namespace ddem
