@@ -14,40 +14,26 @@
 #include <vector>
 
 #include "ddem/io/checkpoint.hpp"
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 #include "io/hdf5_io.hpp"
+#include "mpi_support.hpp"
 #include "test_paths.hpp"
+#include "test_scenarios.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kNormalStrength = 2.0e3, kShearStrength = 1.5e3;  // N, as in the scenario
+using ddem::test::rank_of;
 
-// A jittered, polydisperse, bonded lattice torn by a skewed load: tensile and shear failures.
-const char* kScenario = R"(
-specimen:
-  lattice: {type: simple_cubic, counts: [5, 4, 7], radius: 1.0e-3,
-            jitter: 0.02, radius_variation: 0.05, seed: 7}
-material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
-           deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
-damping: {alpha_t: 0.05, alpha_r: 0.05}
-sets:
-  top: {layer: {axis: z, side: max}}
-  bottom: {layer: {axis: z, side: min}}
-constraints: [{set: bottom, fix: [x, y, z]}]
-loads:
-  - {set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [2.0e-5, 3.0e3]]}
-time: {end: 3.0e-5}
-output: {snapshot_every: 40, progress: false}
-)";
-
+// The shared bonded lattice (tests/support/test_scenarios.hpp), torn by its skewed load: tensile
+// and shear failures.
 ddem::Scenario scenario(const std::string& dir, const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> o = {"output.directory=\"" + dir + "\""};
+  std::vector<std::string> o = {"output.snapshot_every=40", "output.progress=false",
+                                "output.directory=\"" + dir + "\""};
   o.insert(o.end(), extra.begin(), extra.end());
-  return ddem::parse_scenario_text(kScenario, "broken_bonds", o);
+  return ddem::parse_scenario_text(ddem::test::bonded_lattice_yaml(), "broken_bonds", o);
 }
 
 struct Log {
@@ -84,12 +70,6 @@ bool operator==(const Log& a, const Log& b) {
          a.frame_time == b.frame_time && a.n_events == b.n_events;
 }
 
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-
 TEST(BrokenBonds, EveryBreakageOnceWithItsCriterion) {
   const std::string dir = ddem::test::scratch_dir("broken_bonds_log");
   const ddem::RunResult res = ddem::run_scenario(MPI_COMM_WORLD, scenario(dir), true);
@@ -119,13 +99,15 @@ TEST(BrokenBonds, EveryBreakageOnceWithItsCriterion) {
     }
     EXPECT_GE(l.step[k], 1);
     EXPECT_GT(l.time[k], 0.0);
-    EXPECT_LE(l.time[k], 3.0e-5 * (1 + 1e-9));
+    EXPECT_LE(l.time[k], ddem::test::kLatticeEnd * (1 + 1e-9));
     const double nn = std::hypot(l.normal[3 * k], l.normal[3 * k + 1], l.normal[3 * k + 2]);
     EXPECT_NEAR(nn, 1.0, 1e-12);
     ASSERT_TRUE(l.mode[k] >= 1 && l.mode[k] <= 3) << l.mode[k];
     // Eq. 20-21: the criterion named is the one the bond forces meet (tension is fn < 0).
-    EXPECT_EQ((l.mode[k] & 1) != 0, -l.fn[k] >= kNormalStrength) << "fn " << l.fn[k];
-    EXPECT_EQ((l.mode[k] & 2) != 0, l.ft[k] >= kShearStrength * (1 - 1e-12)) << "ft " << l.ft[k];
+    EXPECT_EQ((l.mode[k] & 1) != 0, -l.fn[k] >= ddem::test::kLatticeNormalStrength)
+        << "fn " << l.fn[k];
+    EXPECT_EQ((l.mode[k] & 2) != 0, l.ft[k] >= ddem::test::kLatticeShearStrength * (1 - 1e-12))
+        << "ft " << l.ft[k];
     tensile += (l.mode[k] & 1) != 0;
     shear += (l.mode[k] & 2) != 0;
     // The contact point lies within the specimen's initial bounding box, plus a radius.

@@ -13,29 +13,10 @@
 #include <vector>
 
 #include "ddem/solver/simulation.hpp"
+#include "mpi_support.hpp"
+#include "test_scenarios.hpp"
 
 namespace {
-
-const char* kScenario = R"(
-specimen:
-  lattice: {type: simple_cubic, counts: [6, 5, 8], radius: 1.0e-3,
-            jitter: 0.02, radius_variation: 0.05, seed: 7}
-material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
-           deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
-damping: {alpha_t: 0.05, alpha_r: 0.05}
-sets:
-  top: {layer: {axis: z, side: max}}
-  bottom: {layer: {axis: z, side: min}}
-  side: {box: {min: [0.004, -1.0, 0.0], max: [1.0, 1.0, 1.0]}}
-constraints: [{set: bottom, fix: [x, y, z]}]
-loads:
-  - {set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [2.0e-5, 3.0e3]]}
-  - {set: side, direction: [1, 0.2, 0], curve: [[0, 0], [2.0e-5, 800]]}
-walls:
-  - {name: floor, point: [0, 0, -1.0e-3], normal: [0, 0, 1], kn: 1.0e8, kt: 2.0e7, friction: 0.3}
-time: {end: 3.0e-5}
-)";
 
 // Everything a particle carries, as raw bits, by gid; collected on rank 0 of comm.
 using State = std::map<std::int64_t, std::vector<std::uint64_t>>;
@@ -45,20 +26,6 @@ std::uint64_t bits(double d) {
   std::uint64_t u;
   std::memcpy(&u, &d, sizeof u);
   return u;
-}
-
-std::vector<std::uint64_t> gather(const std::vector<std::uint64_t>& mine, MPI_Comm comm) {
-  int size = 1, rank = 0;
-  MPI_Comm_size(comm, &size);
-  MPI_Comm_rank(comm, &rank);
-  int n = static_cast<int>(mine.size());
-  std::vector<int> counts(size), displs(size, 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
-  std::vector<std::uint64_t> all(rank == 0 ? displs[size - 1] + counts[size - 1] : 0);
-  MPI_Gatherv(mine.data(), n, MPI_UINT64_T, all.data(), counts.data(), displs.data(), MPI_UINT64_T,
-              0, comm);
-  return all;
 }
 
 State particle_state(const ddem::Simulation& sim, MPI_Comm comm) {
@@ -72,7 +39,7 @@ State particle_state(const ddem::Simulation& sim, MPI_Comm comm) {
       mine.push_back(bits(d));
     mine.push_back(static_cast<std::uint64_t>(p.n_broken[i]));
   }
-  const auto all = gather(mine, comm);
+  const auto all = ddem::test::gather_on_root(mine, comm);
   State out;
   for (std::size_t k = 0; k + 17 <= all.size(); k += 17)
     out[static_cast<std::int64_t>(all[k])] =
@@ -94,7 +61,7 @@ History contact_history(const ddem::Simulation& sim, MPI_Comm comm, bool* consis
                  static_cast<std::uint64_t>(r.state), bits(r.d0), bits(r.f_te.x), bits(r.f_te.y),
                  bits(r.f_te.z)});
   }
-  const auto all = gather(mine, comm);
+  const auto all = ddem::test::gather_on_root(mine, comm);
   History out;
   *consistent = true;
   for (std::size_t k = 0; k + 7 <= all.size(); k += 7) {
@@ -125,19 +92,22 @@ struct Outcome {
   std::size_t partitions = 0;
 };
 
+// The shared bonded lattice (tests/support/test_scenarios.hpp), larger, one side pulled sideways
+// as well, on a frictional floor.
 Outcome run(MPI_Comm comm, int shuffle_every, int repartition_every) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
   std::vector<std::string> overrides;
   if (repartition_every > 0)
     overrides.push_back("partition.every=" + std::to_string(repartition_every));
-  const ddem::Scenario sc = ddem::parse_scenario_text(kScenario, "migration.yaml", overrides);
+  const ddem::Scenario sc = ddem::parse_scenario_text(
+      ddem::test::bonded_lattice_yaml(
+          {.counts = {6, 5, 8}, .pull = ddem::test::LatticePull::side, .floor = true}),
+      "migration.yaml", overrides);
   ddem::Simulation sim(comm, sc);
   std::uint64_t seed = 2024;
   while (sim.time() < sc.time.end && !sim.unstable()) {
     sim.step();
     if (shuffle_every > 0 && sim.step_count() % shuffle_every == 0)
-      sim.migrate(shuffled_owners(sim.global_particle_count(), size, seed++));
+      sim.migrate(shuffled_owners(sim.global_particle_count(), ddem::test::size_of(comm), seed++));
   }
   EXPECT_FALSE(sim.unstable()) << sim.instability_message();
   Outcome o;
@@ -168,15 +138,9 @@ void expect_same(const Outcome& got, const Outcome& want) {
   }
 }
 
-int world_rank() {
-  int rank = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  return rank;
-}
-
 TEST(Migration, RandomShufflesKeepEveryHistory) {
   const Outcome shuffled = run(MPI_COMM_WORLD, 7, 0);
-  if (world_rank() != 0) return;
+  if (ddem::test::rank_of() != 0) return;
   const Outcome single = run(MPI_COMM_SELF, 0, 0);
   EXPECT_GT(single.broken, 0) << "the scenario is meant to break bonds";
   EXPECT_GT(single.history.size(), static_cast<std::size_t>(single.intact))
@@ -185,15 +149,13 @@ TEST(Migration, RandomShufflesKeepEveryHistory) {
 }
 
 TEST(Migration, MetisRepartitioningEveryFewSteps) {
-  int size = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
   const Outcome repartitioned = run(MPI_COMM_WORLD, 0, 9);
-  if (size > 1) {
+  if (ddem::test::size_of() > 1) {
     EXPECT_GT(repartitioned.partitions, 10u) << "partition.every must trigger";
   } else {
     EXPECT_EQ(repartitioned.partitions, 1u) << "one rank never repartitions";
   }
-  if (world_rank() != 0) return;
+  if (ddem::test::rank_of() != 0) return;
   expect_same(repartitioned, run(MPI_COMM_SELF, 0, 0));
 }
 

@@ -17,28 +17,16 @@
 
 #include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "mpi_support.hpp"
 #include "test_paths.hpp"
+#include "test_scenarios.hpp"
 
 namespace {
 
-const char* kScenario = R"(
-specimen:
-  lattice: {type: simple_cubic, counts: [5, 4, 7], radius: 1.0e-3,
-            jitter: 0.02, radius_variation: 0.05, seed: 7}
-material: {density: 7800, kn: 1.0e8, kt_over_kn: 0.3, xi_n: 0.5, xi_t: 0.2, friction: 0.4,
-           deformable: true, E_p: 2.0e11, nu_p: 0.3,
-           bond: {normal_strength: 2.0e3, shear_strength: 1.5e3, gap_tolerance: 0.3}}
-damping: {alpha_t: 0.05, alpha_r: 0.05}
-sets:
-  top: {layer: {axis: z, side: max}}
-  bottom: {layer: {axis: z, side: min}}
-  corner: {box: {min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0]}}
-constraints: [{set: bottom, fix: [x, y, z]}]
-loads:
-  - {set: top, direction: [0.3, 0.1, -1], curve: [[0, 0], [2.0e-5, 3.0e3]]}
-  - {set: corner, direction: [1, 0, 0], curve: [[0, 0], [2.0e-5, 500]]}
-time: {end: 3.0e-5}
-)";
+// The shared bonded lattice, its corner pulled sideways as well.
+std::string lattice() {
+  return ddem::test::bonded_lattice_yaml({.pull = ddem::test::LatticePull::corner});
+}
 
 // gid -> (x, v, strain) of every particle, on rank 0 of comm.
 std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, MPI_Comm comm) {
@@ -52,16 +40,7 @@ std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, MP
     mine.insert(mine.end(), {gid, p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, e.xx,
                              e.yy, e.zz, e.xy, e.yz, e.xz});
   }
-  int size = 1, rank = 0;
-  MPI_Comm_size(comm, &size);
-  MPI_Comm_rank(comm, &rank);
-  int n = static_cast<int>(mine.size());
-  std::vector<int> counts(size), displs(size, 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
-  std::vector<double> all(rank == 0 ? displs[size - 1] + counts[size - 1] : 0);
-  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
-              comm);
+  const std::vector<double> all = ddem::test::gather_on_root(mine, comm);
   std::map<long long, std::vector<double>> out;
   for (std::size_t k = 0; k + 13 <= all.size(); k += 13) {
     long long g;
@@ -82,11 +61,9 @@ std::map<long long, std::vector<double>> run(MPI_Comm comm, const ddem::Scenario
 
 // Runs `sc` on all ranks and on rank 0 alone; every value must match bit for bit.
 void expect_bitwise_equal(const ddem::Scenario& sc, std::size_t particles, bool expect_breakage) {
-  int rank = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   long long broken_n = 0, broken_1 = 0;
   const auto distributed = run(MPI_COMM_WORLD, sc, &broken_n);
-  if (rank != 0) return;
+  if (ddem::test::rank_of() != 0) return;
   const auto single = run(MPI_COMM_SELF, sc, &broken_1);
   if (expect_breakage) {
     EXPECT_GT(broken_1, 0) << "the load is meant to break some bonds";
@@ -106,13 +83,13 @@ void expect_bitwise_equal(const ddem::Scenario& sc, std::size_t particles, bool 
 
 // Randomised radii, jittered centres, compressed and sheared until bonds break.
 TEST(RankInvariance, BitwiseEqualToOneRank) {
-  expect_bitwise_equal(ddem::parse_scenario_text(kScenario, "invariance.yaml"), 140, true);
+  expect_bitwise_equal(ddem::parse_scenario_text(lattice(), "invariance.yaml"), 140, true);
 }
 
 // The same with METIS repartitioning every few steps.
 TEST(RankInvariance, BitwiseEqualToOneRankWithRepartitioning) {
   expect_bitwise_equal(
-      ddem::parse_scenario_text(kScenario, "invariance.yaml", {"partition.every=11"}), 140, true);
+      ddem::parse_scenario_text(lattice(), "invariance.yaml", {"partition.every=11"}), 140, true);
 }
 
 // The paper's simple-cubic specimen (Section 5.1), the first 2500 steps of the shipped example.
@@ -161,12 +138,10 @@ std::vector<std::vector<unsigned char>> rows_by_id(const std::string& file, cons
 // HDF5 snapshots hold the same data whatever the rank count, once sorted by id.
 TEST(RankInvariance, SnapshotsEqualToOneRankSortedById) {
   const std::string dir_n = ddem::test::scratch_dir("invariance_snapshots");
-  ddem::Scenario sc = ddem::parse_scenario_text(kScenario, "invariance.yaml",
+  ddem::Scenario sc = ddem::parse_scenario_text(lattice(), "invariance.yaml",
                                                 {"output.directory=" + dir_n + "/many"});
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_WORLD, sc, true).exit_code, 0);
-  int rank = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  if (rank != 0) return;
+  if (ddem::test::rank_of() != 0) return;
   sc.output.directory = dir_n + "/one";
   ASSERT_EQ(ddem::run_scenario(MPI_COMM_SELF, sc, true).exit_code, 0);
   std::string last;
