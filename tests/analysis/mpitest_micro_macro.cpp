@@ -16,6 +16,7 @@
 #include "ddem/analysis/micro_macro.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "mpi_support.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -24,17 +25,8 @@ using ddem::Mat3;
 using ddem::Sym3;
 using ddem::Vec3;
 using ddem::test::exact;
-
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-int size_of(MPI_Comm comm) {
-  int s = 1;
-  MPI_Comm_size(comm, &s);
-  return s;
-}
+using ddem::test::rank_of;
+using ddem::test::size_of;
 
 bool same_bits(const Mat3& a, const Mat3& b) {
   for (int i = 0; i < 3; ++i)

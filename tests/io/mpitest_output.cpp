@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "ddem/io/output.hpp"
+#include "mpi_support.hpp"
 #include "test_paths.hpp"
 
 namespace fs = std::filesystem;
@@ -26,16 +27,8 @@ using ddem::Vec3;
 
 namespace {
 
-int comm_rank() {
-  int r = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &r);
-  return r;
-}
-int comm_size() {
-  int s = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &s);
-  return s;
-}
+using ddem::test::rank_of;  // of MPI_COMM_WORLD
+using ddem::test::size_of;
 
 // Rank 1 owns none (when there is more than one rank), the others 3 + 2 r.
 std::size_t owned_count(int rank, int size) { return size > 1 && rank == 1 ? 0 : 3 + 2 * rank; }
@@ -60,7 +53,7 @@ std::int32_t contacts_of(std::int64_t id, int snap) { return static_cast<int>(id
 // This rank's particles in snapshot `snap`, followed by ghosts carrying other ranks' ids and
 // absurd values: writing any of them would show up as a duplicate id or a wrong value.
 ParticleStore make_store(int snap) {
-  const int rank = comm_rank(), size = comm_size();
+  const int rank = rank_of(), size = size_of();
   ParticleStore p;
   const std::size_t n = owned_count(rank, size);
   for (std::size_t k = 0; k < n; ++k) {
@@ -156,13 +149,13 @@ std::vector<fs::path> tmp_files(const fs::path& dir) {
 // Runs `check` on rank 0 only and then lines the ranks up again; a fatal assertion inside
 // `check` returns from it alone, so no rank is left waiting.
 void on_rank0(const std::function<void()>& check) {
-  if (comm_rank() == 0) check();
+  if (rank_of() == 0) check();
   MPI_Barrier(MPI_COMM_WORLD);
 }
 
 // Rank 0 reads snapshot `file` back and compares it with what every rank wrote.
 void check_snapshot(const fs::path& file, int snap, double time, std::int64_t step) {
-  const int size = comm_size();
+  const int size = size_of();
   std::vector<std::int64_t> expected_ids;  // rank order, as the slabs are laid out
   for (int r = 0; r < size; ++r) {
     for (std::size_t k = 0; k < owned_count(r, size); ++k) expected_ids.push_back(make_gid(r, k));
@@ -261,7 +254,7 @@ TEST(SnapshotWriter, WritesOwnedParticlesOfEveryRankAndAnXdmfIndex) {
     EXPECT_EQ(count_of(xdmf, "AttributeType=\"Tensor6\""), 4);
     EXPECT_NE(xdmf.find("<Attribute Name=\"radius\" AttributeType=\"Scalar\""), std::string::npos);
     std::size_t n = 0;
-    for (int r = 0; r < comm_size(); ++r) n += owned_count(r, comm_size());
+    for (int r = 0; r < size_of(); ++r) n += owned_count(r, size_of());
     EXPECT_NE(xdmf.find("NumberOfElements=\"" + std::to_string(n) + "\""), std::string::npos);
 
     // Every heavy-data reference is relative and names an existing dataset.
@@ -315,7 +308,7 @@ TEST(SnapshotWriter, InconsistentStoreThrowsOnEveryRank) {
   const fs::path dir = ddem::test::scratch_dir("output_inconsistent");
   ddem::SnapshotWriter writer(MPI_COMM_WORLD, dir.string());
   ParticleStore p = make_store(0);
-  if (comm_rank() == comm_size() - 1) p.n_owned = p.size() + 1;  // only one rank is wrong
+  if (rank_of() == size_of() - 1) p.n_owned = p.size() + 1;  // only one rank is wrong
   EXPECT_THROW(writer.write(p, 0.0, 0), std::invalid_argument);
   EXPECT_EQ(writer.count(), 0);
 }

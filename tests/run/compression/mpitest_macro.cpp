@@ -10,16 +10,13 @@
 #include <string>
 
 #include "compression_support.hpp"
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
+#include "mpi_support.hpp"
 
 namespace {
 
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
+using ddem::test::rank_of;
 
 TEST(MacroRecord, IndependentOfTheRankCountWithCompressionPositive) {
   ddem::test::CompressionCase c;  // deformable, E_p = 7e10 Pa, nu_p = 0.25
