@@ -26,17 +26,14 @@ An unstable run (exit status 3) is reported and plotted up to where it stopped; 
 differences are then taken at the last time both runs reached.
 """
 import argparse
-import csv
 import math
 import os
-import re
 import shlex
-import subprocess
 import sys
-import time
 
-from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
-                         physical_cores)
+import ddem
+from ddem import Failure, fail, main_guard, make_dir, note
+from ddem.runner import Launcher, find_program, first_error, launcher_lines
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -44,78 +41,33 @@ DEFAULT_DDEM = os.path.join(os.path.dirname(HERE), "build", "ddem")
 SCHEMES = ["lagged", "converged"]
 
 
-def note(message):
-    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
-
-
-def clean_stderr(text):
-    return launcher_lines(text)
-
-
 # ---------------------------------------------------------------------------------------------
 # Reading the runs
 
 
-def read_series(path):
-    """dict column -> list of floats, or None if the file is missing or empty."""
+def optional(read):
+    """read(), or None if it fails (an unfinished run's files may be missing or cut)."""
     try:
-        with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r]
-    except FileNotFoundError:
-        return None
-    except IsADirectoryError:
-        fail(f"'{path}' is a directory")
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except (UnicodeDecodeError, csv.Error) as e:
-        fail(f"'{path}' is not a CSV text file: {e}")
-    if len(rows) < 2:
-        return None
-    header = [h.strip() for h in rows[0]]
-    for need in ("time", "step", "wall_time"):
-        if need not in header:
-            fail(f"'{path}': no column '{need}' (is it a ddem series.csv?)")
-    cols = {h: [] for h in header}
-    for r in rows[1:]:
-        if len(r) != len(header):
-            continue  # a row cut short
-        for h, t in zip(header, r):
-            try:
-                cols[h].append(float(t))
-            except ValueError:
-                cols[h].append(float("nan"))
-    if not cols["time"]:
-        return None
-    return cols
-
-
-def read_timings(path):
-    try:
-        with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r]
-    except OSError:
-        return None
-    if len(rows) != 2 or len(rows[0]) != len(rows[1]):
-        return None
-    try:
-        return {h.strip(): float(v) for h, v in zip(rows[0], rows[1])}
-    except ValueError:
+        return read()
+    except Failure:
         return None
 
 
-def read_walls(resolved_path):
-    """[(name, normal, moving)] from scenario.resolved.yaml ([] without walls or PyYAML)."""
-    try:
-        import yaml
-    except ImportError:
+def series_columns(run_dir):
+    """dict column -> list of floats, or None if series.csv is missing or has no rows."""
+    series = run_dir.series
+    if series is None or len(series) == 0:
         return None
-    try:
-        with open(resolved_path) as f:
-            doc = yaml.safe_load(f)
-    except (OSError, yaml.YAMLError):
+    return {name: series[name].tolist() for name in series.names}
+
+
+def walls_of(run_dir):
+    """[(name, unit normal, moving)] of the resolved scenario (None without it or PyYAML)."""
+    doc = optional(lambda: run_dir.scenario)
+    if doc is None:
         return None
     walls = []
-    for i, w in enumerate((doc or {}).get("walls") or []):
+    for i, w in enumerate(doc.get("walls") or []):
         try:
             n = [float(c) for c in w["normal"]]
             v = [float(c) for c in (w.get("velocity") or [0, 0, 0])]
@@ -127,16 +79,19 @@ def read_walls(resolved_path):
     return walls
 
 
-class Run:
+class SchemeRun:
+    """The output of one scheme's run (DIR/<scheme>), with what the summary and plot need."""
+
     def __init__(self, scheme, run_dir, exit_code=None, wall=None, message=""):
         self.scheme = scheme
         self.dir = run_dir
         self.exit_code = exit_code
         self.wall = wall
         self.message = message
-        self.series = read_series(os.path.join(run_dir, "series.csv"))
-        self.timings = read_timings(os.path.join(run_dir, "timings.csv"))
-        self.walls = read_walls(os.path.join(run_dir, "scenario.resolved.yaml"))
+        output = ddem.Run(run_dir)
+        self.series = series_columns(output)
+        self.timings = optional(lambda: output.timings)
+        self.walls = walls_of(output)
         if self.exit_code is None:  # --replot: infer
             if self.series is None:
                 self.exit_code = -1
@@ -255,14 +210,11 @@ def run_schemes(args):
         fail(f"--petsc: {e}")
     if args.ranks < 1:
         fail("--ranks must be at least 1")
-    ddem = find_program(args.ddem, "ddem program", "--ddem")
+    ddem_path = find_program(args.ddem, "ddem program", "--ddem")
     mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
     out_dir = os.path.abspath(args.out)
     make_dir(out_dir)
-    env = mpi_env()
-    launch = [mpirun, "-n", str(args.ranks), "--bind-to", "none"]
-    if args.ranks > physical_cores():
-        launch.append("--oversubscribe")
+    launcher = Launcher(ddem_path, mpirun, args.ranks)
 
     runs = {}
     for scheme in SCHEMES:
@@ -274,26 +226,19 @@ def run_schemes(args):
                 pass
             except OSError as e:
                 fail(f"cannot remove '{os.path.join(run_dir, f)}': {e.strerror}")
-        cmd = launch + [ddem, "run", scenario, "--quiet"]
+        ddem_args = ["run", scenario, "--quiet"]
         for s in ["output.snapshot_every=1000000000"] + args.set + [
                 f"scheme={scheme}", f"output.directory={run_dir}"]:
-            cmd += ["--set", s]
+            ddem_args += ["--set", s]
         if scheme == "converged" and petsc:
-            cmd += ["--"] + petsc
-        print(f"{scheme}: {shlex.join(cmd)}", flush=True)
-        t0 = time.monotonic()
-        try:
-            proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                  text=True)
-        except OSError as e:
-            fail(f"cannot start '{cmd[0]}': {e.strerror}")
-        wall = time.monotonic() - t0
-        lines = clean_stderr(proc.stderr)
-        msg = next((l for l in lines if "error" in l), lines[-1] if lines else "")
-        msg = re.sub(r"^ddem: error: ", "", msg.strip())
+            ddem_args += ["--"] + petsc
+        print(f"{scheme}: {shlex.join(launcher.command(ddem_args))}", flush=True)
+        proc, wall, _ = launcher.run(ddem_args)
+        lines = launcher_lines(proc.stderr)
+        msg = first_error(proc.stderr) if lines else ""
         if proc.returncode == 2:
             fail(f"{scheme} run: ddem rejected the input: {msg}")
-        run = Run(scheme, run_dir, proc.returncode, wall, msg)
+        run = SchemeRun(scheme, run_dir, proc.returncode, wall, msg)
         if proc.returncode == 0:
             print(f"  finished in {wall:.1f} s", flush=True)
         elif proc.returncode == 3:
@@ -314,7 +259,7 @@ def replot(args):
     out_dir = os.path.abspath(args.replot)
     if not os.path.isdir(out_dir):
         fail(f"'{args.replot}' is not a directory")
-    runs = {s: Run(s, os.path.join(out_dir, s)) for s in SCHEMES}
+    runs = {s: SchemeRun(s, os.path.join(out_dir, s)) for s in SCHEMES}
     if not any(r.ok for r in runs.values()):
         fail(f"no series.csv in '{out_dir}/lagged' or '{out_dir}/converged'")
     report(runs, out_dir, os.path.basename(out_dir), "")
@@ -623,29 +568,17 @@ def main():
                    help="ddem program (default $DDEM or %(default)s)")
     p.add_argument("--mpirun", default="mpirun", help="MPI launcher (default mpirun)")
     args = p.parse_args()
-    try:
-        if args.replot:
-            if args.scenario:
-                fail("give either SCENARIO.yaml or --replot DIR, not both")
-            replot(args)
-        else:
-            if not args.scenario:
-                fail("give the scenario file (or --replot DIR)")
-            if not args.out:
-                fail("--out DIR is required")
-            run_schemes(args)
-    except Failure as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # Output piped into a program that stopped reading (e.g. head).
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
-    return 0
+    if args.replot:
+        if args.scenario:
+            fail("give either SCENARIO.yaml or --replot DIR, not both")
+        replot(args)
+    else:
+        if not args.scenario:
+            fail("give the scenario file (or --replot DIR)")
+        if not args.out:
+            fail("--out DIR is required")
+        run_schemes(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main_guard(main)

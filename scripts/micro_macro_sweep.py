@@ -74,19 +74,19 @@ trend that does not hold an exit status 1 too).
 """
 import argparse
 import concurrent.futures
-import csv
 import hashlib
 import json
 import math
 import os
 import re
-import subprocess
 import sys
 import threading
 import time
 
-from ddem_common import (Failure, fail, find_program, first_error, make_dir, mpi_env,
-                         physical_cores)
+import ddem
+from ddem import (Failure, fail, fmt, main_guard, make_dir, read_macro, read_particle_file, say,
+                  write_csv)
+from ddem.runner import Launcher, find_program, first_error, physical_cores, time_step_of
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -141,26 +141,6 @@ RESULT_COLUMNS = [
     "kn_over_Ep_rho", "coordination", "porosity", "mean_radius", "particles", "contacts",
     "peak_stress", "peak_strain_plate", "range_samples", "run_dir"]
 
-_print_lock = threading.Lock()
-
-
-def note(message):
-    with _print_lock:
-        print(f"{PROG}: {message}", file=sys.stderr, flush=True)
-
-
-def say(message, log=None):
-    with _print_lock:
-        print(message, flush=True)
-        if log is not None:
-            log.append(message)
-
-
-def fmt(v):
-    """Shortest text that reads back as the same double."""
-    return repr(float(v)) if isinstance(v, float) else str(v)
-
-
 def parse_list(text, option, lo=None, hi=None, lo_open=False, allow_empty=False):
     try:
         vals = [float(t) for t in text.split(",") if t.strip()]
@@ -175,28 +155,15 @@ def parse_list(text, option, lo=None, hi=None, lo_open=False, allow_empty=False)
     return sorted(set(vals))
 
 
-class Runner:
-    def __init__(self, args):
-        self.ddem = find_program(args.ddem, "ddem program", "--ddem")
-        self.np = args.np
-        self.env = mpi_env()
-        self.launch = []
-        if self.np > 1:
-            mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
-            # Several mpiruns at once must not all pin their ranks to the first cores.
-            self.launch = [mpirun, "-n", str(self.np), "--bind-to", "none"]
-            if self.np * args.jobs > physical_cores():
-                self.launch.append("--oversubscribe")
-
-    def run(self, ddem_args, parallel=True, timeout=None):
-        cmd = (self.launch if parallel else []) + [self.ddem] + ddem_args
-        t0 = time.monotonic()
-        try:
-            proc = subprocess.run(cmd, env=self.env, stdout=subprocess.PIPE,
-                                  stderr=subprocess.PIPE, text=True, timeout=timeout)
-        except OSError as e:
-            fail(f"cannot start '{cmd[0]}': {e.strerror}")
-        return proc, time.monotonic() - t0
+def make_launcher(args):
+    """ddem on its own for --np 1, else under mpirun -n NP (oversubscribed when the runs at once
+    need more ranks than there are cores)."""
+    ddem_path = find_program(args.ddem, "ddem program", "--ddem")
+    if args.np == 1:
+        return Launcher(ddem_path)
+    mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
+    return Launcher(ddem_path, mpirun, args.np,
+                    oversubscribe=args.np * args.jobs > physical_cores())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -205,38 +172,9 @@ class Runner:
 
 def read_specimen(path):
     """(N, mean radius, lowest z - rho, highest z + rho) of a particle file."""
-    if path.endswith((".h5", ".hdf5")):
-        try:
-            import h5py
-            import numpy as np
-        except ImportError:
-            fail("h5py and numpy are needed to read HDF5 specimens")
-        with h5py.File(path, "r") as f:
-            r = np.asarray(f["radius"][...], dtype=float)
-            if "position" in f:
-                z = np.asarray(f["position"][...], dtype=float)[:, 2]
-            else:
-                z = np.asarray(f["z"][...], dtype=float)
-        return len(r), float(r.mean()), float((z - r).min()), float((z + r).max())
-    n, rs, lo, hi = 0, 0.0, math.inf, -math.inf
-    with open(path) as f:
-        for line in f:
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
-            cells = s.split(",")
-            try:
-                z, r = float(cells[2]), float(cells[3])
-            except (ValueError, IndexError):
-                if n == 0:
-                    continue  # header
-                fail(f"{path}: cannot read the line '{s}'")
-            n += 1
-            rs += r
-            lo, hi = min(lo, z - r), max(hi, z + r)
-    if n == 0:
-        fail(f"{path}: no particles")
-    return n, rs / n, lo, hi
+    p = read_particle_file(path)
+    r, z = p["radius"], p["z"]
+    return len(r), float(r.mean()), float((z - r).min()), float((z + r).max())
 
 
 def resolve_specimens(args, runner, out_dir):
@@ -272,8 +210,8 @@ def resolve_specimens(args, runner, out_dir):
             if not os.path.exists(h5):
                 say(f"generating specimen {label} from {path} ...")
                 tmp = h5 + ".tmp.h5"
-                proc, wall = runner.run(["generate", path, "--out", tmp, "--quiet"],
-                                        parallel=False)
+                proc, wall, _ = runner.run(["generate", path, "--out", tmp, "--quiet"],
+                                           parallel=False)
                 if proc.returncode != 0:
                     fail(f"ddem generate {path}: {first_error(proc.stderr)}")
                 os.replace(tmp, h5)
@@ -390,14 +328,13 @@ class Study:
         text, _, _ = self.scenario(run, d, 1, 1.0, t_end=1e-30)
         path = os.path.join(d, "scenario.yaml")
         self.write_scenario(path, text)
-        proc, _ = self.runner.run(["run", path] + self.user_sets, parallel=False)
+        proc, _, _ = self.runner.run(["run", path] + self.user_sets, parallel=False)
         if proc.returncode != 0:
             fail(f"the scenario does not run on specimen {spec['label']}: "
                  f"{first_error(proc.stderr)}")
-        m = re.search(r"dt (\S+) s \(critical estimate", proc.stdout)
-        if not m:
+        dt = time_step_of(proc.stdout)
+        if dt is None:
             fail("cannot read the time step from ddem's output (is it the ddem program?)")
-        dt = float(m.group(1))
         steps = math.ceil(self.args.strain_end * spec["height"] / self.args.velocity / dt)
         every = max(1, steps // self.args.rows)
         m = re.search(r"particles (\d+) on \d+ rank.*bonds (\d+)", proc.stdout)
@@ -426,7 +363,7 @@ class Study:
             text, _, _ = self.scenario(probe, os.path.join(d, tag), 1, 1.0, t_end=1e-30)
             path = os.path.join(d, tag + ".yaml")
             self.write_scenario(path, text)
-            proc, _ = self.runner.run(["stability", path] + self.user_sets, parallel=False)
+            proc, _, _ = self.runner.run(["stability", path] + self.user_sets, parallel=False)
             if proc.returncode != 0:
                 fail(f"ddem stability {path}: {first_error(proc.stderr)}")
             m = re.search(r"relaxation: lagged: \{relaxation: (\S+)\}", proc.stdout)
@@ -465,18 +402,18 @@ class Study:
                     os.remove(p)
             path = os.path.join(run_dir, "scenario.yaml")
             self.write_scenario(path, text)
-            proc, wall = self.runner.run(["run", path, "--quiet"] + self.user_sets)
+            proc, wall, _ = self.runner.run(["run", path, "--quiet"] + self.user_sets)
             info = dict(exit_code=proc.returncode, wall_seconds=round(wall, 3),
                         bonds_broken="", status="")
             if proc.returncode == 0:
                 try:
-                    with open(os.path.join(run_dir, "summary.txt")) as f:
-                        m = re.search(r"bonds intact (\d+), broken (\d+)", f.read())
-                    info["bonds_broken"] = int(m.group(2)) if m else ""
-                except OSError:
-                    pass
-                ap, _ = self.runner.run(["analyze", run_dir, "--json", tmp], parallel=False)
-                info["imbalance"] = force_imbalance(os.path.join(run_dir, "macro.csv"))
+                    summary = ddem.Run(run_dir).summary
+                except Failure:
+                    summary = None
+                if summary is not None and summary.bonds_broken is not None:
+                    info["bonds_broken"] = summary.bonds_broken
+                ap, _, _ = self.runner.run(["analyze", run_dir, "--json", tmp], parallel=False)
+                info["imbalance"] = force_imbalance(run_dir)
                 if ap.returncode == 0:
                     with open(tmp) as f:
                         corr = json.load(f)["E_correlation"]
@@ -513,7 +450,7 @@ class Study:
             for c in RESULT_COLUMNS:
                 if c in j and c not in row:  # the run's own parameters stay as planned
                     row[c] = j[c]
-        with _print_lock:
+        with self.done_lock:
             self.done += 1
             k = self.done
         msg = f"  [{k}/{self.total}] {sp['label']}/{run['name']}: {info['status']}"
@@ -526,7 +463,7 @@ class Study:
         return row
 
     def run_all(self, runs):
-        self.done, self.total = 0, len(runs)
+        self.done, self.total, self.done_lock = 0, len(runs), threading.Lock()
         rows = []
         with concurrent.futures.ThreadPoolExecutor(max_workers=self.args.jobs) as pool:
             for row in pool.map(self.one, runs):
@@ -538,29 +475,28 @@ class Study:
 # Tables, trends, similarity
 
 
-def force_imbalance(path):
+def force_imbalance(run_dir):
     """Mean of |F_plate - F_base| / ((F_plate + F_base)/2) over the second half of macro.csv:
-    near 0 in a quasi-static test; large for inertia or a chattering (period-2) lagged scheme."""
+    near 0 in a quasi-static test; large for inertia or a chattering (period-2) lagged scheme.
+    NaN without a readable macro.csv."""
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-        vals = []
-        for r in rows[len(rows) // 2:]:
-            a, b = abs(float(r["force_plate"])), abs(float(r["force_base"]))
-            if a + b > 0:
-                vals.append(abs(a - b) / (0.5 * (a + b)))
-        return sum(vals) / len(vals) if vals else math.nan
-    except (OSError, KeyError, ValueError):
+        macro = ddem.Run(run_dir).macro
+    except Failure:
         return math.nan
+    if macro is None:
+        return math.nan
+    plate, base = macro["force_plate"].tolist(), macro["force_base"].tolist()
+    vals = []
+    for fp, fb in list(zip(plate, base))[len(plate) // 2:]:
+        a, b = abs(fp), abs(fb)
+        if a + b > 0:
+            vals.append(abs(a - b) / (0.5 * (a + b)))
+    return sum(vals) / len(vals) if vals else math.nan
 
 
 def write_results(path, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(RESULT_COLUMNS)
-        for r in rows:
-            w.writerow([fmt(r[c]) if isinstance(r.get(c), float) else r.get(c, "")
-                        for c in RESULT_COLUMNS])
+    write_csv(path, RESULT_COLUMNS, [[fmt(r[c]) if isinstance(r.get(c), float) else r.get(c, "")
+                                      for c in RESULT_COLUMNS] for r in rows])
 
 
 def ok_rows(rows):
@@ -673,12 +609,6 @@ def trends(rows, plan, x0, log):
     return out
 
 
-def read_macro(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return ([float(r["strain_plate"]) for r in rows], [float(r["stress_plate"]) for r in rows])
-
-
 def similarity(rows, plan, out_dir, log):
     """Curves of the similarity runs and the largest relative difference of sigma rho / k_n
     from the scale-1 curve (samples with the scale-1 stress >= 10% of its peak)."""
@@ -688,7 +618,8 @@ def similarity(rows, plan, out_dir, log):
     for r in sim:
         if "E_hat" not in r:  # no analysis (the run failed): no curve
             return None, curves
-        e, s = read_macro(os.path.join(out_dir, r["run_dir"], "macro.csv"))
+        macro = read_macro(os.path.join(out_dir, r["run_dir"], "macro.csv"))
+        e, s = macro["strain_plate"].tolist(), macro["stress_plate"].tolist()
         curves.append(dict(scale=r["scale"], kn=r["kn"], rho=r["mean_radius"], strain=e,
                            stress=s, dimless=[v * r["mean_radius"] / r["kn"] for v in s],
                            E_hat=r["E_hat"]))
@@ -905,14 +836,7 @@ def main():
                    help="ddem program (default $DDEM or %(default)s)")
     p.add_argument("--mpirun", default="mpirun", help="MPI launcher (default mpirun)")
     args = p.parse_args()
-    try:
-        return study(args)
-    except Failure as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+    return study(args)
 
 
 def study(args):
@@ -933,7 +857,7 @@ def study(args):
         if not 0 < w <= 1:
             fail("--relaxation: auto or a number in (0, 1]")
     out_dir = os.path.abspath(make_dir(args.out))
-    runner = Runner(args)
+    runner = make_launcher(args)
     specs = resolve_specimens(args, runner, out_dir)
     runs, plan = plan_runs(args, specs)
     st = Study(args, runner, out_dir)
@@ -1011,4 +935,4 @@ def study(args):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main_guard(main)

@@ -6,16 +6,10 @@ both applied_load and shortening columns, <out>/load_shortening.png (load agains
 for a macro.csv (columns force_plate and height), <out>/force_displacement.png with the peak.
 """
 import argparse
-import csv
 import math
 import os
-import sys
 
-PROG = os.path.basename(sys.argv[0])
-
-
-def fail(message):
-    sys.exit(f"{PROG}: error: {message}")
+from ddem import fail, main_guard, make_dir, note, read_table
 
 
 def find_csv(path):
@@ -28,37 +22,6 @@ def find_csv(path):
     if not os.path.isfile(path):
         fail(f"no such file or directory: '{path}'")
     return path
-
-
-def read_series(path):
-    """Column names and a list of float columns; rows of the wrong length are reported."""
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except (UnicodeDecodeError, csv.Error) as e:
-        fail(f"'{path}' is not a CSV text file: {e}")
-    if not rows or not any(name.strip() for name in rows[0]):
-        fail(f"'{path}' is empty (expected a header line of column names)")
-    names = [name.strip() for name in rows[0]]
-    columns = [[] for _ in names]
-    for line_no, row in enumerate(rows[1:], start=2):
-        if not row:
-            continue
-        if len(row) != len(names):
-            # A run stopped mid-write can leave a short last line; anything else is corrupt.
-            if line_no == len(rows):
-                print(f"{PROG}: warning: ignoring incomplete last line {line_no}", file=sys.stderr)
-                break
-            fail(f"{path}:{line_no}: {len(row)} values for {len(names)} columns")
-        try:
-            values = [float(v) for v in row]
-        except ValueError:
-            fail(f"{path}:{line_no}: not a number in {row}")
-        for column, v in zip(columns, values):
-            column.append(v)
-    return names, columns
 
 
 def grid_shape(n):
@@ -84,11 +47,13 @@ def main():
     args = parser.parse_args()
 
     path = find_csv(args.source)
-    names, columns = read_series(path)
-    data = dict(zip(names, columns))
-    if len(set(names)) != len(names):
-        fail(f"'{path}' has repeated column names")
-    n_rows = len(columns[0])
+    table = read_table(path)
+    if table.incomplete_line is not None:
+        # A run stopped mid-write can leave a short last line.
+        note(f"warning: ignoring incomplete last line {table.incomplete_line}")
+    names = table.names
+    data = {name: table[name].tolist() for name in names}
+    n_rows = len(table)
     if n_rows == 0:
         fail(f"'{path}' has a header but no data rows yet")
 
@@ -106,14 +71,11 @@ def main():
     if "time" in data:
         x, x_label = data["time"], "time [s]"
     else:
-        print(f"{PROG}: warning: no 'time' column, plotting against row number", file=sys.stderr)
+        note("warning: no 'time' column, plotting against row number")
         x, x_label = list(range(n_rows)), "row"
 
     out_dir = args.out or os.path.dirname(os.path.abspath(path))
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create output directory '{out_dir}': {e.strerror}")
+    make_dir(out_dir)
 
     import matplotlib  # after argument checks, so --help and errors stay fast
 
@@ -174,4 +136,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    main_guard(main)

@@ -44,17 +44,15 @@ Output, in DIR:
 """
 import argparse
 import concurrent.futures
-import csv
 import math
 import os
-import re
-import subprocess
 import sys
 import threading
-import time
 
-from ddem_common import (Failure, fail, find_program, first_error, make_dir, mpi_env,
-                         physical_cores)
+import ddem
+from ddem import (Failure, fail, fmt, main_guard, make_dir, note, read_records, read_scenario,
+                  say, write_csv)
+from ddem.runner import Launcher, find_program, first_error, time_step_of
 
 PROG = os.path.basename(sys.argv[0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -65,19 +63,7 @@ MAP_COLUMNS = ["nu", "x", "E_p", "exit_code", "classification", "final_energy_ra
                "reason", "run_dir"]
 PRED_COLUMNS = ["nu", "x0", "E_p", "spectral_radius", "b15", "x_crit", "E_p_min_stable",
                 "omega", "relaxed_factor", "converged"]
-
-
-_print_lock = threading.Lock()
-
-
-def note(message):
-    with _print_lock:
-        print(f"{PROG}: {message}", file=sys.stderr, flush=True)
-
-
-def say(message):
-    with _print_lock:
-        print(message, flush=True)
+DIGITS = 10  # significant digits of the numbers in --set overrides and the CSV files
 
 
 # ---------------------------------------------------------------------------------------------
@@ -127,30 +113,6 @@ def parse_x(text):
     return sorted(set(round(v, 12) for v in vals))
 
 
-class Runner:
-    def __init__(self, args):
-        self.ddem = find_program(args.ddem, "ddem program", "--ddem")
-        self.mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
-        self.ranks = args.ranks
-        self.env = mpi_env()
-        # Several mpiruns at once must not all pin their ranks to the first cores.
-        self.launch = [self.mpirun, "-n", str(self.ranks), "--bind-to", "none"]
-        if self.ranks > physical_cores():
-            self.launch.append("--oversubscribe")
-
-    def run(self, ddem_args, ranks=None):
-        launch = list(self.launch)
-        if ranks is not None:
-            launch[2] = str(ranks)
-        cmd = launch + [self.ddem] + ddem_args
-        t0 = time.monotonic()
-        try:
-            proc = subprocess.run(cmd, env=self.env, stdout=subprocess.PIPE,
-                                  stderr=subprocess.PIPE, text=True)
-        except OSError as e:
-            fail(f"cannot start '{cmd[0]}': {e.strerror}")
-        return proc, time.monotonic() - t0, cmd
-
 
 # ---------------------------------------------------------------------------------------------
 # Reading ddem output
@@ -166,55 +128,20 @@ def as_number(v, what):
         fail(f"resolved scenario: {what} = '{v}' is not a number")
 
 
-def read_resolved(path):
+def read_series_rows(run_dir):
+    """(header, rows as lists of floats) of a run's series.csv; (None, []) if it is missing or
+    cannot be read."""
     try:
-        import yaml
-    except ImportError:
-        fail("python3-yaml is needed to read the resolved scenario (apt-get install python3-yaml)")
-    try:
-        with open(path) as f:
-            doc = yaml.safe_load(f)
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except yaml.YAMLError as e:
-        fail(f"'{path}' is not valid YAML: {e}")
-    if not isinstance(doc, dict):
-        fail(f"'{path}' is not a scenario")
-    return doc
-
-
-def read_series(path):
-    """(header, rows as lists of floats); rows that do not parse become NaN."""
-    try:
-        with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r]
-    except FileNotFoundError:
+        series = ddem.Run(run_dir).series
+    except Failure:
         return None, []
-    except (OSError, UnicodeDecodeError, csv.Error):
+    if series is None:
         return None, []
-    if not rows:
-        return None, []
-    header = [h.strip() for h in rows[0]]
-    data = []
-    for r in rows[1:]:
-        if len(r) != len(header):
-            continue  # a row cut short by a crash
-        vals = []
-        for t in r:
-            try:
-                vals.append(float(t))
-            except ValueError:
-                vals.append(float("nan"))
-        data.append(vals)
-    return header, data
+    return series.names, [list(r.values()) for r in series.rows()]
 
 
 # ---------------------------------------------------------------------------------------------
 # The map
-
-
-def fmt(v):
-    return f"{v:.10g}"
 
 
 def run_key(nu, x):
@@ -280,11 +207,10 @@ def run_map(args):
             fail(f"--set {key} is chosen by this script")
     out_dir = os.path.abspath(args.out)
     runs_dir = os.path.join(out_dir, "runs")
-    try:
-        os.makedirs(runs_dir, exist_ok=True)
-    except OSError as e:
-        fail(f"cannot create '{runs_dir}': {e.strerror}")
-    runner = Runner(args)
+    make_dir(runs_dir)
+    ddem_path = find_program(args.ddem, "ddem program", "--ddem")
+    runner = Launcher(ddem_path, find_program(args.mpirun, "MPI launcher", "--mpirun"),
+                      args.ranks)
 
     # Snapshots off by default (the user's --set comes after and can turn them on).
     user_sets = ["output.snapshot_every=1000000000"] + list(args.set)
@@ -304,11 +230,10 @@ def run_map(args):
                                         quiet=False), ranks=1)
     if proc.returncode != 0:
         fail(f"the scenario does not run: {first_error(proc.stderr)}")
-    m = re.search(r"dt (\S+) s \(critical estimate", proc.stdout)
-    if not m:
+    dt = time_step_of(proc.stdout)
+    if dt is None:
         fail("cannot read the time step from ddem's output (is it the ddem program?)")
-    dt = float(m.group(1))
-    sc = read_resolved(os.path.join(probe_dir, "scenario.resolved.yaml"))
+    sc = read_scenario(os.path.join(probe_dir, "scenario.resolved.yaml"))
     mat = sc.get("material") or {}
     kn = as_number(mat.get("kn"), "material.kn")
     spec = sc.get("specimen") or {}
@@ -324,7 +249,7 @@ def run_map(args):
         if s.split("=", 1)[0].strip() == "time.end":
             t_end = s.split("=", 1)[1]
     if t_end is None:
-        sc_user = read_resolved(scenario)
+        sc_user = read_scenario(scenario)
         t_end = (sc_user.get("time") or {}).get("end")
     t_end = as_number(t_end, "time.end")
     if not (t_end > 0):
@@ -335,7 +260,7 @@ def run_map(args):
         new_end = args.steps_limit * dt
         note(f"--steps-limit {args.steps_limit}: time.end {t_end:g} s -> {new_end:.6g} s")
         t_end, steps = new_end, args.steps_limit
-        time_sets = [f"time.end={fmt(new_end)}"]
+        time_sets = [f"time.end={fmt(new_end, DIGITS)}"]
     wall_speed = 0.0
     for w in sc.get("walls") or []:
         v = [as_number(c, "walls.velocity") for c in (w.get("velocity") or [0, 0, 0])]
@@ -353,6 +278,7 @@ def run_map(args):
     points = [(nu, x) for nu in nus for x in xs]
     results = {}
     counter = {"done": 0}
+    counter_lock = threading.Lock()
     abort = threading.Event()
 
     def one(point):
@@ -365,15 +291,15 @@ def run_map(args):
         if os.path.exists(series):
             os.remove(series)  # a failed run must not leave an old result behind
         proc, wall, cmd = runner.run(ddem_args(
-            time_sets + [f"material.nu_p={fmt(nu)}", f"material.E_p={fmt(E_p)}"], run_dir))
-        header, rows = read_series(series)
+            time_sets + [f"material.nu_p={fmt(nu, DIGITS)}", f"material.E_p={fmt(E_p, DIGITS)}"], run_dir))
+        header, rows = read_series_rows(run_dir)
         cls, reason, final = classify(proc.returncode, header, rows, wall_speed,
                                       args.speed_factor)
         row = {"nu": nu, "x": x, "E_p": E_p, "exit_code": proc.returncode,
                "classification": cls, "wall_seconds": wall, "reason": reason,
                "run_dir": os.path.relpath(run_dir, out_dir)}
         row.update(final)
-        with _print_lock:
+        with counter_lock:
             counter["done"] += 1
             k = counter["done"]
         say(f"  [{k}/{len(points)}] nu = {nu:<5g} x = {x:<8.4g} E_p = {E_p:.4g} Pa: {cls:<8s} "
@@ -394,7 +320,7 @@ def run_map(args):
         raise
     table = [results[p] for p in points if p in results]
     csv_path = os.path.join(out_dir, "stability_map.csv")
-    write_csv(csv_path, MAP_COLUMNS, table)
+    write_table(csv_path, MAP_COLUMNS, table)
     say(f"wrote {csv_path}")
     if abort.is_set():
         fail("ddem rejected the input (exit 2); the runs were stopped")
@@ -406,7 +332,7 @@ def run_map(args):
                        args.stability_iterations, args.stability_set)
         if pred:
             p_path = os.path.join(out_dir, "stability_prediction.csv")
-            write_csv(p_path, PRED_COLUMNS, pred)
+            write_table(p_path, PRED_COLUMNS, pred)
             say(f"wrote {p_path}")
     print_map(table, pred)
     png = os.path.join(out_dir, "stability_map.png")
@@ -429,7 +355,8 @@ def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=
             os.remove(csv_path)
         a = ["stability", scenario]
         for s in user_sets + list(extra_sets) + ["scheme=lagged", "material.deformable=true",
-                              f"material.nu_p={fmt(nu)}", f"material.E_p={fmt(E_p)}",
+                              f"material.nu_p={fmt(nu, DIGITS)}",
+                              f"material.E_p={fmt(E_p, DIGITS)}",
                               f"output.directory={os.path.join(runs_dir, 'stability')}"]:
             a += ["--set", s]
         a += ["--csv", csv_path]
@@ -446,11 +373,9 @@ def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=
                      "curve is left out")
             return []
         try:
-            with open(csv_path, newline="") as f:
-                rows = [r for r in csv.DictReader(f)]
-            r = rows[0]
-            rad = float(r["spectral_radius"])
-        except (OSError, IndexError, KeyError, ValueError, csv.Error) as e:
+            r = read_records(csv_path, ["spectral_radius"], ["spectral_radius"])[0]
+            rad = r["spectral_radius"]
+        except Failure as e:
             note(f"warning: cannot read '{csv_path}' from 'ddem stability' ({e}); the prediction "
                  "curve is left out")
             return []
@@ -477,46 +402,17 @@ def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=
 # CSV, table and plot
 
 
-def write_csv(path, columns, rows):
-    try:
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(columns)
-            for r in rows:
-                w.writerow([fmt(r[c]) if isinstance(r[c], float) else r[c] for c in columns])
-    except OSError as e:
-        fail(f"cannot write '{path}': {e.strerror}")
+def write_table(path, columns, rows):
+    """stability_map.csv or stability_prediction.csv: floats with DIGITS digits."""
+    write_csv(path, columns, [[fmt(r[c], DIGITS) if isinstance(r[c], float) else r[c]
+                               for c in columns] for r in rows])
 
 
 def read_csv(path, columns, numeric):
-    try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            header = reader.fieldnames or []
-    except FileNotFoundError:
-        fail(f"'{path}' does not exist")
-    except IsADirectoryError:
+    """Rows of a stability_map.csv or stability_prediction.csv written by this script."""
+    if os.path.isdir(path):
         fail(f"'{path}' is a directory; give the CSV file")
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except (UnicodeDecodeError, csv.Error) as e:
-        fail(f"'{path}' is not a CSV text file: {e}")
-    missing = [c for c in columns if c not in header]
-    if missing:
-        fail(f"'{path}': missing column(s) {', '.join(missing)}")
-    out = []
-    for i, r in enumerate(rows, start=2):
-        d = dict(r)
-        for c in numeric:
-            try:
-                d[c] = float(r[c])
-            except (TypeError, ValueError):
-                fail(f"'{path}' line {i}: column {c}: '{r[c]}' is not a number")
-        out.append(d)
-    if not out:
-        fail(f"'{path}' has no data rows")
-    return out
+    return read_records(path, columns, numeric)
 
 
 def b16_x(nu):
@@ -671,25 +567,17 @@ def main():
                    help="ddem program (default $DDEM or %(default)s)")
     p.add_argument("--mpirun", default="mpirun", help="MPI launcher (default mpirun)")
     args = p.parse_args()
-    try:
-        if args.from_csv:
-            if args.specimen:
-                fail("give either SPECIMEN.yaml or --from-csv, not both")
-            replot(args)
-        else:
-            if not args.specimen:
-                fail("give the scenario file (or --from-csv)")
-            if not args.out:
-                fail("--out DIR is required")
-            run_map(args)
-    except Failure as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    if args.from_csv:
+        if args.specimen:
+            fail("give either SPECIMEN.yaml or --from-csv, not both")
+        replot(args)
+    else:
+        if not args.specimen:
+            fail("give the scenario file (or --from-csv)")
+        if not args.out:
+            fail("--out DIR is required")
+        run_map(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main_guard(main)

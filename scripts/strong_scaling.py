@@ -30,120 +30,57 @@ scaling.csv has one row per rank count:
   efficiency            speedup / n
 """
 import argparse
-import csv
-import math
 import os
 import re
 import shlex
 import statistics
-import subprocess
 import sys
 
-from ddem_common import (Failure, fail, find_program, launcher_lines, make_dir, mpi_env,
-                         physical_cores)
+import ddem
+from ddem import Failure, fail, main_guard, make_dir, note, read_table, read_timings
+from ddem.runner import (find_program, launcher_lines, mpi_env, mpirun_prefix, physical_cores,
+                         run_command)
+from ddem.tables import TIMING_PHASES as PHASES
 
 PROG = os.path.basename(sys.argv[0])
 
-PHASES = ["integrate", "halo", "neighbour", "contact", "wall", "gather", "strain", "loads", "output"]
-TIMINGS_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + PHASES
 SCALING_COLUMNS = (["ranks", "particles", "steps", "repeats", "loop_seconds", "loop_seconds_median"]
                    + PHASES
                    + ["us_per_particle_step", "core_us_per_particle_step", "speedup", "efficiency"])
 RUN_DIR_RE = re.compile(r"^np(\d+)_r(\d+)$")
 
 
-def note(message):
-    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
-
-
 # ---------------------------------------------------------------------------------------------
 # Reading and writing CSV files
 
 
-def read_timings(path):
-    """The single data row of a ddem timings.csv, as a dict of numbers."""
-    try:
-        with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r]
-    except FileNotFoundError:
-        fail(f"'{path}' does not exist")
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except (UnicodeDecodeError, csv.Error) as e:
-        fail(f"'{path}' is not a CSV text file: {e}")
-    if len(rows) != 2:
-        fail(f"'{path}': expected a header and one row, found {len(rows)} non-empty line(s)")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in TIMINGS_COLUMNS if c not in header]
-    if missing:
-        fail(f"'{path}': missing column(s) {', '.join(missing)}")
-    if len(rows[1]) != len(header):
-        fail(f"'{path}': the row has {len(rows[1])} fields, the header {len(header)}")
-    out = {}
-    for name, text in zip(header, rows[1]):
-        if name not in TIMINGS_COLUMNS:
-            continue
-        try:
-            out[name] = float(text)
-        except ValueError:
-            fail(f"'{path}': column {name}: '{text}' is not a number")
-        if not math.isfinite(out[name]) or out[name] < 0:
-            fail(f"'{path}': column {name}: {text} is not a finite non-negative number")
-    for name in ("ranks", "particles", "steps"):
-        out[name] = int(round(out[name]))
-    if out["ranks"] < 1 or out["particles"] < 1 or out["steps"] < 1:
+def read_run_timings(path):
+    """A run's timings.csv (ddem.read_timings), with at least one rank, particle and step."""
+    t = read_timings(path)
+    if t["ranks"] < 1 or t["particles"] < 1 or t["steps"] < 1:
         fail(f"'{path}': ranks, particles and steps must be at least 1")
-    return out
+    return t
 
 
 def read_scaling(path):
     """Rows of a scaling.csv (as written by this script), as dicts of numbers."""
-    try:
-        with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r]
-    except FileNotFoundError:
-        fail(f"'{path}' does not exist")
-    except IsADirectoryError:
+    if os.path.isdir(path):
         fail(f"'{path}' is a directory; give the scaling.csv file")
-    except OSError as e:
-        fail(f"cannot read '{path}': {e.strerror}")
-    except (UnicodeDecodeError, csv.Error) as e:
-        fail(f"'{path}' is not a CSV text file: {e}")
-    if len(rows) < 2:
+    table = read_table(path, SCALING_COLUMNS, "scaling.csv")
+    if len(table) == 0:
         fail(f"'{path}' has no data rows")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in SCALING_COLUMNS if c not in header]
-    if missing:
-        fail(f"'{path}' is not a scaling.csv: missing column(s) {', '.join(missing)}")
-    table = []
-    for line, r in enumerate(rows[1:], start=2):
-        if len(r) != len(header):
-            fail(f"'{path}' line {line}: {len(r)} fields, the header has {len(header)}")
-        row = {}
-        for name, text in zip(header, r):
-            if name not in SCALING_COLUMNS:
-                continue
-            try:
-                row[name] = float(text)
-            except ValueError:
-                fail(f"'{path}' line {line}: column {name}: '{text}' is not a number")
+    rows = [{c: row[c] for c in SCALING_COLUMNS} for row in table.rows()]
+    for row in rows:
         for name in ("ranks", "particles", "steps", "repeats"):
             row[name] = int(round(row[name]))
-        table.append(row)
-    table.sort(key=lambda row: row["ranks"])
-    return table
+    rows.sort(key=lambda row: row["ranks"])
+    return rows
 
 
 def write_scaling(path, table):
-    try:
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(SCALING_COLUMNS)
-            for row in table:
-                w.writerow([row[c] if isinstance(row[c], int) else f"{row[c]:.6g}"
-                            for c in SCALING_COLUMNS])
-    except OSError as e:
-        fail(f"cannot write '{path}': {e.strerror}")
+    ddem.write_csv(path, SCALING_COLUMNS,
+              [[row[c] if isinstance(row[c], int) else f"{row[c]:.6g}" for c in SCALING_COLUMNS]
+               for row in table])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -200,7 +137,7 @@ def collect(directory):
             note(f"warning: skipping '{os.path.join(directory, name)}': no timings.csv "
                  "(the run failed or is unfinished)")
             continue
-        t = read_timings(path)
+        t = read_run_timings(path)
         n = int(m.group(1))
         if t["ranks"] != n:
             fail(f"'{path}' reports {t['ranks']} ranks but its directory says {n}")
@@ -353,7 +290,7 @@ def run_study(args):
             fail(f"--set '{s}': expected key=value")
         if key == "output.directory":
             fail("--set output.directory is chosen by this script (DIR/np<N>_r<k>); use --out")
-    ddem = find_program(args.ddem, "ddem program", "--ddem")
+    ddem_path = find_program(args.ddem, "ddem program", "--ddem")
     mpirun = find_program(args.mpirun, "MPI launcher", "--mpirun")
     try:
         extra = shlex.split(args.extra_mpirun_args)
@@ -374,14 +311,11 @@ def run_study(args):
             timings = os.path.join(run_dir, "timings.csv")
             if os.path.exists(timings):
                 os.remove(timings)  # a failed run must not leave an old result behind
-            cmd = [mpirun, "-n", str(n)]
             over = n > cores
             # Open MPI refuses to bind more ranks than cores, so oversubscribed runs float.
-            cmd += ["--bind-to", "core" if args.bind == "core" and not over else "none"]
-            if over:
-                cmd += ["--oversubscribe"]
-            cmd += extra
-            cmd += [ddem, "run", scenario, "--quiet", "--set", f"output.directory={run_dir}"]
+            cmd = mpirun_prefix(mpirun, n, "core" if args.bind == "core" and not over else "none",
+                                oversubscribe=over, extra=extra)
+            cmd += [ddem_path, "run", scenario, "--quiet", "--set", f"output.directory={run_dir}"]
             for s in args.set:
                 cmd += ["--set", s]
             done += 1
@@ -389,11 +323,7 @@ def run_study(args):
                  + (f" (oversubscribed: {cores} cores, not bound)" if over else ""))
             if args.verbose:
                 note("  " + shlex.join(cmd))
-            try:
-                proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE,
-                                      stderr=subprocess.PIPE, text=True)
-            except OSError as e:
-                fail(f"cannot start '{cmd[0]}': {e.strerror}")
+            proc, _ = run_command(cmd, env)
             if proc.returncode != 0:
                 why = {2: " (usage or input error)", 3: " (the run went unstable)"}.get(
                     proc.returncode, "")
@@ -404,7 +334,7 @@ def run_study(args):
                 if proc.stdout.strip():
                     msg += ["  stdout:", tail(proc.stdout, 15)]
                 fail("\n".join(msg))
-            t = read_timings(timings)
+            t = read_run_timings(timings)
             if t["ranks"] != n:
                 fail(f"'{timings}' reports {t['ranks']} ranks, expected {n}: is --mpirun the MPI "
                      "that ddem was built with?")
@@ -461,31 +391,26 @@ def main():
     p.add_argument("-v", "--verbose", action="store_true", help="print each command")
     args = p.parse_args()
 
-    try:
-        if args.collect or args.from_csv:
-            if args.scenario:
-                p.error("a scenario is given only in run mode, not with --collect or --from-csv")
-            if args.from_csv:
-                table = read_scaling(args.from_csv)
-                src_dir = os.path.dirname(os.path.abspath(args.from_csv))
-                out_dir = args.out or src_dir
-                write_csv = os.path.abspath(out_dir) != src_dir or \
-                    os.path.basename(args.from_csv) != "scaling.csv"
-                finish(table, out_dir, f"from {args.from_csv}", write_csv=write_csv)
-            else:
-                table = aggregate(collect(args.collect))
-                finish(table, args.out or args.collect, f"collected from {args.collect}")
+    if args.collect or args.from_csv:
+        if args.scenario:
+            p.error("a scenario is given only in run mode, not with --collect or --from-csv")
+        if args.from_csv:
+            table = read_scaling(args.from_csv)
+            src_dir = os.path.dirname(os.path.abspath(args.from_csv))
+            out_dir = args.out or src_dir
+            write_csv = os.path.abspath(out_dir) != src_dir or \
+                os.path.basename(args.from_csv) != "scaling.csv"
+            finish(table, out_dir, f"from {args.from_csv}", write_csv=write_csv)
         else:
-            if not args.scenario:
-                p.error("give a scenario (run mode), or --collect DIR, or --from-csv CSV")
-            if not args.out:
-                p.error("run mode needs --out DIR")
-            run_study(args)
-    except Failure as e:
-        sys.exit(f"{PROG}: error: {e}")
-    except KeyboardInterrupt:
-        sys.exit(f"{PROG}: interrupted")
+            table = aggregate(collect(args.collect))
+            finish(table, args.out or args.collect, f"collected from {args.collect}")
+    else:
+        if not args.scenario:
+            p.error("give a scenario (run mode), or --collect DIR, or --from-csv CSV")
+        if not args.out:
+            p.error("run mode needs --out DIR")
+        run_study(args)
 
 
 if __name__ == "__main__":
-    main()
+    main_guard(main)

@@ -120,6 +120,16 @@ add_test(NAME scripts_micro_macro_sweep
 set_tests_properties(scripts_micro_macro_sweep PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 300 PROCESSORS 2 LABELS "cli;long")
 
+# The Python package scripts/ddem (the scripts' readers and helpers) against real run
+# directories: three runs of a 36-particle bonded lattice (2 ranks twice into one directory, 1
+# rank into another); every reader checked against the raw CSV, XDMF and HDF5 files. About 10 s.
+add_test(NAME scripts_ddem_package
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_ddem_package.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/ddem_package)
+set_tests_properties(scripts_ddem_package PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 300 PROCESSORS 2 LABELS cli)
+
 # The layer rule of docs/architecture.md: no include runs back up a layer.
 add_test(NAME architecture_layers
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_layers.py

@@ -1,0 +1,74 @@
+"""Readers of a run's text files: the scenario (scenario.resolved.yaml, or any scenario file)
+and the end-of-run summary.txt."""
+import re
+
+from .common import MissingOutput, fail
+
+
+def _loader():
+    try:
+        import yaml
+    except ImportError:
+        fail("python3-yaml is needed to read scenarios (apt-get install python3-yaml)")
+
+    class ScenarioLoader(yaml.SafeLoader):
+        """YAML 1.1 without its gap: ddem writes numbers such as 1e+08, which plain PyYAML
+        reads as strings (it wants a dot in the mantissa)."""
+
+    ScenarioLoader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+        list("-+0123456789."))
+    return yaml, ScenarioLoader
+
+
+def read_scenario(path):
+    """A scenario file as nested dicts and lists (numbers as int or float)."""
+    yaml, loader = _loader()
+    try:
+        with open(path) as f:
+            doc = yaml.load(f, Loader=loader)
+    except FileNotFoundError:
+        raise MissingOutput(f"'{path}' does not exist") from None
+    except OSError as e:
+        fail(f"cannot read '{path}': {e.strerror}")
+    except yaml.YAMLError as e:
+        fail(f"'{path}' is not valid YAML: {e}")
+    if not isinstance(doc, dict):
+        fail(f"'{path}' is not a scenario")
+    return doc
+
+
+class Summary:
+    """summary.txt, written when a run finishes: .text, and what it states as numbers (None when
+    a line is missing): final_time (s), final_step, bonds_intact, bonds_broken, contacts,
+    wall_seconds, steps, phase_seconds {phase: s, maximum over ranks}."""
+
+    def __init__(self, path, text):
+        self.path, self.text = path, text
+
+        def find(pattern, convert=float, group=1):
+            m = re.search(pattern, text, re.M)
+            return convert(m.group(group)) if m else None
+
+        self.final_time = find(r"^final state at t = (\S+) s")
+        self.final_step = find(r"^final state at t = \S+ s \(step (\d+)\)", int)
+        self.bonds_intact = find(r"bonds intact (\d+), broken (\d+)", int, 1)
+        self.bonds_broken = find(r"bonds intact (\d+), broken (\d+)", int, 2)
+        self.contacts = find(r"active contacts (\d+)", int)
+        self.wall_seconds = find(r"wall time (\S+) s, \d+ steps")
+        self.steps = find(r"wall time \S+ s, (\d+) steps", int)
+        m = re.search(r"phase times \(max over ranks, s\):(.*)$", text, re.M)
+        pairs = re.findall(r"(\w+) (\S+)", m.group(1)) if m else []
+        self.phase_seconds = {k: float(v) for k, v in pairs}
+
+
+def read_summary(path):
+    """summary.txt (see Summary)."""
+    try:
+        with open(path) as f:
+            return Summary(path, f.read())
+    except FileNotFoundError:
+        raise MissingOutput(f"'{path}' does not exist") from None
+    except (OSError, UnicodeDecodeError) as e:
+        fail(f"cannot read '{path}': {getattr(e, 'strerror', None) or e}")
