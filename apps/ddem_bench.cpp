@@ -60,7 +60,7 @@ long rss_kib() {
 }
 
 struct Figures {
-  double step_us, contact_us, ddem_us, neighbour_us;
+  double step_us, contact_us, ddem_us, neighbor_us;
 };
 
 Figures measure(int edge, int steps, int warmup, bool deformable, int rank) {
@@ -89,10 +89,10 @@ Figures measure(int edge, int steps, int warmup, bool deformable, int rank) {
     const long rss1 = rss_kib();
     std::printf(
         "%-10s particles %lld  contacts/particle %.2f  step %.4f us  contact %.4f us  "
-        "stress+strain %.4f us  neighbour %.4f us  (per particle-step)  memory %.0f B/particle "
+        "stress+strain %.4f us  neighbor %.4f us  (per particle-step)  memory %.0f B/particle "
         "(arrays), RSS growth %.0f B/particle\n",
         deformable ? "deformable" : "rigid", static_cast<long long>(sim.global_particle_count()),
-        contacts_per_particle, f.step_us, f.contact_us, f.ddem_us, f.neighbour_us, bytes,
+        contacts_per_particle, f.step_us, f.contact_us, f.ddem_us, f.neighbor_us, bytes,
         (rss1 - rss0) * 1024.0 / n);
   }
   return f;

@@ -90,7 +90,7 @@ def main():
         ax.plot(x, data[name], lw=1.2, marker="." if n_rows < 50 else None)
         ax.set_title(name, fontsize=10)
         ax.grid(True, alpha=0.3)
-        # Scientific notation keeps small times and loads from overlapping their neighbours.
+        # Scientific notation keeps small times and loads from overlapping their neighbors.
         ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
     for ax in axes.flat[len(chosen):]:
         ax.set_visible(False)

@@ -20,7 +20,7 @@ deformable particles) and classified:
 
 The kinetic/elastic energy ratio is written too, but it is not a criterion: in the BCC specimen
 with k_t = 0 the lattice has no stiffness against uniaxial compression with free sides
-(C11 = C12 for central nearest-neighbour springs), so the elastic energy stays near zero and the
+(C11 = C12 for central nearest-neighbor springs), so the elastic energy stays near zero and the
 ratio is huge in perfectly stable runs.
 
 rho_ref is specimen.lattice.radius of the resolved scenario (the mean radius of a randomised

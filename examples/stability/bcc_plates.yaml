@@ -1,7 +1,7 @@
 # Paper Section 6.2 (Figure 29): stability of the lagged DDEM scheme for a body-centred cubic
 # specimen. 9 x 9 x 10 cube corners plus 8 x 8 x 9 cell centres = 1386 bonded touching spheres in
-# 19 layers (cell size a = 4 rho / sqrt(3), so nearest neighbours touch along the body diagonals;
-# the second neighbours, along the cell edges, are 0.31 rho apart and are not bonded).
+# 19 layers (cell size a = 4 rho / sqrt(3), so nearest neighbors touch along the body diagonals;
+# the second neighbors, along the cell edges, are 0.31 rho apart and are not bonded).
 # Uniaxial compression between two rigid frictionless plates: the bottom plate is fixed, the top
 # plate moves down at 0.05 m/s.
 #
@@ -12,7 +12,7 @@
 # x = k_n / (E_p rho) = 0.91 and unstable from 0.92 (runs to 2e-4 s), so E_p = 2e11 (x = 0.5)
 # is stable.
 #
-# With k_t = 0 the bonds are central nearest-neighbour springs. A strain with no volume change
+# With k_t = 0 the bonds are central nearest-neighbor springs. A strain with no volume change
 # costs no energy in that lattice (C11 = C12), so the specimen gives way between the plates: the
 # elastic energy stays small, and the specimen leaves the top plate after 25 us and the bottom
 # plate after 36 us, then keeps deforming by inertia. That does not affect the stability

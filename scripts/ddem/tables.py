@@ -8,7 +8,7 @@ import numpy as np
 from .common import MissingOutput, fail
 
 # Phase columns of timings.csv (seconds, maximum over ranks), in the order ddem writes them.
-TIMING_PHASES = ["integrate", "halo", "neighbour", "contact", "wall", "gather", "strain", "loads",
+TIMING_PHASES = ["integrate", "halo", "neighbor", "contact", "wall", "gather", "strain", "loads",
                  "output"]
 TIMING_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + TIMING_PHASES
 SERIES_REQUIRED = ["time", "step", "wall_time"]

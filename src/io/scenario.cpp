@@ -451,7 +451,7 @@ LatticeSpec read_lattice(const Reader& r) {
   if (counts.list_size(what) != 3) counts.fail(what);
   for (int k = 0; k < 3; ++k) l.counts[k] = to_int(counts.item(k).integer(1));
   l.radius = r.required_number("radius", kPositive, "m");
-  // Default: touching nearest neighbours for each lattice type (SC 2 rho, BCC cell 4 rho/sqrt 3,
+  // Default: touching nearest neighbors for each lattice type (SC 2 rho, BCC cell 4 rho/sqrt 3,
   // FCC cell 2 sqrt 2 rho).
   const double touching = l.type == "body_centred_cubic"   ? 4.0 * l.radius / std::sqrt(3.0)
                           : l.type == "face_centred_cubic" ? 2.0 * std::sqrt(2.0) * l.radius

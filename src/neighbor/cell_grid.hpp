@@ -59,7 +59,7 @@ class CellGrid {
           const std::size_t c = flat(cx, cy, cz);
           for (std::uint32_t a = start_[c]; a < start_[c + 1]; ++a)
             for (std::uint32_t b = a + 1; b < start_[c + 1]; ++b) emit(items_[a], items_[b], visit);
-          // Half of the 26 neighbours: those later in (z, y, x) order.
+          // Half of the 26 neighbors: those later in (z, y, x) order.
           for (int dz = 0; dz <= 1; ++dz)
             for (int dy = dz == 0 ? 0 : -1; dy <= 1; ++dy)
               for (int dx = (dz == 0 && dy == 0) ? 1 : -1; dx <= 1; ++dx) {

@@ -52,7 +52,7 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
   double want[3];
   for (int k = 0; k < 3; ++k) {
     const double extent = hi[k] - lo[k];
-    if (!std::isfinite(extent)) throw std::runtime_error("neighbour search: non-finite position");
+    if (!std::isfinite(extent)) throw std::runtime_error("neighbor search: non-finite position");
     want[k] = std::max(1.0, std::floor(extent / cell));
   }
   const double max_cells = 8.0 * static_cast<double>(n) + 64.0;
@@ -94,7 +94,7 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
     for (std::int64_t cy = 0; cy < dims[1]; ++cy)
       for (std::int64_t cx = 0; cx < dims[0]; ++cx) {
         const std::int64_t c = (cz * dims[1] + cy) * dims[0] + cx;
-        // Half stencil: this cell with itself, and the 13 forward neighbours.
+        // Half stencil: this cell with itself, and the 13 forward neighbors.
         for (std::int64_t dz = 0; dz <= 1; ++dz)
           for (std::int64_t dy = (dz == 0 ? 0 : -1); dy <= 1; ++dy)
             for (std::int64_t dx = (dz == 0 && dy == 0 ? 0 : -1); dx <= 1; ++dx) {

@@ -395,14 +395,14 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
                                        sim.global_particle_count());
     std::snprintf(line, sizeof line,
                   "  wall time %.2f s, %lld steps%s, %.3f us per particle-step (all ranks), %lld "
-                  "neighbour rebuilds\n",
+                  "neighbor rebuilds\n",
                   result.wall_seconds, static_cast<long long>(steps_run),
                   restart ? " since the restart" : "", per * 1e6 * size,
                   static_cast<long long>(sim.rebuild_count()));
     if (checkpoints > 0)
       out << "  checkpoints written: " << checkpoints << " (" << ck_path << ")\n";
     out << line;
-    const char* names[9] = {"integrate", "halo",   "neighbour", "contact", "wall",
+    const char* names[9] = {"integrate", "halo",   "neighbor", "contact", "wall",
                             "gather",    "strain", "loads",     "output"};
     out << "  phase times (max over ranks, s):";
     for (int k = 0; k < 9; ++k) {

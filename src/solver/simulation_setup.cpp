@@ -194,7 +194,7 @@ void Simulation::choose_time_step() {
   if (dt_ > dt_critical_ && !sc_.time.force_dt) {
     std::ostringstream msg;
     msg << sc_.file << ": key 'time.dt': expected at most the critical time step " << dt_critical_
-        << " s (central differences with contact damping, PHYSICS.md), got " << dt_
+        << " s (central differences with contact damping, docs/physics.md), got " << dt_
         << " s; set time.force_dt: true to run anyway";
     throw InputError(msg.str());
   }

@@ -68,9 +68,9 @@ ParticleStore make_store(int snap) {
     p.n_broken[i] = static_cast<std::int32_t>(id % 3);
   }
   p.n_owned = n;
-  const int neighbour = (rank + 1) % size;
+  const int neighbor = (rank + 1) % size;
   for (std::size_t k = 0; k < 2; ++k) {
-    const std::int64_t id = owned_count(neighbour, size) > k ? make_gid(neighbour, k) : -1 - k;
+    const std::int64_t id = owned_count(neighbor, size) > k ? make_gid(neighbor, k) : -1 - k;
     const std::size_t i = p.push_back(id, {1e9, 1e9, 1e9}, 1e9, 1.0);
     p.stress[i] = {1e30, 1e30, 1e30, 1e30, 1e30, 1e30};
     p.n_contacts[i] = -99;

@@ -1,4 +1,4 @@
-// Contact laws of the standard DEM part (paper Section 2.2, Eq. 9-21; PHYSICS.md conventions):
+// Contact laws of the standard DEM part (paper Section 2.2, Eq. 9-21; docs/physics.md conventions):
 // critical damping, the frictional and bonded normal/tangential laws, bond failure, Coulomb cap,
 // non-viscous damping and the stored elastic energy, each against closed-form values.
 #include <gtest/gtest.h>

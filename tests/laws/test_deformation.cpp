@@ -1,4 +1,4 @@
-// Laws of the deformable part (paper Section 3, Eq. 22-31, Appendix A; PHYSICS.md sign fix):
+// Laws of the deformable part (paper Section 3, Eq. 22-31, Appendix A; docs/physics.md sign fix):
 // particle stress from contact forces, compliance, deformed overlap and strain energy, against
 // closed forms and independent 3x3 / 6x6 matrix computations.
 #include <gtest/gtest.h>
@@ -86,7 +86,7 @@ TEST(ParticleStress, OffAxisPairIsSymmetricPartOfEq23) {
   const Sym3 closed =
       (-2.0 * fn * rho / V) * sym_outer(a, a) + (2.0 * ft * rho / V) * sym_outer(a, b);
   expect_sym_near(pair, closed, 1e-13 * scale);
-  // A force at the centre (s = 0) contributes nothing (PHYSICS.md).
+  // A force at the centre (s = 0) contributes nothing (docs/physics.md).
   expect_sym_near(stress_contribution({}, {1e3, 2e3, 3e3}), Sym3{}, 0.0);
 }
 
@@ -129,7 +129,7 @@ TEST(StrainFromStress, Uniaxial) {
 
 // ---------------------------------------------------------------- deformed overlap (Eq. 29-31)
 
-// PHYSICS.md sign: delta_c = delta + rho_i n.eps_i.n + rho_j n.eps_j.n. A particle expanding
+// docs/physics.md sign: delta_c = delta + rho_i n.eps_i.n + rho_j n.eps_j.n. A particle expanding
 // along n (eps = e n(x)n, e > 0) increases the overlap by rho e; a compressed one reduces it.
 TEST(DeformedOverlap, ExpansionIncreasesCompressionReducesOverlap) {
   const Vec3 n = unit({0.3, -0.4, 0.8});
@@ -167,7 +167,7 @@ TEST(DeformedOverlap, GeneralStrainExactValue) {
   EXPECT_NEAR(deformed_wall_overlap(delta, -1.0 * n, rho_i, ei), delta + rho_i * nen(ei), 1e-19);
 }
 
-// Appendix A with the PHYSICS.md sign, internal pair of the column: each particle carries f at
+// Appendix A with the docs/physics.md sign, internal pair of the column: each particle carries f at
 // both poles; with delta = f / k' and k' = k_n k_p / (2 k_n + k_p), k_p = 2 pi E rho / 3 (Eq. A10,
 // A12), the deformed overlap gives back k_n delta_c = f exactly.
 TEST(DeformedOverlap, AppendixAInternalPairConsistent) {
@@ -183,7 +183,7 @@ TEST(DeformedOverlap, AppendixAInternalPairConsistent) {
 }
 
 // Appendix A, pair with the loaded end particle (force at its centre, one contact): k'' =
-// 4 pi E rho k_n / (9 k_n + 4 pi E rho) (Eq. A18 as corrected in PHYSICS.md).
+// 4 pi E rho k_n / (9 k_n + 4 pi E rho) (Eq. A18 as corrected in docs/physics.md).
 TEST(DeformedOverlap, AppendixAEndPairConsistent) {
   const double rho = 1e-3, E = 1.5e11, kn = 1e8, f = 1e4;
   const ParticleElasticity m{E, 0.33};

@@ -1,6 +1,7 @@
-// Critical time step of central differences with contact damping (PHYSICS.md "Damping, time
-// step"): the closed-form step, the element eigenvalue bound against exact eigenvalues of a pair
-// and of a 1D chain (Eigen), and the damped bound against the exact damped limit of the pair.
+// Critical time step of central differences with contact damping (docs/physics.md, "Critical
+// time step with contact damping"): the closed-form step, the element eigenvalue bound against
+// exact eigenvalues of a pair and of a 1D chain (Eigen), and the damped bound against the exact
+// damped limit of the pair.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -33,7 +34,7 @@ TEST(CriticalStep, Undamped) {
   EXPECT_TRUE(std::isinf(critical_step(0.0, 0.3)));
 }
 
-// Damped: (2 / omega)(sqrt(1 + zeta^2) - zeta) (PHYSICS.md); e.g. zeta = 0.75 gives 1/omega.
+// Damped: (2 / omega)(sqrt(1 + zeta^2) - zeta) (docs/physics.md); e.g. zeta = 0.75 gives 1/omega.
 TEST(CriticalStep, DampedClosedForm) {
   EXPECT_NEAR(critical_step(2.0, 0.75), 0.5, 1e-15);
   for (double zeta : {0.1, 1.3, 3.0}) {

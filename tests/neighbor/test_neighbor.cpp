@@ -1,4 +1,4 @@
-// Neighbour search (include/ddem/neighbor/neighbor.hpp): the cell-list candidate list equals the O(N^2)
+// Neighbor search (include/ddem/neighbor/neighbor.hpp): the cell-list candidate list equals the O(N^2)
 // reference and an independent pair criterion (search_distance), in canonical sorted order, with
 // ghosts and shuffled ids; degenerate geometries; the Verlet staleness test.
 #include <gtest/gtest.h>
@@ -160,7 +160,7 @@ TEST(FindCandidatePairs, DegenerateLineAndPlane) {
     check_store(p, "plane y = -1");
   }
   {
-    ParticleStore p;  // regular touching line: each particle has its two neighbours
+    ParticleStore p;  // regular touching line: each particle has its two neighbors
     for (int i = 0; i < 40; ++i) p.push_back(i, {0.0, 0.0, 2e-3 * i}, 1e-3, 1.0);
     p.n_owned = 40;
     check_store(p, "touching line along z");

@@ -53,7 +53,7 @@ History contact_history(const ddem::Simulation& sim, MPI_Comm comm, bool* consis
   std::vector<std::uint64_t> mine;
   for (const auto& r : sim.contacts().history()) {
     // A broken bond without a loaded spring acts exactly like a pair that was never bonded; how
-    // long such a record lingers depends on when the neighbour list was last rebuilt, which
+    // long such a record lingers depends on when the neighbor list was last rebuilt, which
     // migration changes. Everything else must match.
     if (r.state == ddem::BondState::broken && r.f_te == ddem::Vec3{}) continue;
     mine.insert(mine.end(),

@@ -223,7 +223,7 @@ TEST(Packing, InvalidSpecsAreRejected) {
 // ---- statistics against closed forms
 
 // Simple cubic n x n x n, touching: 3 n^2 (n - 1) contacts, porosity 1 - pi/6 in the spheres'
-// bounding box, no overlaps; with the tolerance above the second-neighbour gap (2 sqrt 2 - 2)
+// bounding box, no overlaps; with the tolerance above the second-neighbor gap (2 sqrt 2 - 2)
 // = 0.83 rho the face diagonals count as well: + 6 n (n - 1)^2.
 TEST(SpecimenStatistics, SimpleCubicClosedForms) {
   const int n = 6;

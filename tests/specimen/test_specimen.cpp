@@ -1,5 +1,5 @@
 // Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement and
-// nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
+// nearest-neighbor distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
 // particles), and the CSV reader with its error messages.
 #include <gtest/gtest.h>
 
@@ -45,7 +45,7 @@ Bounds bounds(const SpecimenParticles& s) {
   return b;
 }
 
-// Smallest centre distance over all pairs, and per particle the number of neighbours at that
+// Smallest centre distance over all pairs, and per particle the number of neighbors at that
 // distance (within rel_tol).
 double min_distance(const SpecimenParticles& s) {
   double d = std::numeric_limits<double>::max();
@@ -54,7 +54,7 @@ double min_distance(const SpecimenParticles& s) {
   return d;
 }
 
-std::vector<int> neighbour_counts(const SpecimenParticles& s, double dist, double rel_tol) {
+std::vector<int> neighbor_counts(const SpecimenParticles& s, double dist, double rel_tol) {
   std::vector<int> c(s.size(), 0);
   for (std::size_t i = 0; i < s.size(); ++i)
     for (std::size_t j = i + 1; j < s.size(); ++j)
@@ -145,7 +145,7 @@ TEST(GenerateLattice, BodyCentredCubicPaperSpecimen) {
   EXPECT_EQ(n81, 10);
   EXPECT_EQ(n64, 9);
   EXPECT_NEAR(min_distance(s), 2 * rho, 1e-12 * rho);
-  const auto nb = neighbour_counts(s, 2 * rho, 1e-9);
+  const auto nb = neighbor_counts(s, 2 * rho, 1e-9);
   EXPECT_EQ(*std::max_element(nb.begin(), nb.end()), 8);
   // Every cell centre (8 x 8 x 9) and every interior corner site (7 x 7 x 8) has 8.
   EXPECT_EQ(std::count(nb.begin(), nb.end(), 8), 8 * 8 * 9 + 7 * 7 * 8);
@@ -162,7 +162,7 @@ TEST(GenerateLattice, FaceCentredCubicNearestDistance) {
   const SpecimenParticles s = generate_lattice(lattice("face_centred_cubic", {3, 3, 3}, rho));
   ASSERT_EQ(s.size(), 63u);
   EXPECT_NEAR(min_distance(s), 2 * rho, 1e-12 * rho);
-  const auto nb = neighbour_counts(s, 2 * rho, 1e-9);
+  const auto nb = neighbor_counts(s, 2 * rho, 1e-9);
   EXPECT_EQ(*std::max_element(nb.begin(), nb.end()), 12);
   // Unit cell [2, 2, 2]: 8 corners + 6 face centres.
   EXPECT_EQ(generate_lattice(lattice("face_centred_cubic", {2, 2, 2}, rho)).size(), 14u);

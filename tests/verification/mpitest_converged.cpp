@@ -1,7 +1,7 @@
 // The converged scheme (Eq. 32 solved every step with PETSc SNES) against the lagged one (Eq. 37)
 // and the closed form of Appendix A, on a 5 x 5 x 10 simple-cubic column with the Section 5.1
 // material and loading. With c = 3 k_n / (pi E_p rho), the lagged scheme diverges once
-// c (1 + nu_p) >= 1 (Eq. B16, PHYSICS.md); the converged one does not.
+// c (1 + nu_p) >= 1 (Eq. B16, docs/physics.md); the converged one does not.
 #include <gtest/gtest.h>
 #include <mpi.h>
 

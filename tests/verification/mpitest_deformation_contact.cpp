@@ -1,6 +1,6 @@
-// Particle deformation creates contacts (paper Sections 1 and 3.5; PHYSICS.md): a bonded column
+// Particle deformation creates contacts (paper Sections 1 and 3.5; docs/physics.md): a bonded column
 // compressed along z expands laterally (particle Poisson effect, Eq. 26), closing a small gap to
-// an unbonded neighbour. The column is squeezed from both ends and its middle particle is held,
+// an unbonded neighbor. The column is squeezed from both ends and its middle particle is held,
 // so the pair stays level. Detection must use the deformed overlap (Eq. 29-31): with rigid
 // particles the same gap stays open.
 #include <gtest/gtest.h>
@@ -55,11 +55,11 @@ std::string scenario(const std::string& particles, bool deformable) {
          "  bottom: {ids: [0]}\n"
          "  middle: {ids: [1]}\n"
          "  top: {ids: [2]}\n"
-         "  neighbour: {ids: [3]}\n"
+         "  neighbor: {ids: [3]}\n"
          "constraints:\n"
          "  - {set: column, fix: [x, y]}\n"
          "  - {set: middle, fix: [z]}\n"
-         "  - {set: neighbour, fix: [x, y, z]}\n"
+         "  - {set: neighbor, fix: [x, y, z]}\n"
          "loads:\n"
          "  - {set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " +
          exact(kF) +

@@ -20,7 +20,7 @@ constexpr double kRho = 1.0e-3;  // m
 constexpr double kNu = 0.33;
 constexpr int kLayers = 20;
 
-// Appendix A with the erratum of PHYSICS.md for Eq. A18:
+// Appendix A with the erratum of docs/physics.md for Eq. A18:
 //   k' = pi E rho kn / (3 kn + pi E rho)             (A13), internal pairs
 //   k'' = 4 pi E rho kn / (9 kn + 4 pi E rho)        (A18 corrected), pairs with an end particle
 //   Delta H = (n_l - 3) F / k' + 2 F / k''           (A20)

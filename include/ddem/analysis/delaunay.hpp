@@ -21,7 +21,7 @@ struct Tetrahedralisation {
   std::vector<std::array<std::uint32_t, 4>> tets;
   /// Per simplex: 1 if flat, |6 V| <= flat_tolerance * (longest edge)^3. Option Qt produces
   /// such zero-volume simplices for co-spherical input (a lattice's cubes): where two
-  /// neighbouring cubes split their common square along different diagonals, a flat simplex
+  /// neighboring cubes split their common square along different diagonals, a flat simplex
   /// on the square's four corners glues the two splits together.
   std::vector<std::uint8_t> flat;
   std::size_t n_flat = 0;

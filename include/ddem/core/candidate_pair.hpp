@@ -1,5 +1,5 @@
 #pragma once
-// A pair of local particle indices, the unit the neighbour search produces and the contact
+// A pair of local particle indices, the unit the neighbor search produces and the contact
 // store, the partitioner and the halo consume.
 #include <cstdint>
 

@@ -29,7 +29,7 @@ struct WallSpringRecord {
 };
 
 struct ContactStore {
-  // Topology (rebuilt with the neighbour list), sorted by (gid_a, gid_b).
+  // Topology (rebuilt with the neighbor list), sorted by (gid_a, gid_b).
   std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]
   std::vector<std::int64_t> gid_a, gid_b;
   // History, carried across rebuilds by key.

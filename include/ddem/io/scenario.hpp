@@ -28,7 +28,7 @@ struct LatticeSpec {
   std::string type = "simple_cubic";   ///< simple_cubic | body_centred_cubic | face_centred_cubic
   std::array<int, 3> counts{1, 1, 1};  ///< cells (simple cubic: particles) along x, y, z, >= 1
   double radius = 0;                   ///< m, > 0
-  double spacing = 0;  ///< centre distance of nearest SC neighbours, m; 0 -> 2 radius
+  double spacing = 0;  ///< centre distance of nearest SC neighbors, m; 0 -> 2 radius
   /// Where the specimen sits: "centred_xy" puts the x-y centre at 0 and the bottom layer at z = 0
   /// (the paper's Section 5.1 layout, symmetric about x = 0 and y = 0); "origin" puts the first
   /// particle centre at `origin`.

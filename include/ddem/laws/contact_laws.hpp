@@ -1,5 +1,5 @@
 #pragma once
-// Stateless contact laws of the standard DEM part (paper Section 2.2, PHYSICS.md conventions).
+// Stateless contact laws of the standard DEM part (paper Section 2.2, docs/physics.md conventions).
 //
 // Conventions: the normal n points from particle i to particle j; the overlap delta is positive
 // for interpenetration; normal force scalars are positive in compression; the force vector a law

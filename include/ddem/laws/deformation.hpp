@@ -1,5 +1,5 @@
 #pragma once
-// Stateless laws of the deformable part of DDEM (paper Section 3, PHYSICS.md corrections).
+// Stateless laws of the deformable part of DDEM (paper Section 3, docs/physics.md corrections).
 #include "ddem/core/vec3.hpp"
 
 namespace ddem::law {
@@ -28,7 +28,7 @@ inline Sym3 strain_from_stress(const Sym3& s, const ParticleElasticity& m) {
           shear * s.xz};
 }
 
-/// Deformed overlap of two particles, Eq. 29-31 with the sign corrected (PHYSICS.md):
+/// Deformed overlap of two particles, Eq. 29-31 with the sign corrected (docs/physics.md):
 /// delta_c = delta + rho_i (n.eps_i.n) + rho_j (n.eps_j.n). The contact points are taken on the
 /// undeformed spheres at rho along n (the paper's choice, which Appendix A relies on), so
 /// u_c^i.n_i = rho_i n.eps_i.n. An expanding particle increases the overlap.

@@ -5,7 +5,7 @@
 namespace ddem {
 
 /// Stable step of central differences for a mode of circular frequency omega (rad/s) and
-/// damping ratio zeta: dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta) (PHYSICS.md).
+/// damping ratio zeta: dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta) (docs/physics.md).
 inline double critical_step(double omega, double zeta) {
   if (omega <= 0) return INFINITY;
   return 2.0 / omega * (std::sqrt(1.0 + zeta * zeta) - zeta);

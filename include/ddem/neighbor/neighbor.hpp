@@ -1,5 +1,5 @@
 #pragma once
-// Neighbour search (infrastructure, no physics): cell lists producing a Verlet candidate list
+// Neighbor search (infrastructure, no physics): cell lists producing a Verlet candidate list
 // with a skin, and the test that decides when it must be rebuilt.
 #include <cstdint>
 #include <utility>

@@ -5,9 +5,9 @@
 //                   fields of sync_ghost (particles.hpp). Pre: owned particles valid. Post:
 //                   ghosts [static][motion][strain] valid, in order of source rank then source
 //                   order.
-//   refresh_motion  neighbour ranks only; post: ghost x, v, w equal their owners'.
-//   refresh_strain  neighbour ranks only; post: ghost deformation equals their owners'.
-//   refresh_values  neighbour ranks only; post: ghost entries of a per-particle array equal
+//   refresh_motion  neighbor ranks only; post: ghost x, v, w equal their owners'.
+//   refresh_strain  neighbor ranks only; post: ghost deformation equals their owners'.
+//   refresh_values  neighbor ranks only; post: ghost entries of a per-particle array equal
 //                   their owners'.
 // On one rank there are no ghosts and every verb returns at once.
 #include <mpi.h>
@@ -25,12 +25,12 @@ class Halo {
   void build(ParticleStore& p, double range);
   void refresh_motion(ParticleStore& p);
   void refresh_strain(ParticleStore& p);
-  /// Neighbour ranks only; `values` has one entry per local particle: post: ghost entries equal
+  /// Neighbor ranks only; `values` has one entry per local particle: post: ghost entries equal
   /// their owners'. For per-particle quantities the physics needs on ghosts only now and then.
   void refresh_values(ParticleStore& p, std::vector<double>& values);
 
   /// Ranks this rank exchanges ghosts with.
-  std::size_t neighbour_count() const { return peers_.size(); }
+  std::size_t neighbor_count() const { return peers_.size(); }
 
  private:
   struct Peer {

@@ -1,7 +1,7 @@
 #pragma once
 // Initial domain decomposition (infrastructure): METIS k-way partition of the particle
 // interaction graph. Vertices are particles weighted by their contact count plus one; edges are
-// the candidate pairs (bonds and near neighbours).
+// the candidate pairs (bonds and near neighbors).
 #include <mpi.h>
 
 #include <cstdint>
