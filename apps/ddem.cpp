@@ -17,12 +17,12 @@
 #include <vector>
 
 #include "analyze.hpp"
-#include "ddem/io/checkpoint.hpp"
 #include "ddem/core/leak_check.hpp"
-#include "ddem/specimen/packing.hpp"
-#include "ddem/run/runner.hpp"
+#include "ddem/io/checkpoint.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "ddem/specimen/packing.hpp"
 #include "ddem/specimen/specimen_io.hpp"
 #include "ddem/specimen/specimen_stats.hpp"
 
@@ -127,7 +127,7 @@ int stability(const ddem::Scenario& sc, const Args& args) {
                            ": key 'material.deformable': expected true for a stability estimate "
                            "(rigid particles have no nonlocal iteration), got false");
   ddem::Scenario lagged = sc;
-  lagged.scheme = "lagged";
+  lagged.scheme = ddem::Scheme::lagged;
   ddem::Simulation sim(MPI_COMM_WORLD, lagged);
   const auto at_rest = sim.lagged_spectrum(args.iterations);
   // Under load the plates touch the particles next to them: linearise about that contact too
@@ -452,7 +452,7 @@ int main(int argc, char** argv) {
     if (args.command == "stability") {
       code = stability(sc, args);
     } else {
-      if (!args.petsc.empty() && sc.scheme == "lagged" && rank == 0)
+      if (!args.petsc.empty() && sc.scheme == ddem::Scheme::lagged && rank == 0)
         std::fprintf(stderr, "ddem: warning: PETSc options are not used by the lagged scheme\n");
       ddem::RunOptions options;
       options.quiet = args.quiet;

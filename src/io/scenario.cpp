@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 #include <limits>
 #include <map>
@@ -109,7 +110,7 @@ std::string describe(const YAML::Node& n) {
   }
 }
 
-std::string join(std::initializer_list<std::string_view> items, std::string_view sep = ", ") {
+std::string join(std::span<const std::string_view> items, std::string_view sep = ", ") {
   std::string out;
   for (const auto& s : items) {
     if (!out.empty()) out += sep;
@@ -179,8 +180,12 @@ class Reader {
 
   /// All entries of a map, in document order; keys must be scalars and unique.
   std::vector<Entry> entries(const std::string& what = "a map") const;
-  void reject_unknown(std::initializer_list<std::string_view> allowed,
+  void reject_unknown(std::span<const std::string_view> allowed,
                       const std::string& what = "a map") const;
+  void reject_unknown(std::initializer_list<std::string_view> allowed,
+                      const std::string& what = "a map") const {
+    reject_unknown(std::span<const std::string_view>(allowed.begin(), allowed.size()), what);
+  }
 
   bool has(const std::string& key) const { return find(key).has_value(); }
 
@@ -238,11 +243,26 @@ class Reader {
   }
 
   std::string choice(std::initializer_list<std::string_view> options) const {
-    const std::string what = "one of " + join(options, " | ");
+    const std::string what =
+        "one of " + join(std::span<const std::string_view>(options.begin(), options.size()), " | ");
     if (!node_.IsScalar()) fail(what);
     const std::string s = node_.Scalar();
     if (std::find(options.begin(), options.end(), s) == options.end()) fail(what);
     return s;
+  }
+
+  /// One of the words of E's spelling table (scenario.hpp), as the enumerator.
+  template <class E>
+  E choice_of() const {
+    std::string what = "one of ";
+    for (const auto& c : choice_names(E{})) {
+      if (what.size() > 7) what += " | ";
+      what += c.name;
+    }
+    if (!node_.IsScalar()) fail(what);
+    const auto v = parse_choice<E>(node_.Scalar());
+    if (!v) fail(what);
+    return *v;
   }
 
   int axis() const {
@@ -275,10 +295,6 @@ class Reader {
   }
   std::string optional_string(const std::string& key, const std::string& def) const {
     return has(key) ? (*this)[key].string() : def;
-  }
-  std::string optional_choice(const std::string& key, const std::string& def,
-                              std::initializer_list<std::string_view> options) const {
-    return has(key) ? (*this)[key].choice(options) : def;
   }
   Vec3 optional_vec3(const std::string& key, const Vec3& def, std::string_view unit = {}) const {
     return has(key) ? (*this)[key].vec3(unit) : def;
@@ -331,7 +347,7 @@ std::vector<Entry> Reader::entries(const std::string& what) const {
   return out;
 }
 
-void Reader::reject_unknown(std::initializer_list<std::string_view> allowed,
+void Reader::reject_unknown(std::span<const std::string_view> allowed,
                             const std::string& what) const {
   for (const auto& e : entries(what)) {
     if (std::find(allowed.begin(), allowed.end(), e.key) == allowed.end()) {
@@ -423,9 +439,170 @@ void apply_override(YAML::Node& root, const std::string& text, Context& ctx) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Sections
+// Resolved YAML writer. Numbers go out as their shortest exact text so that reading back is
+// lossless; free-form strings are double-quoted so that values like "yes" or "1" stay strings.
+// Set names are identifiers, which read back as strings when plain (the emitter quotes "null").
+
+class Writer {
+ public:
+  YAML::Emitter& out;
+
+  void num(std::string_view key, double v) { this->key(key) << format_number(v); }
+  void integer(std::string_view key, long long v) { this->key(key) << std::to_string(v); }
+  void word(std::string_view key, const std::string& v) { this->key(key) << v; }
+  void text(std::string_view key, const std::string& v) {
+    this->key(key) << YAML::DoubleQuoted << v;
+  }
+  void flag(std::string_view key, bool v) { this->key(key) << (v ? "true" : "false"); }
+  void vec(std::string_view key, const Vec3& v) {
+    this->key(key) << YAML::Flow << YAML::BeginSeq << format_number(v.x) << format_number(v.y)
+                   << format_number(v.z) << YAML::EndSeq;
+  }
+  void begin(std::string_view key) { this->key(key) << YAML::BeginMap; }
+  void end() { out << YAML::EndMap; }
+  YAML::Emitter& key(std::string_view key) {
+    return out << YAML::Key << std::string(key) << YAML::Value;
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Key tables. A section of plain keys is described once, as a list of fields in document order;
+// read_fields() validates a map against it (unknown keys first, then each key in turn, so the
+// first error is the same one the keys' order gives) and write_fields() emits it. A missing
+// optional key keeps the member's default, the value the struct initialises it with.
 
 int to_int(long long v) { return static_cast<int>(v); }
+
+/// One key of a section: how to read it from the section's map and how to write it back.
+template <class S>
+struct Field {
+  std::string_view key;
+  std::function<void(const Reader& section, S& s)> read;
+  std::function<void(Writer& w, const S& s)> write;
+};
+
+template <class S>
+using Fields = std::vector<Field<S>>;
+
+enum class Need { optional, required };
+
+template <class S>
+Field<S> number(std::string_view key, double S::*m, const Check& check, std::string_view unit = {},
+                Need need = Need::optional) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (need == Need::required || r.has(k)) s.*m = r[k].number(check, unit);
+          },
+          [=](Writer& w, const S& s) { w.num(key, s.*m); }};
+}
+
+/// An integer in [min, max], written in decimal.
+template <class S, class T>
+Field<S> integer(std::string_view key, T S::*m, long long min, long long max = INT_MAX) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (r.has(k)) s.*m = static_cast<T>(r[k].integer(min, max));
+          },
+          [=](Writer& w, const S& s) { w.integer(key, static_cast<long long>(s.*m)); }};
+}
+
+template <class S>
+Field<S> flag(std::string_view key, bool S::*m) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (r.has(k)) s.*m = r[k].boolean();
+          },
+          [=](Writer& w, const S& s) { w.flag(key, s.*m); }};
+}
+
+/// A free-form string, written double-quoted; `nonempty` (if given) is what an empty one fails.
+template <class S>
+Field<S> text(std::string_view key, std::string S::*m, std::string_view nonempty = {}) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (r.has(k)) s.*m = r[k].string();
+            if (!nonempty.empty() && (s.*m).empty()) r[k].fail(std::string(nonempty));
+          },
+          [=](Writer& w, const S& s) { w.text(key, s.*m); }};
+}
+
+template <class S>
+Field<S> vec3(std::string_view key, Vec3 S::*m, std::string_view unit = {},
+              Need need = Need::optional) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (need == Need::required || r.has(k)) s.*m = r[k].vec3(unit);
+          },
+          [=](Writer& w, const S& s) { w.vec(key, s.*m); }};
+}
+
+Vec3 unit_vector(const Reader& r);
+
+/// A direction, normalised on input (see unit_vector()).
+template <class S>
+Field<S> direction(std::string_view key, Vec3 S::*m, Need need) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (need == Need::required || r.has(k)) s.*m = unit_vector(r[k]);
+          },
+          [=](Writer& w, const S& s) { w.vec(key, s.*m); }};
+}
+
+/// One of the words of E's table (choice_names), written as the same word.
+template <class S, class E>
+Field<S> choice(std::string_view key, E S::*m) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (r.has(k)) s.*m = r[k].template choice_of<E>();
+          },
+          [=](Writer& w, const S& s) { w.word(key, to_string(s.*m)); }};
+}
+
+template <class S>
+void read_fields(const Reader& r, const Fields<S>& fields, S& s);
+template <class S>
+void write_section(Writer& w, std::string_view key, const Fields<S>& fields, const S& s);
+
+/// A nested section of plain keys (absent: all defaults), always written out in full.
+template <class S, class T>
+Field<S> section(std::string_view key, T S::*m, const Fields<T>& (*fields)()) {
+  return {key,
+          [=](const Reader& r, S& s) {
+            const std::string k(key);
+            if (r.has(k)) read_fields(r[k], fields(), s.*m);
+          },
+          [=](Writer& w, const S& s) { write_section(w, key, fields(), s.*m); }};
+}
+
+template <class S>
+void read_fields(const Reader& r, const Fields<S>& fields, S& s) {
+  std::vector<std::string_view> keys;
+  for (const auto& f : fields) keys.push_back(f.key);
+  r.reject_unknown(keys);
+  for (const auto& f : fields) f.read(r, s);
+}
+
+template <class S>
+void write_fields(Writer& w, const Fields<S>& fields, const S& s) {
+  for (const auto& f : fields) f.write(w, s);
+}
+
+template <class S>
+void write_section(Writer& w, std::string_view key, const Fields<S>& fields, const S& s) {
+  w.begin(key);
+  write_fields(w, fields, s);
+  w.end();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sections
 
 Vec3 unit_vector(const Reader& r) {
   const Vec3 v = r.vec3();
@@ -440,39 +617,231 @@ Vec3 unit_vector(const Reader& r) {
   return (1.0 / n) * v;
 }
 
-LatticeSpec read_lattice(const Reader& r) {
-  r.reject_unknown({"type", "counts", "radius", "spacing", "placement", "origin", "jitter",
-                    "radius_variation", "seed"});
-  LatticeSpec l;
-  l.type = r.optional_choice("type", l.type,
-                             {"simple_cubic", "body_centred_cubic", "face_centred_cubic"});
-  const Reader counts = r["counts"];
-  const std::string what = "a list of 3 integers [nx, ny, nz] >= 1";
-  if (counts.list_size(what) != 3) counts.fail(what);
-  for (int k = 0; k < 3; ++k) l.counts[k] = to_int(counts.item(k).integer(1));
-  l.radius = r.required_number("radius", kPositive, "m");
-  // Default: touching nearest neighbours for each lattice type (SC 2 rho, BCC cell 4 rho/sqrt 3,
-  // FCC cell 2 sqrt 2 rho).
-  const double touching = l.type == "body_centred_cubic"   ? 4.0 * l.radius / std::sqrt(3.0)
-                          : l.type == "face_centred_cubic" ? 2.0 * std::sqrt(2.0) * l.radius
-                                                           : 2.0 * l.radius;
-  l.spacing = r.optional_number("spacing", touching, kPositive, "m");
-  l.placement = r.optional_choice("placement", l.placement, {"centred_xy", "origin"});
-  l.origin = r.optional_vec3("origin", l.origin, "m");
-  l.jitter = r.optional_number("jitter", l.jitter, kJitter, "fraction of spacing");
-  l.radius_variation = r.optional_number("radius_variation", l.radius_variation, kFraction);
-  if (r.has("seed")) l.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
-  return l;
+/// Centre distance of touching nearest neighbours: SC 2 rho, BCC cell 4 rho / sqrt 3, FCC cell
+/// 2 sqrt 2 rho (the default lattice spacing).
+double touching_spacing(LatticeType type, double radius) {
+  switch (type) {
+    case LatticeType::body_centred_cubic:
+      return 4.0 * radius / std::sqrt(3.0);
+    case LatticeType::face_centred_cubic:
+      return 2.0 * std::sqrt(2.0) * radius;
+    case LatticeType::simple_cubic:
+      break;
+  }
+  return 2.0 * radius;
+}
+
+const Fields<LatticeSpec>& lattice_fields() {
+  using L = LatticeSpec;
+  static const Fields<L> fields = {
+      choice("type", &L::type),
+      {"counts",
+       [](const Reader& r, L& l) {
+         const Reader counts = r["counts"];
+         const std::string what = "a list of 3 integers [nx, ny, nz] >= 1";
+         if (counts.list_size(what) != 3) counts.fail(what);
+         for (int k = 0; k < 3; ++k) l.counts[k] = to_int(counts.item(k).integer(1));
+       },
+       [](Writer& w, const L& l) {
+         w.key("counts") << YAML::Flow << YAML::BeginSeq << l.counts[0] << l.counts[1]
+                         << l.counts[2] << YAML::EndSeq;
+       }},
+      number("radius", &L::radius, kPositive, "m", Need::required),
+      {"spacing",
+       [](const Reader& r, L& l) {
+         l.spacing =
+             r.optional_number("spacing", touching_spacing(l.type, l.radius), kPositive, "m");
+       },
+       [](Writer& w, const L& l) { w.num("spacing", l.spacing); }},
+      choice("placement", &L::placement),
+      vec3("origin", &L::origin, "m"),
+      number("jitter", &L::jitter, kJitter, "fraction of spacing"),
+      number("radius_variation", &L::radius_variation, kFraction),
+      integer("seed", &L::seed, 0, LLONG_MAX),
+  };
+  return fields;
+}
+
+const Fields<BondSpec>& bond_fields() {
+  using B = BondSpec;
+  static const Fields<B> fields = {
+      flag("enabled", &B::enabled),
+      number("normal_strength", &B::normal_strength, kStrength, "N"),
+      number("shear_strength", &B::shear_strength, kStrength, "N"),
+      number("gap_tolerance", &B::gap_tolerance, kNonNegative),
+      choice("reference", &B::reference),
+  };
+  return fields;
+}
+
+const Fields<MaterialSpec>& material_fields() {
+  using M = MaterialSpec;
+  static const Fields<M> fields = {
+      number("density", &M::density, kPositive, "kg/m^3", Need::required),
+      number("kn", &M::kn, kPositive, "N/m", Need::required),
+      number("kt_over_kn", &M::kt_over_kn, kNonNegative),
+      number("xi_n", &M::xi_n, kNonNegative),
+      number("xi_t", &M::xi_t, kNonNegative),
+      number("friction", &M::friction, kNonNegative),
+      flag("deformable", &M::deformable),
+      // Required for deformable particles; written whenever it is in use or was given.
+      {"E_p",
+       [](const Reader& r, M& m) {
+         if (m.deformable) {
+           m.E_p = r.required_number("E_p", kPositive, "Pa; required when deformable is true");
+         } else {
+           m.E_p = r.optional_number("E_p", m.E_p, kPositive, "Pa");
+         }
+       },
+       [](Writer& w, const M& m) {
+         if (m.deformable || m.E_p > 0) w.num("E_p", m.E_p);
+       }},
+      number("nu_p", &M::nu_p, kPoisson),
+      section("bond", &M::bond, bond_fields),
+  };
+  return fields;
+}
+
+const Fields<DampingSpec>& damping_fields() {
+  static const Fields<DampingSpec> fields = {
+      number("alpha_t", &DampingSpec::alpha_t, kFraction),
+      number("alpha_r", &DampingSpec::alpha_r, kFraction),
+  };
+  return fields;
+}
+
+/// The keys of one wall; `earlier` (reading only) holds the walls before it, whose names it may
+/// not repeat.
+Fields<WallSpec> wall_fields(const std::vector<WallSpec>* earlier) {
+  using W = WallSpec;
+  Field<W> name = text("name", &W::name);
+  name.read = [earlier](const Reader& r, W& w) {
+    if (r.has("name")) w.name = r["name"].string();
+    for (const auto& other : *earlier) {
+      if (other.name == w.name) {
+        r["name"].fail_message("expected a wall name not used by an earlier wall, got duplicate '" +
+                               w.name + "'");
+      }
+    }
+  };
+  return {
+      name,
+      vec3("point", &W::point, "m", Need::required),
+      direction("normal", &W::normal, Need::required),
+      vec3("velocity", &W::velocity, "m/s"),
+      number("kn", &W::kn, kPositive, "N/m", Need::required),
+      number("kt", &W::kt, kNonNegative, "N/m"),
+      number("xi_n", &W::xi_n, kNonNegative),
+      number("xi_t", &W::xi_t, kNonNegative),
+      number("friction", &W::friction, kNonNegative),
+      flag("deformed_overlap", &W::deformed_overlap),
+  };
+}
+
+const Fields<TimeSpec>& time_fields() {
+  using T = TimeSpec;
+  static const Fields<T> fields = {
+      number("end", &T::end, kPositive, "s", Need::required),
+      // "auto" (dt = 0: the safety factor times the critical estimate) or a number.
+      {"dt",
+       [](const Reader& r, T& t) {
+         if (!r.has("dt")) return;
+         const Reader dt = r["dt"];
+         if (dt.node().IsScalar() && dt.node().Scalar() == "auto") return;
+         const auto v = dt.node().IsScalar() && !is_quoted(dt.node())
+                            ? parse_double(dt.node().Scalar())
+                            : std::nullopt;
+         if (!v || !kPositive.ok(*v)) dt.fail("auto or a number > 0 (s)");
+         t.dt = *v;
+       },
+       [](Writer& w, const T& t) {
+         if (t.dt > 0) {
+           w.num("dt", t.dt);
+         } else {
+           w.word("dt", "auto");
+         }
+       }},
+      number("safety", &T::safety, kSafety),
+      flag("force_dt", &T::force_dt),
+  };
+  return fields;
+}
+
+const Fields<NeighborSpec>& neighbor_fields() {
+  using N = NeighborSpec;
+  static const Fields<N> fields = {
+      number("skin", &N::skin, kPositive, "fraction of the smallest radius"),
+      number("strain_margin", &N::strain_margin, kNonNegative),
+  };
+  return fields;
+}
+
+const Fields<OutputSpec>& output_fields() {
+  using O = OutputSpec;
+  static const Fields<O> fields = {
+      text("directory", &O::directory, "a non-empty directory path"),
+      integer("snapshot_every", &O::snapshot_every, 0),
+      integer("series_every", &O::series_every, 0),
+      flag("progress", &O::progress),
+      number("progress_interval", &O::progress_interval, kPositive, "s"),
+  };
+  return fields;
+}
+
+const Fields<PartitionSpec>& partition_fields() {
+  using P = PartitionSpec;
+  static const Fields<P> fields = {
+      flag("enabled", &P::enabled),
+      number("imbalance_threshold", &P::imbalance_threshold, kAboveOne, "max / mean per-rank work"),
+      integer("every", &P::every, 0),
+  };
+  return fields;
+}
+
+const Fields<InstabilitySpec>& instability_fields() {
+  using I = InstabilitySpec;
+  static const Fields<I> fields = {
+      number("energy_factor", &I::energy_factor, kAboveOne,
+             "times (initial energy + external work)"),
+      number("max_step_motion", &I::max_step_motion, kSafety,
+             "fraction of the smallest radius per step"),
+  };
+  return fields;
+}
+
+const Fields<CheckpointSpec>& checkpoint_fields() {
+  using C = CheckpointSpec;
+  static const Fields<C> fields = {
+      integer("every", &C::every, 0),
+      number("interval", &C::interval, kNonNegative, "s of wall time"),
+      flag("at_end", &C::at_end),
+      text("file", &C::file, "a non-empty file name"),
+  };
+  return fields;
+}
+
+/// The top-level `lagged` section: options of the lagged scheme.
+const Fields<Scenario>& lagged_fields() {
+  static const Fields<Scenario> fields = {
+      number("relaxation", &Scenario::lagged_relaxation, kSafety),
+  };
+  return fields;
+}
+
+template <class S>
+S read_section(const Reader& r, const Fields<S>& fields, S s = {}) {
+  read_fields(r, fields, s);
+  return s;
 }
 
 RadiusDistributionSpec read_radius_distribution(const Reader& r) {
   r.reject_unknown({"distribution", "mean", "std", "cov", "min", "max"});
   RadiusDistributionSpec d;
-  d.kind = r.optional_choice("distribution", d.kind, {"uniform", "normal", "lognormal"});
+  if (r.has("distribution")) d.kind = r["distribution"].choice_of<RadiusDistribution>();
   d.min = r.required_number("min", kPositive, "m");
   d.max = r.required_number("max", kPositive, "m");
   if (d.max < d.min) r["max"].fail("a number >= radius.min = " + format_number(d.min) + " (m)");
-  if (d.kind == "uniform") {
+  if (d.kind == RadiusDistribution::uniform) {
     for (const char* key : {"mean", "std", "cov"})
       if (r.has(key))
         r[key].fail_message("expected no '" + std::string(key) +
@@ -554,7 +923,7 @@ SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
                                                                 : "all three"));
   }
   if (lattice) {
-    s.lattice = read_lattice(r["lattice"]);
+    s.lattice = read_section(r["lattice"], lattice_fields());
     return s;
   }
   if (packing) {
@@ -574,46 +943,6 @@ SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
   }
   s.file = p.string();
   return s;
-}
-
-BondSpec read_bond(const Reader& r) {
-  r.reject_unknown({"enabled", "normal_strength", "shear_strength", "gap_tolerance", "reference"});
-  BondSpec b;
-  b.enabled = r.optional_bool("enabled", b.enabled);
-  b.normal_strength = r.optional_number("normal_strength", b.normal_strength, kStrength, "N");
-  b.shear_strength = r.optional_number("shear_strength", b.shear_strength, kStrength, "N");
-  b.gap_tolerance = r.optional_number("gap_tolerance", b.gap_tolerance, kNonNegative);
-  b.reference = r.optional_choice("reference", b.reference, {"initial", "touching"});
-  return b;
-}
-
-MaterialSpec read_material(const Reader& r) {
-  r.reject_unknown({"density", "kn", "kt_over_kn", "xi_n", "xi_t", "friction", "deformable", "E_p",
-                    "nu_p", "bond"});
-  MaterialSpec m;
-  m.density = r.required_number("density", kPositive, "kg/m^3");
-  m.kn = r.required_number("kn", kPositive, "N/m");
-  m.kt_over_kn = r.optional_number("kt_over_kn", m.kt_over_kn, kNonNegative);
-  m.xi_n = r.optional_number("xi_n", m.xi_n, kNonNegative);
-  m.xi_t = r.optional_number("xi_t", m.xi_t, kNonNegative);
-  m.friction = r.optional_number("friction", m.friction, kNonNegative);
-  m.deformable = r.optional_bool("deformable", m.deformable);
-  if (m.deformable) {
-    m.E_p = r.required_number("E_p", kPositive, "Pa; required when deformable is true");
-  } else {
-    m.E_p = r.optional_number("E_p", m.E_p, kPositive, "Pa");
-  }
-  m.nu_p = r.optional_number("nu_p", m.nu_p, kPoisson);
-  if (r.has("bond")) m.bond = read_bond(r["bond"]);
-  return m;
-}
-
-DampingSpec read_damping(const Reader& r) {
-  r.reject_unknown({"alpha_t", "alpha_r"});
-  DampingSpec d;
-  d.alpha_t = r.optional_number("alpha_t", d.alpha_t, kFraction);
-  d.alpha_r = r.optional_number("alpha_r", d.alpha_r, kFraction);
-  return d;
 }
 
 bool valid_set_name(const std::string& s) {
@@ -769,71 +1098,15 @@ std::vector<InitialVelocitySpec> read_initial_velocities(const Reader& r,
 
 std::vector<WallSpec> read_walls(const Reader& r) {
   std::vector<WallSpec> out;
+  const Fields<WallSpec> fields = wall_fields(&out);
   const std::size_t n = r.list_size("a list of wall maps");
   for (std::size_t i = 0; i < n; ++i) {
-    const Reader w = r.item(i);
-    w.reject_unknown({"name", "point", "normal", "velocity", "kn", "kt", "xi_n", "xi_t", "friction",
-                      "deformed_overlap"});
     WallSpec spec;
-    spec.name = w.optional_string("name", "wall" + std::to_string(i));
-    for (const auto& other : out) {
-      if (other.name == spec.name) {
-        w["name"].fail_message("expected a wall name not used by an earlier wall, got duplicate '" +
-                               spec.name + "'");
-      }
-    }
-    spec.point = w["point"].vec3("m");
-    spec.normal = unit_vector(w["normal"]);
-    spec.velocity = w.optional_vec3("velocity", spec.velocity, "m/s");
-    spec.kn = w.required_number("kn", kPositive, "N/m");
-    spec.kt = w.optional_number("kt", spec.kt, kNonNegative, "N/m");
-    spec.xi_n = w.optional_number("xi_n", spec.xi_n, kNonNegative);
-    spec.xi_t = w.optional_number("xi_t", spec.xi_t, kNonNegative);
-    spec.friction = w.optional_number("friction", spec.friction, kNonNegative);
-    spec.deformed_overlap = w.optional_bool("deformed_overlap", spec.deformed_overlap);
+    spec.name = "wall" + std::to_string(i);
+    read_fields(r.item(i), fields, spec);
     out.push_back(spec);
   }
   return out;
-}
-
-TimeSpec read_time(const Reader& r) {
-  r.reject_unknown({"end", "dt", "safety", "force_dt"});
-  TimeSpec t;
-  t.end = r.required_number("end", kPositive, "s");
-  if (r.has("dt")) {
-    const Reader dt = r["dt"];
-    if (!(dt.node().IsScalar() && dt.node().Scalar() == "auto")) {
-      const auto v = dt.node().IsScalar() && !is_quoted(dt.node())
-                         ? parse_double(dt.node().Scalar())
-                         : std::nullopt;
-      if (!v || !kPositive.ok(*v)) dt.fail("auto or a number > 0 (s)");
-      t.dt = *v;
-    }
-  }
-  t.safety = r.optional_number("safety", t.safety, kSafety);
-  t.force_dt = r.optional_bool("force_dt", t.force_dt);
-  return t;
-}
-
-NeighborSpec read_neighbor(const Reader& r) {
-  r.reject_unknown({"skin", "strain_margin"});
-  NeighborSpec n;
-  n.skin = r.optional_number("skin", n.skin, kPositive, "fraction of the smallest radius");
-  n.strain_margin = r.optional_number("strain_margin", n.strain_margin, kNonNegative);
-  return n;
-}
-
-OutputSpec read_output(const Reader& r) {
-  r.reject_unknown(
-      {"directory", "snapshot_every", "series_every", "progress", "progress_interval"});
-  OutputSpec o;
-  o.directory = r.optional_string("directory", o.directory);
-  if (o.directory.empty()) r["directory"].fail("a non-empty directory path");
-  o.snapshot_every = to_int(r.optional_integer("snapshot_every", o.snapshot_every, 0));
-  o.series_every = to_int(r.optional_integer("series_every", o.series_every, 0));
-  o.progress = r.optional_bool("progress", o.progress);
-  o.progress_interval = r.optional_number("progress_interval", o.progress_interval, kPositive, "s");
-  return o;
 }
 
 MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
@@ -861,39 +1134,6 @@ MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
     }
   }
   return m;
-}
-
-PartitionSpec read_partition(const Reader& r) {
-  r.reject_unknown({"enabled", "imbalance_threshold", "every"});
-  PartitionSpec p;
-  p.enabled = r.optional_bool("enabled", p.enabled);
-  p.imbalance_threshold = r.optional_number("imbalance_threshold", p.imbalance_threshold, kAboveOne,
-                                            "max / mean per-rank work");
-  p.every = to_int(r.optional_integer("every", p.every, 0));
-  return p;
-}
-
-InstabilitySpec read_instability(const Reader& r) {
-  r.reject_unknown({"energy_factor", "max_step_motion"});
-  InstabilitySpec i;
-  i.energy_factor = r.optional_number("energy_factor", i.energy_factor, kAboveOne,
-                                      "times (initial energy + external work)");
-  i.max_step_motion =
-      r.optional_number("max_step_motion", i.max_step_motion,
-                        Check{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }},
-                        "fraction of the smallest radius per step");
-  return i;
-}
-
-CheckpointSpec read_checkpoint_spec(const Reader& r) {
-  r.reject_unknown({"every", "interval", "at_end", "file"});
-  CheckpointSpec c;
-  c.every = to_int(r.optional_integer("every", c.every, 0));
-  c.interval = r.optional_number("interval", c.interval, kNonNegative, "s of wall time");
-  c.at_end = r.optional_bool("at_end", c.at_end);
-  c.file = r.optional_string("file", c.file);
-  if (c.file.empty()) r["file"].fail("a non-empty file name");
-  return c;
 }
 
 MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
@@ -942,76 +1182,41 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
        "checkpoint",  "macro"},
       "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
-  if (top.has("scheme")) {
-    const Reader scheme = top["scheme"];
-    s.scheme = scheme.choice({"lagged", "converged"});
-  }
+  if (top.has("scheme")) s.scheme = top["scheme"].choice_of<Scheme>();
   s.specimen = read_specimen(top["specimen"], ctx);
-  s.material = read_material(top["material"]);
-  if (s.scheme == "converged" && !s.material.deformable) {  // here too, for the file:line
+  s.material = read_section(top["material"], material_fields());
+  if (s.scheme == Scheme::converged && !s.material.deformable) {  // here too, for the file:line
     top["scheme"].fail_message(
         "expected 'lagged' for rigid particles (material.deformable is false: there is nothing "
         "to converge), got 'converged'");
   }
-  if (top.has("damping")) s.damping = read_damping(top["damping"]);
+  if (top.has("damping")) s.damping = read_section(top["damping"], damping_fields());
   if (top.has("sets")) s.sets = read_sets(top["sets"]);
   if (top.has("constraints")) s.constraints = read_constraints(top["constraints"], s.sets);
   if (top.has("loads")) s.loads = read_loads(top["loads"], s.sets);
   if (top.has("initial_velocities"))
     s.initial_velocities = read_initial_velocities(top["initial_velocities"], s.sets);
   if (top.has("walls")) s.walls = read_walls(top["walls"]);
-  s.time = read_time(top["time"]);
-  if (top.has("neighbor")) s.neighbor = read_neighbor(top["neighbor"]);
-  if (top.has("output")) s.output = read_output(top["output"]);
+  s.time = read_section(top["time"], time_fields());
+  if (top.has("neighbor")) s.neighbor = read_section(top["neighbor"], neighbor_fields());
+  if (top.has("output")) s.output = read_section(top["output"], output_fields());
   if (top.has("monitor")) s.monitor = read_monitor(top["monitor"], s.sets);
   if (top.has("reference")) s.reference = read_reference(top["reference"]);
-  if (top.has("partition")) s.partition = read_partition(top["partition"]);
-  if (top.has("instability")) s.instability = read_instability(top["instability"]);
-  if (top.has("checkpoint")) s.checkpoint = read_checkpoint_spec(top["checkpoint"]);
+  if (top.has("partition")) s.partition = read_section(top["partition"], partition_fields());
+  if (top.has("instability"))
+    s.instability = read_section(top["instability"], instability_fields());
+  if (top.has("checkpoint")) s.checkpoint = read_section(top["checkpoint"], checkpoint_fields());
   if (top.has("macro")) s.macro = read_macro(top["macro"], s.walls);
-  if (top.has("lagged")) {
-    const Reader lagged = top["lagged"];
-    lagged.reject_unknown({"relaxation"});
-    s.lagged_relaxation = lagged.optional_number(
-        "relaxation", s.lagged_relaxation,
-        Check{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }}, "");
-  }
+  if (top.has("lagged")) read_fields(top["lagged"], lagged_fields(), s);
 }
 
 // ---------------------------------------------------------------------------------------------
-// Resolved YAML. Numbers go out as their shortest exact text so that reading back is lossless;
-// free-form strings are double-quoted so that values like "yes" or "1" stay strings. Set names
-// are identifiers, which read back as strings when plain (the emitter quotes "null" itself).
-
-class Writer {
- public:
-  YAML::Emitter& out;
-
-  void num(const char* key, double v) {
-    out << YAML::Key << key << YAML::Value << format_number(v);
-  }
-  void integer(const char* key, long long v) {
-    out << YAML::Key << key << YAML::Value << std::to_string(v);
-  }
-  void word(const char* key, const std::string& v) { out << YAML::Key << key << YAML::Value << v; }
-  void text(const char* key, const std::string& v) {
-    out << YAML::Key << key << YAML::Value << YAML::DoubleQuoted << v;
-  }
-  void flag(const char* key, bool v) {
-    out << YAML::Key << key << YAML::Value << (v ? "true" : "false");
-  }
-  void vec(const char* key, const Vec3& v) {
-    out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << format_number(v.x)
-        << format_number(v.y) << format_number(v.z) << YAML::EndSeq;
-  }
-  void begin(const char* key) { out << YAML::Key << key << YAML::Value << YAML::BeginMap; }
-  void end() { out << YAML::EndMap; }
-};
+// Resolved YAML: the sections in a fixed order, every default written out.
 
 const char* axis_name(int axis) { return axis == 0 ? "x" : (axis == 1 ? "y" : "z"); }
 
 void write_set(Writer& w, const SetSpec& s) {
-  w.out << YAML::Key << s.name << YAML::Value << YAML::Flow << YAML::BeginMap;
+  w.key(s.name) << YAML::Flow << YAML::BeginMap;
   switch (s.kind) {
     case SetSpec::Kind::layer:
     case SetSpec::Kind::plane:
@@ -1032,7 +1237,7 @@ void write_set(Writer& w, const SetSpec& s) {
       w.end();
       break;
     case SetSpec::Kind::ids:
-      w.out << YAML::Key << "ids" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      w.key("ids") << YAML::Flow << YAML::BeginSeq;
       for (const auto id : s.ids) w.out << std::to_string(id);
       w.out << YAML::EndSeq;
       break;
@@ -1043,100 +1248,64 @@ void write_set(Writer& w, const SetSpec& s) {
   w.out << YAML::EndMap;
 }
 
-std::string emit_resolved(const Scenario& s) {
-  YAML::Emitter out;
-  Writer w{out};
-  out << YAML::BeginMap;
-  w.text("title", s.title);
-  w.word("scheme", s.scheme);
-
-  w.begin("specimen");
-  if (s.specimen.lattice) {
-    const LatticeSpec& l = *s.specimen.lattice;
-    w.begin("lattice");
-    w.word("type", l.type);
-    out << YAML::Key << "counts" << YAML::Value << YAML::Flow << YAML::BeginSeq << l.counts[0]
-        << l.counts[1] << l.counts[2] << YAML::EndSeq;
-    w.num("radius", l.radius);
-    w.num("spacing", l.spacing);
-    w.word("placement", l.placement);
-    w.vec("origin", l.origin);
-    w.num("jitter", l.jitter);
-    w.num("radius_variation", l.radius_variation);
-    out << YAML::Key << "seed" << YAML::Value << std::to_string(l.seed);
-    w.end();
-  } else if (s.specimen.packing) {
-    const PackingSpec& p = *s.specimen.packing;
-    w.begin("packing");
-    if (p.domain.shape == DomainSpec::Shape::cylinder) {
-      w.begin("cylinder");
-      w.num("diameter", p.domain.diameter);
-      w.num("height", p.domain.height);
-    } else {
-      w.begin("box");
-      w.vec("min", p.domain.min);
-      w.vec("max", p.domain.max);
-    }
-    w.end();
-    w.begin("radius");
-    w.word("distribution", p.radius.kind);
-    if (p.radius.kind != "uniform") {
-      w.num("mean", p.radius.mean);
-      w.num("std", p.radius.std_dev);
-    }
-    w.num("min", p.radius.min);
-    w.num("max", p.radius.max);
-    w.end();
-    if (p.count > 0)
-      out << YAML::Key << "count" << YAML::Value << std::to_string(p.count);
-    else
-      w.num("porosity", p.porosity);
-    out << YAML::Key << "seed" << YAML::Value << std::to_string(p.seed);
-    out << YAML::Key << "max_iterations" << YAML::Value << std::to_string(p.max_iterations);
-    w.end();
+void write_packing(Writer& w, const PackingSpec& p) {
+  w.begin("packing");
+  if (p.domain.shape == DomainSpec::Shape::cylinder) {
+    w.begin("cylinder");
+    w.num("diameter", p.domain.diameter);
+    w.num("height", p.domain.height);
   } else {
-    w.text("file", s.specimen.file);
+    w.begin("box");
+    w.vec("min", p.domain.min);
+    w.vec("max", p.domain.max);
   }
-  w.num("max_overlap", s.specimen.max_overlap);
   w.end();
+  w.begin("radius");
+  w.word("distribution", to_string(p.radius.kind));
+  if (p.radius.kind != RadiusDistribution::uniform) {
+    w.num("mean", p.radius.mean);
+    w.num("std", p.radius.std_dev);
+  }
+  w.num("min", p.radius.min);
+  w.num("max", p.radius.max);
+  w.end();
+  if (p.count > 0)
+    w.integer("count", p.count);
+  else
+    w.num("porosity", p.porosity);
+  w.integer("seed", static_cast<long long>(p.seed));
+  w.integer("max_iterations", p.max_iterations);
+  w.end();
+}
 
-  const MaterialSpec& m = s.material;
-  w.begin("material");
-  w.num("density", m.density);
-  w.num("kn", m.kn);
-  w.num("kt_over_kn", m.kt_over_kn);
-  w.num("xi_n", m.xi_n);
-  w.num("xi_t", m.xi_t);
-  w.num("friction", m.friction);
-  w.flag("deformable", m.deformable);
-  if (m.deformable || m.E_p > 0) w.num("E_p", m.E_p);
-  w.num("nu_p", m.nu_p);
-  w.begin("bond");
-  w.flag("enabled", m.bond.enabled);
-  w.num("normal_strength", m.bond.normal_strength);
-  w.num("shear_strength", m.bond.shear_strength);
-  w.num("gap_tolerance", m.bond.gap_tolerance);
-  w.word("reference", m.bond.reference);
+void write_specimen(Writer& w, const SpecimenSpec& s) {
+  w.begin("specimen");
+  if (s.lattice) {
+    write_section(w, "lattice", lattice_fields(), *s.lattice);
+  } else if (s.packing) {
+    write_packing(w, *s.packing);
+  } else {
+    w.text("file", s.file);
+  }
+  w.num("max_overlap", s.max_overlap);
   w.end();
-  w.end();
+}
 
-  w.begin("damping");
-  w.num("alpha_t", s.damping.alpha_t);
-  w.num("alpha_r", s.damping.alpha_r);
-  w.end();
+// Empty collections in flow style ("sets: {}"), the rest in block style.
+YAML::EMITTER_MANIP block(bool empty) { return empty ? YAML::Flow : YAML::Block; }
 
-  // Empty collections in flow style ("sets: {}"), the rest in block style.
-  auto block = [](bool empty) { return empty ? YAML::Flow : YAML::Block; };
-  out << YAML::Key << "sets" << YAML::Value << block(s.sets.empty()) << YAML::BeginMap;
+/// sets, constraints, loads and initial_velocities: what the loading acts on and how.
+void write_sets_and_loads(Writer& w, const Scenario& s) {
+  YAML::Emitter& out = w.out;
+  w.key("sets") << block(s.sets.empty()) << YAML::BeginMap;
   for (const auto& set : s.sets) write_set(w, set);
   out << YAML::EndMap;
 
-  out << YAML::Key << "constraints" << YAML::Value << block(s.constraints.empty())
-      << YAML::BeginSeq;
+  w.key("constraints") << block(s.constraints.empty()) << YAML::BeginSeq;
   for (const auto& c : s.constraints) {
     out << YAML::BeginMap;
     w.word("set", c.set);
-    out << YAML::Key << "fix" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    w.key("fix") << YAML::Flow << YAML::BeginSeq;
     for (int k = 0; k < 3; ++k) {
       if (c.fix & (1u << k)) out << axis_name(k);
     }
@@ -1144,12 +1313,12 @@ std::string emit_resolved(const Scenario& s) {
   }
   out << YAML::EndSeq;
 
-  out << YAML::Key << "loads" << YAML::Value << block(s.loads.empty()) << YAML::BeginSeq;
+  w.key("loads") << block(s.loads.empty()) << YAML::BeginSeq;
   for (const auto& l : s.loads) {
     out << YAML::BeginMap;
     w.word("set", l.set);
     w.vec("direction", l.direction);
-    out << YAML::Key << "curve" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    w.key("curve") << YAML::Flow << YAML::BeginSeq;
     for (const auto& [t, f] : l.curve.points) {
       out << YAML::Flow << YAML::BeginSeq << format_number(t) << format_number(f) << YAML::EndSeq;
     }
@@ -1157,8 +1326,7 @@ std::string emit_resolved(const Scenario& s) {
   }
   out << YAML::EndSeq;
 
-  out << YAML::Key << "initial_velocities" << YAML::Value << block(s.initial_velocities.empty())
-      << YAML::BeginSeq;
+  w.key("initial_velocities") << block(s.initial_velocities.empty()) << YAML::BeginSeq;
   for (const auto& v : s.initial_velocities) {
     out << YAML::BeginMap;
     w.word("set", v.set);
@@ -1166,119 +1334,90 @@ std::string emit_resolved(const Scenario& s) {
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;
+}
 
-  out << YAML::Key << "walls" << YAML::Value << block(s.walls.empty()) << YAML::BeginSeq;
-  for (const auto& wall : s.walls) {
-    out << YAML::BeginMap;
-    w.text("name", wall.name);
-    w.vec("point", wall.point);
-    w.vec("normal", wall.normal);
-    w.vec("velocity", wall.velocity);
-    w.num("kn", wall.kn);
-    w.num("kt", wall.kt);
-    w.num("xi_n", wall.xi_n);
-    w.num("xi_t", wall.xi_t);
-    w.num("friction", wall.friction);
-    w.flag("deformed_overlap", wall.deformed_overlap);
-    out << YAML::EndMap;
+void write_walls(Writer& w, const std::vector<WallSpec>& walls) {
+  const Fields<WallSpec> fields = wall_fields(nullptr);
+  w.key("walls") << block(walls.empty()) << YAML::BeginSeq;
+  for (const auto& wall : walls) {
+    w.out << YAML::BeginMap;
+    write_fields(w, fields, wall);
+    w.out << YAML::EndMap;
   }
-  out << YAML::EndSeq;
+  w.out << YAML::EndSeq;
+}
 
-  w.begin("time");
-  w.num("end", s.time.end);
-  if (s.time.dt > 0) {
-    w.num("dt", s.time.dt);
-  } else {
-    w.word("dt", "auto");
-  }
-  w.num("safety", s.time.safety);
-  w.flag("force_dt", s.time.force_dt);
-  w.end();
-
-  w.begin("neighbor");
-  w.num("skin", s.neighbor.skin);
-  w.num("strain_margin", s.neighbor.strain_margin);
-  w.end();
-
-  w.begin("output");
-  w.text("directory", s.output.directory);
-  w.integer("snapshot_every", s.output.snapshot_every);
-  w.integer("series_every", s.output.series_every);
-  w.flag("progress", s.output.progress);
-  w.num("progress_interval", s.output.progress_interval);
-  w.end();
-
-  w.begin("lagged");
-  w.num("relaxation", s.lagged_relaxation);
-  w.end();
-
-  w.begin("partition");
-  w.flag("enabled", s.partition.enabled);
-  w.num("imbalance_threshold", s.partition.imbalance_threshold);
-  w.integer("every", s.partition.every);
-  w.end();
-
-  w.begin("instability");
-  w.num("energy_factor", s.instability.energy_factor);
-  w.num("max_step_motion", s.instability.max_step_motion);
-  w.end();
-
-  w.begin("checkpoint");
-  w.integer("every", s.checkpoint.every);
-  w.num("interval", s.checkpoint.interval);
-  w.flag("at_end", s.checkpoint.at_end);
-  w.text("file", s.checkpoint.file);
-  w.end();
-
-  // Optional parts that are unset are left out: they have no default value to write.
-  const MonitorSpec& mon = s.monitor;
+void write_monitor(Writer& w, const MonitorSpec& mon) {
   const bool shortening = !mon.top_set.empty() || !mon.bottom_set.empty();
-  if (shortening || mon.probe_gid || mon.probe_position) {
-    w.begin("monitor");
-    if (shortening) {
-      w.begin("shortening");
-      w.word("top", mon.top_set);
-      w.word("bottom", mon.bottom_set);
-      w.word("axis", axis_name(mon.axis));
-      w.end();
-    }
-    if (mon.probe_gid) {
-      w.begin("probe");
-      w.integer("id", *mon.probe_gid);
-      w.end();
-    } else if (mon.probe_position) {
-      w.begin("probe");
-      w.vec("position", *mon.probe_position);
-      w.end();
-    }
+  if (!shortening && !mon.probe_gid && !mon.probe_position) return;
+  w.begin("monitor");
+  if (shortening) {
+    w.begin("shortening");
+    w.word("top", mon.top_set);
+    w.word("bottom", mon.bottom_set);
+    w.word("axis", axis_name(mon.axis));
     w.end();
   }
+  if (mon.probe_gid) {
+    w.begin("probe");
+    w.integer("id", *mon.probe_gid);
+    w.end();
+  } else if (mon.probe_position) {
+    w.begin("probe");
+    w.vec("position", *mon.probe_position);
+    w.end();
+  }
+  w.end();
+}
 
-  if (s.macro) {
-    w.begin("macro");
-    w.text("plate", s.macro->plate);
-    w.text("base", s.macro->base);
-    w.word("axis", axis_name(s.macro->axis));
-    if (s.macro->diameter > 0) {
-      w.begin("cylinder");
-      w.num("diameter", s.macro->diameter);
-      w.num("height", s.macro->height);
-      w.end();
-    } else {
-      w.word("cylinder", "auto");
-    }
-    w.integer("every", s.macro->every);
+void write_macro(Writer& w, const MacroSpec& m) {
+  w.begin("macro");
+  w.text("plate", m.plate);
+  w.text("base", m.base);
+  w.word("axis", axis_name(m.axis));
+  if (m.diameter > 0) {
+    w.begin("cylinder");
+    w.num("diameter", m.diameter);
+    w.num("height", m.height);
     w.end();
+  } else {
+    w.word("cylinder", "auto");
   }
+  w.integer("every", m.every);
+  w.end();
+}
 
-  const ReferenceSpec& ref = s.reference;
-  if (ref.shortening || ref.probe_ux || !ref.source.empty()) {
-    w.begin("reference");
-    if (ref.shortening) w.num("shortening", *ref.shortening);
-    if (ref.probe_ux) w.num("probe_ux", *ref.probe_ux);
-    if (!ref.source.empty()) w.text("source", ref.source);
-    w.end();
-  }
+void write_reference(Writer& w, const ReferenceSpec& ref) {
+  if (!ref.shortening && !ref.probe_ux && ref.source.empty()) return;
+  w.begin("reference");
+  if (ref.shortening) w.num("shortening", *ref.shortening);
+  if (ref.probe_ux) w.num("probe_ux", *ref.probe_ux);
+  if (!ref.source.empty()) w.text("source", ref.source);
+  w.end();
+}
+
+std::string emit_resolved(const Scenario& s) {
+  YAML::Emitter out;
+  Writer w{out};
+  out << YAML::BeginMap;
+  w.text("title", s.title);
+  w.word("scheme", to_string(s.scheme));
+  write_specimen(w, s.specimen);
+  write_section(w, "material", material_fields(), s.material);
+  write_section(w, "damping", damping_fields(), s.damping);
+  write_sets_and_loads(w, s);
+  write_walls(w, s.walls);
+  write_section(w, "time", time_fields(), s.time);
+  write_section(w, "neighbor", neighbor_fields(), s.neighbor);
+  write_section(w, "output", output_fields(), s.output);
+  write_section(w, "lagged", lagged_fields(), s);
+  write_section(w, "partition", partition_fields(), s.partition);
+  write_section(w, "instability", instability_fields(), s.instability);
+  write_section(w, "checkpoint", checkpoint_fields(), s.checkpoint);
+  // Optional parts that are unset are left out: they have no default value to write.
+  write_monitor(w, s.monitor);
+  if (s.macro) write_macro(w, *s.macro);
+  write_reference(w, s.reference);
   out << YAML::EndMap;
   return "# resolved by ddem from " + s.file + "\n" + out.c_str() + "\n";
 }

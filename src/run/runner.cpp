@@ -189,7 +189,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
                 static_cast<long long>(sim.global_particle_count()), size, size > 1 ? "s" : "",
                 static_cast<long long>(d0.bonds_intact),
                 sc.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
-                sc.scheme.c_str());
+                to_string(sc.scheme).c_str());
     if (size > 1) print_partition(sim.partition_history().front(), true);
     std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
                 sim.dt(), sim.critical_dt(), static_cast<long long>(n_steps), sc.time.end,

@@ -56,16 +56,16 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
   const MaterialSpec& mat = sc_.material;
-  if (sc_.scheme == "converged") {
+  if (sc_.scheme == Scheme::converged) {
     if (!mat.deformable)
       throw InputError(sc_.file +
                        ": key 'scheme': expected 'lagged' for rigid particles "
                        "(material.deformable is false: there is nothing to converge), "
                        "got 'converged'");
     solver_ = std::make_unique<StrainSolver>(comm_, "ddem_");
-  } else if (sc_.scheme != "lagged") {
+  } else if (sc_.scheme != Scheme::lagged) {
     throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
-                     sc_.scheme + "'");
+                     to_string(sc_.scheme) + "'");
   }
   elasticity_ = {mat.E_p, mat.nu_p};
   strength_ = {mat.bond.normal_strength, mat.bond.shear_strength};
@@ -74,9 +74,9 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   // are evaluated on the positions at t = 0: the specimen's, or x0 from the checkpoint.
   SpecimenParticles specimen;
   if (restart) {
-    if (restart->scheme != sc_.scheme)
+    if (restart->scheme != to_string(sc_.scheme))
       throw InputError("checkpoint: written by the " + restart->scheme +
-                       " scheme, the scenario asks for " + sc_.scheme);
+                       " scheme, the scenario asks for " + to_string(sc_.scheme));
     specimen.x = restart->particles.x0;
     specimen.radius = restart->particles.radius;
   } else {
@@ -159,7 +159,8 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   rebuild();
   check_initial_overlaps();
   if (mat.bond.enabled)
-    contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
+    contacts_.create_bonds(p_, mat.bond.gap_tolerance,
+                           mat.bond.reference == BondReference::touching);
   report_partition();
   imbalance_after_partition_ = load_imbalance();
 
@@ -261,7 +262,7 @@ CheckpointData Simulation::checkpoint_state() const {
   d.dt = dt_;
   d.dt_critical = dt_critical_;
   d.n_particles = n_global_;
-  d.scheme = sc_.scheme;
+  d.scheme = to_string(sc_.scheme);
   // Global sums: bonds broken, and the work not yet folded in by a step's reduction (added the
   // way the next step would add it, so the budget continues exactly).
   double local[2] = {static_cast<double>(broken_local_), work_local_}, global[2];

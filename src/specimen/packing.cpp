@@ -1,5 +1,5 @@
-// Dense random packings (include/ddem/specimen/packing.hpp): radius draws, dilute start, growth with FIRE
-// relaxation of linear repulsive overlaps inside rigid walls.
+// Dense random packings (include/ddem/specimen/packing.hpp): radius draws, dilute start, growth
+// with FIRE relaxation of linear repulsive overlaps inside rigid walls.
 #include "ddem/specimen/packing.hpp"
 
 #include <algorithm>
@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "neighbor/cell_grid.hpp"
 #include "ddem/core/random.hpp"
+#include "neighbor/cell_grid.hpp"
 
 namespace ddem {
 
@@ -59,7 +59,7 @@ double sphere_volume(double r) { return 4.0 / 3.0 * kPi * r * r * r; }
 class RadiusSampler {
  public:
   explicit RadiusSampler(const RadiusDistributionSpec& d) : d_(d) {
-    if (d.kind == "lognormal" && d.mean > 0) {
+    if (d.kind == RadiusDistribution::lognormal && d.mean > 0) {
       const double cov = d.std_dev / d.mean;
       log_sigma_ = std::sqrt(std::log1p(cov * cov));
       log_mu_ = std::log(d.mean) - 0.5 * log_sigma_ * log_sigma_;
@@ -67,14 +67,14 @@ class RadiusSampler {
   }
 
   double draw(SplitMix64& rng) const {
-    if (d_.kind == "uniform") return d_.min + (d_.max - d_.min) * rng.uniform();
+    if (d_.kind == RadiusDistribution::uniform) return d_.min + (d_.max - d_.min) * rng.uniform();
     for (int attempt = 0; attempt < 10000; ++attempt) {
       const double z = rng.normal();
-      const double r =
-          d_.kind == "normal" ? d_.mean + d_.std_dev * z : std::exp(log_mu_ + log_sigma_ * z);
+      const double r = d_.kind == RadiusDistribution::normal ? d_.mean + d_.std_dev * z
+                                                             : std::exp(log_mu_ + log_sigma_ * z);
       if (r >= d_.min && r <= d_.max) return r;
     }
-    throw InputError("specimen.packing.radius: the " + d_.kind + " distribution (mean " +
+    throw InputError("specimen.packing.radius: the " + to_string(d_.kind) + " distribution (mean " +
                      fmt(d_.mean) + " m, std " + fmt(d_.std_dev) +
                      " m) has almost no probability in [min, max] = [" + fmt(d_.min) + ", " +
                      fmt(d_.max) + "] m (10000 draws in a row fell outside)");
@@ -373,15 +373,10 @@ void validate_packing(const PackingSpec& spec) {
     }
   }
   const RadiusDistributionSpec& r = spec.radius;
-  if (r.kind != "uniform" && r.kind != "normal" && r.kind != "lognormal")
-    throw InputError(
-        "specimen.packing.radius.distribution: expected one of uniform | normal | "
-        "lognormal, got '" +
-        r.kind + "'");
   if (!(r.min > 0 && std::isfinite(r.min))) bad("radius.min", "a number > 0 (m)", r.min);
   if (!(r.max >= r.min && std::isfinite(r.max)))
     bad("radius.max", "a number >= radius.min = " + fmt(r.min) + " (m)", r.max);
-  if (r.kind != "uniform") {
+  if (r.kind != RadiusDistribution::uniform) {
     if (!(r.mean > 0 && std::isfinite(r.mean))) bad("radius.mean", "a number > 0 (m)", r.mean);
     if (!(r.std_dev >= 0 && std::isfinite(r.std_dev)))
       bad("radius.std", "a number >= 0 (m)", r.std_dev);

@@ -7,8 +7,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "ddem/specimen/packing.hpp"
 #include "ddem/core/random.hpp"
+#include "ddem/specimen/packing.hpp"
 #include "ddem/specimen/specimen_io.hpp"
 
 namespace ddem {
@@ -50,7 +50,7 @@ void place(SpecimenParticles& s, const LatticeSpec& spec) {
       hi[k] = std::max(hi[k], x[k]);
     }
   Vec3 shift;
-  if (spec.placement == "origin") {
+  if (spec.placement == Placement::origin) {
     shift = spec.origin - lo;
   } else {  // centred_xy
     shift = {-0.5 * (lo.x + hi.x), -0.5 * (lo.y + hi.y), -lo.z};
@@ -69,29 +69,31 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
     s.x.push_back({x, y, z});
     s.radius.push_back(rho);
   };
-  if (spec.type == "simple_cubic") {
-    a = spec.spacing > 0 ? spec.spacing : 2.0 * rho;
-    for (int k = 0; k < nz; ++k)
-      for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
-  } else if (spec.type == "body_centred_cubic") {
-    a = spec.spacing > 0 ? spec.spacing : 4.0 * rho / std::sqrt(3.0);
-    // Layer by layer along z: corner layers at k a, centre layers at (k + 1/2) a.
-    for (int k = 0; k < nz; ++k) {
-      for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
-      if (k + 1 < nz)
-        for (int j = 0; j + 1 < ny; ++j)
-          for (int i = 0; i + 1 < nx; ++i) add((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a);
-    }
-  } else if (spec.type == "face_centred_cubic") {
-    a = spec.spacing > 0 ? spec.spacing : 2.0 * std::sqrt(2.0) * rho;
-    for (int k = 0; k <= 2 * (nz - 1); ++k)
-      for (int j = 0; j <= 2 * (ny - 1); ++j)
-        for (int i = 0; i <= 2 * (nx - 1); ++i)
-          if ((i + j + k) % 2 == 0) add(0.5 * i * a, 0.5 * j * a, 0.5 * k * a);
-  } else {
-    throw InputError("specimen.lattice.type: unknown lattice '" + spec.type + "'");
+  switch (spec.type) {
+    case LatticeType::simple_cubic:
+      a = spec.spacing > 0 ? spec.spacing : 2.0 * rho;
+      for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+          for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
+      break;
+    case LatticeType::body_centred_cubic:
+      a = spec.spacing > 0 ? spec.spacing : 4.0 * rho / std::sqrt(3.0);
+      // Layer by layer along z: corner layers at k a, centre layers at (k + 1/2) a.
+      for (int k = 0; k < nz; ++k) {
+        for (int j = 0; j < ny; ++j)
+          for (int i = 0; i < nx; ++i) add(i * a, j * a, k * a);
+        if (k + 1 < nz)
+          for (int j = 0; j + 1 < ny; ++j)
+            for (int i = 0; i + 1 < nx; ++i) add((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a);
+      }
+      break;
+    case LatticeType::face_centred_cubic:
+      a = spec.spacing > 0 ? spec.spacing : 2.0 * std::sqrt(2.0) * rho;
+      for (int k = 0; k <= 2 * (nz - 1); ++k)
+        for (int j = 0; j <= 2 * (ny - 1); ++j)
+          for (int i = 0; i <= 2 * (nx - 1); ++i)
+            if ((i + j + k) % 2 == 0) add(0.5 * i * a, 0.5 * j * a, 0.5 * k * a);
+      break;
   }
   if (!(spec.jitter >= 0 && spec.jitter < 0.5))
     throw InputError("specimen.lattice.jitter: expected a number in [0, 0.5), got " +

@@ -250,14 +250,14 @@ TEST(Scenario, FullScenarioParses) {
   const Scenario s = parse_scenario_text(kFull, "full.yaml");
   EXPECT_EQ(s.file, "full.yaml");
   EXPECT_EQ(s.title, "Column test");
-  EXPECT_EQ(s.scheme, "lagged");
+  EXPECT_EQ(s.scheme, Scheme::lagged);
   ASSERT_TRUE(s.specimen.lattice);
   const LatticeSpec& l = *s.specimen.lattice;
-  EXPECT_EQ(l.type, "face_centred_cubic");
+  EXPECT_EQ(l.type, LatticeType::face_centred_cubic);
   EXPECT_EQ(l.counts, (std::array<int, 3>{2, 3, 4}));
   EXPECT_DOUBLE_EQ(l.radius, 0.5e-3);
   EXPECT_DOUBLE_EQ(l.spacing, 1.2e-3);
-  EXPECT_EQ(l.placement, "origin");
+  EXPECT_EQ(l.placement, Placement::origin);
   EXPECT_EQ(l.origin, (Vec3{1, 2, 3}));
   EXPECT_EQ(l.jitter, 0.1);
   EXPECT_EQ(l.radius_variation, 0.25);
@@ -277,7 +277,7 @@ TEST(Scenario, FullScenarioParses) {
   EXPECT_EQ(m.bond.normal_strength, 100);
   EXPECT_EQ(m.bond.shear_strength, kInf);
   EXPECT_EQ(m.bond.gap_tolerance, 1e-3);
-  EXPECT_EQ(m.bond.reference, "touching");
+  EXPECT_EQ(m.bond.reference, BondReference::touching);
   EXPECT_EQ(s.damping.alpha_t, 0.7);
   EXPECT_EQ(s.damping.alpha_r, 0.2);
 
@@ -357,12 +357,12 @@ TEST(Scenario, FullScenarioParses) {
 TEST(Scenario, DefaultsAreApplied) {
   const Scenario s = parse_scenario_text(kMinimal, "min.yaml");
   EXPECT_EQ(s.title, "");
-  EXPECT_EQ(s.scheme, "lagged");
+  EXPECT_EQ(s.scheme, Scheme::lagged);
   ASSERT_TRUE(s.specimen.lattice);
-  EXPECT_EQ(s.specimen.lattice->type, "simple_cubic");
+  EXPECT_EQ(s.specimen.lattice->type, LatticeType::simple_cubic);
   EXPECT_EQ(s.specimen.lattice->counts, (std::array<int, 3>{2, 2, 3}));
   EXPECT_EQ(s.specimen.lattice->spacing, 1.0);  // 2 radius
-  EXPECT_EQ(s.specimen.lattice->placement, "centred_xy");
+  EXPECT_EQ(s.specimen.lattice->placement, Placement::centred_xy);
   EXPECT_EQ(s.specimen.lattice->origin, (Vec3{}));
   EXPECT_EQ(s.specimen.lattice->jitter, 0);
   EXPECT_EQ(s.specimen.lattice->radius_variation, 0);
@@ -380,7 +380,7 @@ TEST(Scenario, DefaultsAreApplied) {
   EXPECT_EQ(s.material.bond.normal_strength, kInf);
   EXPECT_EQ(s.material.bond.shear_strength, kInf);
   EXPECT_EQ(s.material.bond.gap_tolerance, 1e-6);
-  EXPECT_EQ(s.material.bond.reference, "initial");
+  EXPECT_EQ(s.material.bond.reference, BondReference::initial);
   EXPECT_EQ(s.damping.alpha_t, 0);
   EXPECT_EQ(s.damping.alpha_r, 0);
   EXPECT_TRUE(s.sets.empty());
@@ -679,7 +679,7 @@ TEST(ScenarioErrors, DuplicateNames) {
 TEST(ScenarioErrors, UnknownScheme) {
   const std::string deformable = edit(7, "  kn: 1.0e8\n  deformable: true\n  E_p: 1e9");
   EXPECT_EQ(ddem::parse_scenario_text(deformable + "scheme: converged\n", "case.yaml").scheme,
-            "converged");
+            Scheme::converged);
   expect_contains(error_of(kMinimal + "scheme: newton\n"),
                   {"case.yaml:10: ", "key 'scheme'", "one of lagged | converged", "got 'newton'"});
 }
@@ -794,7 +794,7 @@ TEST(Scenario, OverridesChangeValues) {
       kMinimal, "min.yaml",
       {"damping.alpha_t=0.5", "material.bond.reference=touching", "time.end=2", "time.end=3"});
   EXPECT_EQ(m.damping.alpha_t, 0.5);
-  EXPECT_EQ(m.material.bond.reference, "touching");
+  EXPECT_EQ(m.material.bond.reference, BondReference::touching);
   EXPECT_EQ(m.time.end, 3);
   EXPECT_NE(m.resolved_yaml.find("alpha_t: 0.5"), std::string::npos);
 }

@@ -1,5 +1,6 @@
-// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block (specimen.packing) and
-// the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against closed forms.
+// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block
+// (specimen.packing) and the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against
+// closed forms.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,7 +25,7 @@ PackingSpec specimen1_cylinder(double d, double porosity) {
   p.domain.shape = DomainSpec::Shape::cylinder;
   p.domain.diameter = d;
   p.domain.height = d;
-  p.radius.kind = "normal";
+  p.radius.kind = RadiusDistribution::normal;
   p.radius.mean = 1.116637e-3;
   p.radius.std_dev = 0.240521e-3;
   p.radius.min = 0.39e-3;
@@ -38,7 +39,7 @@ PackingSpec small_box(std::uint64_t seed, double porosity = 0.38) {
   p.domain.shape = DomainSpec::Shape::box;
   p.domain.min = {-1e-3, 2e-3, 0};
   p.domain.max = {7e-3, 9e-3, 8e-3};
-  p.radius.kind = "lognormal";
+  p.radius.kind = RadiusDistribution::lognormal;
   p.radius.mean = 0.5e-3;
   p.radius.std_dev = 0.1e-3;
   p.radius.min = 0.25e-3;
@@ -319,7 +320,7 @@ TEST(PackingScenario, ParsesCylinderAndBoxWithDefaults) {
   EXPECT_EQ(p.domain.shape, DomainSpec::Shape::cylinder);
   EXPECT_EQ(p.domain.diameter, 0.05);
   EXPECT_EQ(p.domain.height, 0.04);
-  EXPECT_EQ(p.radius.kind, "normal");
+  EXPECT_EQ(p.radius.kind, RadiusDistribution::normal);
   EXPECT_DOUBLE_EQ(p.radius.std_dev, 0.2 * 1.1e-3);
   EXPECT_EQ(p.porosity, 0.36);
   EXPECT_EQ(p.count, 0);

@@ -1,5 +1,5 @@
-// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement and
-// nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
+// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement
+// and nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
 // particles), and the CSV reader with its error messages.
 #include <gtest/gtest.h>
 
@@ -23,11 +23,11 @@ namespace {
 LatticeSpec lattice(const std::string& type, std::array<int, 3> counts, double rho,
                     double spacing = 0, const std::string& placement = "centred_xy") {
   LatticeSpec l;
-  l.type = type;
+  l.type = *parse_choice<LatticeType>(type);
   l.counts = counts;
   l.radius = rho;
   l.spacing = spacing;
-  l.placement = placement;
+  l.placement = *parse_choice<Placement>(placement);
   return l;
 }
 

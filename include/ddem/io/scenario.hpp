@@ -6,8 +6,10 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -23,16 +25,90 @@ class InputError : public std::runtime_error {
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// ---------------------------------------------------------------------------------------------
+// Choice keys. Each is an enum, parsed once by parse_scenario(); its spelling in YAML, in the
+// resolved scenario and in messages comes from one table, listed in the order messages name the
+// options ("one of a | b | c").
+
+/// One spelling of a choice: the enumerator and its YAML word.
+template <class E>
+struct ChoiceName {
+  E value;
+  std::string_view name;
+};
+
+/// Time integration of the particle strains (top-level `scheme`).
+enum class Scheme {
+  lagged,    ///< strains of the previous step (Eq. 37)
+  converged  ///< strains consistent with this step's forces (Eq. 32, PETSc SNES)
+};
+inline constexpr ChoiceName<Scheme> kSchemeNames[] = {{Scheme::lagged, "lagged"},
+                                                      {Scheme::converged, "converged"}};
+
+/// Lattice of a generated specimen (specimen.lattice.type).
+enum class LatticeType { simple_cubic, body_centred_cubic, face_centred_cubic };
+inline constexpr ChoiceName<LatticeType> kLatticeTypeNames[] = {
+    {LatticeType::simple_cubic, "simple_cubic"},
+    {LatticeType::body_centred_cubic, "body_centred_cubic"},
+    {LatticeType::face_centred_cubic, "face_centred_cubic"}};
+
+/// Where a lattice sits (specimen.lattice.placement); see LatticeSpec::placement.
+enum class Placement { centred_xy, origin };
+inline constexpr ChoiceName<Placement> kPlacementNames[] = {{Placement::centred_xy, "centred_xy"},
+                                                            {Placement::origin, "origin"}};
+
+/// Radius distribution of a packing (specimen.packing.radius.distribution).
+enum class RadiusDistribution { uniform, normal, lognormal };
+inline constexpr ChoiceName<RadiusDistribution> kRadiusDistributionNames[] = {
+    {RadiusDistribution::uniform, "uniform"},
+    {RadiusDistribution::normal, "normal"},
+    {RadiusDistribution::lognormal, "lognormal"}};
+
+/// Reference distance of a bond (material.bond.reference); see BondSpec::reference.
+enum class BondReference { initial, touching };
+inline constexpr ChoiceName<BondReference> kBondReferenceNames[] = {
+    {BondReference::initial, "initial"}, {BondReference::touching, "touching"}};
+
+/// The spelling table of each choice enum (found by overload on the enum type).
+constexpr std::span<const ChoiceName<Scheme>> choice_names(Scheme) { return kSchemeNames; }
+constexpr std::span<const ChoiceName<LatticeType>> choice_names(LatticeType) {
+  return kLatticeTypeNames;
+}
+constexpr std::span<const ChoiceName<Placement>> choice_names(Placement) { return kPlacementNames; }
+constexpr std::span<const ChoiceName<RadiusDistribution>> choice_names(RadiusDistribution) {
+  return kRadiusDistributionNames;
+}
+constexpr std::span<const ChoiceName<BondReference>> choice_names(BondReference) {
+  return kBondReferenceNames;
+}
+
+/// The YAML word of a choice ("lagged", "simple_cubic", ...).
+template <class E>
+requires requires(E e) { choice_names(e); }
+std::string to_string(E value) {
+  for (const auto& c : choice_names(value))
+    if (c.value == value) return std::string(c.name);
+  return "?";  // not reached: every enumerator is in its table
+}
+
+/// The choice spelled `word`, if it is one of the table's words (exact, case-sensitive).
+template <class E>
+std::optional<E> parse_choice(std::string_view word) {
+  for (const auto& c : choice_names(E{}))
+    if (c.name == word) return c.value;
+  return std::nullopt;
+}
+
 /// Lattice generator (specimen.lattice).
 struct LatticeSpec {
-  std::string type = "simple_cubic";   ///< simple_cubic | body_centred_cubic | face_centred_cubic
+  LatticeType type = LatticeType::simple_cubic;
   std::array<int, 3> counts{1, 1, 1};  ///< cells (simple cubic: particles) along x, y, z, >= 1
   double radius = 0;                   ///< m, > 0
   double spacing = 0;  ///< centre distance of nearest SC neighbours, m; 0 -> 2 radius
   /// Where the specimen sits: "centred_xy" puts the x-y centre at 0 and the bottom layer at z = 0
   /// (the paper's Section 5.1 layout, symmetric about x = 0 and y = 0); "origin" puts the first
   /// particle centre at `origin`.
-  std::string placement = "centred_xy";
+  Placement placement = Placement::centred_xy;
   Vec3 origin{};
   /// Randomisation (0 and 0: the perfect lattice, bit for bit). Per particle, in generation order,
   /// four numbers u in [-1, 1) are drawn from splitmix64(seed): the radius factor, then the x, y,
@@ -56,11 +132,11 @@ struct DomainSpec {
 /// truncated to [min, max] by rejection (redrawn until inside), so `mean` and `std_dev` are those
 /// of the parent distribution; uniform draws are uniform in [min, max].
 struct RadiusDistributionSpec {
-  std::string kind = "normal";  ///< uniform | normal | lognormal
-  double mean = 0;              ///< m, > 0 (normal, lognormal)
-  double std_dev = 0;           ///< m, >= 0 (normal, lognormal)
-  double min = 0;               ///< m, > 0
-  double max = 0;               ///< m, >= min
+  RadiusDistribution kind = RadiusDistribution::normal;
+  double mean = 0;     ///< m, > 0 (normal, lognormal)
+  double std_dev = 0;  ///< m, >= 0 (normal, lognormal)
+  double min = 0;      ///< m, > 0
+  double max = 0;      ///< m, >= min
 };
 
 /// Dense random packing generator (specimen.packing); the algorithm is described in packing.hpp.
@@ -93,7 +169,7 @@ struct BondSpec {
   double gap_tolerance = 1e-6;
   /// "initial": reference distance = distance at t = 0 (stress-free specimen);
   /// "touching": reference distance = rho_i + rho_j.
-  std::string reference = "initial";
+  BondReference reference = BondReference::initial;
   bool enabled = true;  ///< false: no bonds, only frictional contacts
 };
 
@@ -263,7 +339,7 @@ struct Scenario {
   InstabilitySpec instability;
   CheckpointSpec checkpoint;
   std::optional<MacroSpec> macro;  ///< uniaxial compression measurements, if set
-  std::string scheme = "lagged";   ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
+  Scheme scheme = Scheme::lagged;  ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.
   double lagged_relaxation = 1.0;
