@@ -69,7 +69,8 @@ target_link_libraries(ddem_core
 target_link_libraries(ddem_core PUBLIC ddem_warnings)
 
 # ---- programs ----
-add_executable(ddem apps/ddem.cpp apps/analyze.cpp)
+add_executable(ddem apps/ddem.cpp apps/cli_common.cpp apps/cmd_run.cpp apps/cmd_stability.cpp
+                    apps/cmd_generate.cpp apps/cmd_analyze.cpp)
 target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
 
 find_package(benchmark QUIET)

@@ -139,293 +139,397 @@ std::string checkpoint_path(const Scenario& sc) {
                             : (std::filesystem::path(sc.output.directory) / file).string();
 }
 
-RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& options) {
-  const bool quiet = options.quiet;
-  const CheckpointData* restart = options.restart;
-  StopSignals signals(options.handle_signals);
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  const bool talk = rank == 0 && !quiet;
+namespace {
+
+/// Rank 0 creates the output directory and writes the resolved scenario into it before any rank
+/// builds the simulation (collective).
+std::string prepare_output(MPI_Comm comm, const Scenario& sc, int rank) {
   const std::string dir = sc.output.directory;
   if (rank == 0) {
     std::filesystem::create_directories(dir);
     std::ofstream(dir + "/scenario.resolved.yaml") << sc.resolved_yaml;
   }
   MPI_Barrier(comm);
+  return dir;
+}
 
-  const double t0 = MPI_Wtime();
-  Simulation sim = restart ? Simulation(comm, sc, *restart) : Simulation(comm, sc);
-  const double setup_seconds = MPI_Wtime() - t0;
-  const std::int64_t n_steps = static_cast<std::int64_t>(std::ceil(sc.time.end / sim.dt() - 1e-9));
-  const std::int64_t snap_every = sc.output.snapshot_every > 0
-                                      ? sc.output.snapshot_every
-                                      : std::max<std::int64_t>(1, n_steps / 20);
-  const std::int64_t series_every = sc.output.series_every > 0
-                                        ? sc.output.series_every
-                                        : std::max<std::int64_t>(1, n_steps / 1000);
+/// "N steps per row" of an output: the scenario's value, or about `rows_per_run` rows over the run.
+std::int64_t cadence(int every, std::int64_t n_steps, std::int64_t rows_per_run) {
+  return every > 0 ? every : std::max<std::int64_t>(1, n_steps / rows_per_run);
+}
 
-  // Collective: every rank calls it. After a restart the per-contact results are those of the
-  // next step's force pass, so the checkpoint's step is not recorded again.
-  const Diagnostics d0 = restart ? Diagnostics{} : sim.diagnostics();
-  if (talk && restart) {
-    std::printf("ddem: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
-    std::printf(
-        "  restarted from step %lld (t = %.6g s) written on %lld rank%s, now on %d rank%s; "
-        "%lld particles, %lld bonds broken so far\n",
-        static_cast<long long>(restart->step), restart->time,
-        static_cast<long long>(restart->ranks), restart->ranks == 1 ? "" : "s", size,
-        size > 1 ? "s" : "", static_cast<long long>(sim.global_particle_count()),
-        static_cast<long long>(restart->bonds_broken));
-    if (size > 1) print_partition(sim.partition_history().front(), true);
-    std::printf("  dt %.4g s, steps %lld..%lld to t = %g s; setup %.2f s\n", sim.dt(),
-                static_cast<long long>(restart->step + 1), static_cast<long long>(n_steps),
-                sc.time.end, setup_seconds);
-    std::fflush(stdout);
-  }
-  if (talk && !restart) {
-    std::printf("ddem: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
-    std::printf("  particles %lld on %d rank%s, bonds %lld, %s particles, scheme %s\n",
-                static_cast<long long>(sim.global_particle_count()), size, size > 1 ? "s" : "",
-                static_cast<long long>(d0.bonds_intact),
-                sc.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
-                to_string(sc.scheme).c_str());
-    if (size > 1) print_partition(sim.partition_history().front(), true);
-    std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
-                sim.dt(), sim.critical_dt(), static_cast<long long>(n_steps), sc.time.end,
-                setup_seconds);
-    std::fflush(stdout);
-  }
-  if (sc.time.dt > sim.critical_dt() && talk) {
-    std::printf("  warning: dt is above the critical estimate (time.force_dt is set)\n");
+/// One run of a scenario: the simulation, its writers and the time loop's bookkeeping. The
+/// phases (start, time loop, end) are the methods; every rank holds one and calls them in the
+/// same order, since most of them are collective.
+class ScenarioRun {
+ public:
+  ScenarioRun(MPI_Comm comm, const Scenario& sc, const RunOptions& options, int rank, int size)
+      : comm_(comm),
+        sc_(sc),
+        restart_(options.restart),
+        quiet_(options.quiet),
+        rank_(rank),
+        size_(size),
+        talk_(rank == 0 && !options.quiet),
+        dir_(prepare_output(comm, sc, rank)),
+        t0_(MPI_Wtime()),
+        sim_(restart_ ? Simulation(comm, sc, *restart_) : Simulation(comm, sc)),
+        setup_seconds_(MPI_Wtime() - t0_),
+        n_steps_(static_cast<std::int64_t>(std::ceil(sc.time.end / sim_.dt() - 1e-9))),
+        snap_every_(cadence(sc.output.snapshot_every, n_steps_, 20)),
+        series_every_(cadence(sc.output.series_every, n_steps_, 1000)),
+        first_step_(restart_ ? restart_->step + 1 : 1),
+        t_ramp_(ramp_end(sc)),
+        ck_path_(checkpoint_path(sc)) {
+    // Collective: every rank calls it. After a restart the per-contact results are those of the
+    // next step's force pass, so the checkpoint's step is not recorded again.
+    d0_ = restart_ ? Diagnostics{} : sim_.diagnostics();
+    last_ = d0_;
+    if (restart_) result_.max_energy_ratio_second_half_load = restart_->max_energy_ratio;
   }
 
-  // Every rank holds the writers; only rank 0 touches the CSV file.
-  SnapshotWriter snapshots(comm, dir);
-  const std::int64_t first_step = restart ? restart->step + 1 : 1;
-  std::unique_ptr<TimeSeriesWriter> series_ptr =
-      restart ? std::make_unique<TimeSeriesWriter>(
-                    comm, dir + "/series.csv", series_columns(sc),
-                    TimeSeriesWriter::Continue{"step", static_cast<double>(restart->step)})
-              : std::make_unique<TimeSeriesWriter>(comm, dir + "/series.csv", series_columns(sc));
-  TimeSeriesWriter& series = *series_ptr;
-  if (restart) snapshots.resume(restart->step);
-  // The bond failure log, flushed with every snapshot and checkpoint.
-  std::unique_ptr<BrokenBondWriter> breaks;
-  if (sc.material.bond.enabled) {
-    breaks = std::make_unique<BrokenBondWriter>(comm, dir);
-    if (restart) breaks->resume(restart->step);
-  }
-  // A checkpoint flushes the log without adding a frame (frames follow the snapshots).
-  auto flush_breaks = [&](bool new_frame) {
-    if (!breaks) return;
-    breaks->add(sim.take_bond_breaks());
-    breaks->write(sim.time(), sim.step_count(), new_frame);
-  };
-  auto write_snapshot = [&]() {
-    snapshots.write(sim.particles(), sim.time(), sim.step_count());
-    flush_breaks(true);
-  };
+  void print_start() const;
+  void open_outputs();
+  void time_loop();
+  /// Exit code 3 (unstable) or 4 (stopped by a signal) with their messages; 0 otherwise.
+  int report_interruption() const;
+  void write_summary();
 
-  RunResult result;
-  if (restart) result.max_energy_ratio_second_half_load = restart->max_energy_ratio;
-  const double t_ramp = ramp_end(sc);
-  auto record = [&](const Diagnostics& d) {
-    series.row(series_row(d, MPI_Wtime() - t0));
-    if (t_ramp > 0 && d.time >= 0.5 * t_ramp && d.time <= t_ramp && d.elastic > 0)
-      result.max_energy_ratio_second_half_load =
-          std::max(result.max_energy_ratio_second_half_load, d.kinetic / d.elastic);
-  };
-  double output_seconds = 0;  // series rows, snapshots and checkpoints in the time loop, this rank
-  auto timed_output = [&](auto&& write) {
+  RunResult& result() { return result_; }
+  const Diagnostics& last() const { return last_; }
+
+ private:
+  void print_restart_start() const;
+  void flush_breaks(bool new_frame);
+  void write_snapshot();
+  void record(const Diagnostics& d);
+  bool write_checkpoint_now();
+  void print_progress(std::int64_t s, double& last_progress) const;
+  std::string summary_text(const double (&maxt)[9], std::int64_t steps_run,
+                           double loop_seconds) const;
+  void write_timings(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds) const;
+
+  /// Times `write` into the output phase of this rank.
+  template <class F>
+  void timed_output(F&& write) {
     const double t = MPI_Wtime();
     write();
-    output_seconds += MPI_Wtime() - t;
-  };
-  // Uniaxial compression measurements (scenario `macro`), at the series cadence by default.
-  std::unique_ptr<UniaxialRecorder> macro;
-  if (sc.macro) {
-    MacroSpec spec = *sc.macro;
-    if (spec.every <= 0) spec.every = static_cast<int>(series_every);
-    macro =
-        std::make_unique<UniaxialRecorder>(comm, sim, spec, dir, restart ? restart->step : -1, d0);
-    if (!restart) macro->record(sim, d0);
+    output_seconds_ += MPI_Wtime() - t;
   }
-  if (!restart) {
-    record(d0);  // the t = 0 output is not part of the time loop
+
+  MPI_Comm comm_;
+  const Scenario& sc_;
+  const CheckpointData* restart_;
+  bool quiet_;
+  int rank_, size_;
+  bool talk_;  ///< rank 0 prints progress and the summary
+  std::string dir_;
+  double t0_;
+  Simulation sim_;
+  double setup_seconds_;
+  std::int64_t n_steps_, snap_every_, series_every_, first_step_;
+  double t_ramp_;  ///< end of the load ramp (0: no ramp, no energy-ratio check)
+  std::string ck_path_;
+  Diagnostics d0_, last_;
+  RunResult result_;
+  std::unique_ptr<SnapshotWriter> snapshots_;
+  std::unique_ptr<TimeSeriesWriter> series_;
+  std::unique_ptr<BrokenBondWriter> breaks_;  ///< bond failure log, if bonds are enabled
+  std::unique_ptr<UniaxialRecorder> macro_;   ///< scenario `macro` measurements, if set
+  double output_seconds_ = 0;  ///< series rows, snapshots and checkpoints in the loop, this rank
+  double loop_start_ = 0;
+  std::int64_t checkpoints_ = 0;
+  int stopped_by_ = 0;  ///< the signal that stopped the run (0: none)
+};
+
+void ScenarioRun::print_restart_start() const {
+  std::printf(
+      "  restarted from step %lld (t = %.6g s) written on %lld rank%s, now on %d rank%s; "
+      "%lld particles, %lld bonds broken so far\n",
+      static_cast<long long>(restart_->step), restart_->time,
+      static_cast<long long>(restart_->ranks), restart_->ranks == 1 ? "" : "s", size_,
+      size_ > 1 ? "s" : "", static_cast<long long>(sim_.global_particle_count()),
+      static_cast<long long>(restart_->bonds_broken));
+  if (size_ > 1) print_partition(sim_.partition_history().front(), true);
+  std::printf("  dt %.4g s, steps %lld..%lld to t = %g s; setup %.2f s\n", sim_.dt(),
+              static_cast<long long>(restart_->step + 1), static_cast<long long>(n_steps_),
+              sc_.time.end, setup_seconds_);
+}
+
+/// The header of the run: what is simulated, on how many ranks, with which time step.
+void ScenarioRun::print_start() const {
+  if (talk_) {
+    std::printf("ddem: %s\n", sc_.title.empty() ? sc_.file.c_str() : sc_.title.c_str());
+    if (restart_) {
+      print_restart_start();
+    } else {
+      std::printf("  particles %lld on %d rank%s, bonds %lld, %s particles, scheme %s\n",
+                  static_cast<long long>(sim_.global_particle_count()), size_, size_ > 1 ? "s" : "",
+                  static_cast<long long>(d0_.bonds_intact),
+                  sc_.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
+                  to_string(sc_.scheme).c_str());
+      if (size_ > 1) print_partition(sim_.partition_history().front(), true);
+      std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
+                  sim_.dt(), sim_.critical_dt(), static_cast<long long>(n_steps_), sc_.time.end,
+                  setup_seconds_);
+    }
+    std::fflush(stdout);
+  }
+  if (sc_.time.dt > sim_.critical_dt() && talk_) {
+    std::printf("  warning: dt is above the critical estimate (time.force_dt is set)\n");
+  }
+}
+
+/// The writers (every rank holds them; only rank 0 touches the CSV files), continued after a
+/// restart; a fresh run also writes its t = 0 output, which is not part of the time loop.
+void ScenarioRun::open_outputs() {
+  snapshots_ = std::make_unique<SnapshotWriter>(comm_, dir_);
+  series_ = restart_ ? std::make_unique<TimeSeriesWriter>(
+                           comm_, dir_ + "/series.csv", series_columns(sc_),
+                           TimeSeriesWriter::Continue{"step", static_cast<double>(restart_->step)})
+                     : std::make_unique<TimeSeriesWriter>(comm_, dir_ + "/series.csv",
+                                                          series_columns(sc_));
+  if (restart_) snapshots_->resume(restart_->step);
+  if (sc_.material.bond.enabled) {
+    breaks_ = std::make_unique<BrokenBondWriter>(comm_, dir_);
+    if (restart_) breaks_->resume(restart_->step);
+  }
+  // Uniaxial compression measurements, at the series cadence by default.
+  if (sc_.macro) {
+    MacroSpec spec = *sc_.macro;
+    if (spec.every <= 0) spec.every = static_cast<int>(series_every_);
+    macro_ = std::make_unique<UniaxialRecorder>(comm_, sim_, spec, dir_,
+                                                restart_ ? restart_->step : -1, d0_);
+    if (!restart_) macro_->record(sim_, d0_);
+  }
+  if (!restart_) {
+    record(d0_);
     write_snapshot();
   }
+}
 
-  // Checkpoints: every N steps, every T seconds of wall time (rank 0's clock, made collective
-  // through the step's reduction), on SIGTERM/SIGUSR1, and at the end.
-  const CheckpointSpec& cks = sc.checkpoint;
-  const std::string ck_path = checkpoint_path(sc);
+// The bond failure log is flushed with every snapshot and checkpoint; a checkpoint flushes it
+// without adding a frame (frames follow the snapshots).
+void ScenarioRun::flush_breaks(bool new_frame) {
+  if (!breaks_) return;
+  breaks_->add(sim_.take_bond_breaks());
+  breaks_->write(sim_.time(), sim_.step_count(), new_frame);
+}
+
+void ScenarioRun::write_snapshot() {
+  snapshots_->write(sim_.particles(), sim_.time(), sim_.step_count());
+  flush_breaks(true);
+}
+
+/// A time-series row, and the paper's quasi-static check: the largest kinetic/elastic energy
+/// ratio over the second half of the load ramp.
+void ScenarioRun::record(const Diagnostics& d) {
+  series_->row(series_row(d, MPI_Wtime() - t0_));
+  if (t_ramp_ > 0 && d.time >= 0.5 * t_ramp_ && d.time <= t_ramp_ && d.elastic > 0)
+    result_.max_energy_ratio_second_half_load =
+        std::max(result_.max_energy_ratio_second_half_load, d.kinetic / d.elastic);
+}
+
+/// False if the state failed the stability test (then nothing is written and the run stops).
+bool ScenarioRun::write_checkpoint_now() {
+  if (!sim_.healthy()) return false;
+  timed_output([&] {
+    flush_breaks(false);
+    CheckpointData data = sim_.checkpoint_state();
+    data.max_energy_ratio = result_.max_energy_ratio_second_half_load;
+    write_checkpoint(comm_, ck_path_, data);
+  });
+  ++checkpoints_;
+  return true;
+}
+
+void ScenarioRun::print_progress(std::int64_t s, double& last_progress) const {
+  const double now = MPI_Wtime();
+  if (now - last_progress < sc_.output.progress_interval && s != n_steps_) return;
+  const double rate = (s - first_step_ + 1) / (now - loop_start_);
+  std::printf("  step %lld/%lld  t = %.4e s  %.0f steps/s  ETA %s\n", static_cast<long long>(s),
+              static_cast<long long>(n_steps_), sim_.time(), rate,
+              format_duration((n_steps_ - s) / rate).c_str());
+  std::fflush(stdout);
+  last_progress = now;
+}
+
+/// The steps, with their outputs at their cadences. Checkpoints: every N steps, every T seconds
+/// of wall time (rank 0's clock, made collective through the step's reduction), on
+/// SIGTERM/SIGUSR1, and at the end. Stops early on instability or a stop signal.
+void ScenarioRun::time_loop() {
+  const CheckpointSpec& cks = sc_.checkpoint;
   const bool checkpointing = cks.every > 0 || cks.interval > 0;
-  std::int64_t checkpoints = 0;
-  // False if the state failed the stability test (then nothing is written and the run stops).
-  auto write_ck = [&]() {
-    if (!sim.healthy()) return false;
-    timed_output([&] {
-      flush_breaks(false);
-      CheckpointData data = sim.checkpoint_state();
-      data.max_energy_ratio = result.max_energy_ratio_second_half_load;
-      write_checkpoint(comm, ck_path, data);
-    });
-    ++checkpoints;
-    return true;
-  };
-
-  const double loop_start = MPI_Wtime();
-  double last_progress = loop_start, last_checkpoint = loop_start;
-  Diagnostics last = d0;
-  int stopped_by = 0;
-  for (std::int64_t s = first_step; s <= n_steps; ++s) {
-    const std::size_t partitions = sim.partition_history().size();
-    if (g_stop_signal != 0) sim.post_request(Simulation::request_stop);
-    if (rank == 0 && cks.interval > 0 && MPI_Wtime() - last_checkpoint >= cks.interval)
-      sim.post_request(Simulation::request_checkpoint);
-    sim.step();
-    if (sim.unstable()) break;
-    if (talk && sim.partition_history().size() > partitions) {
-      print_partition(sim.partition_history().back(), false);
+  loop_start_ = MPI_Wtime();
+  double last_progress = loop_start_, last_checkpoint = loop_start_;
+  for (std::int64_t s = first_step_; s <= n_steps_; ++s) {
+    const std::size_t partitions = sim_.partition_history().size();
+    if (g_stop_signal != 0) sim_.post_request(Simulation::request_stop);
+    if (rank_ == 0 && cks.interval > 0 && MPI_Wtime() - last_checkpoint >= cks.interval)
+      sim_.post_request(Simulation::request_checkpoint);
+    sim_.step();
+    if (sim_.unstable()) break;
+    if (talk_ && sim_.partition_history().size() > partitions) {
+      print_partition(sim_.partition_history().back(), false);
       std::fflush(stdout);
     }
-    const bool last_step = s == n_steps;
-    const bool series_due = s % series_every == 0 || last_step;
-    const bool macro_due = macro && (s % macro->every() == 0 || last_step);
+    const bool last_step = s == n_steps_;
+    const bool series_due = s % series_every_ == 0 || last_step;
+    const bool macro_due = macro_ && (s % macro_->every() == 0 || last_step);
     if (series_due || macro_due)
       timed_output([&] {
-        last = sim.diagnostics();
-        if (series_due) record(last);
-        if (macro_due) macro->record(sim, last);
+        last_ = sim_.diagnostics();
+        if (series_due) record(last_);
+        if (macro_due) macro_->record(sim_, last_);
       });
-    if (s % snap_every == 0 || last_step) timed_output(write_snapshot);
-    const bool stop = (sim.requests() & Simulation::request_stop) != 0;
+    if (s % snap_every_ == 0 || last_step) timed_output([&] { write_snapshot(); });
+    const bool stop = (sim_.requests() & Simulation::request_stop) != 0;
     if (stop || (cks.every > 0 && s % cks.every == 0) ||
-        (sim.requests() & Simulation::request_checkpoint) ||
+        (sim_.requests() & Simulation::request_checkpoint) ||
         (last_step && checkpointing && cks.at_end)) {
-      if (!write_ck()) break;
+      if (!write_checkpoint_now()) break;
       last_checkpoint = MPI_Wtime();
     }
     if (stop && !last_step) {
       // Which signal: rank 0's, shared so that every rank reports the same.
       int signo = g_stop_signal;
-      MPI_Bcast(&signo, 1, MPI_INT, 0, comm);
-      stopped_by = signo != 0 ? signo : SIGTERM;
+      MPI_Bcast(&signo, 1, MPI_INT, 0, comm_);
+      stopped_by_ = signo != 0 ? signo : SIGTERM;
       break;
     }
-    if (talk && sc.output.progress) {
-      const double now = MPI_Wtime();
-      if (now - last_progress >= sc.output.progress_interval || last_step) {
-        const double rate = (s - first_step + 1) / (now - loop_start);
-        std::printf("  step %lld/%lld  t = %.4e s  %.0f steps/s  ETA %s\n",
-                    static_cast<long long>(s), static_cast<long long>(n_steps), sim.time(), rate,
-                    format_duration((n_steps - s) / rate).c_str());
-        std::fflush(stdout);
-        last_progress = now;
-      }
-    }
+    if (talk_ && sc_.output.progress) print_progress(s, last_progress);
   }
-  result.wall_seconds = MPI_Wtime() - t0;
-  result.steps = sim.step_count();
-  result.final_state = last;
+  result_.wall_seconds = MPI_Wtime() - t0_;
+  result_.steps = sim_.step_count();
+  result_.final_state = last_;
+}
 
-  if (sim.unstable()) {
-    if (rank == 0) {
-      std::fprintf(stderr, "ddem: error: %s\n", sim.instability_message().c_str());
+int ScenarioRun::report_interruption() const {
+  if (sim_.unstable()) {
+    if (rank_ == 0) {
+      std::fprintf(stderr, "ddem: error: %s\n", sim_.instability_message().c_str());
       std::fprintf(stderr, "ddem: output up to step %lld kept in %s%s\n",
-                   static_cast<long long>(last.step), dir.c_str(),
-                   checkpoints > 0 || restart ? "; the last checkpoint is of a good state" : "");
+                   static_cast<long long>(last_.step), dir_.c_str(),
+                   checkpoints_ > 0 || restart_ ? "; the last checkpoint is of a good state" : "");
     }
-    result.exit_code = 3;
-    return result;
+    return 3;
   }
-  if (stopped_by != 0) {
-    if (rank == 0)
+  if (stopped_by_ != 0) {
+    if (rank_ == 0)
       std::fprintf(stderr,
                    "ddem: stopped by %s at step %lld (t = %.6g s); checkpoint written to %s\n"
                    "ddem: continue with: ddem run --restart %s\n",
-                   signal_name(stopped_by), static_cast<long long>(sim.step_count()), sim.time(),
-                   ck_path.c_str(), ck_path.c_str());
-    result.exit_code = 4;
-    return result;
+                   signal_name(stopped_by_), static_cast<long long>(sim_.step_count()), sim_.time(),
+                   ck_path_.c_str(), ck_path_.c_str());
+    return 4;
   }
+  return 0;
+}
 
-  // Phase timing, maximum over ranks (the slowest rank sets the pace).
-  const PhaseTimes& pt = sim.times();
-  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,    pt.wall,
-                     pt.gather,    pt.strain, pt.loads,    output_seconds};
+const char* const kPhaseNames[9] = {"integrate", "halo",   "neighbour", "contact", "wall",
+                                    "gather",    "strain", "loads",     "output"};
+
+/// summary.txt: the final state beside the reference values, bonds, timing per phase.
+std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t steps_run,
+                                      double loop_seconds) const {
+  std::ostringstream out;
+  const Diagnostics& d = last_;
+  out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
+  char line[256];
+  auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {
+    if (ref && *ref == 0.0) {
+      std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference 0   abs error %.3e\n",
+                    name, computed, std::abs(computed));
+    } else if (ref) {
+      std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference %.6e   error %+.3f%%\n",
+                    name, computed, *ref, 100.0 * (computed - *ref) / std::abs(*ref));
+    } else {
+      std::snprintf(line, sizeof line, "  %-28s computed %.6e\n", name, computed);
+    }
+    out << line;
+  };
+  if (!sc_.monitor.top_set.empty())
+    compare("shortening Delta H (m)", d.shortening, sc_.reference.shortening);
+  if (sc_.monitor.probe_gid || sc_.monitor.probe_position)
+    compare("probe lateral u_x (m)", d.probe_u.x, sc_.reference.probe_ux);
+  if (!sc_.reference.source.empty()) out << "  reference: " << sc_.reference.source << "\n";
+  std::snprintf(line, sizeof line,
+                "  max kinetic/elastic energy ratio over the second half of the loading: %.4f\n",
+                result_.max_energy_ratio_second_half_load);
+  if (t_ramp_ > 0) out << line;
+  if (macro_) out << uniaxial_summary(*macro_);
+  std::snprintf(line, sizeof line, "  bonds intact %lld, broken %lld, active contacts %lld\n",
+                static_cast<long long>(d.bonds_intact), static_cast<long long>(d.bonds_broken),
+                static_cast<long long>(d.contacts_active));
+  out << line;
+  const double per = loop_seconds / (static_cast<double>(std::max<std::int64_t>(steps_run, 1)) *
+                                     sim_.global_particle_count());
+  std::snprintf(line, sizeof line,
+                "  wall time %.2f s, %lld steps%s, %.3f us per particle-step (all ranks), %lld "
+                "neighbour rebuilds\n",
+                result_.wall_seconds, static_cast<long long>(steps_run),
+                restart_ ? " since the restart" : "", per * 1e6 * size_,
+                static_cast<long long>(sim_.rebuild_count()));
+  if (checkpoints_ > 0)
+    out << "  checkpoints written: " << checkpoints_ << " (" << ck_path_ << ")\n";
+  out << line;
+  out << "  phase times (max over ranks, s):";
+  for (int k = 0; k < 9; ++k) {
+    std::snprintf(line, sizeof line, " %s %.3f", kPhaseNames[k], maxt[k]);
+    out << line;
+  }
+  out << "\n";
+  return out.str();
+}
+
+/// Machine-readable timing for scaling studies (scripts/strong_scaling.py).
+void ScenarioRun::write_timings(const double (&maxt)[9], std::int64_t steps_run,
+                                double loop_seconds) const {
+  std::ofstream timing(dir_ + "/timings.csv");
+  timing << "ranks,particles,steps,loop_seconds";
+  for (int k = 0; k < 9; ++k) timing << "," << kPhaseNames[k];
+  timing << "\n"
+         << size_ << "," << sim_.global_particle_count() << "," << steps_run << "," << loop_seconds;
+  for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
+  timing << "\n";
+}
+
+/// Phase times, maximum over ranks (the slowest rank sets the pace; collective), then on rank 0
+/// summary.txt, timings.csv and, unless quiet, the summary on the terminal.
+void ScenarioRun::write_summary() {
+  const PhaseTimes& pt = sim_.times();
+  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,     pt.wall,
+                     pt.gather,    pt.strain, pt.loads,    output_seconds_};
   double maxt[9];
-  MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm);
-  const double loop_seconds = MPI_Wtime() - loop_start;
-  const std::int64_t steps_run = sim.step_count() - (first_step - 1);  // by this process
-
-  if (rank == 0) {
-    std::ostringstream out;
-    const Diagnostics& d = last;
-    out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
-    char line[256];
-    auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {
-      if (ref && *ref == 0.0) {
-        std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference 0   abs error %.3e\n",
-                      name, computed, std::abs(computed));
-      } else if (ref) {
-        std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference %.6e   error %+.3f%%\n",
-                      name, computed, *ref, 100.0 * (computed - *ref) / std::abs(*ref));
-      } else {
-        std::snprintf(line, sizeof line, "  %-28s computed %.6e\n", name, computed);
-      }
-      out << line;
-    };
-    if (!sc.monitor.top_set.empty())
-      compare("shortening Delta H (m)", d.shortening, sc.reference.shortening);
-    if (sc.monitor.probe_gid || sc.monitor.probe_position)
-      compare("probe lateral u_x (m)", d.probe_u.x, sc.reference.probe_ux);
-    if (!sc.reference.source.empty()) out << "  reference: " << sc.reference.source << "\n";
-    std::snprintf(line, sizeof line,
-                  "  max kinetic/elastic energy ratio over the second half of the loading: %.4f\n",
-                  result.max_energy_ratio_second_half_load);
-    if (t_ramp > 0) out << line;
-    if (macro) out << uniaxial_summary(*macro);
-    std::snprintf(line, sizeof line, "  bonds intact %lld, broken %lld, active contacts %lld\n",
-                  static_cast<long long>(d.bonds_intact), static_cast<long long>(d.bonds_broken),
-                  static_cast<long long>(d.contacts_active));
-    out << line;
-    const double per = loop_seconds / (static_cast<double>(std::max<std::int64_t>(steps_run, 1)) *
-                                       sim.global_particle_count());
-    std::snprintf(line, sizeof line,
-                  "  wall time %.2f s, %lld steps%s, %.3f us per particle-step (all ranks), %lld "
-                  "neighbour rebuilds\n",
-                  result.wall_seconds, static_cast<long long>(steps_run),
-                  restart ? " since the restart" : "", per * 1e6 * size,
-                  static_cast<long long>(sim.rebuild_count()));
-    if (checkpoints > 0)
-      out << "  checkpoints written: " << checkpoints << " (" << ck_path << ")\n";
-    out << line;
-    const char* names[9] = {"integrate", "halo",   "neighbour", "contact", "wall",
-                            "gather",    "strain", "loads",     "output"};
-    out << "  phase times (max over ranks, s):";
-    for (int k = 0; k < 9; ++k) {
-      std::snprintf(line, sizeof line, " %s %.3f", names[k], maxt[k]);
-      out << line;
-    }
-    out << "\n";
-    std::ofstream(dir + "/summary.txt") << out.str();
-    // Machine-readable timing for scaling studies (scripts/strong_scaling.py).
-    std::ofstream timing(dir + "/timings.csv");
-    timing << "ranks,particles,steps,loop_seconds";
-    for (int k = 0; k < 9; ++k) timing << "," << names[k];
-    timing << "\n"
-           << size << "," << sim.global_particle_count() << "," << steps_run << "," << loop_seconds;
-    for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
-    timing << "\n";
-    if (!quiet) {
-      std::fputs(out.str().c_str(), stdout);
-      std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt%s}\n",
-                  dir.c_str(), breaks ? ", broken_bonds.h5, broken_bonds.xdmf" : "");
-      std::fflush(stdout);
-    }
+  MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm_);
+  const double loop_seconds = MPI_Wtime() - loop_start_;
+  const std::int64_t steps_run = sim_.step_count() - (first_step_ - 1);  // by this process
+  if (rank_ != 0) return;
+  const std::string summary = summary_text(maxt, steps_run, loop_seconds);
+  std::ofstream(dir_ + "/summary.txt") << summary;
+  write_timings(maxt, steps_run, loop_seconds);
+  if (!quiet_) {
+    std::fputs(summary.c_str(), stdout);
+    std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt%s}\n",
+                dir_.c_str(), breaks_ ? ", broken_bonds.h5, broken_bonds.xdmf" : "");
+    std::fflush(stdout);
   }
+}
+
+}  // namespace
+
+RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& options) {
+  StopSignals signals(options.handle_signals);
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  ScenarioRun run(comm, sc, options, rank, size);
+  run.print_start();
+  run.open_outputs();
+  run.time_loop();
+  RunResult& result = run.result();
+  result.exit_code = run.report_interruption();
+  if (result.exit_code == 0) run.write_summary();
   return result;
 }
 

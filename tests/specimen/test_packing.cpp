@@ -1,6 +1,5 @@
-// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block
-// (specimen.packing) and the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against
-// closed forms.
+// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block (specimen.packing) and
+// the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against closed forms.
 #include <gtest/gtest.h>
 
 #include <algorithm>

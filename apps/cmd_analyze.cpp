@@ -1,8 +1,6 @@
 // `ddem analyze`: reads macro.csv, specimen_stats.csv and scenario.resolved.yaml of a run,
 // fits E and nu over the linear range (micro::fit_elastic_constants) and prints them with
 // their dimensionless forms (Eq. 51-54), Voigt's predictions (Eq. 44-48, 59) and the peak.
-#include "analyze.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "commands.hpp"
 #include "ddem/analysis/micro_macro.hpp"
 #include "ddem/io/scenario.hpp"
 
@@ -268,6 +267,8 @@ int analyze(int argc, char** argv) {
 
 }  // namespace
 
+namespace ddem::cli {
+
 int analyze_command(int argc, char** argv) {
   try {
     return analyze(argc, argv);
@@ -279,3 +280,5 @@ int analyze_command(int argc, char** argv) {
     return 2;
   }
 }
+
+}  // namespace ddem::cli

@@ -1,0 +1,43 @@
+#pragma once
+// What the subcommands of the ddem program share: the arguments of `run` and `stability`, number
+// arguments, the error line and the end of an MPI (and PETSc) session with one exit code.
+#include <string>
+#include <vector>
+
+namespace ddem::cli {
+
+/// Arguments of `ddem run` and `ddem stability` (see the usage text in ddem.cpp).
+struct Args {
+  std::string command, scenario;
+  std::vector<std::string> overrides;
+  bool quiet = false;
+  std::vector<std::string> petsc;
+  std::string csv;
+  std::string restart;
+  int iterations = 3000;
+  std::string error;
+};
+
+/// Parses argv[1..]: argv[1] is the command. A bad argument leaves its message in `error`.
+Args parse_args(int argc, char** argv);
+
+/// A finite number given on the command line for `option`; InputError otherwise.
+double parse_number_arg(const std::string& option, const char* text);
+
+/// "ddem: error: MESSAGE" on stderr.
+void print_error(const std::string& message);
+
+/// Ends a command that ran on rank 0 only: every rank returns rank 0's code (collective; MPI is
+/// finalised).
+int finish_on_rank0(int code);
+
+/// A command run inside a PETSc session on every rank. It sets `check_leaks` to false to skip
+/// the leak check before PETSc and MPI are finalised.
+using PetscCommand = int (*)(const Args& args, int rank, bool& check_leaks);
+
+/// Checks `args` (exit code 2 with a message), starts PETSc with the options after "--", runs
+/// `command` and finalises PETSc and MPI. Bad input (InputError) is reported once, by rank 0,
+/// with exit code 2; any other error aborts all ranks.
+int run_in_petsc_session(const Args& args, const char* program, int rank, PetscCommand command);
+
+}  // namespace ddem::cli

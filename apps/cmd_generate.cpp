@@ -1,0 +1,166 @@
+// `ddem generate` (build the scenario's specimen, print its statistics, Table 2, and write it)
+// and `ddem stats` (statistics of a particle file). Serial: rank 0 computes, the others wait.
+#include <mpi.h>
+
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/specimen/packing.hpp"
+#include "ddem/specimen/specimen_io.hpp"
+#include "ddem/specimen/specimen_stats.hpp"
+
+namespace ddem::cli {
+
+namespace {
+
+struct SpecimenArgs {
+  std::string input, out;
+  std::vector<std::string> overrides;
+  double gap_tolerance = -1;  // < 0: not given
+  std::optional<ddem::DomainSpec> domain;
+  bool bounding_cylinder = false;
+  bool quiet = false;
+};
+
+SpecimenArgs parse_specimen_args(int argc, char** argv) {
+  SpecimenArgs a;
+  const std::string command = argv[1];
+  auto need = [&](int k, int count, const std::string& what) {
+    if (k + count >= argc) throw ddem::InputError(std::string(argv[k]) + " needs " + what);
+  };
+  for (int k = 2; k < argc; ++k) {
+    const std::string arg = argv[k];
+    if (command == "generate" && arg == "--out") {
+      need(k, 1, "a file name FILE.csv or FILE.h5");
+      a.out = argv[++k];
+    } else if (command == "generate" && arg == "--set") {
+      need(k, 1, "an argument path.to.key=value");
+      a.overrides.push_back(argv[++k]);
+    } else if (command == "generate" && (arg == "--quiet" || arg == "-q")) {
+      a.quiet = true;
+    } else if (arg == "--gap-tolerance") {
+      need(k, 1, "a number >= 0");
+      a.gap_tolerance = parse_number_arg(arg, argv[++k]);
+      if (a.gap_tolerance < 0)
+        throw ddem::InputError("--gap-tolerance: expected a number >= 0, got " +
+                               std::string(argv[k]));
+    } else if (command == "stats" && arg == "--cylinder") {
+      need(k, 2, "a diameter and a height D H (m)");
+      ddem::DomainSpec d;
+      d.shape = ddem::DomainSpec::Shape::cylinder;
+      d.diameter = parse_number_arg(arg, argv[++k]);
+      d.height = parse_number_arg(arg, argv[++k]);
+      if (!(d.diameter > 0 && d.height > 0))
+        throw ddem::InputError("--cylinder: expected D > 0 and H > 0 (m)");
+      a.domain = d;
+    } else if (command == "stats" && arg == "--box") {
+      need(k, 6, "two corners X0 Y0 Z0 X1 Y1 Z1 (m)");
+      ddem::DomainSpec d;
+      d.shape = ddem::DomainSpec::Shape::box;
+      for (int c = 0; c < 3; ++c) d.min[c] = parse_number_arg(arg, argv[++k]);
+      for (int c = 0; c < 3; ++c) d.max[c] = parse_number_arg(arg, argv[++k]);
+      for (int c = 0; c < 3; ++c)
+        if (!(d.max[c] > d.min[c]))
+          throw ddem::InputError("--box: expected X1 > X0, Y1 > Y0 and Z1 > Z0");
+      a.domain = d;
+    } else if (command == "stats" && arg == "--bounding-cylinder") {
+      a.bounding_cylinder = true;
+    } else if (!arg.empty() && arg[0] == '-') {
+      throw ddem::InputError("unknown option '" + arg + "' for " + command);
+    } else if (a.input.empty()) {
+      a.input = arg;
+    } else {
+      throw ddem::InputError("unexpected argument '" + arg + "'");
+    }
+  }
+  if (a.input.empty())
+    throw ddem::InputError(command + " needs " +
+                           (command == "generate" ? "a scenario file" : "a particle file"));
+  if (command == "generate" && a.out.empty())
+    throw ddem::InputError("generate needs --out FILE.csv or --out FILE.h5");
+  if (a.domain && a.bounding_cylinder)
+    throw ddem::InputError("give at most one of --cylinder, --box, --bounding-cylinder");
+  return a;
+}
+
+void print_statistics(const std::string& what, const ddem::SpecimenStatistics& st,
+                      const std::string& domain_note) {
+  std::printf("%s\n%s", what.c_str(), ddem::format_statistics(st).c_str());
+  if (!domain_note.empty()) std::printf("  (%s)\n", domain_note.c_str());
+}
+
+int generate_specimen(const SpecimenArgs& a) {
+  const ddem::Scenario sc = ddem::parse_scenario(a.input, a.overrides);
+  ddem::PackingProgressCallback progress;
+  if (!a.quiet)
+    progress = [](const ddem::PackingProgress& p) {
+      std::printf(
+          "  packing: %lld particles, iteration %lld, radius scale %.5f, max overlap "
+          "%.4f, %.1f s%s\n",
+          static_cast<long long>(p.particles), static_cast<long long>(p.iteration), p.scale,
+          p.max_overlap, p.seconds, p.done ? " (done)" : "");
+      std::fflush(stdout);
+    };
+  const auto started = std::chrono::steady_clock::now();
+  const ddem::SpecimenParticles s = ddem::build_specimen(sc.specimen, progress);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : sc.material.bond.gap_tolerance;
+  const ddem::DomainSpec domain =
+      sc.specimen.packing ? sc.specimen.packing->domain : ddem::bounding_box_of_spheres(s);
+  const auto st = ddem::specimen_statistics(s, domain, tol);
+  char took[32];
+  std::snprintf(took, sizeof took, " (%.1f s)", seconds);
+  print_statistics(
+      "ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + took, st,
+      std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
+          (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
+                                : "gap tolerance from material.bond.gap_tolerance"));
+  ddem::write_specimen_file(a.out, s);
+  std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
+  return 0;
+}
+
+int specimen_file_statistics(const SpecimenArgs& a) {
+  const ddem::SpecimenParticles s = ddem::read_specimen_file(a.input);
+  const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : 0.05;
+  const ddem::DomainSpec domain = a.domain              ? *a.domain
+                                  : a.bounding_cylinder ? ddem::bounding_cylinder_of_spheres(s)
+                                                        : ddem::bounding_box_of_spheres(s);
+  const auto st = ddem::specimen_statistics(s, domain, tol);
+  print_statistics("ddem stats: " + a.input, st,
+                   a.domain              ? "porosity in the given domain"
+                   : a.bounding_cylinder ? "porosity in the spheres' bounding cylinder"
+                                         : "porosity in the spheres' bounding box");
+  return 0;
+}
+
+}  // namespace
+
+// Everything on rank 0, one message and exit code 2 for bad input; every rank returns the same
+// code.
+int specimen_command(int argc, char** argv, int rank) {
+  int code = 0;
+  if (rank == 0) {
+    try {
+      const SpecimenArgs a = parse_specimen_args(argc, argv);
+      code =
+          std::string(argv[1]) == "generate" ? generate_specimen(a) : specimen_file_statistics(a);
+    } catch (const ddem::InputError& e) {
+      print_error(e.what());
+      code = 2;
+    } catch (const std::exception& e) {
+      print_error(e.what());
+      code = 1;
+    }
+  }
+  return finish_on_rank0(code);
+}
+
+}  // namespace ddem::cli

@@ -1,0 +1,61 @@
+// `ddem run`: a scenario from t = 0, or a checkpointed run continued on any number of ranks.
+#include <mpi.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "ddem/io/checkpoint.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
+
+namespace ddem::cli {
+
+namespace {
+
+// The scenario of a restart: the checkpoint's own, written beside the checkpoint unless
+// output.directory is set, with only run-control keys open to --set.
+ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args) {
+  static const char* const kOpen[] = {"time.end",   "output.",      "checkpoint.",
+                                      "partition.", "instability.", "title"};
+  for (const std::string& o : args.overrides) {
+    const std::string key = o.substr(0, o.find('='));
+    bool open = false;
+    for (const char* prefix : kOpen) open = open || key.rfind(prefix, 0) == 0;
+    if (!open)
+      throw ddem::InputError("--set " + o + ": key '" + key +
+                             "' cannot change on a restart (the checkpointed state was computed "
+                             "with it); expected one of time.end, output.*, checkpoint.*, "
+                             "partition.*, instability.*, title");
+  }
+  std::filesystem::path dir = std::filesystem::path(args.restart).parent_path();
+  if (dir.empty()) dir = ".";
+  std::vector<std::string> overrides = {"output.directory=\"" + dir.string() + "\""};
+  overrides.insert(overrides.end(), args.overrides.begin(), args.overrides.end());
+  return ddem::parse_scenario_text(ck.scenario_yaml, args.restart + " (its stored scenario)",
+                                   overrides);
+}
+
+}  // namespace
+
+int run_command(const Args& args, int rank, bool& check_leaks) {
+  RunOptions options;
+  options.quiet = args.quiet;
+  if (!args.restart.empty()) {
+    // Every rank reads the checkpoint (the same file, the same outcome).
+    const CheckpointData ck = read_checkpoint(args.restart);
+    const Scenario sc = restart_scenario(ck, args);
+    options.restart = &ck;
+    const int code = run_scenario(MPI_COMM_WORLD, sc, options).exit_code;
+    check_leaks = false;
+    return code;
+  }
+  const Scenario sc = parse_scenario(args.scenario, args.overrides);
+  if (!args.petsc.empty() && sc.scheme == Scheme::lagged && rank == 0)
+    std::fprintf(stderr, "ddem: warning: PETSc options are not used by the lagged scheme\n");
+  return run_scenario(MPI_COMM_WORLD, sc, options).exit_code;
+}
+
+}  // namespace ddem::cli

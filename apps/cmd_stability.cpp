@@ -1,0 +1,105 @@
+// `ddem stability`: the spectral radius of the lagged scheme's iteration matrix at t = 0
+// (Eq. 38-41, Appendix B), the stable range of E_p and a relaxation factor.
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include "commands.hpp"
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/simulation.hpp"
+
+namespace ddem::cli {
+
+namespace {
+
+// `ddem stability`: the lagged scheme's iteration matrix at t = 0 (Eq. 38-41, Appendix B).
+int stability(const ddem::Scenario& sc, const Args& args) {
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (!sc.material.deformable)
+    throw ddem::InputError(sc.file +
+                           ": key 'material.deformable': expected true for a stability estimate "
+                           "(rigid particles have no nonlocal iteration), got false");
+  ddem::Scenario lagged = sc;
+  lagged.scheme = ddem::Scheme::lagged;
+  ddem::Simulation sim(MPI_COMM_WORLD, lagged);
+  const auto at_rest = sim.lagged_spectrum(args.iterations);
+  // Under load the plates touch the particles next to them: linearise about that contact too
+  // (within the bond gap tolerance, or 5% of a radius).
+  const bool any_deformed_wall = std::any_of(sc.walls.begin(), sc.walls.end(),
+                                             [](const auto& w) { return w.deformed_overlap; });
+  const double reach =
+      sc.material.bond.enabled ? std::max(sc.material.bond.gap_tolerance, 0.05) : 0.05;
+  const auto loaded =
+      any_deformed_wall ? sim.lagged_spectrum(args.iterations, 1e-7, reach) : at_rest;
+  const auto& spec = std::abs(loaded.dominant) > std::abs(at_rest.dominant) ? loaded : at_rest;
+  if (rank != 0) return 0;
+
+  const double E = sc.material.E_p, nu = sc.material.nu_p, kn = sc.material.kn;
+  const double rho = sim.min_radius();
+  const double radius = std::abs(spec.dominant);
+  const double b15 = 3 * kn * (1 + nu) / (3.14159265358979323846 * E * rho);
+  // rho(B) scales with 1/E_p (D ~ 1/E_p): the lagged scheme converges for E_p > E_p rho(B).
+  const double e_min = E * radius;
+  const double x_max = kn / (e_min * rho);
+  // Relaxed lagging: eigenvalues 1 - w (1 - lambda); the best w centres the spectrum's image.
+  const double lo = std::min(spec.dominant, spec.other_end),
+               hi = std::max(spec.dominant, spec.other_end);
+  double omega = 2.0 / (2.0 - lo - hi);
+  if (omega > 1.0) omega = 1.0;
+  const double factor = std::max(std::abs(1 - omega * (1 - lo)), std::abs(1 - omega * (1 - hi)));
+
+  std::printf("ddem stability: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
+  std::printf("  particles %lld, E_p %.6g Pa, nu_p %.4g, k_n %.6g N/m, smallest radius %.6g m\n",
+              static_cast<long long>(sim.global_particle_count()), E, nu, kn, rho);
+  std::printf(
+      "  spectral radius of the lagged iteration matrix rho(B) = %.6f (%d power iterations%s)\n",
+      radius, spec.iterations, spec.converged ? "" : ", NOT converged: raise --iterations");
+  std::printf("  eigenvalues range over [%.6f, %.6f]\n", lo, hi);
+  if (any_deformed_wall) {
+    std::printf(
+        "  contacts at t = 0 only: rho(B) = %.6f; with the walls touching every particle within "
+        "%.3g radii of them: rho(B) = %.6f%s\n",
+        std::abs(at_rest.dominant), reach, std::abs(loaded.dominant),
+        &spec == &loaded ? " (used below)" : "");
+    for (const auto& w : sc.walls)
+      if (w.deformed_overlap)
+        std::printf(
+            "  wall '%s': one contact alone gives 3 k_w / (4 pi E_p rho_min) = %.4f (walls: "
+            "{deformed_overlap: false} removes the particle-wall loop)\n",
+            w.name.c_str(), 3 * w.kn / (4 * 3.14159265358979323846 * E * rho));
+  }
+  std::printf(
+      "  Eq. B15 (infinite simple-cubic lattice of the smallest radius): 3 k_n (1 + nu_p) / "
+      "(pi E_p rho) = %.6f (ratio %.4f)\n",
+      b15, radius / b15);
+  std::printf("  lagged scheme (Eq. 37) %s: Eq. 39 needs rho(B) < 1\n",
+              radius < 1 ? "converges" : "DIVERGES");
+  std::printf("  at nu_p = %.4g it converges for E_p > %.6g Pa, i.e. k_n / (E_p rho) < %.6f\n", nu,
+              e_min, x_max);
+  std::printf("  relaxation: lagged: {relaxation: %.4f} gives the convergence factor %.4f%s\n",
+              omega, factor, factor < 1 ? "" : " (no relaxation in (0, 1] converges)");
+  if (!args.csv.empty()) {
+    std::FILE* f = std::fopen(args.csv.c_str(), "w");
+    if (!f) throw std::runtime_error("cannot write '" + args.csv + "'");
+    std::fprintf(f,
+                 "spectral_radius,lambda_min,lambda_max,b15,E_p,nu_p,kn,rho_min,E_p_min_stable,"
+                 "kn_over_Ep_rho_max_stable,omega,relaxed_factor\n");
+    std::fprintf(f, "%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n",
+                 radius, lo, hi, b15, E, nu, kn, rho, e_min, x_max, omega, factor);
+    std::fclose(f);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int stability_command(const Args& args, int /*rank*/, bool& /*check_leaks*/) {
+  return stability(parse_scenario(args.scenario, args.overrides), args);
+}
+
+}  // namespace ddem::cli

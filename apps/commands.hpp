@@ -1,0 +1,26 @@
+#pragma once
+// The subcommands of the ddem program; ddem.cpp dispatches to them. Each returns the exit code:
+// 0 done, 1 failure, 2 bad input (arguments, scenario or files), 3 unstable run, 4 stopped.
+#include "cli_common.hpp"
+
+namespace ddem::cli {
+
+/// `ddem run SCENARIO.yaml` and `ddem run --restart CHECKPOINT.h5` (cmd_run.cpp).
+int run_command(const Args& args, int rank, bool& check_leaks);
+
+/// `ddem stability`: the lagged scheme's iteration matrix at t = 0 (cmd_stability.cpp).
+int stability_command(const Args& args, int rank, bool& check_leaks);
+
+/// `ddem generate` / `ddem stats` (argv[1]), serial on rank 0 (cmd_generate.cpp). Collective;
+/// finalises MPI.
+int specimen_command(int argc, char** argv, int rank);
+
+/// `ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate] [--json FILE]`: elastic constants
+/// of a uniaxial compression run (paper Section 5.2) beside Voigt's estimates (Eq. 44-48, 59).
+/// With --json FILE every printed value is also written to FILE as one flat JSON object (full
+/// precision; null for the E_p, nu_p, k_n/(E_p rho) of rigid runs). Runs on the calling process
+/// only (no MPI); argv[1] is "analyze". 0 done, 2 bad arguments, not a run directory, no macro
+/// data or too few samples in range (cmd_analyze.cpp).
+int analyze_command(int argc, char** argv);
+
+}  // namespace ddem::cli
