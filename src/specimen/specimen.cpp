@@ -94,6 +94,9 @@ SpecimenParticles generate_lattice(const LatticeSpec& spec) {
           for (int i = 0; i <= 2 * (nx - 1); ++i)
             if ((i + j + k) % 2 == 0) add(0.5 * i * a, 0.5 * j * a, 0.5 * k * a);
       break;
+    default:  // only a value cast from outside the enum
+      throw InputError("specimen.lattice.type: unknown lattice " +
+                       std::to_string(static_cast<int>(spec.type)));
   }
   if (!(spec.jitter >= 0 && spec.jitter < 0.5))
     throw InputError("specimen.lattice.jitter: expected a number in [0, 0.5), got " +

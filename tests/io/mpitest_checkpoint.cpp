@@ -175,7 +175,7 @@ TEST_F(Checkpoint, ConvergedSchemeRestartsToRoundOff) {
   EXPECT_LT(worst, 1e-12) << "m, largest position difference (radius 1e-3 m)";
   // Restarting the converged run with the lagged scheme is refused.
   ddem::Scenario lagged = sc;
-  lagged.scheme = "lagged";
+  lagged.scheme = ddem::Scheme::lagged;
   EXPECT_THROW(ddem::Simulation(MPI_COMM_WORLD, lagged, ddem::read_checkpoint(ck)),
                ddem::InputError);
 }

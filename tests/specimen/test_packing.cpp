@@ -90,14 +90,14 @@ TEST(Packing, RadiusDistributionsMatchRequestedMoments) {
   PackingSpec p = small_box(3);
   p.count = 20000;
   p.domain.max = {1, 1, 1};  // large enough for any count: only the radii are drawn here
-  p.radius = {"normal", 1e-3, 0.1e-3, 0.5e-3, 1.5e-3};
+  p.radius = {RadiusDistribution::normal, 1e-3, 0.1e-3, 0.5e-3, 1.5e-3};
   const auto normal = draw_packing_radii(p);
   ASSERT_EQ(normal.size(), 20000u);
   Moments m = moments(normal);
   EXPECT_NEAR(m.mean, 1e-3, 3e-6);
   EXPECT_NEAR(m.std_dev, 0.1e-3, 3e-6);
 
-  p.radius = {"lognormal", 1e-3, 0.3e-3, 0.1e-3, 10e-3};
+  p.radius = {RadiusDistribution::lognormal, 1e-3, 0.3e-3, 0.1e-3, 10e-3};
   const auto lognormal = draw_packing_radii(p);
   m = moments(lognormal);
   EXPECT_NEAR(m.mean, 1e-3, 3e-6 * 3);
@@ -107,7 +107,7 @@ TEST(Packing, RadiusDistributionsMatchRequestedMoments) {
   std::nth_element(sorted.begin(), sorted.begin() + 10000, sorted.end());
   EXPECT_NEAR(sorted[10000], 1e-3 / std::sqrt(1.09), 0.01e-3);
 
-  p.radius = {"uniform", 0, 0, 0.5e-3, 1.5e-3};
+  p.radius = {RadiusDistribution::uniform, 0, 0, 0.5e-3, 1.5e-3};
   const auto uniform = draw_packing_radii(p);
   m = moments(uniform);
   EXPECT_NEAR(m.mean, 1e-3, 0.01e-3);
@@ -122,7 +122,7 @@ TEST(Packing, RadiusDistributionsMatchRequestedMoments) {
 // Tight truncation: every radius within [min, max]; the solid volume just reaches the target.
 TEST(Packing, RadiiWithinBoundsAndPorosityTarget) {
   PackingSpec p = small_box(11, 0.4);
-  p.radius = {"normal", 0.5e-3, 0.3e-3, 0.4e-3, 0.7e-3};  // most of the parent is cut away
+  p.radius = {RadiusDistribution::normal, 0.5e-3, 0.3e-3, 0.4e-3, 0.7e-3};  // most of the parent is cut away
   const PackingResult r = generate_packing(p);
   const auto& rad = r.particles.radius;
   EXPECT_GE(*std::min_element(rad.begin(), rad.end()), 0.4e-3);
@@ -211,7 +211,7 @@ TEST(Packing, InvalidSpecsAreRejected) {
   p = specimen1_cylinder(20e-3, 1.0);
   EXPECT_THROW(generate_packing(p), InputError);
   p = specimen1_cylinder(20e-3, 0.36);
-  p.radius = {"normal", 1e-3, 1e-6, 1.5e-3, 1.6e-3};  // no mass in [min, max]
+  p.radius = {RadiusDistribution::normal, 1e-3, 1e-6, 1.5e-3, 1.6e-3};  // no mass in [min, max]
   try {
     draw_packing_radii(p);
     FAIL() << "expected InputError";

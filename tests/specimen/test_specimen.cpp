@@ -23,11 +23,11 @@ namespace {
 LatticeSpec lattice(const std::string& type, std::array<int, 3> counts, double rho,
                     double spacing = 0, const std::string& placement = "centred_xy") {
   LatticeSpec l;
-  l.type = *parse_choice<LatticeType>(type);
+  l.type = parse_choice<LatticeType>(type).value();
   l.counts = counts;
   l.radius = rho;
   l.spacing = spacing;
-  l.placement = *parse_choice<Placement>(placement);
+  l.placement = parse_choice<Placement>(placement).value();
   return l;
 }
 
@@ -168,9 +168,11 @@ TEST(GenerateLattice, FaceCentredCubicNearestDistance) {
   EXPECT_EQ(generate_lattice(lattice("face_centred_cubic", {2, 2, 2}, rho)).size(), 14u);
 }
 
-// Unknown lattice type: InputError.
+// Unknown lattice type (a value outside the enum): InputError.
 TEST(GenerateLattice, UnknownTypeThrows) {
-  EXPECT_THROW(generate_lattice(lattice("hexagonal", {2, 2, 2}, 1e-3)), InputError);
+  LatticeSpec l = lattice("simple_cubic", {2, 2, 2}, 1e-3);
+  l.type = static_cast<LatticeType>(99);
+  EXPECT_THROW(generate_lattice(l), InputError);
 }
 
 // ---------------------------------------------------------------- randomised lattices
