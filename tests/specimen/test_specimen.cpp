@@ -1,5 +1,5 @@
-// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement
-// and nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
+// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement and
+// nearest-neighbour distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
 // particles), and the CSV reader with its error messages.
 #include <gtest/gtest.h>
 
