@@ -42,9 +42,9 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
   choose_scheme();
-  if (restart && restart->scheme != sc_.scheme)
+  if (restart && restart->scheme != to_string(sc_.scheme))
     throw InputError("checkpoint: written by the " + restart->scheme +
-                     " scheme, the scenario asks for " + sc_.scheme);
+                     " scheme, the scenario asks for " + to_string(sc_.scheme));
   elasticity_ = {sc_.material.E_p, sc_.material.nu_p};
   pass_.configure(sc_.material);
 
@@ -65,16 +65,16 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
 }
 
 void Simulation::choose_scheme() {
-  if (sc_.scheme == "converged") {
+  if (sc_.scheme == Scheme::converged) {
     if (!sc_.material.deformable)
       throw InputError(sc_.file +
                        ": key 'scheme': expected 'lagged' for rigid particles "
                        "(material.deformable is false: there is nothing to converge), "
                        "got 'converged'");
     solver_ = std::make_unique<StrainSolver>(comm_, "ddem_");
-  } else if (sc_.scheme != "lagged") {
+  } else if (sc_.scheme != Scheme::lagged) {
     throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
-                     sc_.scheme + "'");
+                     to_string(sc_.scheme) + "'");
   }
 }
 
@@ -167,7 +167,8 @@ void Simulation::start() {
   rebuild();
   check_initial_overlaps();
   if (mat.bond.enabled)
-    contacts_.create_bonds(p_, mat.bond.gap_tolerance, mat.bond.reference == "touching");
+    contacts_.create_bonds(p_, mat.bond.gap_tolerance,
+                           mat.bond.reference == BondReference::touching);
   rebalancer_.report(comm_, p_, contacts_, step_);
   rebalancer_.set_reference_imbalance(Rebalancer::load_imbalance(comm_, p_, contacts_));
   choose_time_step();
@@ -268,7 +269,7 @@ CheckpointData Simulation::checkpoint_state() const {
   d.dt = dt_;
   d.dt_critical = dt_critical_;
   d.n_particles = n_global_;
-  d.scheme = sc_.scheme;
+  d.scheme = to_string(sc_.scheme);
   // Global sums: bonds broken, and the work not yet folded in by a step's reduction (added the
   // way the next step would add it, so the budget continues exactly).
   double sums[2] = {static_cast<double>(breaks_.count), monitor_.work_local};
