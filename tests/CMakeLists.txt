@@ -135,3 +135,9 @@ add_test(NAME architecture_layers
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_layers.py
                  --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(architecture_layers PROPERTIES LABELS architecture TIMEOUT 60)
+
+# No function in src/ or apps/ longer than 80 lines (docs/architecture.md).
+add_test(NAME architecture_functions
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_function_length.py
+                 --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(architecture_functions PROPERTIES LABELS architecture TIMEOUT 60)

@@ -16,11 +16,19 @@ std::vector<ContactRecord> ContactStore::history() const {
   return out;
 }
 
-void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                           const std::vector<ContactRecord>& imported) {
-  // Every history worth keeping, sorted by key: this rank's own plus what migration brought.
-  // A pair held on two ranks has the same history on both, so duplicates are interchangeable.
-  std::vector<ContactRecord> hist = history();
+namespace {
+
+// A pair of the new topology: global ids (the key) and local indices.
+struct PairKey {
+  std::int64_t ga, gb;
+  std::uint32_t a, b;
+};
+
+// Every history worth keeping, sorted by key, each key once: this rank's own plus what
+// migration brought. A pair held on two ranks has the same history on both, so duplicates are
+// interchangeable.
+std::vector<ContactRecord> merged_histories(std::vector<ContactRecord> hist,
+                                            const std::vector<ContactRecord>& imported) {
   hist.insert(hist.end(), imported.begin(), imported.end());
   const auto key_less = [](const ContactRecord& l, const ContactRecord& r) {
     return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
@@ -31,15 +39,16 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
                            return l.gid_a == r.gid_a && l.gid_b == r.gid_b;
                          }),
              hist.end());
+  return hist;
+}
 
-  struct Key {
-    std::int64_t ga, gb;
-    std::uint32_t a, b;
-  };
-  std::vector<Key> keys;
+// The new topology, sorted by key: the candidate pairs plus every intact bond with an owned
+// end (bonds must survive even if they left the search distance).
+std::vector<PairKey> topology_keys(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                                   const std::vector<ContactRecord>& hist) {
+  std::vector<PairKey> keys;
   keys.reserve(pairs.size() + hist.size());
   for (const auto& pr : pairs) keys.push_back({p.gid[pr.a], p.gid[pr.b], pr.a, pr.b});
-  // Intact bonds must survive even if they left the search distance.
   std::unordered_map<std::int64_t, std::uint32_t> local;
   for (const auto& h : hist) {
     if (h.state != BondState::intact) continue;
@@ -58,18 +67,30 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
                                " lost its partner particle (stretched beyond the ghost layer)");
     keys.push_back({h.gid_a, h.gid_b, ia->second, ib->second});
   }
-  std::sort(keys.begin(), keys.end(),
-            [](const Key& l, const Key& r) { return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb; });
-  keys.erase(std::unique(keys.begin(), keys.end(),
-                         [](const Key& l, const Key& r) { return l.ga == r.ga && l.gb == r.gb; }),
-             keys.end());
+  std::sort(keys.begin(), keys.end(), [](const PairKey& l, const PairKey& r) {
+    return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb;
+  });
+  keys.erase(
+      std::unique(keys.begin(), keys.end(),
+                  [](const PairKey& l, const PairKey& r) { return l.ga == r.ga && l.gb == r.gb; }),
+      keys.end());
+  return keys;
+}
+
+}  // namespace
+
+void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                           const std::vector<ContactRecord>& imported) {
+  const std::vector<ContactRecord> hist = merged_histories(history(), imported);
+  const std::vector<PairKey> keys = topology_keys(p, pairs, hist);
 
   // Merge the history (both lists sorted by key).
-  std::vector<BondState> new_state(keys.size(), BondState::none);
-  std::vector<double> new_d0(keys.size(), 0.0);
-  std::vector<Vec3> new_fte(keys.size());
+  const std::size_t n = keys.size();
+  std::vector<BondState> new_state(n, BondState::none);
+  std::vector<double> new_d0(n, 0.0);
+  std::vector<Vec3> new_fte(n);
   std::size_t o = 0;
-  for (std::size_t k = 0; k < keys.size(); ++k) {
+  for (std::size_t k = 0; k < n; ++k) {
     while (o < hist.size() && (hist[o].gid_a < keys[k].ga ||
                                (hist[o].gid_a == keys[k].ga && hist[o].gid_b < keys[k].gb)))
       ++o;
@@ -79,8 +100,6 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
       new_fte[k] = hist[o].f_te;
     }
   }
-
-  const std::size_t n = keys.size();
   a.resize(n);
   b.resize(n);
   gid_a.resize(n);

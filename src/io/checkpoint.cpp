@@ -5,14 +5,14 @@
 
 #include <algorithm>
 #include <cstring>
-#include <string_view>
 #include <filesystem>
 #include <numeric>
 #include <stdexcept>
+#include <string_view>
 #include <system_error>
 
-#include "ddem/parallel/collective.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "io/hdf5_io.hpp"
 
 namespace ddem {
@@ -97,8 +97,8 @@ std::string particle_dataset(const char* field) { return std::string("particles/
 void write_particles(h5::ParallelWriter& f, const ParticleStore& p) {
   for_each_particle_field([&](const auto& row) {
     using S = Stored<typename std::decay_t<decltype(row)>::value_type>;
-    f.dataset(particle_dataset(row.name).c_str(), S::file_type(), S::mem_type(), S::cols,
-              p.n_owned, (p.*row.data).data());
+    f.dataset(particle_dataset(row.name).c_str(), S::file_type(), S::mem_type(), S::cols, p.n_owned,
+              (p.*row.data).data());
   });
 }
 

@@ -29,12 +29,25 @@ inline void consider(const ParticleStore& p, std::size_t i, std::size_t j, doubl
 
 }  // namespace
 
-std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double strain_margin,
-                                                double skin) {
-  std::vector<CandidatePair> out;
-  const std::size_t n = p.size();
-  if (n < 2) return out;
+namespace {
 
+// The binning grid: cells at least `cell` wide over the particles' bounding box.
+struct Grid {
+  Vec3 lo;
+  std::int64_t dims[3] = {1, 1, 1};
+  double inv[3] = {0, 0, 0};  // cells per metre along each axis
+  std::int64_t n_cells() const { return dims[0] * dims[1] * dims[2]; }
+  std::int64_t cell_of(const Vec3& x, int k) const {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x[k] - lo[k]) * inv[k]), 0,
+                                    dims[k] - 1);
+  }
+  std::int64_t index(const Vec3& x) const {
+    return (cell_of(x, 2) * dims[1] + cell_of(x, 1)) * dims[0] + cell_of(x, 0);
+  }
+};
+
+Grid make_grid(const ParticleStore& p, double strain_margin, double skin) {
+  const std::size_t n = p.size();
   Vec3 lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
           std::numeric_limits<double>::max()};
   Vec3 hi = -lo;
@@ -61,24 +74,30 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
     const double shrink = std::cbrt(total / max_cells);
     for (auto& w : want) w = std::max(1.0, std::floor(w / shrink));
   }
-  std::int64_t dims[3];
-  for (int k = 0; k < 3; ++k) dims[k] = static_cast<std::int64_t>(want[k]);
-  while (dims[0] * dims[1] * dims[2] > static_cast<std::int64_t>(max_cells))
-    for (auto& d : dims) d = std::max<std::int64_t>(1, d / 2);
-  const double inv[3] = {dims[0] / std::max(hi[0] - lo[0], cell),
-                         dims[1] / std::max(hi[1] - lo[1], cell),
-                         dims[2] / std::max(hi[2] - lo[2], cell)};
-  auto cell_of = [&](const Vec3& x, int k) {
-    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x[k] - lo[k]) * inv[k]), 0,
-                                    dims[k] - 1);
-  };
+  Grid g;
+  g.lo = lo;
+  for (int k = 0; k < 3; ++k) g.dims[k] = static_cast<std::int64_t>(want[k]);
+  while (g.dims[0] * g.dims[1] * g.dims[2] > static_cast<std::int64_t>(max_cells))
+    for (auto& d : g.dims) d = std::max<std::int64_t>(1, d / 2);
+  for (int k = 0; k < 3; ++k) g.inv[k] = g.dims[k] / std::max(hi[k] - lo[k], cell);
+  return g;
+}
+
+}  // namespace
+
+std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double strain_margin,
+                                                double skin) {
+  std::vector<CandidatePair> out;
+  const std::size_t n = p.size();
+  if (n < 2) return out;
+  const Grid g = make_grid(p, strain_margin, skin);
+  const auto& dims = g.dims;
 
   // Counting sort of particles into cells.
-  const std::int64_t n_cells = dims[0] * dims[1] * dims[2];
+  const std::int64_t n_cells = g.n_cells();
   std::vector<std::uint32_t> start(n_cells + 1, 0), cell_index(n), order(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t c =
-        (cell_of(p.x[i], 2) * dims[1] + cell_of(p.x[i], 1)) * dims[0] + cell_of(p.x[i], 0);
+    const std::int64_t c = g.index(p.x[i]);
     cell_index[i] = static_cast<std::uint32_t>(c);
     ++start[c + 1];
   }

@@ -80,8 +80,8 @@ void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
 }
 
 // Point-to-point exchange of one message per peer (sizes first; runs only at repartitioning).
-std::vector<std::vector<unsigned char>> exchange_messages(MPI_Comm comm,
-                                                 const std::vector<std::vector<unsigned char>>& out) {
+std::vector<std::vector<unsigned char>> exchange_messages(
+    MPI_Comm comm, const std::vector<std::vector<unsigned char>>& out) {
   const int size = static_cast<int>(out.size());
   std::vector<long long> send_n(size), recv_n(size);
   for (int r = 0; r < size; ++r) send_n[r] = static_cast<long long>(out[r].size());

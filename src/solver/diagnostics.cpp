@@ -22,7 +22,9 @@ struct DiagnosticSums {
   double& u_top() { return values[2]; }
   double& u_bottom() { return values[3]; }
   double& probe(int c) { return values[4 + static_cast<std::size_t>(c)]; }
-  double& wall_force(std::size_t w, int c) { return values[kFixed + 3 * w + static_cast<std::size_t>(c)]; }
+  double& wall_force(std::size_t w, int c) {
+    return values[kFixed + 3 * w + static_cast<std::size_t>(c)];
+  }
   double& count(int c) { return values[values.size() - kCounts + static_cast<std::size_t>(c)]; }
   double& bonds_intact() { return count(0); }
   double& bonds_broken() { return count(1); }

@@ -22,8 +22,7 @@ double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double h) {
                 h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / p.inertia[i]));
 }
 
-StepFlags EnergyMonitor::local_flags(double dt, double rho_min,
-                                     const InstabilitySpec& spec) const {
+StepFlags EnergyMonitor::local_flags(double dt, double rho_min, const InstabilitySpec& spec) const {
   StepFlags f;
   const double motion_limit = spec.max_step_motion * rho_min;
   f.too_fast = max_speed_local * dt <= motion_limit ? 0.0 : 1.0;  // also catches NaN

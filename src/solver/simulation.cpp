@@ -131,7 +131,8 @@ bool Simulation::reduce_and_check() {
   posted_ = 0;
   monitor_.work_local = 0;
   monitor_.energy_input += flags.work;
-  requests_ = (flags.stop > 0 ? request_stop : 0u) | (flags.checkpoint > 0 ? request_checkpoint : 0u);
+  requests_ =
+      (flags.stop > 0 ? request_stop : 0u) | (flags.checkpoint > 0 ? request_checkpoint : 0u);
   if (!monitor_.accept(flags, sc_.material, sc_.instability, rho_min_)) {
     report_instability(flags.energy, flags.too_fast > 0);
     return false;

@@ -94,8 +94,7 @@ void Simulation::distribute(const SpecimenParticles& specimen, const CheckpointD
     ParticleStore all;
     const std::vector<Vec3>& now = restart ? restart->particles.x : specimen.x;
     for (std::size_t i = 0; i < specimen.size(); ++i)
-      all.push_back(static_cast<std::int64_t>(i), now[i], specimen.radius[i],
-                    sc_.material.density);
+      all.push_back(static_cast<std::int64_t>(i), now[i], specimen.radius[i], sc_.material.density);
     all.n_owned = all.size();
     std::vector<CandidatePair> graph;
     if (size_ > 1)
@@ -238,7 +237,7 @@ void Simulation::resume(const CheckpointData& ck) {
   dt_critical_ = ck.dt_critical;
   monitor_.energy_initial = ck.energy_initial;
   monitor_.energy_input = ck.energy_input;
-  rebuilds_ = ck.rebuilds;                            // the rebuild below counts as one more
+  rebuilds_ = ck.rebuilds;                           // the rebuild below counts as one more
   breaks_.count = rank_ == 0 ? ck.bonds_broken : 0;  // only the global sum is reported
   for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
   // Histories with an owned end; rebuild() keeps those whose pair it finds.

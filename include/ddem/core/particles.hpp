@@ -31,8 +31,8 @@ constexpr SyncMask operator|(GhostSync a, GhostSync b) {
 }
 constexpr SyncMask operator|(SyncMask a, GhostSync b) { return a | static_cast<SyncMask>(b); }
 /// Every class: the whole state of a particle (migration, checkpoints).
-constexpr SyncMask sync_all = GhostSync::at_build | GhostSync::motion | GhostSync::strain |
-                              GhostSync::owned;
+constexpr SyncMask sync_all =
+    GhostSync::at_build | GhostSync::motion | GhostSync::strain | GhostSync::owned;
 /// What a fresh ghost receives: everything but the owner-only fields.
 constexpr SyncMask sync_ghost = GhostSync::at_build | GhostSync::motion | GhostSync::strain;
 
@@ -108,8 +108,8 @@ inline constexpr auto particle_fields = std::make_tuple(
 
 // A member without its table row would be lost by halo, migration and checkpoints.
 static_assert(sizeof(ParticleStore) ==
-                  sizeof(std::size_t) + std::tuple_size_v<decltype(particle_fields)> *
-                                            sizeof(std::vector<double>),
+                  sizeof(std::size_t) +
+                      std::tuple_size_v<decltype(particle_fields)> * sizeof(std::vector<double>),
               "every ParticleStore array needs a row in particle_fields");
 
 /// Calls f(row) for every row of the field table, in table order.

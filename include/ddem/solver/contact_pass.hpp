@@ -60,9 +60,9 @@ class ContactPass {
  private:
   double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
   law::BondStrength strength_;
-  std::vector<Vec3> normal_;            // unit normal per contact, current step
-  std::vector<double> cn_, ct_;         // damping coefficients per contact, N s/m
-  std::vector<std::uint8_t> frozen_;    // per contact: may carry force in trial evaluations
+  std::vector<Vec3> normal_;          // unit normal per contact, current step
+  std::vector<double> cn_, ct_;       // damping coefficients per contact, N s/m
+  std::vector<std::uint8_t> frozen_;  // per contact: may carry force in trial evaluations
 };
 
 }  // namespace ddem

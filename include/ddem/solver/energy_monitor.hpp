@@ -18,12 +18,12 @@ namespace ddem {
 
 /// What every step reduces over the ranks, in one message (sums of doubles).
 struct StepFlags {
-  double list_stale = 0;      ///< > 0: some rank's Verlet list is stale
-  double too_fast = 0;        ///< > 0: some particle moved beyond the motion limit (or NaN)
-  double energy = 0;          ///< kinetic + particle strain energy after the last step, J
-  double work = 0;            ///< work of loads and walls since the last reduction, J
-  double stop = 0;            ///< > 0: a rank was asked to stop
-  double checkpoint = 0;      ///< > 0: a rank was asked to write a checkpoint
+  double list_stale = 0;  ///< > 0: some rank's Verlet list is stale
+  double too_fast = 0;    ///< > 0: some particle moved beyond the motion limit (or NaN)
+  double energy = 0;      ///< kinetic + particle strain energy after the last step, J
+  double work = 0;        ///< work of loads and walls since the last reduction, J
+  double stop = 0;        ///< > 0: a rank was asked to stop
+  double checkpoint = 0;  ///< > 0: a rank was asked to write a checkpoint
   /// Post: every member holds its sum over the ranks. One Allreduce (none on one rank).
   void reduce(MPI_Comm comm);
 };
