@@ -56,6 +56,122 @@ bool before(const BondBreak& l, const BondBreak& r) {
   return l.id_b < r.id_b;
 }
 
+/// The events as the file's columns, so that each dataset is written from one array.
+struct EventColumns {
+  std::vector<std::int64_t> step, id_a, id_b, connectivity;
+  std::vector<double> time, fn, ft, point, normal;
+  std::vector<std::int32_t> mode;
+  explicit EventColumns(const std::vector<BondBreak>& events) {
+    const std::size_t m = events.size();
+    step.resize(m), id_a.resize(m), id_b.resize(m), connectivity.resize(m);
+    time.resize(m), fn.resize(m), ft.resize(m), point.resize(3 * m), normal.resize(3 * m);
+    mode.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const BondBreak& e = events[k];
+      step[k] = e.step, id_a[k] = e.id_a, id_b[k] = e.id_b;
+      connectivity[k] = static_cast<std::int64_t>(k);
+      time[k] = e.time, fn[k] = e.normal_force, ft[k] = e.shear_force, mode[k] = e.mode;
+      for (int c = 0; c < 3; ++c) point[3 * k + c] = e.point[c], normal[3 * k + c] = e.normal[c];
+    }
+  }
+};
+
+/// The frames as columns: the file's frames/ datasets and the XDMF index both read them.
+struct FrameColumns {
+  std::vector<std::int64_t> step, count;
+  std::vector<double> time;
+};
+
+/// Writes broken_bonds.h5's datasets and attributes to `tmp_path` (rank 0 alone, on
+/// MPI_COMM_SELF), closed before it returns so that the caller may rename it.
+void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameColumns& fr) {
+  const std::size_t m = e.step.size(), nf = fr.step.size();
+  h5::QuietErrors quiet;
+  h5::ParallelWriter file(MPI_COMM_SELF, tmp_path.string(), "broken-bond file");
+  const hid_t i64 = H5T_STD_I64LE, d64 = H5T_IEEE_F64LE;
+  file.dataset("step", i64, H5T_NATIVE_INT64, 1, m, e.step.data());
+  file.dataset("id_a", i64, H5T_NATIVE_INT64, 1, m, e.id_a.data());
+  file.dataset("id_b", i64, H5T_NATIVE_INT64, 1, m, e.id_b.data());
+  file.dataset("time", d64, H5T_NATIVE_DOUBLE, 1, m, e.time.data());
+  file.dataset("point", d64, H5T_NATIVE_DOUBLE, 3, m, e.point.data(), "x y z");
+  file.dataset("normal", d64, H5T_NATIVE_DOUBLE, 3, m, e.normal.data(), "x y z");
+  file.dataset("normal_force", d64, H5T_NATIVE_DOUBLE, 1, m, e.fn.data());
+  file.dataset("shear_force", d64, H5T_NATIVE_DOUBLE, 1, m, e.ft.data());
+  file.dataset("mode", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, m, e.mode.data());
+  file.dataset("connectivity", i64, H5T_NATIVE_INT64, 1, m, e.connectivity.data());
+  file.dataset("frames/step", i64, H5T_NATIVE_INT64, 1, nf, fr.step.data());
+  file.dataset("frames/count", i64, H5T_NATIVE_INT64, 1, nf, fr.count.data());
+  file.dataset("frames/time", d64, H5T_NATIVE_DOUBLE, 1, nf, fr.time.data());
+  const auto n_events = static_cast<std::int64_t>(m);
+  file.scalar_attribute("n_events", i64, H5T_NATIVE_INT64, &n_events);
+  file.string_attribute("mode_meaning", "1 tensile (normal strength), 2 shear, 3 both");
+  file.close();
+}
+
+/// One XDMF data item reading the first `count` of `total` rows of a dataset: a frame shows
+/// only the events broken by its time.
+void xdmf_slab(std::ostringstream& x, const std::string& c, const std::string& total,
+               const char* dataset, int cols, const char* type, int precision) {
+  const std::string dims = cols == 1 ? c : c + " " + std::to_string(cols);
+  const std::string full = cols == 1 ? total : total + " " + std::to_string(cols);
+  x << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << dims
+    << "\" Type=\"HyperSlab\">\n"
+    << "            <DataItem Dimensions=\"3 " << (cols == 1 ? 1 : 2) << "\" Format=\"XML\">"
+    << (cols == 1 ? "0 1 " + c : "0 0 1 1 " + c + " " + std::to_string(cols)) << "</DataItem>\n"
+    << "            <DataItem Dimensions=\"" << full << "\" NumberType=\"" << type
+    << "\" Precision=\"" << precision << "\" Format=\"HDF\">broken_bonds.h5:/" << dataset
+    << "</DataItem>\n"
+    << "          </DataItem>\n";
+}
+
+/// One frame's grid of the XDMF index: its events as points with their attributes.
+void xdmf_frame(std::ostringstream& x, std::int64_t step, double time, const std::string& c,
+                const std::string& total) {
+  auto attribute = [&](const char* name, const char* kind, const char* dataset, int cols,
+                       const char* type, int precision) {
+    x << "        <Attribute Name=\"" << name << "\" AttributeType=\"" << kind
+      << "\" Center=\"Node\">\n";
+    xdmf_slab(x, c, total, dataset, cols, type, precision);
+    x << "        </Attribute>\n";
+  };
+  x << "      <Grid Name=\"broken_" << step << "\" GridType=\"Uniform\">\n"
+    << "        <Time Value=\"" << exact_decimal(time) << "\"/>\n"
+    << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << c
+    << "\" NodesPerElement=\"1\">\n";
+  xdmf_slab(x, c, total, "connectivity", 1, "Int", 8);
+  x << "        </Topology>\n"
+    << "        <Geometry GeometryType=\"XYZ\">\n";
+  xdmf_slab(x, c, total, "point", 3, "Float", 8);
+  x << "        </Geometry>\n";
+  attribute("mode", "Scalar", "mode", 1, "Int", 4);
+  attribute("time", "Scalar", "time", 1, "Float", 8);
+  attribute("normal", "Vector", "normal", 3, "Float", 8);
+  attribute("normal_force", "Scalar", "normal_force", 1, "Float", 8);
+  attribute("shear_force", "Scalar", "shear_force", 1, "Float", 8);
+  x << "      </Grid>\n";
+}
+
+/// The text of broken_bonds.xdmf for `m` events: frame k is a hyperslab of the first
+/// count[k] rows (an empty frame is left out: a grid of no points is not valid XDMF).
+std::string xdmf_index(const FrameColumns& frames, std::size_t m) {
+  std::ostringstream x;
+  x << "<?xml version=\"1.0\" ?>\n"
+       "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+       "<!-- ddem broken bonds: one point per broken bond at its contact point, growing with\n"
+       "     time. Open with ParaView's Xdmf3 reader next to particles.xdmf; colour by mode\n"
+       "     (1 tensile, 2 shear, 3 both) or time. -->\n"
+       "<Xdmf Version=\"3.0\">\n"
+       "  <Domain>\n"
+       "    <Grid Name=\"broken_bonds\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  const std::string total = std::to_string(m);
+  for (std::size_t k = 0; k < frames.step.size(); ++k) {
+    if (frames.count[k] == 0) continue;
+    xdmf_frame(x, frames.step[k], frames.time[k], std::to_string(frames.count[k]), total);
+  }
+  x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+  return x.str();
+}
+
 }  // namespace
 
 BrokenBondWriter::BrokenBondWriter(MPI_Comm comm, std::string directory)
@@ -116,101 +232,19 @@ void BrokenBondWriter::write(double time, std::int64_t step, bool new_frame) {
 void BrokenBondWriter::write_files() const {
   const fs::path final_path = fs::path(directory_) / "broken_bonds.h5";
   const fs::path tmp_path = fs::path(final_path.string() + ".tmp");
-  const std::size_t m = events_.size(), nf = frames_.size();
-  std::vector<std::int64_t> step(m), id_a(m), id_b(m), connectivity(m);
-  std::vector<double> time(m), fn(m), ft(m), point(3 * m), normal(3 * m);
-  std::vector<std::int32_t> mode(m);
-  for (std::size_t k = 0; k < m; ++k) {
-    const BondBreak& e = events_[k];
-    step[k] = e.step, id_a[k] = e.id_a, id_b[k] = e.id_b;
-    connectivity[k] = static_cast<std::int64_t>(k);
-    time[k] = e.time, fn[k] = e.normal_force, ft[k] = e.shear_force, mode[k] = e.mode;
-    for (int c = 0; c < 3; ++c) point[3 * k + c] = e.point[c], normal[3 * k + c] = e.normal[c];
+  FrameColumns frames;
+  for (const Frame& f : frames_) {
+    frames.step.push_back(f.step), frames.count.push_back(f.count);
+    frames.time.push_back(f.time);
   }
-  std::vector<std::int64_t> f_step(nf), f_count(nf);
-  std::vector<double> f_time(nf);
-  for (std::size_t k = 0; k < nf; ++k)
-    f_step[k] = frames_[k].step, f_count[k] = frames_[k].count, f_time[k] = frames_[k].time;
-  {
-    h5::QuietErrors quiet;
-    h5::ParallelWriter file(MPI_COMM_SELF, tmp_path.string(), "broken-bond file");
-    const hid_t i64 = H5T_STD_I64LE, d64 = H5T_IEEE_F64LE;
-    file.dataset("step", i64, H5T_NATIVE_INT64, 1, m, step.data());
-    file.dataset("id_a", i64, H5T_NATIVE_INT64, 1, m, id_a.data());
-    file.dataset("id_b", i64, H5T_NATIVE_INT64, 1, m, id_b.data());
-    file.dataset("time", d64, H5T_NATIVE_DOUBLE, 1, m, time.data());
-    file.dataset("point", d64, H5T_NATIVE_DOUBLE, 3, m, point.data(), "x y z");
-    file.dataset("normal", d64, H5T_NATIVE_DOUBLE, 3, m, normal.data(), "x y z");
-    file.dataset("normal_force", d64, H5T_NATIVE_DOUBLE, 1, m, fn.data());
-    file.dataset("shear_force", d64, H5T_NATIVE_DOUBLE, 1, m, ft.data());
-    file.dataset("mode", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, m, mode.data());
-    file.dataset("connectivity", i64, H5T_NATIVE_INT64, 1, m, connectivity.data());
-    file.dataset("frames/step", i64, H5T_NATIVE_INT64, 1, nf, f_step.data());
-    file.dataset("frames/count", i64, H5T_NATIVE_INT64, 1, nf, f_count.data());
-    file.dataset("frames/time", d64, H5T_NATIVE_DOUBLE, 1, nf, f_time.data());
-    const auto n_events = static_cast<std::int64_t>(m);
-    file.scalar_attribute("n_events", i64, H5T_NATIVE_INT64, &n_events);
-    file.string_attribute("mode_meaning", "1 tensile (normal strength), 2 shear, 3 both");
-    file.close();
-  }
+  write_table(tmp_path, EventColumns(events_), frames);
   std::error_code ec;
   fs::rename(tmp_path, final_path, ec);
   if (ec)
     throw std::runtime_error("cannot rename '" + tmp_path.string() + "' to '" +
                              final_path.string() + "': " + ec.message());
-
-  // XDMF: frame k is a hyperslab of the first count[k] rows (an empty frame is left out: a
-  // grid of no points is not valid XDMF).
-  std::ostringstream x;
-  x << "<?xml version=\"1.0\" ?>\n"
-       "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
-       "<!-- ddem broken bonds: one point per broken bond at its contact point, growing with\n"
-       "     time. Open with ParaView's Xdmf3 reader next to particles.xdmf; colour by mode\n"
-       "     (1 tensile, 2 shear, 3 both) or time. -->\n"
-       "<Xdmf Version=\"3.0\">\n"
-       "  <Domain>\n"
-       "    <Grid Name=\"broken_bonds\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  const std::string total = std::to_string(m);
-  for (const Frame& f : frames_) {
-    if (f.count == 0) continue;
-    const std::string c = std::to_string(f.count);
-    auto slab = [&](const char* dataset, int cols, const char* type, int precision) {
-      const std::string dims = cols == 1 ? c : c + " " + std::to_string(cols);
-      const std::string full = cols == 1 ? total : total + " " + std::to_string(cols);
-      x << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << dims
-        << "\" Type=\"HyperSlab\">\n"
-        << "            <DataItem Dimensions=\"3 " << (cols == 1 ? 1 : 2) << "\" Format=\"XML\">"
-        << (cols == 1 ? "0 1 " + c : "0 0 1 1 " + c + " " + std::to_string(cols)) << "</DataItem>\n"
-        << "            <DataItem Dimensions=\"" << full << "\" NumberType=\"" << type
-        << "\" Precision=\"" << precision << "\" Format=\"HDF\">broken_bonds.h5:/" << dataset
-        << "</DataItem>\n"
-        << "          </DataItem>\n";
-    };
-    auto attribute = [&](const char* name, const char* kind, const char* dataset, int cols,
-                         const char* type, int precision) {
-      x << "        <Attribute Name=\"" << name << "\" AttributeType=\"" << kind
-        << "\" Center=\"Node\">\n";
-      slab(dataset, cols, type, precision);
-      x << "        </Attribute>\n";
-    };
-    x << "      <Grid Name=\"broken_" << f.step << "\" GridType=\"Uniform\">\n"
-      << "        <Time Value=\"" << exact_decimal(f.time) << "\"/>\n"
-      << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << c
-      << "\" NodesPerElement=\"1\">\n";
-    slab("connectivity", 1, "Int", 8);
-    x << "        </Topology>\n"
-      << "        <Geometry GeometryType=\"XYZ\">\n";
-    slab("point", 3, "Float", 8);
-    x << "        </Geometry>\n";
-    attribute("mode", "Scalar", "mode", 1, "Int", 4);
-    attribute("time", "Scalar", "time", 1, "Float", 8);
-    attribute("normal", "Vector", "normal", 3, "Float", 8);
-    attribute("normal_force", "Scalar", "normal_force", 1, "Float", 8);
-    attribute("shear_force", "Scalar", "shear_force", 1, "Float", 8);
-    x << "      </Grid>\n";
-  }
-  x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
-  write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf", x.str(), "XDMF index");
+  write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf",
+                        xdmf_index(frames, events_.size()), "XDMF index");
 }
 
 void BrokenBondWriter::resume(std::int64_t max_step) {

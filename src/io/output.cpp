@@ -57,6 +57,70 @@ std::vector<double> to_tensor6(const std::vector<Sym3>& t, std::size_t n) {
   return out;
 }
 
+/// Collective: throws on every rank if any rank's fields are short, decided together so that
+/// one bad rank cannot leave the others in a collective call.
+void check_every_store(MPI_Comm comm, const ParticleStore& p) {
+  int ok = store_is_consistent(p) ? 1 : 0;
+  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
+  if (!ok) {
+    throw std::invalid_argument(
+        "SnapshotWriter: a rank's particle fields are shorter than its n_owned");
+  }
+}
+
+/// Where this rank's rows go in the shared datasets, and how many rows there are in all.
+struct Rows {
+  std::int64_t offset = 0, n_global = 0;
+};
+
+/// Collective: this rank's first row (ranks in order) and the global count.
+Rows place_rows(MPI_Comm comm, int rank, std::int64_t n_local) {
+  Rows r;
+  MPI_Exscan(&n_local, &r.offset, 1, MPI_INT64_T, MPI_SUM, comm);
+  if (rank == 0) r.offset = 0;  // MPI_Exscan leaves rank 0's result undefined
+  MPI_Allreduce(&n_local, &r.n_global, 1, MPI_INT64_T, MPI_SUM, comm);
+  return r;
+}
+
+/// Collective: writes the snapshot's datasets and attributes to `tmp_path`, every rank its
+/// rows at `rows.offset`, closed before it returns so that rank 0 may rename it.
+void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const ParticleStore& p,
+                         double time, std::int64_t step, const Rows& rows) {
+  const std::size_t n = p.n_owned;
+  std::vector<double> displacement(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) displacement[3 * i + k] = p.x[i][k] - p.x0[i][k];
+  }
+  std::vector<std::int64_t> connectivity(n);
+  for (std::size_t i = 0; i < n; ++i) connectivity[i] = rows.offset + static_cast<std::int64_t>(i);
+
+  h5::QuietErrors quiet;
+  h5::ParallelWriter file(comm, tmp_path.string(), "HDF5 snapshot");
+  const auto put = [&](const char* name, hid_t file_type, hid_t mem_type, std::size_t cols,
+                       const void* data, const char* components = nullptr) {
+    file.dataset(name, file_type, mem_type, cols, n, data, components);
+  };
+  put("id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, p.gid.data());
+  put("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.x.data());
+  put("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, displacement.data());
+  put("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.v.data());
+  put("angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.w.data());
+  put("radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, p.radius.data());
+  put("stress", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.stress.data(), kVoigtOrder);
+  put("strain", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.strain.data(), kVoigtOrder);
+  put("contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_contacts.data());
+  put("broken_bonds", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_broken.data());
+  put("stress_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.stress, n).data(),
+      kTensor6Order);
+  put("strain_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.strain, n).data(),
+      kTensor6Order);
+  put("connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, connectivity.data());
+  file.scalar_attribute("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time);
+  file.scalar_attribute("step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step);
+  file.scalar_attribute("n_particles", H5T_STD_I64LE, H5T_NATIVE_INT64, &rows.n_global);
+  file.close();
+}
+
 }  // namespace
 
 // ---- SnapshotWriter ----
@@ -80,59 +144,13 @@ SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::string directory)
 }
 
 void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t step) {
-  // Decided together, so that one bad rank cannot leave the others in a collective call.
-  int ok = store_is_consistent(p) ? 1 : 0;
-  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm_);
-  if (!ok) {
-    throw std::invalid_argument(
-        "SnapshotWriter: a rank's particle fields are shorter than its n_owned");
-  }
-
-  const auto n_local = static_cast<std::int64_t>(p.n_owned);
-  std::int64_t offset = 0, n_global = 0;
-  MPI_Exscan(&n_local, &offset, 1, MPI_INT64_T, MPI_SUM, comm_);
-  if (rank_ == 0) offset = 0;  // MPI_Exscan leaves rank 0's result undefined
-  MPI_Allreduce(&n_local, &n_global, 1, MPI_INT64_T, MPI_SUM, comm_);
+  check_every_store(comm_, p);
+  const Rows rows = place_rows(comm_, rank_, static_cast<std::int64_t>(p.n_owned));
 
   const std::string relative = "snapshots/" + snapshot_name(step);
   const fs::path final_path = fs::path(directory_) / relative;
   const fs::path tmp_path = fs::path(final_path.string() + ".tmp");
-  const std::size_t n = p.n_owned;
-
-  std::vector<double> displacement(3 * n);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < 3; ++k) displacement[3 * i + k] = p.x[i][k] - p.x0[i][k];
-  }
-  std::vector<std::int64_t> connectivity(n);
-  for (std::size_t i = 0; i < n; ++i) connectivity[i] = offset + static_cast<std::int64_t>(i);
-
-  {
-    h5::QuietErrors quiet;
-    h5::ParallelWriter file(comm_, tmp_path.string(), "HDF5 snapshot");
-    const auto put = [&](const char* name, hid_t file_type, hid_t mem_type, std::size_t cols,
-                         const void* data, const char* components = nullptr) {
-      file.dataset(name, file_type, mem_type, cols, n, data, components);
-    };
-    put("id", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, p.gid.data());
-    put("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.x.data());
-    put("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, displacement.data());
-    put("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.v.data());
-    put("angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, p.w.data());
-    put("radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, p.radius.data());
-    put("stress", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.stress.data(), kVoigtOrder);
-    put("strain", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.strain.data(), kVoigtOrder);
-    put("contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_contacts.data());
-    put("broken_bonds", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_broken.data());
-    put("stress_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.stress, n).data(),
-        kTensor6Order);
-    put("strain_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.strain, n).data(),
-        kTensor6Order);
-    put("connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, connectivity.data());
-    file.scalar_attribute("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time);
-    file.scalar_attribute("step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step);
-    file.scalar_attribute("n_particles", H5T_STD_I64LE, H5T_NATIVE_INT64, &n_global);
-    file.close();
-  }
+  write_snapshot_file(comm_, tmp_path, p, time, step, rows);
 
   // Every rank has closed the file before it gets its final name.
   MPI_Barrier(comm_);
@@ -140,9 +158,9 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   const auto same =
       std::find_if(next.begin(), next.end(), [&](const Entry& e) { return e.file == relative; });
   if (same != next.end()) {
-    *same = {relative, time, n_global};
+    *same = {relative, time, rows.n_global};
   } else {
-    next.push_back({relative, time, n_global});
+    next.push_back({relative, time, rows.n_global});
   }
 
   std::string error;
