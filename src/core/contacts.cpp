@@ -11,8 +11,7 @@ namespace ddem {
 std::vector<ContactRecord> ContactStore::history() const {
   std::vector<ContactRecord> out;
   for (std::size_t c = 0; c < size(); ++c)
-    if (state[c] != BondState::none || !(f_te[c] == Vec3{}))
-      out.push_back({gid_a[c], gid_b[c], state[c], d0[c], f_te[c]});
+    if (has_history(c)) out.push_back(record(c));
   return out;
 }
 

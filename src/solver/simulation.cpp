@@ -208,9 +208,7 @@ void Simulation::migrate(const std::vector<int>& new_owner) {
   const auto collect = [&](std::size_t i, TravellingHistories& out) {
     for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
       const auto k = contacts_.adj_contact[e];
-      if (contacts_.state[k] == BondState::none && contacts_.f_te[k] == Vec3{}) continue;
-      out.contacts.push_back({contacts_.gid_a[k], contacts_.gid_b[k], contacts_.state[k],
-                              contacts_.d0[k], contacts_.f_te[k]});
+      if (contacts_.has_history(k)) out.contacts.push_back(contacts_.record(k));
     }
     for (std::size_t w = 0; w < walls_.size(); ++w) {
       const auto it = walls_[w].spring.find(p_.gid[i]);

@@ -281,12 +281,9 @@ CheckpointData Simulation::checkpoint_state() const {
   d.particles = p_;
   d.particles.truncate_to_owned();
   // Each pair once: on the rank owning its `a` end, which holds all of that particle's pairs.
-  for (std::size_t k = 0; k < contacts_.size(); ++k) {
-    if (contacts_.a[k] >= p_.n_owned) continue;
-    if (contacts_.state[k] == BondState::none && contacts_.f_te[k] == Vec3{}) continue;
-    d.contacts.push_back({contacts_.gid_a[k], contacts_.gid_b[k], contacts_.state[k],
-                          contacts_.d0[k], contacts_.f_te[k]});
-  }
+  for (std::size_t k = 0; k < contacts_.size(); ++k)
+    if (contacts_.a[k] < p_.n_owned && contacts_.has_history(k))
+      d.contacts.push_back(contacts_.record(k));
   d.wall_springs = wall_spring_records(walls_);
   return d;
 }

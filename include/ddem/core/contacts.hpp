@@ -57,6 +57,14 @@ struct ContactStore {
 
   /// Every pair with a non-trivial history (bonded, broken, or a loaded tangential spring).
   std::vector<ContactRecord> history() const;
+  /// True when pair k has a history worth keeping (bonded, broken, or a loaded spring).
+  bool has_history(std::size_t k) const {
+    return state[k] != BondState::none || !(f_te[k] == Vec3{});
+  }
+  /// The history of pair k as a record.
+  ContactRecord record(std::size_t k) const {
+    return {gid_a[k], gid_b[k], state[k], d0[k], f_te[k]};
+  }
 
   /// Bonds every pair whose gap at the current positions is at most
   /// gap_tolerance * (rho_a + rho_b) / 2; reference distance = current distance, or
