@@ -1,5 +1,7 @@
 #include "ddem/analysis/micro_macro.hpp"
 
+#include "ddem/parallel/collective.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -37,9 +39,8 @@ AverageStress average_stress(MPI_Comm comm, const ParticleStore& p, const Contac
     throw std::invalid_argument("average_stress: the volume must be > 0, got " +
                                 std::to_string(volume));
   const Sym3 a = branch_vector_stress_sum(p, c), b = particle_stress_sum(p);
-  double local[12] = {a.xx, a.yy, a.zz, a.xy, a.yz, a.xz, b.xx, b.yy, b.zz, b.xy, b.yz, b.xz};
-  double g[12];
-  MPI_Allreduce(local, g, 12, MPI_DOUBLE, MPI_SUM, comm);
+  double g[12] = {a.xx, a.yy, a.zz, a.xy, a.yz, a.xz, b.xx, b.yy, b.zz, b.xy, b.yz, b.xz};
+  global_sum_in_place(comm, g, 12);
   const double inv = 1.0 / volume;
   return {inv * Sym3{g[0], g[1], g[2], g[3], g[4], g[5]},
           inv * Sym3{g[6], g[7], g[8], g[9], g[10], g[11]}};

@@ -7,8 +7,7 @@
 namespace ddem {
 
 double Rebalancer::load_imbalance(MPI_Comm comm, const ParticleStore& p, const ContactStore& c) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
+  const int size = size_of(comm);
   const double work = static_cast<double>(p.n_owned) + static_cast<double>(c.adj_contact.size());
   const double sum = global_sum(comm, work), max = global_max(comm, work);
   const double mean = sum / size;
@@ -37,9 +36,7 @@ bool Rebalancer::periodic_due(const PartitionSpec& spec, int ranks, std::int64_t
 
 bool Rebalancer::worth_repartitioning(MPI_Comm comm, const PartitionSpec& spec,
                                       const ParticleStore& p, const ContactStore& c) const {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
-  if (!spec.enabled || size == 1) return false;
+  if (!spec.enabled || size_of(comm) == 1) return false;
   const double imbalance = load_imbalance(comm, p, c);
   return imbalance > spec.imbalance_threshold && imbalance > 1.05 * imbalance_after_partition_;
 }

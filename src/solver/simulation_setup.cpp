@@ -38,9 +38,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
     : Simulation(comm, scenario, &restart) {}
 
 Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart)
-    : comm_(comm), sc_(scenario), halo_(comm) {
-  MPI_Comm_rank(comm_, &rank_);
-  MPI_Comm_size(comm_, &size_);
+    : comm_(comm), rank_(rank_of(comm)), size_(size_of(comm)), sc_(scenario), halo_(comm) {
   choose_scheme();
   if (restart && restart->scheme != to_string(sc_.scheme))
     throw InputError("checkpoint: written by the " + restart->scheme +

@@ -13,6 +13,20 @@
 
 namespace ddem {
 
+/// This rank's number in comm.
+inline int rank_of(MPI_Comm comm) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  return rank;
+}
+
+/// The number of ranks in comm.
+inline int size_of(MPI_Comm comm) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  return size;
+}
+
 /// Post: every rank holds the sum over ranks of `value`.
 inline double global_sum(MPI_Comm comm, double value) {
   double out = 0;
@@ -30,9 +44,7 @@ inline double global_max(MPI_Comm comm, double value) {
 /// Post: every entry of values[0, n) holds its sum over ranks (one message). On one rank
 /// nothing is sent.
 inline void global_sum_in_place(MPI_Comm comm, double* values, std::size_t n) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
-  if (size > 1) MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, comm);
+  if (size_of(comm) > 1) MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, comm);
 }
 
 /// Post: every entry of values[0, n) holds its maximum over ranks (one message).
@@ -46,8 +58,7 @@ struct RankedValue {
   int rank;
 };
 inline RankedValue global_maxloc(MPI_Comm comm, double value) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
+  const int rank = rank_of(comm);
   RankedValue mine{value, rank}, out{value, rank};
   MPI_Allreduce(&mine, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm);
   return out;
@@ -62,9 +73,7 @@ inline void broadcast(MPI_Comm comm, std::int64_t* values, int n, int root) {
 /// count).
 template <class T>
 std::vector<T> all_gather_equal(MPI_Comm comm, const std::vector<T>& mine) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
-  std::vector<T> all(mine.size() * static_cast<std::size_t>(size));
+  std::vector<T> all(mine.size() * static_cast<std::size_t>(size_of(comm)));
   const int bytes = static_cast<int>(mine.size() * sizeof(T));
   MPI_Allgather(mine.data(), bytes, MPI_BYTE, all.data(), bytes, MPI_BYTE, comm);
   return all;
@@ -73,8 +82,7 @@ std::vector<T> all_gather_equal(MPI_Comm comm, const std::vector<T>& mine) {
 /// Post: every rank holds all ranks' `mine`, concatenated in rank order (counts may differ).
 inline std::vector<std::int64_t> all_gather_varying(MPI_Comm comm,
                                                     const std::vector<std::int64_t>& mine) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
+  const int size = size_of(comm);
   int n_local = static_cast<int>(mine.size());
   std::vector<int> counts(size), displs(size, 0);
   MPI_Allgather(&n_local, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
