@@ -424,69 +424,87 @@ std::vector<double> draw_packing_radii(const PackingSpec& spec) {
   return draw_radii(spec, rng);
 }
 
-PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCallback& progress,
-                               double progress_interval) {
-  validate_packing(spec);
+namespace {
+
+/// Counts relaxation iterations and reports progress at most every `interval` seconds, checking
+/// the clock only every 64 iterations so that timing costs nothing next to a step.
+class ProgressTicker {
+ public:
   using Clock = std::chrono::steady_clock;
-  const auto started = Clock::now();
-  const auto elapsed = [&] {
-    return std::chrono::duration<double>(Clock::now() - started).count();
-  };
 
-  SplitMix64 rng(spec.seed);
-  const std::vector<double> radius = draw_radii(spec, rng);
-  const std::size_t n = radius.size();
-  double solid = 0;
-  for (double r : radius) solid += sphere_volume(r);
-  const double solid_fraction = solid / domain_volume(spec.domain);
-  const double start_scale = std::min(1.0, std::cbrt(kStartSolidFraction / solid_fraction));
+  ProgressTicker(const PackingProgressCallback& progress, double interval)
+      : progress_(progress), interval_(interval), started_(Clock::now()) {}
 
-  std::vector<Vec3> x;
-  x.reserve(n);
-  for (std::size_t i = 0; i < n; ++i)
-    x.push_back(random_centre(spec.domain, start_scale * radius[i], rng));
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - started_).count(); }
+  std::int64_t iterations() const { return iterations_; }
 
-  Relaxer relax(spec.domain, radius, std::move(x));
-  relax.set_scale(start_scale);
-  const double rbar = relax.mean_radius();
-
-  PackingResult result;
-  std::int64_t iterations = 0;
-  double last_report = 0;
-  const auto report = [&](bool done) {
-    if (!progress) return;
+  void report(const Relaxer& relax, bool done) const {
+    if (!progress_) return;
     PackingProgress p;
-    p.iteration = iterations;
-    p.particles = static_cast<std::int64_t>(n);
+    p.iteration = iterations_;
+    p.particles = static_cast<std::int64_t>(relax.radii().size());
     p.scale = relax.scale();
     p.max_overlap = relax.max_overlap();
     p.seconds = elapsed();
     p.done = done;
-    progress(p);
-  };
-  const auto tick = [&] {
-    ++iterations;
-    if (progress && iterations % 64 == 0) {
+    progress_(p);
+  }
+
+  void tick(const Relaxer& relax) {
+    ++iterations_;
+    if (progress_ && iterations_ % 64 == 0) {
       const double now = elapsed();
-      if (now - last_report >= progress_interval) {
-        last_report = now;
-        report(false);
+      if (now - last_report_ >= interval_) {
+        last_report_ = now;
+        report(relax, false);
       }
     }
-  };
+  }
 
-  // Growth stages up to s = 1; the last fifth of the budget is kept for the final relaxation.
+ private:
+  const PackingProgressCallback& progress_;
+  double interval_;
+  Clock::time_point started_;
+  std::int64_t iterations_ = 0;
+  double last_report_ = 0;
+};
+
+/// The radius scale to start from: spheres shrunk to a dilute solid fraction, so that random
+/// centres barely overlap and the growth starts from a gas rather than a jam.
+double start_scale_for(const PackingSpec& spec, const std::vector<double>& radius) {
+  double solid = 0;
+  for (double r : radius) solid += sphere_volume(r);
+  const double solid_fraction = solid / domain_volume(spec.domain);
+  return std::min(1.0, std::cbrt(kStartSolidFraction / solid_fraction));
+}
+
+/// Random centres inside the domain for the shrunk radii, drawn in particle order after the
+/// radii, so that the RNG sequence stays that of the seed.
+std::vector<Vec3> random_centres(const DomainSpec& domain, const std::vector<double>& radius,
+                                 double start_scale, SplitMix64& rng) {
+  const std::size_t n = radius.size();
+  std::vector<Vec3> x;
+  x.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    x.push_back(random_centre(domain, start_scale * radius[i], rng));
+  return x;
+}
+
+/// Growth stages up to s = 1, each relaxed until overlap-free or jammed, with the growth rate
+/// adapted to how long a stage took; the last fifth of the budget is kept for the final
+/// relaxation.
+void grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
   const std::int64_t growth_budget = spec.max_iterations - spec.max_iterations / 5;
   double growth = kGrowthStart;
   while (relax.scale() < 1.0) {
     std::int64_t stage = 0;
-    for (; stage < kStageBudget && iterations < growth_budget; ++stage) {
+    for (; stage < kStageBudget && ticker.iterations() < growth_budget; ++stage) {
       relax.step();
-      tick();
+      ticker.tick(relax);
       if (relax.max_overlap() < kStageOverlap || relax.balanced(kStageBalance, kStageForce * rbar))
         break;
     }
-    if (iterations >= growth_budget) {
+    if (ticker.iterations() >= growth_budget) {
       relax.set_scale(1.0);
       break;
     }
@@ -496,27 +514,24 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
       growth = std::max(growth * 0.5, kGrowthMin);
     relax.set_scale(std::min(1.0, relax.scale() * (1.0 + growth)));
   }
-  const auto relax_fully = [&] {
-    for (;;) {
-      relax.compute_forces();
-      if (relax.balanced(kFinalBalance, kFinalForce * rbar)) return true;
-      if (iterations >= spec.max_iterations) return false;
-      relax.step();
-      tick();
-    }
-  };
-  result.converged = relax_fully();
-  // Radius exchanges, each round followed by a full relaxation, until none lowers the energy.
-  for (int round = 0; round < kExchangeRounds && iterations < spec.max_iterations; ++round) {
-    const std::int64_t exchanges = relax.exchange_radii();
-    result.exchanges += exchanges;
-    if (exchanges == 0) break;
-    result.converged = relax_fully();
-  }
-  relax.project_inside();
+}
 
-  // Order along a cell grid of edge 2 rbar: z, then y, then x (ties: draw order).
+/// Relaxes at the final scale until balanced (true) or the iteration budget is spent (false).
+bool relax_fully(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
+  for (;;) {
+    relax.compute_forces();
+    if (relax.balanced(kFinalBalance, kFinalForce * rbar)) return true;
+    if (ticker.iterations() >= spec.max_iterations) return false;
+    relax.step();
+    ticker.tick(relax);
+  }
+}
+
+/// The particles ordered along a cell grid of edge 2 rbar: z, then y, then x (ties: draw
+/// order), so that neighbours in space are near in index and decomposition is cheap.
+SpecimenParticles grid_ordered(const Relaxer& relax, double rbar) {
   const std::vector<Vec3>& pos = relax.positions();
+  const std::size_t n = pos.size();
   Vec3 lo = pos[0];
   for (const Vec3& p : pos)
     for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]);
@@ -531,18 +546,22 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
     if (key[a][1] != key[b][1]) return key[a][1] < key[b][1];
     return key[a][0] < key[b][0];
   });
-  result.particles.x.reserve(n);
-  result.particles.radius.reserve(n);
+  SpecimenParticles s;
+  s.x.reserve(n);
+  s.radius.reserve(n);
   for (std::size_t i : order) {
-    result.particles.x.push_back(pos[i]);
-    result.particles.radius.push_back(relax.radii()[i]);
+    s.x.push_back(pos[i]);
+    s.radius.push_back(relax.radii()[i]);
   }
+  return s;
+}
 
-  // Final overlaps.
+/// The final overlaps of the ordered particles (largest and mean, relative to the smaller
+/// radius), measured on the result itself so that they describe what the caller gets.
+void measure_overlaps(PackingResult& result, double rmax) {
   const SpecimenParticles& s = result.particles;
   double worst = 0, sum = 0;
   std::int64_t overlapping = 0;
-  const double rmax = *std::max_element(radius.begin(), radius.end());
   detail::CellGrid(s.x, 2.0 * rmax).for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
     const double reach = s.radius[i] + s.radius[j];
     const double d2 = norm2(s.x[j] - s.x[i]);
@@ -554,9 +573,40 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
   });
   result.max_overlap = worst;
   result.mean_overlap = overlapping > 0 ? sum / static_cast<double>(overlapping) : 0.0;
-  result.iterations = iterations;
-  result.seconds = elapsed();
-  report(true);
+}
+
+}  // namespace
+
+PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCallback& progress,
+                               double progress_interval) {
+  validate_packing(spec);
+  ProgressTicker ticker(progress, progress_interval);
+
+  SplitMix64 rng(spec.seed);
+  const std::vector<double> radius = draw_radii(spec, rng);
+  const double start_scale = start_scale_for(spec, radius);
+  Relaxer relax(spec.domain, radius, random_centres(spec.domain, radius, start_scale, rng));
+  relax.set_scale(start_scale);
+  const double rbar = relax.mean_radius();
+
+  PackingResult result;
+  grow(relax, ticker, spec, rbar);
+  result.converged = relax_fully(relax, ticker, spec, rbar);
+  // Radius exchanges, each round followed by a full relaxation, until none lowers the energy.
+  for (int round = 0; round < kExchangeRounds && ticker.iterations() < spec.max_iterations;
+       ++round) {
+    const std::int64_t exchanges = relax.exchange_radii();
+    result.exchanges += exchanges;
+    if (exchanges == 0) break;
+    result.converged = relax_fully(relax, ticker, spec, rbar);
+  }
+  relax.project_inside();
+
+  result.particles = grid_ordered(relax, rbar);
+  measure_overlaps(result, *std::max_element(radius.begin(), radius.end()));
+  result.iterations = ticker.iterations();
+  result.seconds = ticker.elapsed();
+  ticker.report(relax, true);
   return result;
 }
 

@@ -118,8 +118,80 @@ SpecimenParticles read_particle_csv(const std::string& path) {
   return parse_particle_csv(text.str(), path);
 }
 
+namespace {
+
+/// Names of the CSV columns, so that messages can say "column 3 (z)" rather than a bare number.
+constexpr const char* kColumn[] = {"x", "y", "z", "radius", "id"};
+
+/// Column k (0-based) named as in messages: "column 3 (z)".
+std::string column_name(std::size_t k) {
+  return "column " + std::to_string(k + 1) + (k < 5 ? std::string(" (") + kColumn[k] + ")" : "");
+}
+
+/// Cells between commas, trimmed; a trailing comma makes an empty last cell, so that it is
+/// reported as a non-number instead of silently dropped.
+std::vector<std::string> split_cells(const std::string& line) {
+  std::vector<std::string> cells;
+  for (std::size_t start = 0;;) {
+    const auto comma = line.find(',', start);
+    const std::string cell = line.substr(start, comma == std::string::npos ? comma : comma - start);
+    const auto b = cell.find_first_not_of(" \t"), e = cell.find_last_not_of(" \t");
+    cells.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return cells;
+}
+
+/// The leading cells that parse as numbers: fewer than the cells marks a header or a bad cell.
+std::vector<double> leading_numbers(const std::vector<std::string>& cells) {
+  std::vector<double> values;
+  for (const auto& cell : cells) {
+    double v = 0;
+    const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+    if (cell.empty() || res.ec != std::errc() || res.ptr != cell.data() + cell.size()) break;
+    values.push_back(v);
+  }
+  return values;
+}
+
+/// Checks a data row's values one by one, so that the first bad column is the one reported.
+void check_row_values(const std::vector<double>& values, const std::vector<std::string>& cells,
+                      const std::string& where) {
+  for (std::size_t k = 0; k < values.size(); ++k)
+    if (!std::isfinite(values[k]))
+      throw InputError(where + column_name(k) + ": expected a finite number, got " +
+                       quoted(cells[k]));
+  if (!(values[3] > 0))
+    throw InputError(where + column_name(3) + ": expected a number > 0 (m), got " +
+                     quoted(cells[3]));
+}
+
+/// Reorders the rows by their id column, which must be a permutation of 0..n-1, so that the
+/// particle index is the one the file names rather than its row order.
+SpecimenParticles order_by_id(const SpecimenParticles& s, const std::vector<long long>& ids,
+                              const std::vector<int>& id_lines, const std::string& path) {
+  const std::size_t n = s.x.size();
+  std::vector<long long> order(n, -1);
+  for (std::size_t r = 0; r < n; ++r) {
+    if (ids[r] >= static_cast<long long>(n) || order[ids[r]] >= 0)
+      throw InputError(path + ":" + std::to_string(id_lines[r]) +
+                       ": id: expected a permutation of 0.." + std::to_string(n - 1) + ", got id " +
+                       std::to_string(ids[r]) +
+                       (ids[r] >= static_cast<long long>(n) ? " (out of range)" : " (repeated)"));
+    order[ids[r]] = static_cast<long long>(r);
+  }
+  SpecimenParticles sorted;
+  for (std::size_t i = 0; i < n; ++i) {
+    sorted.x.push_back(s.x[order[i]]);
+    sorted.radius.push_back(s.radius[order[i]]);
+  }
+  return sorted;
+}
+
+}  // namespace
+
 SpecimenParticles parse_particle_csv(const std::string& text, const std::string& path) {
-  static constexpr const char* kColumn[] = {"x", "y", "z", "radius", "id"};
   std::istringstream in(text);
   SpecimenParticles s;
   std::vector<long long> ids;
@@ -133,37 +205,16 @@ SpecimenParticles parse_particle_csv(const std::string& text, const std::string&
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const auto first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
-    // Cells between commas, trimmed; a trailing comma makes an empty last cell.
-    std::vector<std::string> cells;
-    for (std::size_t start = 0;;) {
-      const auto comma = line.find(',', start);
-      const std::string cell =
-          line.substr(start, comma == std::string::npos ? comma : comma - start);
-      const auto b = cell.find_first_not_of(" \t"), e = cell.find_last_not_of(" \t");
-      cells.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-    std::vector<double> values;
-    for (const auto& cell : cells) {
-      double v = 0;
-      const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-      if (cell.empty() || res.ec != std::errc() || res.ptr != cell.data() + cell.size()) break;
-      values.push_back(v);
-    }
+    const std::vector<std::string> cells = split_cells(line);
+    const std::vector<double> values = leading_numbers(cells);
     const std::string where = path + ":" + std::to_string(line_no) + ": ";
-    // Column k (0-based) named as in messages: "column 3 (z)".
-    auto column = [&](std::size_t k) {
-      return "column " + std::to_string(k + 1) +
-             (k < 5 ? std::string(" (") + kColumn[k] + ")" : "");
-    };
     if (values.size() < cells.size()) {
       if (!seen_header_or_data) {  // the first line may be a header
         seen_header_or_data = true;
         continue;
       }
       const std::size_t k = values.size();
-      throw InputError(where + column(k) + ": expected a number, got " + quoted(cells[k]) +
+      throw InputError(where + column_name(k) + ": expected a number, got " + quoted(cells[k]) +
                        " (rows are x,y,z,radius[,id])");
     }
     if (values.size() != 4 && values.size() != 5)
@@ -175,42 +226,21 @@ SpecimenParticles parse_particle_csv(const std::string& text, const std::string&
     columns = values.size();
     seen_data = true;
     seen_header_or_data = true;
-    for (std::size_t k = 0; k < values.size(); ++k)
-      if (!std::isfinite(values[k]))
-        throw InputError(where + column(k) + ": expected a finite number, got " + quoted(cells[k]));
-    if (!(values[3] > 0))
-      throw InputError(where + column(3) + ": expected a number > 0 (m), got " + quoted(cells[3]));
+    check_row_values(values, cells, where);
     s.x.push_back({values[0], values[1], values[2]});
     s.radius.push_back(values[3]);
     if (values.size() == 5) {
       // Bounded before the conversion: a double beyond long long's range is undefined to cast.
       const double id = values[4];
       if (!(id >= 0 && id <= 0x1p53 && id == std::floor(id)))
-        throw InputError(where + column(4) + ": expected an integer in [0, 2^53], got " +
+        throw InputError(where + column_name(4) + ": expected an integer in [0, 2^53], got " +
                          quoted(cells[4]));
       ids.push_back(static_cast<long long>(id));
       id_lines.push_back(line_no);
     }
   }
   if (s.x.empty()) throw InputError(path + ": expected at least one particle row, found none");
-  if (!ids.empty()) {
-    const std::size_t n = s.x.size();
-    std::vector<long long> order(n, -1);
-    for (std::size_t r = 0; r < n; ++r) {
-      if (ids[r] >= static_cast<long long>(n) || order[ids[r]] >= 0)
-        throw InputError(path + ":" + std::to_string(id_lines[r]) +
-                         ": id: expected a permutation of 0.." + std::to_string(n - 1) +
-                         ", got id " + std::to_string(ids[r]) +
-                         (ids[r] >= static_cast<long long>(n) ? " (out of range)" : " (repeated)"));
-      order[ids[r]] = static_cast<long long>(r);
-    }
-    SpecimenParticles sorted;
-    for (std::size_t i = 0; i < n; ++i) {
-      sorted.x.push_back(s.x[order[i]]);
-      sorted.radius.push_back(s.radius[order[i]]);
-    }
-    return sorted;
-  }
+  if (!ids.empty()) return order_by_id(s, ids, id_lines, path);
   return s;
 }
 
