@@ -106,7 +106,7 @@ std::vector<std::vector<unsigned char>> exchange_messages(
 }  // namespace
 
 TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
-                                      const std::vector<int>& new_owner,
+                                      const std::vector<int>& destination,
                                       const CollectHistories& collect) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
@@ -114,7 +114,7 @@ TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
   std::vector<std::vector<std::uint32_t>> leaving(size);
   std::vector<std::uint8_t> stays(p.n_owned, 1);
   for (std::size_t i = 0; i < p.n_owned; ++i) {
-    const int to = new_owner[static_cast<std::size_t>(p.gid[i])];
+    const int to = destination[i];
     if (to == rank) continue;
     stays[i] = 0;
     leaving[to].push_back(static_cast<std::uint32_t>(i));
@@ -123,7 +123,8 @@ TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
   for (int r = 0; r < size; ++r) {
     if (leaving[r].empty()) continue;
     TravellingHistories h;
-    for (auto i : leaving[r]) collect(i, h);
+    if (collect)
+      for (auto i : leaving[r]) collect(i, h);
     out[r] = pack_message(p, leaving[r], h);
   }
   const auto in = exchange_messages(comm, out);

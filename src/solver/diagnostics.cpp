@@ -38,7 +38,7 @@ Diagnostics Simulation::diagnostics() const {
   d.time = time_;
   d.step = step_;
   for (const auto& l : loads_)
-    d.applied_load += std::abs(l.spec.curve.at(time_)) * static_cast<double>(l.gids.size());
+    d.applied_load += std::abs(l.spec.curve.at(time_)) * static_cast<double>(l.set.count);
 
   DiagnosticSums s(walls_.size());
   const MaterialSpec& m = sc_.material;
@@ -81,9 +81,9 @@ Diagnostics Simulation::diagnostics() const {
 
   d.kinetic = s.kinetic();
   d.elastic = s.elastic();
-  if (!top_gids_.empty() && !bottom_gids_.empty())
-    d.shortening = s.u_bottom() / static_cast<double>(bottom_gids_.size()) -
-                   s.u_top() / static_cast<double>(top_gids_.size());
+  if (top_set_ && bottom_set_)
+    d.shortening = s.u_bottom() / static_cast<double>(bottom_set_->count) -
+                   s.u_top() / static_cast<double>(top_set_->count);
   d.probe_u = {s.probe(0), s.probe(1), s.probe(2)};
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     d.wall_force.push_back({s.wall_force(w, 0), s.wall_force(w, 1), s.wall_force(w, 2)});

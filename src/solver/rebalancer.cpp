@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "ddem/parallel/cell_partition.hpp"
 #include "ddem/parallel/collective.hpp"
 
 namespace ddem {
@@ -41,24 +42,12 @@ bool Rebalancer::worth_repartitioning(MPI_Comm comm, const PartitionSpec& spec,
   return imbalance > spec.imbalance_threshold && imbalance > 1.05 * imbalance_after_partition_;
 }
 
-std::vector<int> Rebalancer::partition_interaction_graph(MPI_Comm comm, const ParticleStore& p,
-                                                         const ContactStore& c,
-                                                         std::int64_t n_global) {
-  std::vector<std::int64_t> edges;
-  for (std::size_t k = 0; k < c.size(); ++k)
-    if (c.a[k] < p.n_owned) {
-      edges.push_back(c.gid_a[k]);
-      edges.push_back(c.gid_b[k]);
-    }
-  const std::vector<std::int64_t> all = all_gather_varying(comm, edges);
-  std::vector<CandidatePair> graph(all.size() / 2);
-  for (std::size_t e = 0; e < graph.size(); ++e)
-    graph[e] = {static_cast<std::uint32_t>(all[2 * e]), static_cast<std::uint32_t>(all[2 * e + 1])};
-  // Canonical edge order, so that METIS sees the same graph whatever the decomposition.
-  std::sort(graph.begin(), graph.end(), [](const CandidatePair& l, const CandidatePair& r) {
-    return l.a != r.a ? l.a < r.a : l.b < r.b;
-  });
-  return partition_particles(comm, static_cast<std::size_t>(n_global), graph, &current_);
+std::vector<int> Rebalancer::destinations(MPI_Comm comm, const ParticleStore& p,
+                                          const ContactStore& c, std::int64_t n_global) {
+  std::vector<CandidatePair> pairs(c.size());
+  for (std::size_t k = 0; k < c.size(); ++k) pairs[k] = {c.a[k], c.b[k]};
+  const CellGrid grid = make_cell_grid(comm, p, n_global);
+  return cell_graph_destinations(comm, p, pairs, grid, size_of(comm), &current_);
 }
 
 }  // namespace ddem

@@ -198,11 +198,18 @@ double Simulation::load_imbalance() const {
 }
 
 void Simulation::repartition() {
-  migrate(rebalancer_.partition_interaction_graph(comm_, p_, contacts_, n_global_));
+  migrate_to(rebalancer_.destinations(comm_, p_, contacts_, n_global_));
   rebalancer_.mark_partitioned();
 }
 
 void Simulation::migrate(const std::vector<int>& new_owner) {
+  std::vector<int> destination(p_.n_owned);
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    destination[i] = new_owner[static_cast<std::size_t>(p_.gid[i])];
+  migrate_to(destination);
+}
+
+void Simulation::migrate_to(const std::vector<int>& destination) {
   p_.truncate_to_owned();
   // A leaving particle takes the histories of its pairs and its wall springs along.
   const auto collect = [&](std::size_t i, TravellingHistories& out) {
@@ -217,7 +224,7 @@ void Simulation::migrate(const std::vector<int>& new_owner) {
       walls_[w].spring.erase(it);
     }
   };
-  const TravellingHistories arrived = migrate_particles(comm_, p_, new_owner, collect);
+  const TravellingHistories arrived = migrate_particles(comm_, p_, destination, collect);
   for (const WallSpringRecord& s : arrived.wall_springs)
     walls_[static_cast<std::size_t>(s.wall)].spring[s.gid] = s.spring;
   locate_sets();

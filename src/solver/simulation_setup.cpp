@@ -5,7 +5,9 @@
 #include <limits>
 #include <sstream>
 
+#include "ddem/parallel/cell_partition.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/migration.hpp"
 #include "ddem/solver/simulation.hpp"
 #include "ddem/specimen/sets.hpp"
 #include "ddem/specimen/specimen.hpp"
@@ -21,12 +23,9 @@ std::int64_t owned_index(const ParticleStore& p, std::int64_t gid) {
   return (it != end && *it == gid) ? it - p.gid.begin() : -1;
 }
 
-std::vector<std::uint32_t> owned_members(const ParticleStore& p,
-                                         const std::vector<std::int64_t>& ids) {
-  std::vector<std::uint32_t> local;
-  for (auto id : ids)
-    if (const auto k = owned_index(p, id); k >= 0) local.push_back(static_cast<std::uint32_t>(k));
-  return local;
+// This rank's block of ids [begin, end) of n before the partition.
+std::pair<std::int64_t, std::int64_t> id_block(std::int64_t n, int rank, int size) {
+  return {n * rank / size, n * (rank + 1) / size};
 }
 
 }  // namespace
@@ -46,15 +45,12 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   elasticity_ = {sc_.material.E_p, sc_.material.nu_p};
   pass_.configure(sc_.material);
 
-  // Sets are evaluated on the positions at t = 0: the specimen's, or x0 from the checkpoint.
-  const SpecimenParticles specimen = initial_specimen(restart);
-  n_global_ = static_cast<std::int64_t>(specimen.size());
-  rho_min_ = *std::min_element(specimen.radius.begin(), specimen.radius.end());
-  rho_max_ = *std::max_element(specimen.radius.begin(), specimen.radius.end());
-  skin_ = sc_.neighbor.skin * rho_min_;
-  distribute(specimen, restart);
-  apply_sets(specimen, restart != nullptr);
-  locate_probe(specimen);
+  // Each rank takes a block of ids, then the particles move to their owners. Sets are evaluated
+  // on the positions at t = 0: the specimen's, or x0 from the checkpoint.
+  take_slice(initial_slice(restart), restart);
+  distribute();
+  apply_sets(restart != nullptr);
+  locate_probe();
   for (const auto& w : sc_.walls) walls_.push_back({w, w.point, {}, {}, {}});
   if (restart)
     resume(*restart);
@@ -76,87 +72,125 @@ void Simulation::choose_scheme() {
   }
 }
 
-SpecimenParticles Simulation::initial_specimen(const CheckpointData* restart) const {
-  // Every rank holds the full specimen (deterministic), then keeps the particles it owns.
-  if (!restart) return build_specimen(sc_.specimen);
-  SpecimenParticles specimen;
-  specimen.x = restart->particles.x0;
-  specimen.radius = restart->particles.radius;
-  return specimen;
+SpecimenSlice Simulation::initial_slice(const CheckpointData* restart) const {
+  SpecimenSlice slice;
+  if (restart) {  // the checkpoint is read whole on every rank (for now); keep a block of it
+    const auto [begin, end] = id_block(restart->n_particles, rank_, size_);
+    slice.n_global = restart->n_particles;
+    for (std::int64_t id = begin; id < end; ++id) slice.id.push_back(id);
+    return slice;
+  }
+  if (sc_.specimen.lattice) {  // generated where it is needed: O(N / P) per rank
+    const LatticeSpec& spec = *sc_.specimen.lattice;
+    const auto [begin, end] = id_block(lattice_size(spec), rank_, size_);
+    return generate_lattice_slice(spec, begin, end, [&](Vec3& lo, Vec3& hi) {
+      double box[6] = {-lo.x, -lo.y, -lo.z, hi.x, hi.y, hi.z};
+      global_max_in_place(comm_, box, 6);
+      lo = {-box[0], -box[1], -box[2]};
+      hi = {box[3], box[4], box[5]};
+    });
+  }
+  // Packings and particle files are still built whole on every rank (deterministic).
+  const SpecimenParticles all = build_specimen(sc_.specimen);
+  slice.n_global = static_cast<std::int64_t>(all.size());
+  const auto [begin, end] = id_block(slice.n_global, rank_, size_);
+  for (std::int64_t id = begin; id < end; ++id) {
+    slice.id.push_back(id);
+    slice.x.push_back(all.x[static_cast<std::size_t>(id)]);
+    slice.radius.push_back(all.radius[static_cast<std::size_t>(id)]);
+  }
+  return slice;
 }
 
-void Simulation::distribute(const SpecimenParticles& specimen, const CheckpointData* restart) {
-  // The partition graph at the current positions (t = 0, or the checkpoint's).
-  std::vector<int> owner;
-  {
-    ParticleStore all;
-    const std::vector<Vec3>& now = restart ? restart->particles.x : specimen.x;
-    for (std::size_t i = 0; i < specimen.size(); ++i)
-      all.push_back(static_cast<std::int64_t>(i), now[i], specimen.radius[i], sc_.material.density);
-    all.n_owned = all.size();
-    std::vector<CandidatePair> graph;
-    if (size_ > 1)
-      graph = find_candidate_pairs(all, sc_.material.deformable ? sc_.neighbor.strain_margin : 0.0,
-                                   skin_);
-    owner = partition_particles(comm_, specimen.size(), graph, &rebalancer_.current());
-  }
+void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* restart) {
+  n_global_ = slice.n_global;
   if (restart) {
-    std::vector<std::size_t> mine;
-    for (std::size_t i = 0; i < specimen.size(); ++i)
-      if (owner[i] == rank_) mine.push_back(i);
+    std::vector<std::size_t> mine(slice.id.begin(), slice.id.end());
     p_ = restart->particles;
     p_.select(mine);  // every field exactly as written, ids ascending
   } else {
-    for (std::size_t i = 0; i < specimen.size(); ++i)
-      if (owner[i] == rank_)
-        p_.push_back(static_cast<std::int64_t>(i), specimen.x[i], specimen.radius[i],
-                     sc_.material.density);
+    for (std::size_t i = 0; i < slice.size(); ++i)
+      p_.push_back(slice.id[i], slice.x[i], slice.radius[i], sc_.material.density);
   }
   p_.n_owned = p_.size();
+  double extremes[2] = {std::numeric_limits<double>::lowest(),
+                        std::numeric_limits<double>::lowest()};  // max radius, -min radius
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    extremes[0] = std::max(extremes[0], p_.radius[i]);
+    extremes[1] = std::max(extremes[1], -p_.radius[i]);
+  }
+  global_max_in_place(comm_, extremes, 2);
+  rho_max_ = extremes[0];
+  rho_min_ = -extremes[1];
+  skin_ = sc_.neighbor.skin * rho_min_;
 }
 
-void Simulation::apply_sets(const SpecimenParticles& specimen, bool restart) {
-  const auto members = [&](const std::string& set) {
-    return select_particles(find_set(sc_.sets, set, sc_.file), specimen, sc_.file);
+void Simulation::distribute() {
+  // Cells along a space-filling curve first, then METIS on the cell graph of the candidate
+  // pairs at the current positions (t = 0, or the checkpoint's). One rank: nothing to do.
+  if (size_ == 1) {
+    rebalancer_.current() = {0, {n_global_}, {}, 1.0};
+    return;
+  }
+  const CellGrid grid = make_cell_grid(comm_, p_, n_global_);
+  migrate_particles(comm_, p_, curve_destinations(comm_, p_, grid));
+  const double margin = sc_.material.deformable ? sc_.neighbor.strain_margin : 0.0;
+  halo_.build(p_, ghost_range(margin));
+  const std::vector<CandidatePair> pairs = find_candidate_pairs(p_, margin, skin_);
+  const std::vector<int> dest =
+      cell_graph_destinations(comm_, p_, pairs, grid, size_, &rebalancer_.current());
+  p_.truncate_to_owned();
+  migrate_particles(comm_, p_, dest);
+}
+
+void Simulation::apply_sets(bool restart) {
+  const auto resolve = [&](const std::string& set) {
+    return resolve_set(comm_, find_set(sc_.sets, set, sc_.file), p_, n_global_, rho_min_, sc_.file);
   };
   // A restart has its constraints in the particles' fix masks and must not get its initial
   // velocities again.
   if (!restart) {
     for (const auto& c : sc_.constraints)
-      for (auto k : owned_members(p_, members(c.set))) p_.fix[k] |= c.fix;
+      for (auto k : owned_members(resolve(c.set), p_)) p_.fix[k] |= c.fix;
     for (const auto& iv : sc_.initial_velocities)
-      for (auto k : owned_members(p_, members(iv.set))) p_.v[k] = iv.velocity;
+      for (auto k : owned_members(resolve(iv.set), p_)) p_.v[k] = iv.velocity;
   }
-  for (const auto& l : sc_.loads) loads_.push_back({l, members(l.set), {}});
+  for (const auto& l : sc_.loads) loads_.push_back({l, resolve(l.set), {}});
   if (!sc_.monitor.top_set.empty()) {
-    top_gids_ = members(sc_.monitor.top_set);
-    bottom_gids_ = members(sc_.monitor.bottom_set);
+    top_set_ = resolve(sc_.monitor.top_set);
+    bottom_set_ = resolve(sc_.monitor.bottom_set);
   }
   locate_sets();
 }
 
-void Simulation::locate_probe(const SpecimenParticles& specimen) {
+void Simulation::locate_probe() {
   if (sc_.monitor.probe_gid) {
     probe_gid_ = *sc_.monitor.probe_gid;
     if (probe_gid_ >= n_global_)
       throw InputError(sc_.file + ": key 'monitor.probe.id': expected an id below " +
                        std::to_string(n_global_) + ", got " + std::to_string(probe_gid_));
   } else if (sc_.monitor.probe_position) {
-    double best = std::numeric_limits<double>::max();
-    for (std::size_t i = 0; i < specimen.size(); ++i) {
-      const double d2 = norm2(specimen.x[i] - *sc_.monitor.probe_position);
-      if (d2 < best) {
-        best = d2;
-        probe_gid_ = static_cast<std::int64_t>(i);
-      }
+    // The particle nearest at t = 0, the lowest id among equals: each rank's best, then the
+    // best of those.
+    struct Best {
+      double d2;
+      std::int64_t gid;
+    } best{std::numeric_limits<double>::max(), -1};
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      const double d2 = norm2(p_.x0[i] - *sc_.monitor.probe_position);
+      if (d2 < best.d2) best = {d2, p_.gid[i]};
     }
+    for (const Best& b : all_gather_equal(comm_, std::vector<Best>{best}))
+      if (b.gid >= 0 && (b.d2 < best.d2 || (b.d2 == best.d2 && (best.gid < 0 || b.gid < best.gid))))
+        best = b;
+    probe_gid_ = best.gid;
   }
 }
 
 void Simulation::locate_sets() {
-  for (auto& l : loads_) l.local = owned_members(p_, l.gids);
-  top_local_ = owned_members(p_, top_gids_);
-  bottom_local_ = owned_members(p_, bottom_gids_);
+  for (auto& l : loads_) l.local = owned_members(l.set, p_);
+  if (top_set_) top_local_ = owned_members(*top_set_, p_);
+  if (bottom_set_) bottom_local_ = owned_members(*bottom_set_, p_);
 }
 
 void Simulation::start() {

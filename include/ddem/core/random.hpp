@@ -16,6 +16,12 @@ class SplitMix64 {
  public:
   explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
 
+  /// The stream of `seed` after `draws` calls of next(): the state advances by a fixed
+  /// increment per draw, so any position of the stream is reached in O(1) (counter-based).
+  static SplitMix64 at(std::uint64_t seed, std::uint64_t draws) {
+    return SplitMix64(seed + draws * 0x9E3779B97F4A7C15ull);
+  }
+
   std::uint64_t next() {
     std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;

@@ -44,7 +44,8 @@ inline double global_max(MPI_Comm comm, double value) {
 /// Post: every entry of values[0, n) holds its sum over ranks (one message). On one rank
 /// nothing is sent.
 inline void global_sum_in_place(MPI_Comm comm, double* values, std::size_t n) {
-  if (size_of(comm) > 1) MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, comm);
+  if (size_of(comm) > 1)
+    MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, comm);
 }
 
 /// Post: every entry of values[0, n) holds its maximum over ranks (one message).
@@ -91,6 +92,46 @@ inline std::vector<std::int64_t> all_gather_varying(MPI_Comm comm,
   MPI_Allgatherv(mine.data(), n_local, MPI_INT64_T, all.data(), counts.data(), displs.data(),
                  MPI_INT64_T, comm);
   return all;
+}
+
+/// Post: rank 0 holds all ranks' `mine`, concatenated in rank order (counts may differ); the
+/// other ranks get an empty vector. T must be trivially copyable.
+template <class T>
+std::vector<T> gather_to_root(MPI_Comm comm, const std::vector<T>& mine) {
+  const int size = size_of(comm), rank = rank_of(comm);
+  long long bytes = static_cast<long long>(mine.size() * sizeof(T));
+  std::vector<long long> counts(rank == 0 ? size : 0);
+  MPI_Gather(&bytes, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, 0, comm);
+  std::vector<int> icounts, displs;
+  std::vector<T> all;
+  if (rank == 0) {
+    long long total = 0;
+    for (auto c : counts) total += c;
+    all.resize(static_cast<std::size_t>(total) / sizeof(T));
+    for (int r = 0, at = 0; r < size; ++r) {
+      icounts.push_back(static_cast<int>(counts[r]));
+      displs.push_back(at);
+      at += static_cast<int>(counts[r]);
+    }
+  }
+  MPI_Gatherv(mine.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), icounts.data(),
+              displs.data(), MPI_BYTE, 0, comm);
+  return all;
+}
+
+/// Post: every rank holds rank 0's `values` (resized to rank 0's size). T trivially copyable.
+template <class T>
+void broadcast_from_root(MPI_Comm comm, std::vector<T>& values) {
+  unsigned long long n = values.size();
+  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, 0, comm);
+  values.resize(static_cast<std::size_t>(n));
+  if (n > 0) MPI_Bcast(values.data(), static_cast<int>(n * sizeof(T)), MPI_BYTE, 0, comm);
+}
+
+/// Post: every entry of values[0, n) holds its sum over ranks (exact integer sums).
+inline void global_sum_in_place(MPI_Comm comm, std::int64_t* values, std::size_t n) {
+  if (size_of(comm) > 1)
+    MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_INT64_T, MPI_SUM, comm);
 }
 
 /// Rank 0 decides, every rank learns the outcome: returns rank 0's `error` on every rank (an

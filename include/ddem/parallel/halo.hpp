@@ -1,7 +1,8 @@
 #pragma once
 // Ghost layer (infrastructure, no physics). Verbs:
 //   build           collective; replaces the ghosts by every particle owned elsewhere that lies
-//                   within `range` of this rank's owned particles (bounding-box test), with the
+//                   within `range` of this rank's owned particles (a bounding-box test refined
+//                   by the occupied cells of edge `range` of each nearby rank), with the
 //                   fields of sync_ghost (particles.hpp). Pre: owned particles valid. Post:
 //                   ghosts [static][motion][strain] valid, in order of source rank then source
 //                   order.

@@ -2,8 +2,8 @@
 // Migration (infrastructure, no physics): moves owned particles to new owner ranks with every
 // field of the table (particles.hpp) and the pair and wall histories that travel with them, as
 // Cabana::migrate does for an AoSoA.
-//   Pre:  `p` holds owned particles only (no ghosts) in ascending gid order; `new_owner` is
-//         indexed by gid and the same on every rank.
+//   Pre:  `p` holds owned particles only (no ghosts) in ascending gid order; `destination`
+//         has one rank per owned particle (local index).
 //   Post: `p` holds the particles this rank owns under `new_owner`, every field bit for bit as
 //         its previous owner had it, in ascending gid order, no ghosts; the returned histories
 //         are those that arrived (their order: by source rank, then as the sender listed them).
@@ -30,7 +30,7 @@ using CollectHistories = std::function<void(std::size_t local, TravellingHistori
 
 /// Collective over comm. Returns the histories that arrived with the incoming particles.
 TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
-                                      const std::vector<int>& new_owner,
-                                      const CollectHistories& collect);
+                                      const std::vector<int>& destination,
+                                      const CollectHistories& collect = {});
 
 }  // namespace ddem

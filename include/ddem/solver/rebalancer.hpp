@@ -33,11 +33,12 @@ class Rebalancer {
   bool worth_repartitioning(MPI_Comm comm, const PartitionSpec& spec, const ParticleStore& p,
                             const ContactStore& c) const;
 
-  /// Collective: new owner of every particle (indexed by gid, the same on every rank) from a
-  /// METIS k-way partition of the current interaction graph: vertices are particles (weight:
-  /// candidate contacts + 1), edges the candidate pairs, each given by the owner of its `a` end.
-  std::vector<int> partition_interaction_graph(MPI_Comm comm, const ParticleStore& p,
-                                               const ContactStore& c, std::int64_t n_global);
+  /// Collective: the destination rank of every owned particle (per local index) from a METIS
+  /// k-way partition of the cell graph of the current pairs (parallel/cell_partition.hpp):
+  /// vertices are cells of a grid over the current positions (weight: particles plus the pairs
+  /// they head), edges the pairs between cells. Fills current() with the edge cut and balance.
+  std::vector<int> destinations(MPI_Comm comm, const ParticleStore& p, const ContactStore& c,
+                                std::int64_t n_global);
 
   /// After report() of a fresh partition: its imbalance becomes the reference for
   /// worth_repartitioning.

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -29,6 +30,7 @@
 #include "ddem/solver/rebalancer.hpp"
 #include "ddem/solver/strain_solver.hpp"
 #include "ddem/solver/walls.hpp"
+#include "ddem/specimen/sets.hpp"
 #include "ddem/specimen/specimen_particles.hpp"
 
 namespace ddem {
@@ -163,17 +165,18 @@ class Simulation {
  private:
   struct LoadState {
     LoadSpec spec;
-    std::vector<std::int64_t> gids;    // the load set, ascending
+    ResolvedSet set;                   // the load set (membership from id and x0)
     std::vector<std::uint32_t> local;  // its owned members (local indices), after each migration
   };
 
   Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
   // Set-up (simulation_setup.cpp), in the order the constructor calls them.
   void choose_scheme();
-  SpecimenParticles initial_specimen(const CheckpointData* restart) const;
-  void distribute(const SpecimenParticles& specimen, const CheckpointData* restart);
-  void apply_sets(const SpecimenParticles& specimen, bool restart);
-  void locate_probe(const SpecimenParticles& specimen);
+  SpecimenSlice initial_slice(const CheckpointData* restart) const;
+  void take_slice(const SpecimenSlice& slice, const CheckpointData* restart);
+  void distribute();
+  void apply_sets(bool restart);
+  void locate_probe();
   void start();
   void choose_time_step();
   void resume(const CheckpointData& ck);
@@ -186,6 +189,7 @@ class Simulation {
   bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
   void rebuild(const std::vector<ContactRecord>& imported = {});
+  void migrate_to(const std::vector<int>& destination);  // per owned local index
   void contact_forces();
   void wall_pass();
   void external_loads_and_damping();
@@ -220,7 +224,7 @@ class Simulation {
   std::unique_ptr<StrainSolver> solver_;  // converged scheme only
   // Boundary conditions and monitors.
   std::vector<LoadState> loads_;
-  std::vector<std::int64_t> top_gids_, bottom_gids_;  // monitor sets, ascending
+  std::optional<ResolvedSet> top_set_, bottom_set_;  // monitor sets
   std::vector<std::uint32_t> top_local_, bottom_local_;
   std::int64_t probe_gid_ = -1;
   // Constants of the run.

@@ -2,6 +2,7 @@
 // Specimen construction (infrastructure): lattice generators, the CSV particle file reader and
 // the dispatch to packings (packing.hpp) and particle files (specimen_io.hpp).
 // Every rank builds the same full list; global ids are the list positions.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,20 @@ namespace ddem {
 /// Throws InputError for an unknown type, jitter outside [0, 0.5) or radius_variation outside
 /// [0, 1).
 SpecimenParticles generate_lattice(const LatticeSpec& spec);
+
+/// Turns this slice's bounding box (lo, hi) into that of all slices (collective min/max).
+using BoxReduction = std::function<void(Vec3& lo, Vec3& hi)>;
+
+/// The particles with ids in [begin, end) of generate_lattice(spec), bit for bit: positions,
+/// jitter and radii are functions of the id (the random stream is indexed by it), and the
+/// placement shift comes from the bounding box of all slices, which `reduce` (collective over
+/// the ranks generating the other slices; empty: this slice is the whole lattice) provides.
+/// Memory and time O(end - begin) plus one pass over the z layers.
+SpecimenSlice generate_lattice_slice(const LatticeSpec& spec, std::int64_t begin, std::int64_t end,
+                                     const BoxReduction& reduce = {});
+
+/// Particles in the lattice (without generating it).
+std::int64_t lattice_size(const LatticeSpec& spec);
 
 /// The specimen a scenario describes: a lattice, a packing (generate_packing; `progress` is
 /// passed on) or a particle file (read_specimen_file: CSV, or HDF5 for .h5 / .hdf5).

@@ -1,0 +1,57 @@
+#pragma once
+// Partitioning without a particle-level graph (infrastructure, no physics), in two stages that
+// both end in migrate_particles:
+//   1. geometric: the particles are binned into the cells of a grid over the bounding box of
+//      all particles; cells in Morton order are cut into P contiguous runs of about equal
+//      particle count (a space-filling curve), so every rank gets compact whole cells;
+//   2. graph: the cells become the vertices of a coarse graph (vertex weight: particles plus the
+//      candidate pairs they head, edge weight: candidate pairs between the two cells), which
+//      rank 0 partitions with METIS k-way; every particle goes to its cell's part.
+// The coarse graph has about N / particles_per_cell vertices: the only structure larger than
+// N / P that any rank holds, and it is small.
+#include <mpi.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "ddem/core/candidate_pair.hpp"
+#include "ddem/core/particles.hpp"
+#include "ddem/core/vec3.hpp"
+#include "ddem/parallel/partition.hpp"
+
+namespace ddem {
+
+/// A grid over the bounding box of every rank's owned particles, the same on every rank.
+struct CellGrid {
+  Vec3 lo;          ///< lower corner, m
+  double cell = 1;  ///< cell edge, m
+  std::int64_t dims[3] = {1, 1, 1};
+  std::int64_t n_cells() const { return dims[0] * dims[1] * dims[2]; }
+  /// Linear index of the cell holding x (clamped into the grid).
+  std::int64_t cell_of(const Vec3& x) const;
+  /// Morton (z-order) key of the cell holding x.
+  std::uint64_t morton_of(const Vec3& x) const;
+};
+
+/// Collective: the grid for `n_global` particles over all ranks' owned positions, with cells of
+/// about `particles_per_cell` particles, but at least 64 cells per rank where there are that
+/// many particles (so that small specimens still spread over every rank).
+CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global,
+                        std::int64_t particles_per_cell = 256);
+
+/// Collective, stage 1: the destination rank of every owned particle (per local index) for
+/// contiguous Morton runs of cells with about equal particle counts.
+std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const CellGrid& grid);
+
+/// Collective, stage 2: the destination rank of every owned particle (per local index) from a
+/// METIS k-way partition into `parts` parts of the cell graph. `pairs` are this rank's
+/// candidate pairs (local indices; ghosts allowed, each pair counted where its `a` end is
+/// owned). Fills `report` with the edge cut (pairs between cells of different parts) and the
+/// owned counts and imbalance per part. Deterministic: the graph is assembled on rank 0 in cell
+/// order, whatever rank contributed what.
+std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
+                                         const std::vector<CandidatePair>& pairs,
+                                         const CellGrid& grid, int parts,
+                                         PartitionReport* report = nullptr);
+
+}  // namespace ddem

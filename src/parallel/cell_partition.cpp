@@ -1,0 +1,263 @@
+#include "ddem/parallel/cell_partition.hpp"
+
+#include <metis.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "ddem/parallel/collective.hpp"
+
+namespace ddem {
+
+namespace {
+
+// Spreads the low 21 bits of v to every third bit (for Morton keys).
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+std::int64_t coordinate(const CellGrid& g, const Vec3& x, int k) {
+  const double c = std::floor((x[k] - g.lo[k]) / g.cell);
+  if (!(c > 0)) return 0;  // also NaN
+  return std::min<std::int64_t>(g.dims[k] - 1,
+                                c >= 9e18 ? g.dims[k] - 1 : static_cast<std::int64_t>(c));
+}
+
+// One vertex of the coarse graph as a rank contributes it.
+struct CellVertex {
+  std::int64_t cell;
+  std::int64_t particles;
+  std::int64_t weight;
+};
+struct CellEdge {
+  std::int64_t u, v;  // u < v
+  std::int64_t weight;
+};
+
+// The coarse graph assembled on rank 0: vertices in cell order, contributions summed.
+struct CoarseGraph {
+  std::vector<std::int64_t> cell, particles;
+  std::vector<idx_t> vwgt, xadj, adjncy, adjwgt;
+};
+
+CoarseGraph assemble(std::vector<CellVertex> vertices, std::vector<CellEdge> edges) {
+  CoarseGraph g;
+  std::sort(vertices.begin(), vertices.end(),
+            [](const CellVertex& l, const CellVertex& r) { return l.cell < r.cell; });
+  for (const CellVertex& v : vertices) {
+    if (g.cell.empty() || g.cell.back() != v.cell) {
+      g.cell.push_back(v.cell);
+      g.particles.push_back(0);
+      g.vwgt.push_back(0);
+    }
+    g.particles.back() += v.particles;
+    g.vwgt.back() += static_cast<idx_t>(v.weight);
+  }
+  const auto index = [&](std::int64_t cell) {
+    return static_cast<idx_t>(std::lower_bound(g.cell.begin(), g.cell.end(), cell) -
+                              g.cell.begin());
+  };
+  std::sort(edges.begin(), edges.end(), [](const CellEdge& l, const CellEdge& r) {
+    return l.u != r.u ? l.u < r.u : l.v < r.v;
+  });
+  std::vector<CellEdge> merged;
+  for (const CellEdge& e : edges) {
+    if (!merged.empty() && merged.back().u == e.u && merged.back().v == e.v)
+      merged.back().weight += e.weight;
+    else
+      merged.push_back(e);
+  }
+  const std::size_t n = g.cell.size();
+  std::vector<idx_t> degree(n, 0);
+  for (const CellEdge& e : merged) ++degree[index(e.u)], ++degree[index(e.v)];
+  g.xadj.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) g.xadj[i + 1] = g.xadj[i] + degree[i];
+  g.adjncy.resize(static_cast<std::size_t>(g.xadj[n]));
+  g.adjwgt.resize(g.adjncy.size());
+  std::vector<idx_t> fill(g.xadj.begin(), g.xadj.end() - 1);
+  for (const CellEdge& e : merged) {
+    const idx_t a = index(e.u), b = index(e.v);
+    g.adjncy[fill[a]] = b, g.adjwgt[fill[a]++] = static_cast<idx_t>(e.weight);
+    g.adjncy[fill[b]] = a, g.adjwgt[fill[b]++] = static_cast<idx_t>(e.weight);
+  }
+  return g;
+}
+
+// Part of every vertex (METIS k-way; with no more vertices than parts, vertex k gets part k).
+std::vector<int> partition_graph(CoarseGraph& g, int parts, std::int64_t& edge_cut) {
+  const std::size_t n = g.cell.size();
+  std::vector<idx_t> part(n, 0);
+  edge_cut = 0;
+  if (n <= static_cast<std::size_t>(parts)) {
+    std::iota(part.begin(), part.end(), 0);
+  } else if (parts > 1) {
+    idx_t nvtxs = static_cast<idx_t>(n), ncon = 1, nparts = parts, objval = 0;
+    idx_t options[METIS_NOPTIONS];
+    METIS_SetDefaultOptions(options);
+    options[METIS_OPTION_SEED] = 12345;  // reproducible partitions
+    const int status = METIS_PartGraphKway(&nvtxs, &ncon, g.xadj.data(), g.adjncy.data(),
+                                           g.vwgt.data(), nullptr, g.adjwgt.data(), &nparts,
+                                           nullptr, nullptr, options, &objval, part.data());
+    if (status != METIS_OK)
+      throw std::runtime_error("partition: METIS_PartGraphKway failed with status " +
+                               std::to_string(status));
+    edge_cut = objval;
+  }
+  if (n <= static_cast<std::size_t>(parts))  // cut of the trivial assignment: every edge
+    for (auto w : g.adjwgt) edge_cut += w;
+  if (n <= static_cast<std::size_t>(parts)) edge_cut /= 2;
+  return {part.begin(), part.end()};
+}
+
+}  // namespace
+
+std::int64_t CellGrid::cell_of(const Vec3& x) const {
+  return (coordinate(*this, x, 2) * dims[1] + coordinate(*this, x, 1)) * dims[0] +
+         coordinate(*this, x, 0);
+}
+
+std::uint64_t CellGrid::morton_of(const Vec3& x) const {
+  return spread3(static_cast<std::uint64_t>(coordinate(*this, x, 0))) |
+         spread3(static_cast<std::uint64_t>(coordinate(*this, x, 1))) << 1 |
+         spread3(static_cast<std::uint64_t>(coordinate(*this, x, 2))) << 2;
+}
+
+CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global,
+                        std::int64_t particles_per_cell) {
+  double box[6];  // -lo, hi: one max reduction
+  for (int k = 0; k < 3; ++k) box[k] = box[3 + k] = std::numeric_limits<double>::lowest();
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (int k = 0; k < 3; ++k) {
+      box[k] = std::max(box[k], -p.x[i][k]);
+      box[3 + k] = std::max(box[3 + k], p.x[i][k]);
+    }
+  global_max_in_place(comm, box, 6);
+  CellGrid g;
+  if (n_global <= 0 || !(box[0] > std::numeric_limits<double>::lowest())) return g;
+  double extent[3], largest = 0;
+  for (int k = 0; k < 3; ++k) {
+    g.lo[k] = -box[k];
+    extent[k] = box[3 + k] + box[k];
+    if (!std::isfinite(extent[k])) throw std::runtime_error("partition: non-finite position");
+    largest = std::max(largest, extent[k]);
+  }
+  const double target = static_cast<double>(std::min<std::int64_t>(
+      n_global, std::max<std::int64_t>(n_global / std::max<std::int64_t>(1, particles_per_cell),
+                                       64 * size_of(comm))));
+  if (!(largest > 0)) return g;  // every particle at one point: one cell
+  // Cubic cells; shrink or grow the edge until the box holds about `target` cells.
+  g.cell = largest / std::cbrt(target);
+  const auto cells = [&](double h) {
+    double n = 1;
+    for (double e : extent) n *= std::max(1.0, std::ceil(e / h));
+    return n;
+  };
+  for (int it = 0; it < 200 && cells(g.cell) < 0.5 * target; ++it) g.cell *= 0.9;
+  for (int it = 0; it < 200 && cells(g.cell) > 2.0 * target; ++it) g.cell *= 1.1;
+  for (int k = 0; k < 3; ++k)
+    g.dims[k] = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(extent[k] / g.cell)));
+  return g;
+}
+
+std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const CellGrid& grid) {
+  const int size = size_of(comm);
+  std::vector<int> dest(p.n_owned, 0);
+  if (size == 1) return dest;
+  // Particles per cell over all ranks (the grid has O(N / particles_per_cell) cells).
+  const std::int64_t n_cells = grid.n_cells();
+  std::vector<std::int64_t> count(static_cast<std::size_t>(n_cells), 0);
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    ++count[static_cast<std::size_t>(grid.cell_of(p.x[i]))];
+  global_sum_in_place(comm, count.data(), count.size());
+  // Cells along the Morton curve; a cell goes to the rank where its first particle falls.
+  std::vector<std::pair<std::uint64_t, std::int64_t>> curve;  // (key, cell)
+  for (std::int64_t c = 0; c < n_cells; ++c) {
+    if (count[static_cast<std::size_t>(c)] == 0) continue;
+    const std::int64_t ix = c % grid.dims[0], iy = (c / grid.dims[0]) % grid.dims[1],
+                       iz = c / (grid.dims[0] * grid.dims[1]);
+    curve.push_back({spread3(static_cast<std::uint64_t>(ix)) |
+                         spread3(static_cast<std::uint64_t>(iy)) << 1 |
+                         spread3(static_cast<std::uint64_t>(iz)) << 2,
+                     c});
+  }
+  std::sort(curve.begin(), curve.end());
+  std::int64_t total = 0;
+  for (const auto& [key, c] : curve) total += count[static_cast<std::size_t>(c)];
+  std::vector<int> rank_of_cell(static_cast<std::size_t>(n_cells), 0);
+  std::int64_t before = 0;
+  for (const auto& [key, c] : curve) {
+    rank_of_cell[static_cast<std::size_t>(c)] = static_cast<int>(
+        std::min<std::int64_t>(size - 1, before * size / std::max<std::int64_t>(1, total)));
+    before += count[static_cast<std::size_t>(c)];
+  }
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    dest[i] = rank_of_cell[static_cast<std::size_t>(grid.cell_of(p.x[i]))];
+  return dest;
+}
+
+std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
+                                         const std::vector<CandidatePair>& pairs,
+                                         const CellGrid& grid, int parts, PartitionReport* report) {
+  // This rank's share of the coarse graph.
+  std::vector<CellVertex> vertices;
+  std::vector<std::int64_t> cell(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) cell[i] = grid.cell_of(p.x[i]);
+  std::vector<std::int64_t> pairs_of(p.n_owned, 0);
+  std::vector<CellEdge> edges;
+  for (const CandidatePair& pr : pairs) {
+    if (pr.a >= p.n_owned) continue;  // counted by the owner of `a`
+    ++pairs_of[pr.a];
+    const std::int64_t u = cell[pr.a], v = cell[pr.b];
+    if (u != v) edges.push_back({std::min(u, v), std::max(u, v), 1});
+  }
+  for (std::size_t i = 0; i < p.n_owned; ++i) vertices.push_back({cell[i], 1, 1 + pairs_of[i]});
+
+  // Rank 0 assembles and partitions it; every rank learns the part of every non-empty cell.
+  const std::vector<CellVertex> all_vertices = gather_to_root(comm, vertices);
+  const std::vector<CellEdge> all_edges = gather_to_root(comm, edges);
+  std::vector<std::int64_t> cells;
+  std::vector<int> part;
+  std::vector<std::int64_t> summary(2 * static_cast<std::size_t>(parts) + 1,
+                                    0);  // cut, owned, weight
+  if (rank_of(comm) == 0) {
+    CoarseGraph g = assemble(all_vertices, all_edges);
+    part = partition_graph(g, parts, summary[0]);
+    cells = g.cell;
+    for (std::size_t v = 0; v < cells.size(); ++v) {
+      summary[1 + static_cast<std::size_t>(part[v])] += g.particles[v];
+      summary[1 + parts + static_cast<std::size_t>(part[v])] += g.vwgt[v];
+    }
+  }
+  broadcast_from_root(comm, cells);
+  broadcast_from_root(comm, part);
+  broadcast_from_root(comm, summary);
+  std::vector<int> dest(p.n_owned, 0);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const auto it = std::lower_bound(cells.begin(), cells.end(), cell[i]);
+    dest[i] = part[static_cast<std::size_t>(it - cells.begin())];
+  }
+  if (report) {
+    report->edge_cut = summary[0];
+    report->owned_per_rank.assign(summary.begin() + 1, summary.begin() + 1 + parts);
+    double sum = 0, max = 0;
+    for (int r = 0; r < parts; ++r) {
+      const double w = static_cast<double>(summary[1 + parts + r]);
+      sum += w;
+      max = std::max(max, w);
+    }
+    report->imbalance = sum > 0 ? max / (sum / parts) : 1.0;
+  }
+  return dest;
+}
+
+}  // namespace ddem
