@@ -141,3 +141,13 @@ add_test(NAME architecture_functions
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_function_length.py
                  --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(architecture_functions PROPERTIES LABELS architecture TIMEOUT 60)
+
+# scripts/weak_scaling.py --quick (about 20,000 particles per rank on 1 and 2 ranks, 20 steps):
+# weak_scaling.csv, the set-up and peak-RSS line of summary.txt and timings.csv, resume, the
+# memory refusal and exit statuses. About 20 s in Release.
+add_test(NAME scripts_weak_scaling
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_weak_scaling.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/weak_scaling)
+set_tests_properties(scripts_weak_scaling PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 300 PROCESSORS 2 LABELS cli)

@@ -16,12 +16,12 @@ from .scenario import Summary, read_scenario, read_summary
 from .snapshots import (TENSOR_COMPONENTS, BrokenBonds, Snapshot, SnapshotEntry,
                         SymmetricTensors, read_broken_bonds, read_particle_file, read_snapshot,
                         read_snapshot_index)
-from .tables import (TIMING_PHASES, Table, read_macro, read_records, read_series, read_table,
-                     read_timings)
+from .tables import (TIMING_PHASES, TIMING_RESOURCES, Table, read_macro, read_records,
+                     read_series, read_table, read_timings)
 
 __all__ = [
     "Run", "Failure", "MissingOutput", "fail", "fmt", "main_guard", "make_dir", "note", "say",
     "write_csv", "Summary", "read_scenario", "read_summary", "TENSOR_COMPONENTS", "BrokenBonds",
     "Snapshot", "SnapshotEntry", "SymmetricTensors", "read_broken_bonds", "read_particle_file",
-    "read_snapshot", "read_snapshot_index", "TIMING_PHASES", "Table", "read_macro",
-    "read_records", "read_series", "read_table", "read_timings"]
+    "read_snapshot", "read_snapshot_index", "TIMING_PHASES", "TIMING_RESOURCES", "Table",
+    "read_macro", "read_records", "read_series", "read_table", "read_timings"]

@@ -42,7 +42,8 @@ def read_scenario(path):
 class Summary:
     """summary.txt, written when a run finishes: .text, and what it states as numbers (None when
     a line is missing): final_time (s), final_step, bonds_intact, bonds_broken, contacts,
-    wall_seconds, steps, phase_seconds {phase: s, maximum over ranks}."""
+    wall_seconds, steps, phase_seconds {phase: s, maximum over ranks}, setup_seconds (set-up
+    wall s) and peak_rss_mb_min, peak_rss_mb_mean, peak_rss_mb_max (peak RSS per rank, MiB)."""
 
     def __init__(self, path, text):
         self.path, self.text = path, text
@@ -61,6 +62,12 @@ class Summary:
         m = re.search(r"phase times \(max over ranks, s\):(.*)$", text, re.M)
         pairs = re.findall(r"(\w+) (\S+)", m.group(1)) if m else []
         self.phase_seconds = {k: float(v) for k, v in pairs}
+        resources = (r"^  set-up (\S+) s; peak RSS per rank: min (\S+) MB, mean (\S+) MB, "
+                     r"max (\S+) MB$")
+        self.setup_seconds = find(resources, float, 1)
+        self.peak_rss_mb_min = find(resources, float, 2)
+        self.peak_rss_mb_mean = find(resources, float, 3)
+        self.peak_rss_mb_max = find(resources, float, 4)
 
 
 def read_summary(path):

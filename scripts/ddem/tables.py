@@ -11,6 +11,10 @@ from .common import MissingOutput, fail
 TIMING_PHASES = ["integrate", "halo", "neighbor", "contact", "wall", "gather", "strain", "loads",
                  "output"]
 TIMING_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + TIMING_PHASES
+# Columns after the phases (absent from runs older than them, hence not required): set-up wall
+# seconds (construction of the Simulation, slowest rank) and the peak resident set size per rank
+# in MiB (getrusage at the end of the run), minimum, mean and maximum over ranks.
+TIMING_RESOURCES = ["setup_seconds", "peak_rss_mb_min", "peak_rss_mb_mean", "peak_rss_mb_max"]
 SERIES_REQUIRED = ["time", "step", "wall_time"]
 MACRO_REQUIRED = ["time", "step", "force_plate", "force_base", "height", "strain_plate",
                   "stress_plate"]
@@ -111,7 +115,8 @@ def read_macro(path):
 
 def read_timings(path):
     """timings.csv, written when a run finishes: dict of ranks, particles, steps (int) and
-    loop_seconds and the TIMING_PHASES (s, maximum over ranks)."""
+    loop_seconds and the TIMING_PHASES (s, maximum over ranks), and, when the run wrote them,
+    the TIMING_RESOURCES (set-up s; peak RSS per rank, MiB)."""
     rows = [r for r in read_csv_rows(path) if r]
     if len(rows) != 2:
         fail(f"'{path}': expected a header and one row, found {len(rows)} non-empty line(s)")

@@ -1,5 +1,7 @@
 #include "ddem/run/runner.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cmath>
 #include <csignal>
@@ -12,6 +14,7 @@
 #include "ddem/io/broken_bonds.hpp"
 #include "ddem/io/checkpoint.hpp"
 #include "ddem/io/output.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "ddem/run/uniaxial.hpp"
 
 namespace ddem {
@@ -158,6 +161,31 @@ std::int64_t cadence(int every, std::int64_t n_steps, std::int64_t rows_per_run)
   return every > 0 ? every : std::max<std::int64_t>(1, n_steps / rows_per_run);
 }
 
+/// Set-up time and memory of a run, reduced over ranks: what issue 12 (scale out) follows.
+struct ResourceUse {
+  double setup_seconds;  ///< construction of the Simulation (wall s), slowest rank
+  double rss_mb_min, rss_mb_mean, rss_mb_max;  ///< peak resident set size per rank (MiB)
+};
+
+/// This process's peak resident set size so far, in MiB (getrusage: KiB on Linux, bytes on
+/// macOS); 0 if unknown.
+double peak_rss_mb() {
+  struct rusage usage {};
+  if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
+#ifdef __APPLE__
+  return static_cast<double>(usage.ru_maxrss) / (1024.0 * 1024.0);
+#else
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;
+#endif
+}
+
+/// Collective: every rank holds the reduced set-up time and peak memory.
+ResourceUse resource_use(MPI_Comm comm, double setup_seconds) {
+  const double rss = peak_rss_mb();
+  return {global_max(comm, setup_seconds), global_min(comm, rss),
+          global_sum(comm, rss) / size_of(comm), global_max(comm, rss)};
+}
+
 /// One run of a scenario: the simulation, its writers and the time loop's bookkeeping. The
 /// phases (start, time loop, end) are the methods; every rank holds one and calls them in the
 /// same order, since most of them are collective.
@@ -205,9 +233,10 @@ class ScenarioRun {
   void record(const Diagnostics& d);
   bool write_checkpoint_now();
   void print_progress(std::int64_t s, double& last_progress) const;
-  std::string summary_text(const double (&maxt)[9], std::int64_t steps_run,
-                           double loop_seconds) const;
-  void write_timings(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds) const;
+  std::string summary_text(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds,
+                           const ResourceUse& use) const;
+  void write_timings(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds,
+                     const ResourceUse& use) const;
 
   /// Times `write` into the output phase of this rank.
   template <class F>
@@ -427,11 +456,11 @@ int ScenarioRun::report_interruption() const {
 }
 
 const char* const kPhaseNames[9] = {"integrate", "halo",   "neighbor", "contact", "wall",
-                                    "gather",    "strain", "loads",     "output"};
+                                    "gather",    "strain", "loads",    "output"};
 
 /// summary.txt: the final state beside the reference values, bonds, timing per phase.
 std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t steps_run,
-                                      double loop_seconds) const {
+                                      double loop_seconds, const ResourceUse& use) const {
   std::ostringstream out;
   const Diagnostics& d = last_;
   out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
@@ -479,23 +508,32 @@ std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t step
     out << line;
   }
   out << "\n";
+  std::snprintf(line, sizeof line,
+                "  set-up %.2f s; peak RSS per rank: min %.1f MB, mean %.1f MB, max %.1f MB\n",
+                use.setup_seconds, use.rss_mb_min, use.rss_mb_mean, use.rss_mb_max);
+  out << line;
   return out.str();
 }
 
-/// Machine-readable timing for scaling studies (scripts/strong_scaling.py).
+/// Machine-readable timing for scaling studies (scripts/strong_scaling.py, weak_scaling.py):
+/// the phase columns, then set-up seconds and peak RSS per rank (MiB; min, mean, max).
 void ScenarioRun::write_timings(const double (&maxt)[9], std::int64_t steps_run,
-                                double loop_seconds) const {
+                                double loop_seconds, const ResourceUse& use) const {
   std::ofstream timing(dir_ + "/timings.csv");
   timing << "ranks,particles,steps,loop_seconds";
   for (int k = 0; k < 9; ++k) timing << "," << kPhaseNames[k];
+  timing << ",setup_seconds,peak_rss_mb_min,peak_rss_mb_mean,peak_rss_mb_max";
   timing << "\n"
          << size_ << "," << sim_.global_particle_count() << "," << steps_run << "," << loop_seconds;
   for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
+  timing << "," << use.setup_seconds << "," << use.rss_mb_min << "," << use.rss_mb_mean << ","
+         << use.rss_mb_max;
   timing << "\n";
 }
 
-/// Phase times, maximum over ranks (the slowest rank sets the pace; collective), then on rank 0
-/// summary.txt, timings.csv and, unless quiet, the summary on the terminal.
+/// Phase times, maximum over ranks (the slowest rank sets the pace; collective), set-up time and
+/// peak memory per rank, then on rank 0 summary.txt, timings.csv and, unless quiet, the summary
+/// on the terminal.
 void ScenarioRun::write_summary() {
   const PhaseTimes& pt = sim_.times();
   double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,     pt.wall,
@@ -504,10 +542,11 @@ void ScenarioRun::write_summary() {
   MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm_);
   const double loop_seconds = MPI_Wtime() - loop_start_;
   const std::int64_t steps_run = sim_.step_count() - (first_step_ - 1);  // by this process
+  const ResourceUse use = resource_use(comm_, setup_seconds_);
   if (rank_ != 0) return;
-  const std::string summary = summary_text(maxt, steps_run, loop_seconds);
+  const std::string summary = summary_text(maxt, steps_run, loop_seconds, use);
   std::ofstream(dir_ + "/summary.txt") << summary;
-  write_timings(maxt, steps_run, loop_seconds);
+  write_timings(maxt, steps_run, loop_seconds, use);
   if (!quiet_) {
     std::fputs(summary.c_str(), stdout);
     std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt%s}\n",

@@ -38,7 +38,7 @@ time: {end: 1.0e-4}
 output: {directory: unused, snapshot_every: 50, progress: false}
 """
 SCRIPTS = ["compare_schemes.py", "micro_macro_sweep.py", "plot_series.py", "read_snapshot.py",
-           "stability_map.py", "strong_scaling.py"]
+           "stability_map.py", "strong_scaling.py", "weak_scaling.py"]
 
 
 def run_ddem(out_dir, end, ranks):
@@ -133,6 +133,13 @@ class Package(unittest.TestCase):
         self.assertEqual(s.bonds_intact, int(last["bonds_intact"]))
         self.assertEqual(set(s.phase_seconds), set(ddem.TIMING_PHASES))
         self.assertIn("bonds intact", s.text)
+        # Set-up time and peak RSS per rank: in timings.csv and, rounded, in summary.txt.
+        for name in ddem.TIMING_RESOURCES:
+            self.assertGreater(t[name], 0, name)
+            self.assertAlmostEqual(getattr(s, name), t[name], delta=0.051 + 0.005 * t[name],
+                                   msg=name)
+        self.assertLessEqual(t["peak_rss_mb_min"], t["peak_rss_mb_mean"])
+        self.assertLessEqual(t["peak_rss_mb_mean"], t["peak_rss_mb_max"])
 
     def test_scenario(self):
         sc = self.run_a.scenario

@@ -104,4 +104,11 @@ inline std::string broadcast_error(MPI_Comm comm, std::string error) {
   return error;
 }
 
+/// Post: every rank holds the minimum over ranks of `value`.
+inline double global_min(MPI_Comm comm, double value) {
+  double out = 0;
+  MPI_Allreduce(&value, &out, 1, MPI_DOUBLE, MPI_MIN, comm);
+  return out;
+}
+
 }  // namespace ddem
