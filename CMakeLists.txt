@@ -23,19 +23,15 @@ if(DDEM_FUZZ)
   return()
 endif()
 
+include(GNUInstallDirs)
+
 # ---- dependencies (imported targets only) ----
 find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
-find_package(PkgConfig REQUIRED)
-# PETSc 3.18's pkg-config file carries -std=c++11 among its flags; take only
-# include dirs and libraries from it.
-pkg_check_modules(PETSC_PC REQUIRED PETSc)
-add_library(ddem_petsc INTERFACE)
-target_include_directories(ddem_petsc SYSTEM INTERFACE ${PETSC_PC_INCLUDE_DIRS})
-target_link_directories(ddem_petsc INTERFACE ${PETSC_PC_LIBRARY_DIRS})
-target_link_libraries(ddem_petsc INTERFACE ${PETSC_PC_LIBRARIES})
-add_library(PETSc::PETSc ALIAS ddem_petsc)
+# PETSc::PETSc from PETSc's pkg-config file (cmake/FindPETSc.cmake: include dirs and libraries
+# only; PETSc 3.18's flags carry -std=c++11).
+find_package(PETSc REQUIRED)
 
 set(HDF5_PREFER_PARALLEL TRUE)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -58,15 +54,30 @@ if(DDEM_SANITIZE)
   target_link_options(ddem_warnings INTERFACE ${DDEM_SANITIZE_FLAGS})
 endif()
 
+# ---- version: build/generated/ddem/version.hpp (cmake/ddemVersion.cmake) ----
+include(cmake/ddemVersion.cmake)
+
 # ---- library ----
 file(GLOB_RECURSE DDEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ddem_core STATIC ${DDEM_SOURCES})
-target_include_directories(ddem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+add_library(ddem::ddem ALIAS ddem_core)
+# Installed as ddem::ddem (lib/cmake/ddem). The generated headers (ddem/version.hpp) sit in
+# build/generated and are installed beside include/ddem.
+set_target_properties(ddem_core PROPERTIES EXPORT_NAME ddem)
+target_include_directories(ddem_core
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<BUILD_INTERFACE:${DDEM_GENERATED_DIR}>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ddem_core
   PUBLIC MPI::MPI_CXX Eigen3::Eigen
-  PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS Qhull::qhull_r ddem_warnings)
-target_link_libraries(ddem_core PUBLIC ddem_warnings)
+  PRIVATE yaml-cpp PETSc::PETSc HDF5::HDF5 METIS::METIS Qhull::qhull_r)
+# Warnings (and sanitizers) for everything built here, not for the library's consumers; a
+# sanitized library still needs the sanitizer runtimes where it is linked.
+target_link_libraries(ddem_core PUBLIC $<BUILD_INTERFACE:ddem_warnings>)
+if(DDEM_SANITIZE)
+  target_link_options(ddem_core INTERFACE $<INSTALL_INTERFACE:${DDEM_SANITIZE_FLAGS}>)
+endif()
 
 # ---- programs ----
 add_executable(ddem apps/ddem.cpp apps/cli_common.cpp apps/cmd_run.cpp apps/cmd_stability.cpp
@@ -76,6 +87,8 @@ target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
 find_package(benchmark QUIET)
 add_executable(ddem_bench apps/ddem_bench.cpp)
 target_link_libraries(ddem_bench PRIVATE ddem_core)
+
+include(cmake/ddemInstall.cmake)
 
 if(DDEM_BUILD_TESTS)
   enable_testing()

@@ -365,6 +365,25 @@ int analyze(int argc, char** argv) {
 
 namespace ddem::cli {
 
+const char* const kAnalyzeHelp =
+    "usage: ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate] [--json FILE]\n"
+    "\n"
+    "E and nu of a uniaxial compression run with a `macro` section (its macro.csv,\n"
+    "specimen_stats.csv and scenario.resolved.yaml) over the linear range, their dimensionless\n"
+    "forms, Voigt's estimates and the peak stress. Runs on the calling process only.\n"
+    "\n"
+    "options:\n"
+    "  --range LO HI            the linear range as axial strains (compression positive);\n"
+    "                           default the loading branch with the plate stress in 10-50% of\n"
+    "                           the peak\n"
+    "  --strain bagi|plate      the axial strain of the fit and of --range: Bagi's (default) or\n"
+    "                           the plate strain\n"
+    "  --json FILE              also write every printed value to FILE (JSON, full precision)\n"
+    "  --help, -h               this help\n"
+    "\n"
+    "exit status: 0 done, 2 bad arguments, not a run directory, no macro data or too few\n"
+    "samples in range\n";
+
 int analyze_command(int argc, char** argv) {
   try {
     return analyze(argc, argv);

@@ -17,6 +17,43 @@
 
 namespace ddem::cli {
 
+const char* const kGenerateHelp =
+    "usage: ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set path.to.key=value ...]\n"
+    "                     [--gap-tolerance T] [--quiet]\n"
+    "\n"
+    "Build the scenario's specimen (lattice, packing or file), print its statistics (Table 2)\n"
+    "and write it as CSV or HDF5 (by extension: .h5/.hdf5 is HDF5), for use as specimen.file.\n"
+    "Porosity refers to the packing's cylinder or box, or to the spheres' bounding box. Runs on\n"
+    "rank 0 only.\n"
+    "\n"
+    "options:\n"
+    "  --out FILE               the particle file to write, FILE.csv or FILE.h5 (required)\n"
+    "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable\n"
+    "  --gap-tolerance T        contacts: gap <= T (rho_i + rho_j) / 2, T >= 0; default the\n"
+    "                           scenario's material.bond.gap_tolerance\n"
+    "  --quiet, -q              no packing progress lines\n"
+    "  --help, -h               this help\n"
+    "\n"
+    "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario or files)\n";
+
+const char* const kStatsHelp =
+    "usage: ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
+    "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
+    "\n"
+    "Statistics of a particle file (Table 2). Porosity refers to the given domain, by default\n"
+    "the spheres' bounding box. Runs on rank 0 only.\n"
+    "\n"
+    "options:\n"
+    "  --gap-tolerance T        contacts: gap <= T (rho_i + rho_j) / 2, T >= 0 (default 0.05)\n"
+    "  --cylinder D H           a cylinder of diameter D and height H (m; axis z, bottom centre\n"
+    "                           at the origin, the packing layout)\n"
+    "  --box X0 Y0 Z0 X1 Y1 Z1  a box given by two corners (m)\n"
+    "  --bounding-cylinder      the spheres' bounding cylinder (axis z through the x-y centre of\n"
+    "                           the bounding box)\n"
+    "  --help, -h               this help\n"
+    "\n"
+    "exit status: 0 done, 1 failure, 2 bad input (arguments or files)\n";
+
 namespace {
 
 struct SpecimenArgs {

@@ -13,6 +13,28 @@
 
 namespace ddem::cli {
 
+const char* const kRunHelp =
+    "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
+    "       ddem run --restart CHECKPOINT.h5 [--set ...] [--quiet] [-- PETSc options]\n"
+    "\n"
+    "Run the scenario to time.end, writing into output.directory; on N ranks with\n"
+    "`mpirun -n N ddem run ...`.\n"
+    "\n"
+    "options:\n"
+    "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable;\n"
+    "                           also --set=path.to.key=value\n"
+    "  --restart CHECKPOINT.h5  continue a checkpointed run, on any number of ranks; the\n"
+    "                           scenario is the checkpoint's, output goes beside the checkpoint;\n"
+    "                           --set may change time.end, output.*, checkpoint.*, partition.*,\n"
+    "                           instability.* and title\n"
+    "  --quiet, -q              no progress or summary on the terminal\n"
+    "  -- PETSc options         everything after goes to PETSc, options prefix ddem_ (the\n"
+    "                           converged scheme), e.g. -- -ddem_snes_type anderson\n"
+    "  --help, -h               this help\n"
+    "\n"
+    "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario or files), 3 unstable\n"
+    "run, 4 stopped by a signal\n";
+
 namespace {
 
 // The scenario of a restart: the checkpoint's own, written beside the checkpoint unless

@@ -14,6 +14,22 @@
 
 namespace ddem::cli {
 
+const char* const kStabilityHelp =
+    "usage: ddem stability SCENARIO.yaml [--set path.to.key=value ...] [--csv PATH]\n"
+    "                      [--iterations N] [-- PETSc options]\n"
+    "\n"
+    "Estimate the spectral radius of the lagged scheme's iteration matrix at t = 0\n"
+    "(Eq. 38-41, power iterations), the stable range of E_p and a relaxation factor. Needs\n"
+    "material.deformable: true. Runs on any number of ranks.\n"
+    "\n"
+    "options:\n"
+    "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable\n"
+    "  --csv PATH               also write the figures to PATH (CSV, one header and one row)\n"
+    "  --iterations N           power iterations, an integer in [10, 1000000] (default 3000)\n"
+    "  --help, -h               this help\n"
+    "\n"
+    "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario or files)\n";
+
 namespace {
 
 // `ddem stability`: the lagged scheme's iteration matrix at t = 0 (Eq. 38-41, Appendix B).

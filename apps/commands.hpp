@@ -5,6 +5,14 @@
 
 namespace ddem::cli {
 
+/// The text `ddem COMMAND --help` (or -h, or `ddem help COMMAND`) prints: the command's usage
+/// and options. Each is defined in its command's file.
+extern const char* const kRunHelp;        // cmd_run.cpp
+extern const char* const kStabilityHelp;  // cmd_stability.cpp
+extern const char* const kGenerateHelp;   // cmd_generate.cpp
+extern const char* const kStatsHelp;      // cmd_generate.cpp
+extern const char* const kAnalyzeHelp;    // cmd_analyze.cpp
+
 /// `ddem run SCENARIO.yaml` and `ddem run --restart CHECKPOINT.h5` (cmd_run.cpp).
 int run_command(const Args& args, int rank, bool& check_leaks);
 

@@ -1,6 +1,7 @@
 // ddem command-line program: dispatch to the subcommands (commands.hpp).
 //   ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]
 #include <mpi.h>
+#include <petscversion.h>
 
 #include <cstdio>
 #include <cstring>
@@ -8,6 +9,7 @@
 
 #include "commands.hpp"
 #include "ddem/core/leak_check.hpp"
+#include "ddem/version.hpp"
 
 namespace {
 
@@ -20,6 +22,7 @@ const char* kUsage =
     "       ddem stats FILE.{csv,h5} [--gap-tolerance T]\n"
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
     "       ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate] [--json FILE]\n"
+    "       ddem COMMAND --help | ddem help COMMAND\n"
     "       ddem --help | --version\n"
     "\n"
     "  run        run the scenario to time.end, writing into output.directory\n"
@@ -38,7 +41,49 @@ const char* kUsage =
     "             also writes every printed value to FILE (JSON, full precision)\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
-    "  --         everything after goes to PETSc (used by the converged scheme)\n";
+    "  --         everything after goes to PETSc (used by the converged scheme)\n"
+    "  --help     with a command: that command's usage and options\n"
+    "  --version  version, git commit, compiler, build type and flags of this build\n";
+
+/// The help text `ddem COMMAND --help` (or -h, before any "--") and `ddem help COMMAND` ask for;
+/// null when they do not.
+const char* command_help(int argc, char** argv) {
+  using namespace ddem::cli;
+  static const struct {
+    const char* name;
+    const char* help;
+  } kHelp[] = {{"run", kRunHelp},
+               {"stability", kStabilityHelp},
+               {"generate", kGenerateHelp},
+               {"stats", kStatsHelp},
+               {"analyze", kAnalyzeHelp}};
+  if (argc < 3) return nullptr;
+  const bool help_command = std::strcmp(argv[1], "help") == 0;
+  const char* command = help_command ? argv[2] : argv[1];
+  const char* text = nullptr;
+  for (const auto& h : kHelp)
+    if (std::strcmp(command, h.name) == 0) text = h.help;
+  if (text == nullptr || (help_command && argc == 3)) return text;
+  for (int k = 2; k < argc && std::strcmp(argv[k], "--") != 0; ++k)
+    if (std::strcmp(argv[k], "--help") == 0 || std::strcmp(argv[k], "-h") == 0) return text;
+  return nullptr;
+}
+
+/// `ddem --version`: what this build is, for bug reports and run logs.
+void print_version() {
+  char mpi[MPI_MAX_LIBRARY_VERSION_STRING] = {};
+  int length = 0;
+  MPI_Get_library_version(mpi, &length);
+  std::string mpi_line(mpi, static_cast<std::size_t>(length));
+  mpi_line = mpi_line.substr(0, mpi_line.find_first_of("\n,"));
+  std::printf("ddem %s (git %s)\n", DDEM_VERSION, DDEM_GIT_DESCRIBE);
+  std::printf("  compiler    %s\n", DDEM_COMPILER);
+  std::printf("  build type  %s\n", DDEM_BUILD_TYPE);
+  std::printf("  flags       %s\n", DDEM_CXX_FLAGS);
+  std::printf("  MPI         %s\n", mpi_line.c_str());
+  std::printf("  PETSc       %d.%d.%d\n", PETSC_VERSION_MAJOR, PETSC_VERSION_MINOR,
+              PETSC_VERSION_SUBMINOR);
+}
 
 }  // namespace
 
@@ -47,6 +92,11 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (const char* help = command_help(argc, argv)) {
+    if (rank == 0) std::fputs(help, stdout);
+    MPI_Finalize();
+    return 0;
+  }
   if (argc > 1 && std::strcmp(argv[1], "analyze") == 0)
     return finish_on_rank0(rank == 0 ? analyze_command(argc, argv) : 0);
   if (argc > 1 && (std::strcmp(argv[1], "generate") == 0 || std::strcmp(argv[1], "stats") == 0))
@@ -58,7 +108,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (args.command == "--version") {
-    if (rank == 0) std::printf("ddem 0.1.0\n");
+    if (rank == 0) print_version();
     MPI_Finalize();
     return 0;
   }

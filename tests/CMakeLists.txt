@@ -141,3 +141,17 @@ add_test(NAME architecture_functions
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_function_length.py
                  --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(architecture_functions PROPERTIES LABELS architecture TIMEOUT 60)
+
+# `cmake --install` of this build tree into a scratch prefix; the installed files; and the
+# consumer project tests/install/consumer built against the prefix through
+# find_package(ddem CONFIG) and through pkg-config, and run. About a minute in Release.
+add_test(NAME install_consumer
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/install/test_install.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR}
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/install --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --cmake ${CMAKE_COMMAND} --pkg-config ${PKG_CONFIG_EXECUTABLE}
+                 --cxx ${CMAKE_CXX_COMPILER} --c ${CMAKE_C_COMPILER}
+                 --libdir ${CMAKE_INSTALL_LIBDIR} --build-type ${CMAKE_BUILD_TYPE}
+                 --version ${PROJECT_VERSION})
+set_tests_properties(install_consumer PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                                                 LABELS install)

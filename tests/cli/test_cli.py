@@ -78,6 +78,58 @@ class Cli(unittest.TestCase):
         self.assertIn("unknown command 'frobnicate'", run(["frobnicate"])[2])
         self.assertIn("unknown option '--bogus'", run(["run", "x.yaml", "--bogus"])[2])
 
+    def test_command_help(self):
+        # Each command's usage and options on stdout, exit 0, on any rank count (rank 0 prints).
+        options = {
+            "run": ["--set", "--restart", "--quiet", "-- PETSc options"],
+            "stability": ["--set", "--csv", "--iterations"],
+            "generate": ["--out", "--set", "--gap-tolerance", "--quiet"],
+            "stats": ["--gap-tolerance", "--cylinder", "--box", "--bounding-cylinder"],
+            "analyze": ["--range", "--strain", "--json"],
+        }
+        for command, names in options.items():
+            for args, np in (([command, "--help"], 2), ([command, "-h"], 1),
+                             (["help", command], 1), ([command, "x.yaml", "--help"], 1)):
+                with self.subTest(args=args):
+                    code, out, err = run(args, np=np)
+                    self.assertEqual(code, 0, msg=err)
+                    self.assertTrue(out.startswith("usage: ddem " + command + " "), msg=out)
+                    self.assertEqual(out.count("usage: ddem"), 1, msg=out)  # rank 0 only
+                    for name in names + ["--help"]:
+                        self.assertIn(name, out)
+                    self.assertNotIn("error", err)
+        # After "--" the arguments are PETSc's: no help there.
+        code, _, err = run(["run", os.path.join(self.dir, "nope.yaml"), "--", "--help"])
+        self.assertEqual(code, 2, msg=err)
+        self.assertIn("cannot open scenario file", err)
+        # The general usage names the per-command help.
+        self.assertIn("ddem COMMAND --help", run(["--help"])[1])
+
+    def test_version(self):
+        code, out, err = run(["--version"], np=2)
+        self.assertEqual(code, 0, msg=err)
+        first = out.splitlines()[0]
+        self.assertRegex(first, r"^ddem \d+\.\d+\.\d+ \(git \S+\)$")
+        self.assertEqual(out.count("ddem "), 1, msg=out)  # rank 0 only
+        for field in ("compiler", "build type", "flags", "MPI", "PETSc"):
+            self.assertIn("  " + field + " ", out)
+        # The git description and build type are the ones the build was configured with
+        # (build/generated/ddem/version.hpp beside the program).
+        header = os.path.join(os.path.dirname(os.path.abspath(ARGS.ddem)), "generated", "ddem",
+                              "version.hpp")
+        if os.path.exists(header):
+            with open(header) as f:
+                text = f.read()
+            define = lambda name: text.split("#define %s \"" % name)[1].split("\"")[0]
+            self.assertEqual(first, "ddem %s (git %s)" % (define("DDEM_VERSION"),
+                                                        define("DDEM_GIT_DESCRIBE")))
+            self.assertIn("  build type  %s\n" % define("DDEM_BUILD_TYPE"), out)
+        elif shutil.which("git"):
+            p = subprocess.run(["git", "-C", ARGS.source, "rev-parse", "--short", "HEAD"],
+                               capture_output=True, text=True)
+            if p.returncode == 0:
+                self.assertIn(p.stdout.strip()[:7], first)
+
     def test_missing_file(self):
         self.assert_input_error(["run", os.path.join(self.dir, "nope.yaml")],
                                 "cannot open scenario file", "nope.yaml")
