@@ -15,6 +15,7 @@ packages=(
   libyaml-cpp-dev
   googletest libgtest-dev libbenchmark-dev
   python3 python3-numpy python3-h5py python3-matplotlib python3-yaml
+  python3-paraview xvfb xauth
 )
 
 missing=()

@@ -141,3 +141,14 @@ add_test(NAME architecture_functions
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_function_length.py
                  --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(architecture_functions PROPERTIES LABELS architecture TIMEOUT 60)
+
+# ParaView reads the XDMF output right (issue 14): a bonded-lattice run with bond breakage and
+# one without, opened with pvpython under xvfb-run -a with the Xdmf3 readers and the legacy
+# XDMFReader; time steps, point counts, a particle's stress_zz and a broken bond's normal force
+# against the HDF5 files. Skipped (77) without pvpython or xvfb-run. About 20 s.
+add_test(NAME viz_paraview
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viz/test_paraview.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viz)
+set_tests_properties(viz_paraview PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 120 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS viz)

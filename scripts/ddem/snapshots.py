@@ -13,8 +13,9 @@ from .common import MissingOutput, fail
 # src/io/output.cpp writes the `stress` and `strain` datasets in, stated by their attribute
 # `components`).
 TENSOR_COMPONENTS = ("xx", "yy", "zz", "xy", "yz", "xz")
-# Snapshot datasets that only repeat others for ParaView (XDMF Tensor6 order, Polyvertex).
-VIEWER_ONLY = ("connectivity", "stress_xdmf", "strain_xdmf")
+# Snapshot datasets that only repeat others for ParaView (Polyvertex); the stress and strain
+# components for it, xdmf/stress_xx ..., are in the group xdmf/, which is not a field.
+VIEWER_ONLY = ("connectivity", "xdmf")
 # Order of Snapshot.fields; any other per-particle dataset follows in file order.
 FIELD_ORDER = ["id", "position", "displacement", "velocity", "angular_velocity", "radius",
                "stress", "strain", "contacts", "broken_bonds"]

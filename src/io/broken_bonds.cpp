@@ -82,6 +82,24 @@ struct FrameColumns {
   std::vector<double> time;
 };
 
+/// The group of frame `step`'s datasets for ParaView: the first count rows of the table.
+std::string frame_group(std::int64_t step) { return "xdmf/step_" + std::to_string(step); }
+
+/// One frame's datasets for the XDMF index (its events as plain datasets of their own: neither
+/// ParaView XDMF reader reads a HyperSlab of the table, nor only the first rows of a dataset).
+void write_frame(h5::ParallelWriter& file, const EventColumns& e, std::int64_t step,
+                 std::size_t c) {
+  const std::string g = frame_group(step) + "/";
+  const hid_t i64 = H5T_STD_I64LE, d64 = H5T_IEEE_F64LE;
+  file.dataset((g + "connectivity").c_str(), i64, H5T_NATIVE_INT64, 1, c, e.connectivity.data());
+  file.dataset((g + "point").c_str(), d64, H5T_NATIVE_DOUBLE, 3, c, e.point.data(), "x y z");
+  file.dataset((g + "normal").c_str(), d64, H5T_NATIVE_DOUBLE, 3, c, e.normal.data(), "x y z");
+  file.dataset((g + "normal_force").c_str(), d64, H5T_NATIVE_DOUBLE, 1, c, e.fn.data());
+  file.dataset((g + "shear_force").c_str(), d64, H5T_NATIVE_DOUBLE, 1, c, e.ft.data());
+  file.dataset((g + "mode").c_str(), H5T_STD_I32LE, H5T_NATIVE_INT32, 1, c, e.mode.data());
+  file.dataset((g + "time").c_str(), d64, H5T_NATIVE_DOUBLE, 1, c, e.time.data());
+}
+
 /// Writes broken_bonds.h5's datasets and attributes to `tmp_path` (rank 0 alone, on
 /// MPI_COMM_SELF), closed before it returns so that the caller may rename it.
 void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameColumns& fr) {
@@ -98,76 +116,65 @@ void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameCol
   file.dataset("normal_force", d64, H5T_NATIVE_DOUBLE, 1, m, e.fn.data());
   file.dataset("shear_force", d64, H5T_NATIVE_DOUBLE, 1, m, e.ft.data());
   file.dataset("mode", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, m, e.mode.data());
-  file.dataset("connectivity", i64, H5T_NATIVE_INT64, 1, m, e.connectivity.data());
   file.dataset("frames/step", i64, H5T_NATIVE_INT64, 1, nf, fr.step.data());
   file.dataset("frames/count", i64, H5T_NATIVE_INT64, 1, nf, fr.count.data());
   file.dataset("frames/time", d64, H5T_NATIVE_DOUBLE, 1, nf, fr.time.data());
+  for (std::size_t k = 0; k < nf; ++k)
+    write_frame(file, e, fr.step[k], static_cast<std::size_t>(fr.count[k]));
   const auto n_events = static_cast<std::int64_t>(m);
   file.scalar_attribute("n_events", i64, H5T_NATIVE_INT64, &n_events);
   file.string_attribute("mode_meaning", "1 tensile (normal strength), 2 shear, 3 both");
   file.close();
 }
 
-/// One XDMF data item reading the first `count` of `total` rows of a dataset: a frame shows
-/// only the events broken by its time.
-void xdmf_slab(std::ostringstream& x, const std::string& c, const std::string& total,
-               const char* dataset, int cols, const char* type, int precision) {
-  const std::string dims = cols == 1 ? c : c + " " + std::to_string(cols);
-  const std::string full = cols == 1 ? total : total + " " + std::to_string(cols);
-  x << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << dims
-    << "\" Type=\"HyperSlab\">\n"
-    << "            <DataItem Dimensions=\"3 " << (cols == 1 ? 1 : 2) << "\" Format=\"XML\">"
-    << (cols == 1 ? "0 1 " + c : "0 0 1 1 " + c + " " + std::to_string(cols)) << "</DataItem>\n"
-    << "            <DataItem Dimensions=\"" << full << "\" NumberType=\"" << type
-    << "\" Precision=\"" << precision << "\" Format=\"HDF\">broken_bonds.h5:/" << dataset
-    << "</DataItem>\n"
-    << "          </DataItem>\n";
-}
-
-/// One frame's grid of the XDMF index: its events as points with their attributes.
-void xdmf_frame(std::ostringstream& x, std::int64_t step, double time, const std::string& c,
-                const std::string& total) {
-  auto attribute = [&](const char* name, const char* kind, const char* dataset, int cols,
-                       const char* type, int precision) {
+/// One frame's grid of the XDMF index: its events as points with their attributes, read from
+/// the frame's own datasets. A frame of no events is a grid of zero points (datasets of zero
+/// rows): both readers open it, the legacy one logging that it read no data for that time.
+void xdmf_frame(std::ostringstream& x, std::int64_t step, double time, const std::string& c) {
+  const std::string g = frame_group(step) + "/";
+  auto item = [&](const char* dataset, int cols, const char* type, int precision) {
+    x << "          <DataItem Dimensions=\"" << c << (cols == 1 ? "" : " " + std::to_string(cols))
+      << "\" NumberType=\"" << type << "\" Precision=\"" << precision
+      << "\" Format=\"HDF\">broken_bonds.h5:/" << g << dataset << "</DataItem>\n";
+  };
+  auto attribute = [&](const char* name, const char* kind, int cols, const char* type,
+                       int precision) {
     x << "        <Attribute Name=\"" << name << "\" AttributeType=\"" << kind
       << "\" Center=\"Node\">\n";
-    xdmf_slab(x, c, total, dataset, cols, type, precision);
+    item(name, cols, type, precision);
     x << "        </Attribute>\n";
   };
   x << "      <Grid Name=\"broken_" << step << "\" GridType=\"Uniform\">\n"
     << "        <Time Value=\"" << exact_decimal(time) << "\"/>\n"
     << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << c
     << "\" NodesPerElement=\"1\">\n";
-  xdmf_slab(x, c, total, "connectivity", 1, "Int", 8);
+  item("connectivity", 1, "Int", 8);
   x << "        </Topology>\n"
     << "        <Geometry GeometryType=\"XYZ\">\n";
-  xdmf_slab(x, c, total, "point", 3, "Float", 8);
+  item("point", 3, "Float", 8);
   x << "        </Geometry>\n";
-  attribute("mode", "Scalar", "mode", 1, "Int", 4);
-  attribute("time", "Scalar", "time", 1, "Float", 8);
-  attribute("normal", "Vector", "normal", 3, "Float", 8);
-  attribute("normal_force", "Scalar", "normal_force", 1, "Float", 8);
-  attribute("shear_force", "Scalar", "shear_force", 1, "Float", 8);
+  attribute("mode", "Scalar", 1, "Int", 4);
+  attribute("time", "Scalar", 1, "Float", 8);
+  attribute("normal", "Vector", 3, "Float", 8);
+  attribute("normal_force", "Scalar", 1, "Float", 8);
+  attribute("shear_force", "Scalar", 1, "Float", 8);
   x << "      </Grid>\n";
 }
 
-/// The text of broken_bonds.xdmf for `m` events: frame k is a hyperslab of the first
-/// count[k] rows (an empty frame is left out: a grid of no points is not valid XDMF).
-std::string xdmf_index(const FrameColumns& frames, std::size_t m) {
+/// The text of broken_bonds.xdmf: one grid per frame, empty frames included, frame k showing
+/// the first count[k] events.
+std::string xdmf_index(const FrameColumns& frames) {
   std::ostringstream x;
   x << "<?xml version=\"1.0\" ?>\n"
        "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
        "<!-- ddem broken bonds: one point per broken bond at its contact point, growing with\n"
-       "     time. Open with ParaView's Xdmf3 reader next to particles.xdmf; colour by mode\n"
-       "     (1 tensile, 2 shear, 3 both) or time. -->\n"
+       "     time. Open with ParaView (Xdmf3 or legacy XDMF reader) next to particles.xdmf;\n"
+       "     colour by mode (1 tensile, 2 shear, 3 both) or time. -->\n"
        "<Xdmf Version=\"3.0\">\n"
        "  <Domain>\n"
        "    <Grid Name=\"broken_bonds\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  const std::string total = std::to_string(m);
-  for (std::size_t k = 0; k < frames.step.size(); ++k) {
-    if (frames.count[k] == 0) continue;
-    xdmf_frame(x, frames.step[k], frames.time[k], std::to_string(frames.count[k]), total);
-  }
+  for (std::size_t k = 0; k < frames.step.size(); ++k)
+    xdmf_frame(x, frames.step[k], frames.time[k], std::to_string(frames.count[k]));
   x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
   return x.str();
 }
@@ -243,8 +250,8 @@ void BrokenBondWriter::write_files() const {
   if (ec)
     throw std::runtime_error("cannot rename '" + tmp_path.string() + "' to '" +
                              final_path.string() + "': " + ec.message());
-  write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf",
-                        xdmf_index(frames, events_.size()), "XDMF index");
+  write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf", xdmf_index(frames),
+                        "XDMF index");
 }
 
 void BrokenBondWriter::resume(std::int64_t max_step) {

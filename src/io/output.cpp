@@ -31,7 +31,8 @@ static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_standard_layout_v<Ve
 static_assert(sizeof(Sym3) == 6 * sizeof(double) && std::is_standard_layout_v<Sym3>);
 
 constexpr const char* kVoigtOrder = "xx yy zz xy yz xz";
-constexpr const char* kTensor6Order = "xx xy xz yy yz zz";
+/// The tensor components as particles.xdmf names them: stress_xx, ..., in Voigt order.
+constexpr const char* kComponents[6] = {"xx", "yy", "zz", "xy", "yz", "xz"};
 
 std::string snapshot_name(std::int64_t step) {
   char name[48];
@@ -46,14 +47,15 @@ bool store_is_consistent(const ParticleStore& p) {
          p.n_contacts.size() >= n && p.n_broken.size() >= n;
 }
 
-// XDMF Tensor6 lists the upper triangle row by row; our Voigt order lists the diagonal first.
-std::vector<double> to_tensor6(const std::vector<Sym3>& t, std::size_t n) {
-  std::vector<double> out(6 * n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Sym3& s = t[i];
-    double* o = &out[6 * i];
-    o[0] = s.xx, o[1] = s.xy, o[2] = s.xz, o[3] = s.yy, o[4] = s.yz, o[5] = s.zz;
-  }
+// For ParaView each tensor component is also its own scalar dataset xdmf/<tensor>_<c>: the
+// Xdmf3 reader keeps a Tensor6 in file order but labels it XX YY ZZ XY YZ XZ, the legacy reader
+// reorders it as XDMF's xx xy xz yy yz zz, and neither names a 9-component Tensor's components;
+// a scalar per component reads the same, by name, in both.
+std::vector<double> component_of(const std::vector<Sym3>& t, std::size_t n, int c) {
+  static constexpr double Sym3::*kMember[6] = {&Sym3::xx, &Sym3::yy, &Sym3::zz,
+                                               &Sym3::xy, &Sym3::yz, &Sym3::xz};
+  std::vector<double> out(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = t[i].*kMember[c];
   return out;
 }
 
@@ -110,10 +112,13 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
   put("strain", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, p.strain.data(), kVoigtOrder);
   put("contacts", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_contacts.data());
   put("broken_bonds", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, p.n_broken.data());
-  put("stress_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.stress, n).data(),
-      kTensor6Order);
-  put("strain_xdmf", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 6, to_tensor6(p.strain, n).data(),
-      kTensor6Order);
+  for (int c = 0; c < 6; ++c) {
+    const std::string suffix = std::string("_") + kComponents[c];
+    put(("xdmf/stress" + suffix).c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1,
+        component_of(p.stress, n, c).data());
+    put(("xdmf/strain" + suffix).c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1,
+        component_of(p.strain, n, c).data());
+  }
   put("connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, connectivity.data());
   file.scalar_attribute("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time);
   file.scalar_attribute("step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step);
@@ -226,10 +231,11 @@ void SnapshotWriter::write_xdmf(const std::vector<Entry>& entries) const {
   std::ostringstream x;
   x << "<?xml version=\"1.0\" ?>\n"
        "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
-       "<!-- ddem particles. Open with ParaView's Xdmf3 reader; draw the particles as spheres\n"
-       "     with a Glyph filter (Sphere, Scale Array = radius, Scale Factor = 2). HDF5 paths are\n"
-       "     relative to this file. stress and strain are read from the stress_xdmf and\n"
-       "     strain_xdmf datasets, which hold them in XDMF Tensor6 order (xx xy xz yy yz zz). -->\n"
+       "<!-- ddem particles. Open with ParaView (Xdmf3 or legacy XDMF reader); draw the\n"
+       "     particles as spheres with a Glyph filter (Sphere, Scale Array = radius, Scale\n"
+       "     Factor = 2). HDF5 paths are relative to this file. Stress and strain are given one\n"
+       "     scalar per component (stress_xx ... stress_xz, read from the snapshots' xdmf/\n"
+       "     group), so that every reader names them right. -->\n"
        "<Xdmf Version=\"3.0\">\n"
        "  <Domain>\n"
        "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
@@ -263,8 +269,12 @@ void SnapshotWriter::write_xdmf(const std::vector<Entry>& entries) const {
     attribute("displacement", "Vector", "displacement", " 3", "Float", 8);
     attribute("velocity", "Vector", "velocity", " 3", "Float", 8);
     attribute("angular_velocity", "Vector", "angular_velocity", " 3", "Float", 8);
-    attribute("stress", "Tensor6", "stress_xdmf", " 6", "Float", 8);
-    attribute("strain", "Tensor6", "strain_xdmf", " 6", "Float", 8);
+    for (const char* tensor : {"stress", "strain"}) {
+      for (const char* c : kComponents) {
+        const std::string label = std::string(tensor) + "_" + c;
+        attribute(label.c_str(), "Scalar", "xdmf/" + label, "", "Float", 8);
+      }
+    }
     attribute("contacts", "Scalar", "contacts", "", "Int", 4);
     attribute("broken_bonds", "Scalar", "broken_bonds", "", "Int", 4);
     x << "      </Grid>\n";

@@ -59,7 +59,8 @@ def sorted_state(path):
     """Every dataset of a snapshot, rows in id order."""
     with h5py.File(path, "r") as f:
         order = np.argsort(f["id"][:])
-        return {k: f[k][:][order] for k in f if k != "connectivity"}, float(f.attrs["time"])
+        fields = [k for k in f if k not in ("connectivity", "xdmf")]  # xdmf/: a group
+        return {k: f[k][:][order] for k in fields}, float(f.attrs["time"])
 
 
 def running(pid):

@@ -127,19 +127,38 @@ TEST(BrokenBonds, EveryBreakageOnceWithItsCriterion) {
                                     [&](std::int64_t s) { return s <= l.frame_step[f]; });
     EXPECT_EQ(l.frame_count[f], upto) << "frame " << f << " must show the events up to its step";
   }
-  // The XDMF index: one grid per non-empty frame, each a hyperslab of its count.
+  // The XDMF index: one grid per frame (empty ones too), each reading plain datasets of its own
+  // (xdmf/step_<step>/...) that hold the first count rows of the table; no HyperSlab (the
+  // Xdmf3 reader skips it).
   std::ifstream in(dir + "/broken_bonds.xdmf");
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string x = ss.str();
-  std::size_t grids = 0, nonempty = 0;
+  std::size_t grids = 0;
   for (std::size_t p = x.find("GridType=\"Uniform\""); p != std::string::npos;
        p = x.find("GridType=\"Uniform\"", p + 1))
     ++grids;
-  for (auto c : l.frame_count) nonempty += c > 0;
-  EXPECT_EQ(grids, nonempty);
+  EXPECT_EQ(grids, l.frame_count.size());
+  EXPECT_EQ(x.find("HyperSlab"), std::string::npos);
+  ASSERT_EQ(l.frame_count.front(), 0) << "the frame at t = 0 shows no break";
+  EXPECT_NE(x.find("NumberOfElements=\"0\""), std::string::npos);
   EXPECT_NE(x.find("NumberOfElements=\"" + std::to_string(m) + "\""), std::string::npos);
-  EXPECT_NE(x.find("broken_bonds.h5:/point"), std::string::npos);
+  ddem::h5::Reader r(dir + "/broken_bonds.h5");
+  for (std::size_t f = 0; f < l.frame_step.size(); ++f) {
+    const std::string g = "xdmf/step_" + std::to_string(l.frame_step[f]) + "/";
+    EXPECT_NE(x.find("broken_bonds.h5:/" + g + "point<"), std::string::npos) << g;
+    const auto c = static_cast<std::size_t>(l.frame_count[f]);
+    std::size_t rows = 0;
+    const auto point = r.doubles((g + "point").c_str(), 3, rows);
+    ASSERT_EQ(rows, c) << g;
+    EXPECT_TRUE(std::equal(point.begin(), point.end(), l.point.begin())) << g;
+    const auto fn = r.doubles((g + "normal_force").c_str(), 1, rows);
+    ASSERT_EQ(rows, c) << g;
+    EXPECT_TRUE(std::equal(fn.begin(), fn.end(), l.fn.begin())) << g;
+    const auto conn = r.int64s((g + "connectivity").c_str(), 1, rows);
+    ASSERT_EQ(rows, c) << g;
+    for (std::size_t k = 0; k < c; ++k) EXPECT_EQ(conn[k], static_cast<std::int64_t>(k));
+  }
 }
 
 TEST(BrokenBonds, SameLogOnAnyNumberOfRanks) {

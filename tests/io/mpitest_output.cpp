@@ -187,7 +187,13 @@ void check_snapshot(const fs::path& file, int snap, double time, std::int64_t st
   const auto rad = read_dataset<double>(h5.id, "radius", H5T_NATIVE_DOUBLE);
   const auto stress = read_dataset<double>(h5.id, "stress", H5T_NATIVE_DOUBLE);
   const auto strain = read_dataset<double>(h5.id, "strain", H5T_NATIVE_DOUBLE);
-  const auto stress6 = read_dataset<double>(h5.id, "stress_xdmf", H5T_NATIVE_DOUBLE);
+  std::vector<std::vector<double>> stress_c, strain_c;  // xdmf/<tensor>_<c>, Voigt order
+  for (const char* c : {"xx", "yy", "zz", "xy", "yz", "xz"}) {
+    stress_c.push_back(
+        read_dataset<double>(h5.id, ("xdmf/stress_" + std::string(c)).c_str(), H5T_NATIVE_DOUBLE));
+    strain_c.push_back(
+        read_dataset<double>(h5.id, ("xdmf/strain_" + std::string(c)).c_str(), H5T_NATIVE_DOUBLE));
+  }
   const auto contacts = read_dataset<std::int32_t>(h5.id, "contacts", H5T_NATIVE_INT32);
   const auto broken = read_dataset<std::int32_t>(h5.id, "broken_bonds", H5T_NATIVE_INT32);
   const auto conn = read_dataset<std::int64_t>(h5.id, "connectivity", H5T_NATIVE_INT64);
@@ -197,7 +203,10 @@ void check_snapshot(const fs::path& file, int snap, double time, std::int64_t st
   ASSERT_EQ(rad.size(), n);
   ASSERT_EQ(stress.size(), 6 * n);
   ASSERT_EQ(strain.size(), 6 * n);
-  ASSERT_EQ(stress6.size(), 6 * n);
+  for (int c = 0; c < 6; ++c) {
+    ASSERT_EQ(stress_c[c].size(), n);
+    ASSERT_EQ(strain_c[c].size(), n);
+  }
   ASSERT_EQ(contacts.size(), n);
   ASSERT_EQ(broken.size(), n);
   ASSERT_EQ(conn.size(), n);
@@ -215,11 +224,11 @@ void check_snapshot(const fs::path& file, int snap, double time, std::int64_t st
     EXPECT_EQ(rad[i], radius_of(id));
     const Sym3 s = stress_of(id, snap), e = strain_of(id, snap);
     const double voigt[6] = {s.xx, s.yy, s.zz, s.xy, s.yz, s.xz};
-    const double tensor6[6] = {s.xx, s.xy, s.xz, s.yy, s.yz, s.zz};
     const double strain_voigt[6] = {e.xx, e.yy, e.zz, e.xy, e.yz, e.xz};
     for (int k = 0; k < 6; ++k) {
       EXPECT_EQ(stress[6 * i + k], voigt[k]) << "id " << id << " component " << k;
-      EXPECT_EQ(stress6[6 * i + k], tensor6[k]) << "id " << id << " component " << k;
+      EXPECT_EQ(stress_c[k][i], voigt[k]) << "id " << id << " component " << k;
+      EXPECT_EQ(strain_c[k][i], strain_voigt[k]) << "id " << id << " component " << k;
       EXPECT_EQ(strain[6 * i + k], strain_voigt[k]) << "id " << id << " component " << k;
     }
     EXPECT_EQ(contacts[i], contacts_of(id, snap));
@@ -251,14 +260,22 @@ TEST(SnapshotWriter, WritesOwnedParticlesOfEveryRankAndAnXdmfIndex) {
     EXPECT_EQ(count_of(xdmf, "GridType=\"Uniform\""), 2);
     EXPECT_EQ(count_of(xdmf, "<Time Value="), 2);
     EXPECT_EQ(count_of(xdmf, "TopologyType=\"Polyvertex\""), 2);
-    EXPECT_EQ(count_of(xdmf, "AttributeType=\"Tensor6\""), 4);
+    // Stress and strain one scalar per component, as every ParaView reader names them right.
+    EXPECT_EQ(count_of(xdmf, "AttributeType=\"Tensor"), 0);
+    for (const char* c : {"xx", "yy", "zz", "xy", "yz", "xz"}) {
+      for (const char* t : {"stress_", "strain_"}) {
+        const std::string label = std::string(t) + c;
+        EXPECT_EQ(count_of(xdmf, "<Attribute Name=\"" + label + "\" AttributeType=\"Scalar\""), 2);
+        EXPECT_EQ(count_of(xdmf, ":/xdmf/" + label + "<"), 2);
+      }
+    }
     EXPECT_NE(xdmf.find("<Attribute Name=\"radius\" AttributeType=\"Scalar\""), std::string::npos);
     std::size_t n = 0;
     for (int r = 0; r < size_of(); ++r) n += owned_count(r, size_of());
     EXPECT_NE(xdmf.find("NumberOfElements=\"" + std::to_string(n) + "\""), std::string::npos);
 
     // Every heavy-data reference is relative and names an existing dataset.
-    const std::regex ref(R"(>([^<>:]+\.h5):/(\w+)<)");
+    const std::regex ref(R"(>([^<>:]+\.h5):/([\w/]+)<)");
     std::set<std::string> files;
     int refs = 0;
     for (std::sregex_iterator it(xdmf.begin(), xdmf.end(), ref), end; it != end; ++it, ++refs) {
@@ -269,7 +286,7 @@ TEST(SnapshotWriter, WritesOwnedParticlesOfEveryRankAndAnXdmfIndex) {
       Id h5{H5Fopen((dir / file).c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
       EXPECT_GT(H5Lexists(h5.id, (*it)[2].str().c_str(), H5P_DEFAULT), 0) << (*it)[0];
     }
-    EXPECT_EQ(refs, 2 * 11);  // connectivity, position and 9 attributes per grid
+    EXPECT_EQ(refs, 2 * 21);  // connectivity, position and 7 + 12 attributes per grid
     EXPECT_EQ(files, (std::set<std::string>{"snapshots/snap_000000000.h5",
                                             "snapshots/snap_000000150.h5"}));
   });

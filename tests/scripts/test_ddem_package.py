@@ -167,7 +167,7 @@ class Package(unittest.TestCase):
             raw_stress, raw_strain = f["stress"][...], f["strain"][...]
             order = f["stress"].attrs["components"]
             order = (order.decode() if isinstance(order, bytes) else str(order)).split()
-            tensor6 = f["stress_xdmf"][...]  # XDMF order xx xy xz yy yz zz
+            viewer = {c: f["xdmf/stress_" + c][...] for c in ("zz", "xz")}  # for ParaView
             raw_position = f["position"][...]
         self.assertEqual(order, ["xx", "yy", "zz", "xy", "yz", "xz"])
         loaded = np.abs(raw_stress[:, order.index("zz")])
@@ -175,15 +175,16 @@ class Package(unittest.TestCase):
         row = int(np.flatnonzero(raw_id == pid)[0])
         self.assertNotEqual(snap.stress.zz[pid], 0.0)
         self.assertEqual(snap.stress.zz[pid], raw_stress[row, 2])
-        self.assertEqual(snap.stress.zz[pid], tensor6[row, 5])
+        self.assertEqual(snap.stress.zz[pid], viewer["zz"][row])
         for k, c in enumerate(order):
             self.assertEqual(getattr(snap.stress, c)[pid], raw_stress[row, k], c)
             self.assertEqual(getattr(snap.strain, c)[pid], raw_strain[row, k], c)
-        self.assertEqual(snap.stress.xz[pid], tensor6[row, 2])
+        self.assertEqual(snap.stress.xz[pid], viewer["xz"][row])
         self.assertEqual(snap.stress.matrices()[pid, 0, 2], raw_stress[row, 5])
         self.assertTrue(np.array_equal(snap.position[pid], raw_position[row]))
         self.assertEqual(snap.columns("stress")[2], "stress_zz")
-        self.assertNotIn("stress_xdmf", snap.fields)
+        self.assertNotIn("xdmf", snap.fields)
+        self.assertNotIn("xdmf/stress_zz", snap.fields)
 
     def test_broken_bonds_against_h5(self):
         import h5py
