@@ -1,5 +1,5 @@
-// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement and
-// nearest-neighbor distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
+// Specimen construction (include/ddem/specimen/specimen.hpp): lattice counts, spacing, placement
+// and nearest-neighbor distances (paper Section 5.1 simple cubic, Section 6.2 BCC specimen of 1386
 // particles), and the CSV reader with its error messages.
 #include <gtest/gtest.h>
 
@@ -555,6 +555,44 @@ TEST(BuildSpecimen, LatticeOrFile) {
   SpecimenSpec b;
   b.file = write_file("build.csv", "0,0,0,1\n5,0,0,1\n");
   EXPECT_EQ(build_specimen(b).size(), 2u);
+}
+
+// Slices (issue 12): the particles with ids in [begin, end), generated alone, are bit for bit
+// those of the whole lattice, for every type, randomised, with both placements; the placement
+// needs the bounding box of all slices, which the test reduces by hand as the ranks would.
+TEST(LatticeSlice, SlicesAreTheWholeLatticeBitForBit) {
+  for (const char* type : {"simple_cubic", "body_centred_cubic", "face_centred_cubic"})
+    for (const char* placement : {"centred_xy", "origin"}) {
+      const LatticeSpec spec = random_lattice(type, {5, 4, 6}, 1e-3, 0, 0.2, 0.1, 77, placement);
+      const SpecimenParticles whole = generate_lattice(spec);
+      const std::int64_t n = lattice_size(spec);
+      ASSERT_EQ(n, static_cast<std::int64_t>(whole.size())) << type;
+      for (int parts : {1, 2, 3, 7}) {
+        // Pass 1: each slice's box; pass 2: each slice placed with the box of all.
+        Vec3 lo{1e300, 1e300, 1e300}, hi = -lo;
+        for (int r = 0; r < parts; ++r)
+          generate_lattice_slice(spec, n * r / parts, n * (r + 1) / parts, [&](Vec3& l, Vec3& h) {
+            for (int k = 0; k < 3; ++k)
+              lo[k] = std::min(lo[k], l[k]), hi[k] = std::max(hi[k], h[k]);
+          });
+        std::int64_t next = 0;
+        for (int r = 0; r < parts; ++r) {
+          const SpecimenSlice s = generate_lattice_slice(spec, n * r / parts, n * (r + 1) / parts,
+                                                         [&](Vec3& l, Vec3& h) {
+                                                           l = lo;
+                                                           h = hi;
+                                                         });
+          EXPECT_EQ(s.n_global, n);
+          for (std::size_t i = 0; i < s.size(); ++i, ++next) {
+            ASSERT_EQ(s.id[i], next) << type << " " << parts;
+            const auto w = static_cast<std::size_t>(next);
+            ASSERT_TRUE(s.x[i] == whole.x[w] && s.radius[i] == whole.radius[w])
+                << type << " " << placement << " parts " << parts << " id " << next;
+          }
+        }
+        EXPECT_EQ(next, n);
+      }
+    }
 }
 
 }  // namespace

@@ -1,0 +1,111 @@
+// The set-up's partition without a particle graph (parallel/cell_partition.hpp, issue 12): a
+// specimen with fewer particles than ranks leaves ranks empty and still gives the one-rank bits;
+// a lattice is spread over every rank, balanced, each particle on exactly one rank; the edge cut
+// that METIS reports is the number of candidate pairs whose ends the ranks split.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <numeric>
+#include <vector>
+
+#include "ddem/io/scenario.hpp"
+#include "ddem/parallel/cell_partition.hpp"
+#include "ddem/solver/simulation.hpp"
+#include "mpi_support.hpp"
+#include "test_scenarios.hpp"
+
+namespace ddem {
+namespace {
+
+using test::gather_on_root;
+using test::rank_of;
+using test::size_of;
+
+struct State {
+  std::int64_t gid;
+  Vec3 x, v;
+};
+
+std::vector<State> owned_state(const Simulation& sim) {
+  const ParticleStore& p = sim.particles();
+  std::vector<State> out;
+  for (std::size_t i = 0; i < p.n_owned; ++i) out.push_back({p.gid[i], p.x[i], p.v[i]});
+  return out;
+}
+
+std::vector<State> by_id(std::vector<State> s) {
+  std::sort(s.begin(), s.end(), [](const State& l, const State& r) { return l.gid < r.gid; });
+  return s;
+}
+
+bool same_bits(const std::vector<State>& a, const std::vector<State>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].gid != b[i].gid || std::memcmp(&a[i].x, &b[i].x, sizeof(Vec3)) != 0 ||
+        std::memcmp(&a[i].v, &b[i].v, sizeof(Vec3)) != 0)
+      return false;
+  return true;
+}
+
+std::vector<State> run(MPI_Comm comm, const Scenario& sc, int steps) {
+  Simulation sim(comm, sc);
+  for (int s = 0; s < steps; ++s) sim.step();
+  EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+  return by_id(gather_on_root(owned_state(sim), comm));
+}
+
+// Three particles on up to four ranks: some ranks own nothing, at set-up and after.
+TEST(CellPartition, RanksWithoutParticlesGiveTheOneRankBits) {
+  test::BondedLattice o;
+  o.counts = {3, 1, 1};
+  const Scenario sc = parse_scenario_text(test::bonded_lattice_yaml(o), "tiny.yaml",
+                                          {"time.end=1", "partition.every=7"});
+  const auto all = run(MPI_COMM_WORLD, sc, 30);
+  const auto one = run(MPI_COMM_SELF, sc, 30);
+  if (rank_of() == 0) {
+    ASSERT_EQ(all.size(), 3u);
+    EXPECT_TRUE(same_bits(all, one));
+  }
+}
+
+// A lattice large enough for the cell graph: every rank owns particles, the work is balanced,
+// the ids are a partition of 0..N-1, and the reported edge cut counts the split pairs.
+TEST(CellPartition, LatticeSpreadBalancedAndCutCounted) {
+  test::BondedLattice o;
+  o.counts = {24, 20, 18};
+  const Scenario sc =
+      parse_scenario_text(test::bonded_lattice_yaml(o), "lattice.yaml", {"time.end=1"});
+  Simulation sim(MPI_COMM_WORLD, sc);
+  const ParticleStore& p = sim.particles();
+  const int size = size_of();
+  EXPECT_GT(p.n_owned, 0u);
+  std::vector<std::int64_t> ids(p.gid.begin(), p.gid.begin() + static_cast<long>(p.n_owned));
+  const auto all = gather_on_root(ids, MPI_COMM_WORLD);
+  const PartitionReport& report = sim.partition_report();
+  // Pairs with an owned end whose other end is a ghost: each split pair is seen from both
+  // sides, so half their sum over the ranks is the number of split pairs.
+  const ContactStore& c = sim.contacts();
+  long long split = 0;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    if ((c.a[k] < p.n_owned) != (c.b[k] < p.n_owned)) ++split;
+  long long split_all = 0;
+  MPI_Allreduce(&split, &split_all, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (rank_of() != 0) return;
+  std::vector<std::int64_t> sorted = all;
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<std::int64_t> expected(24 * 20 * 18);
+  std::iota(expected.begin(), expected.end(), 0);
+  EXPECT_EQ(sorted, expected);
+  if (size == 1) {
+    EXPECT_EQ(report.edge_cut, 0);
+    return;
+  }
+  EXPECT_LT(report.imbalance, 1.10);
+  // The set-up graph is built from the candidate pairs at t = 0, the contacts from the same
+  // pairs plus the bonds: the same set here (a bonded lattice inside the search distance).
+  EXPECT_EQ(report.edge_cut, split_all / 2);
+}
+
+}  // namespace
+}  // namespace ddem
