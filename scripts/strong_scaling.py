@@ -259,15 +259,7 @@ def finish(table, out_dir, title, write_csv=True):
 
 
 def parse_ranks(text):
-    try:
-        ranks = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        fail(f"--ranks: '{text}' is not a comma-separated list of integers")
-    if not ranks or any(n < 1 for n in ranks):
-        fail(f"--ranks: '{text}': give positive integers, e.g. 1,2,4")
-    if len(set(ranks)) != len(ranks):
-        fail(f"--ranks: '{text}' repeats a rank count")
-    return sorted(ranks)
+    return ddem.common.parse_ranks(text, "1,2,4")
 
 
 def tail(text, lines=40):

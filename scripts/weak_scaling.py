@@ -73,15 +73,7 @@ MEMORY_MARGIN = 1.1  # the estimate must fit with 10% to spare
 
 
 def parse_ranks(text):
-    try:
-        ranks = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        fail(f"--ranks: '{text}' is not a comma-separated list of integers")
-    if not ranks or any(n < 1 for n in ranks):
-        fail(f"--ranks: '{text}': give positive integers, e.g. 1,2,4,8")
-    if len(set(ranks)) != len(ranks):
-        fail(f"--ranks: '{text}' repeats a rank count")
-    return sorted(ranks)
+    return ddem.common.parse_ranks(text, "1,2,4,8")
 
 
 def check_args(args):

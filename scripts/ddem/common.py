@@ -46,6 +46,19 @@ def fmt(value, digits=None):
     return repr(value) if digits is None else f"{value:.{digits}g}"
 
 
+def parse_ranks(text, example="1,2,4,8"):
+    """A --ranks value: a comma-separated list of distinct positive integers, sorted."""
+    try:
+        ranks = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        fail(f"--ranks: '{text}' is not a comma-separated list of integers")
+    if not ranks or any(n < 1 for n in ranks):
+        fail(f"--ranks: '{text}': give positive integers, e.g. {example}")
+    if len(set(ranks)) != len(ranks):
+        fail(f"--ranks: '{text}' repeats a rank count")
+    return sorted(ranks)
+
+
 def make_dir(path):
     """Creates `path` (and parents) if needed and returns it; Failure naming it if impossible."""
     try:
