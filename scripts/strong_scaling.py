@@ -40,6 +40,7 @@ import ddem
 from ddem import Failure, fail, main_guard, make_dir, note, read_table, read_timings
 from ddem.runner import (find_program, launcher_lines, mpi_env, mpirun_prefix, physical_cores,
                          run_command)
+from ddem.tables import OPTIONAL_PHASES
 from ddem.tables import TIMING_PHASES as PHASES
 
 PROG = os.path.basename(sys.argv[0])
@@ -66,10 +67,11 @@ def read_scaling(path):
     """Rows of a scaling.csv (as written by this script), as dicts of numbers."""
     if os.path.isdir(path):
         fail(f"'{path}' is a directory; give the scaling.csv file")
-    table = read_table(path, SCALING_COLUMNS, "scaling.csv")
+    required = [c for c in SCALING_COLUMNS if c not in OPTIONAL_PHASES]
+    table = read_table(path, required, "scaling.csv")
     if len(table) == 0:
         fail(f"'{path}' has no data rows")
-    rows = [{c: row[c] for c in SCALING_COLUMNS} for row in table.rows()]
+    rows = [{c: row.get(c, 0.0) for c in SCALING_COLUMNS} for row in table.rows()]
     for row in rows:
         for name in ("ranks", "particles", "steps", "repeats"):
             row[name] = int(round(row[name]))

@@ -9,8 +9,11 @@ from .common import MissingOutput, fail
 
 # Phase columns of timings.csv (seconds, maximum over ranks), in the order ddem writes them.
 TIMING_PHASES = ["integrate", "halo", "neighbor", "contact", "wall", "gather", "strain", "loads",
-                 "output"]
-TIMING_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + TIMING_PHASES
+                 "solve", "output"]
+# Phases a run may lack: `solve` (the converged scheme's strain solve) came later; read as 0.
+OPTIONAL_PHASES = ["solve"]
+TIMING_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + [
+    p for p in TIMING_PHASES if p not in OPTIONAL_PHASES]
 # Columns after the phases (absent from runs older than them, hence not required): set-up wall
 # seconds (construction of the Simulation, slowest rank) and the peak resident set size per rank
 # in MiB (getrusage at the end of the run), minimum, mean and maximum over ranks.
@@ -136,6 +139,8 @@ def read_timings(path):
             fail(f"'{path}': column {name}: {text} is not a finite non-negative number")
     for name in ("ranks", "particles", "steps"):
         out[name] = int(round(out[name]))
+    for name in OPTIONAL_PHASES:
+        out.setdefault(name, 0.0)
     return out
 
 

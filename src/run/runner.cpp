@@ -189,6 +189,11 @@ ResourceUse resource_use(MPI_Comm comm, double setup_seconds) {
 /// One run of a scenario: the simulation, its writers and the time loop's bookkeeping. The
 /// phases (start, time loop, end) are the methods; every rank holds one and calls them in the
 /// same order, since most of them are collective.
+// The step's phases (PhaseTimes, which never nest), the converged scheme's solve, then output.
+constexpr int kPhases = 10;
+const char* const kPhaseNames[kPhases] = {"integrate", "halo",   "neighbor", "contact", "wall",
+                                          "gather",    "strain", "loads",    "solve",   "output"};
+
 class ScenarioRun {
  public:
   ScenarioRun(MPI_Comm comm, const Scenario& sc, const RunOptions& options, int rank, int size)
@@ -233,9 +238,9 @@ class ScenarioRun {
   void record(const Diagnostics& d);
   bool write_checkpoint_now();
   void print_progress(std::int64_t s, double& last_progress) const;
-  std::string summary_text(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds,
-                           const ResourceUse& use) const;
-  void write_timings(const double (&maxt)[9], std::int64_t steps_run, double loop_seconds,
+  std::string summary_text(const double (&maxt)[kPhases], std::int64_t steps_run,
+                           double loop_seconds, const ResourceUse& use) const;
+  void write_timings(const double (&maxt)[kPhases], std::int64_t steps_run, double loop_seconds,
                      const ResourceUse& use) const;
 
   /// Times `write` into the output phase of this rank.
@@ -455,11 +460,8 @@ int ScenarioRun::report_interruption() const {
   return 0;
 }
 
-const char* const kPhaseNames[9] = {"integrate", "halo",   "neighbor", "contact", "wall",
-                                    "gather",    "strain", "loads",    "output"};
-
 /// summary.txt: the final state beside the reference values, bonds, timing per phase.
-std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t steps_run,
+std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_t steps_run,
                                       double loop_seconds, const ResourceUse& use) const {
   std::ostringstream out;
   const Diagnostics& d = last_;
@@ -503,7 +505,7 @@ std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t step
     out << "  checkpoints written: " << checkpoints_ << " (" << ck_path_ << ")\n";
   out << line;
   out << "  phase times (max over ranks, s):";
-  for (int k = 0; k < 9; ++k) {
+  for (int k = 0; k < kPhases; ++k) {
     std::snprintf(line, sizeof line, " %s %.3f", kPhaseNames[k], maxt[k]);
     out << line;
   }
@@ -517,15 +519,15 @@ std::string ScenarioRun::summary_text(const double (&maxt)[9], std::int64_t step
 
 /// Machine-readable timing for scaling studies (scripts/strong_scaling.py, weak_scaling.py):
 /// the phase columns, then set-up seconds and peak RSS per rank (MiB; min, mean, max).
-void ScenarioRun::write_timings(const double (&maxt)[9], std::int64_t steps_run,
+void ScenarioRun::write_timings(const double (&maxt)[kPhases], std::int64_t steps_run,
                                 double loop_seconds, const ResourceUse& use) const {
   std::ofstream timing(dir_ + "/timings.csv");
   timing << "ranks,particles,steps,loop_seconds";
-  for (int k = 0; k < 9; ++k) timing << "," << kPhaseNames[k];
+  for (int k = 0; k < kPhases; ++k) timing << "," << kPhaseNames[k];
   timing << ",setup_seconds,peak_rss_mb_min,peak_rss_mb_mean,peak_rss_mb_max";
   timing << "\n"
          << size_ << "," << sim_.global_particle_count() << "," << steps_run << "," << loop_seconds;
-  for (int k = 0; k < 9; ++k) timing << "," << maxt[k];
+  for (int k = 0; k < kPhases; ++k) timing << "," << maxt[k];
   timing << "," << use.setup_seconds << "," << use.rss_mb_min << "," << use.rss_mb_mean << ","
          << use.rss_mb_max;
   timing << "\n";
@@ -536,10 +538,10 @@ void ScenarioRun::write_timings(const double (&maxt)[9], std::int64_t steps_run,
 /// on the terminal.
 void ScenarioRun::write_summary() {
   const PhaseTimes& pt = sim_.times();
-  double local[9] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact,     pt.wall,
-                     pt.gather,    pt.strain, pt.loads,    output_seconds_};
-  double maxt[9];
-  MPI_Reduce(local, maxt, 9, MPI_DOUBLE, MPI_MAX, 0, comm_);
+  double local[kPhases] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact, pt.wall,
+                           pt.gather,    pt.strain, pt.loads,    pt.solve,   output_seconds_};
+  double maxt[kPhases];
+  MPI_Reduce(local, maxt, kPhases, MPI_DOUBLE, MPI_MAX, 0, comm_);
   const double loop_seconds = MPI_Wtime() - loop_start_;
   const std::int64_t steps_run = sim_.step_count() - (first_step_ - 1);  // by this process
   const ResourceUse use = resource_use(comm_, setup_seconds_);
