@@ -81,6 +81,7 @@ endif()
 
 # ---- programs ----
 add_executable(ddem apps/ddem.cpp apps/cli_common.cpp apps/cmd_run.cpp apps/cmd_stability.cpp
+                    apps/cmd_partition.cpp
                     apps/cmd_generate.cpp apps/cmd_analyze.cpp)
 target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
 

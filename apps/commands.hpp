@@ -12,6 +12,7 @@ extern const char* const kStabilityHelp;  // cmd_stability.cpp
 extern const char* const kGenerateHelp;   // cmd_generate.cpp
 extern const char* const kStatsHelp;      // cmd_generate.cpp
 extern const char* const kAnalyzeHelp;    // cmd_analyze.cpp
+extern const char* const kPartitionHelp;  // cmd_partition.cpp
 
 /// `ddem run SCENARIO.yaml` and `ddem run --restart CHECKPOINT.h5` (cmd_run.cpp).
 int run_command(const Args& args, int rank, bool& check_leaks);
@@ -30,5 +31,9 @@ int specimen_command(int argc, char** argv, int rank);
 /// only (no MPI); argv[1] is "analyze". 0 done, 2 bad arguments, not a run directory, no macro
 /// data or too few samples in range (cmd_analyze.cpp).
 int analyze_command(int argc, char** argv);
+
+/// `ddem partition SCENARIO.yaml --ranks P`: the partition a P-rank run would make, planned on
+/// the ranks at hand (cmd_partition.cpp). Collective; finalises MPI.
+int partition_command(int argc, char** argv, int rank);
 
 }  // namespace ddem::cli

@@ -9,7 +9,10 @@
 #include <stdexcept>
 #include <string>
 
+#include "ddem/neighbor/neighbor.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/halo.hpp"
+#include "ddem/parallel/migration.hpp"
 
 namespace ddem {
 
@@ -132,7 +135,7 @@ std::uint64_t CellGrid::morton_of(const Vec3& x) const {
          spread3(static_cast<std::uint64_t>(coordinate(*this, x, 2))) << 2;
 }
 
-CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global,
+CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global, int parts,
                         std::int64_t particles_per_cell) {
   double box[6];  // -lo, hi: one max reduction
   for (int k = 0; k < 3; ++k) box[k] = box[3 + k] = std::numeric_limits<double>::lowest();
@@ -153,7 +156,7 @@ CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_gl
   }
   const double target = static_cast<double>(std::min<std::int64_t>(
       n_global, std::max<std::int64_t>(n_global / std::max<std::int64_t>(1, particles_per_cell),
-                                       64 * size_of(comm))));
+                                       64 * std::int64_t{parts > 0 ? parts : size_of(comm)})));
   if (!(largest > 0)) return g;  // every particle at one point: one cell
   // Cubic cells; shrink or grow the edge until the box holds about `target` cells.
   g.cell = largest / std::cbrt(target);
@@ -258,6 +261,45 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
     report->imbalance = sum > 0 ? max / (sum / parts) : 1.0;
   }
   return dest;
+}
+
+PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_global, int parts,
+                             double margin, double skin, double range, double bytes_per_ghost) {
+  PartitionPlan plan;
+  plan.parts = parts;
+  const CellGrid grid = make_cell_grid(comm, p, n_global, parts);
+  migrate_particles(comm, p, curve_destinations(comm, p, grid));
+  Halo halo(comm);
+  halo.build(p, range);
+  const std::vector<CandidatePair> pairs = find_candidate_pairs(p, margin, skin);
+  PartitionReport report;
+  const std::vector<int> dest = cell_graph_destinations(comm, p, pairs, grid, parts, &report);
+  // The part of every local particle, ghosts included (from their owners).
+  std::vector<double> part(p.size(), 0.0);
+  for (std::size_t i = 0; i < p.n_owned; ++i) part[i] = dest[i];
+  halo.refresh_values(p, part);
+  // Owned particle i is a ghost of every other part that one of its partners belongs to.
+  std::vector<std::vector<int>> parts_of(p.n_owned);
+  for (const CandidatePair& pr : pairs) {
+    const int pa = static_cast<int>(part[pr.a]), pb = static_cast<int>(part[pr.b]);
+    if (pa == pb) continue;
+    if (pr.a < p.n_owned) parts_of[pr.a].push_back(pb);
+    if (pr.b < p.n_owned) parts_of[pr.b].push_back(pa);
+  }
+  std::vector<std::int64_t> ghosts(static_cast<std::size_t>(parts), 0);
+  for (auto& list : parts_of) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+    for (int q : list) ++ghosts[static_cast<std::size_t>(q)];
+  }
+  global_sum_in_place(comm, ghosts.data(), ghosts.size());
+  plan.owned = report.owned_per_rank;
+  plan.ghosts = ghosts;
+  plan.edge_cut = report.edge_cut;
+  plan.imbalance = report.imbalance;
+  for (auto g : ghosts) plan.halo_bytes_per_step += static_cast<double>(g) * bytes_per_ghost;
+  p.truncate_to_owned();
+  return plan;
 }
 
 }  // namespace ddem

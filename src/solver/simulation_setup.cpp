@@ -80,26 +80,7 @@ SpecimenSlice Simulation::initial_slice(const CheckpointData* restart) const {
     for (std::int64_t id = begin; id < end; ++id) slice.id.push_back(id);
     return slice;
   }
-  if (sc_.specimen.lattice) {  // generated where it is needed: O(N / P) per rank
-    const LatticeSpec& spec = *sc_.specimen.lattice;
-    const auto [begin, end] = id_block(lattice_size(spec), rank_, size_);
-    return generate_lattice_slice(spec, begin, end, [&](Vec3& lo, Vec3& hi) {
-      double box[6] = {-lo.x, -lo.y, -lo.z, hi.x, hi.y, hi.z};
-      global_max_in_place(comm_, box, 6);
-      lo = {-box[0], -box[1], -box[2]};
-      hi = {box[3], box[4], box[5]};
-    });
-  }
-  // Packings and particle files are still built whole on every rank (deterministic).
-  const SpecimenParticles all = build_specimen(sc_.specimen);
-  slice.n_global = static_cast<std::int64_t>(all.size());
-  const auto [begin, end] = id_block(slice.n_global, rank_, size_);
-  for (std::int64_t id = begin; id < end; ++id) {
-    slice.id.push_back(id);
-    slice.x.push_back(all.x[static_cast<std::size_t>(id)]);
-    slice.radius.push_back(all.radius[static_cast<std::size_t>(id)]);
-  }
-  return slice;
+  return build_specimen_slice(comm_, sc_.specimen);
 }
 
 void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* restart) {

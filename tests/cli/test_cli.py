@@ -6,6 +6,7 @@ usage: test_cli.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
 import csv
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -78,6 +79,29 @@ class Cli(unittest.TestCase):
         self.assertIn("unknown command 'frobnicate'", run(["frobnicate"])[2])
         self.assertIn("unknown option '--bogus'", run(["run", "x.yaml", "--bogus"])[2])
 
+    def test_partition_plan(self):
+        # `ddem partition --ranks P` on fewer ranks plans exactly the partition a P-rank run
+        # makes: the same owned counts and edge cut (the same cell graph, the same METIS call).
+        path = self.scenario()
+        bigger = ["--set", "specimen.lattice.counts=[12, 10, 9]"]
+        code, out, err = run(["run", path, "--set", "time.end=1e-9"] + bigger, np=3)
+        self.assertEqual(code, 0, msg=err)
+        owned = sorted(int(v) for v in re.search(r"owned per rank: ([\d ]+)", out).group(1).split())
+        cut = int(re.search(r"edge cut (\d+)", out).group(1))
+        for np in (1, 2):
+            with self.subTest(np=np):
+                code, plan, err = run(["partition", path, "--ranks", "3"] + bigger, np=np)
+                self.assertEqual(code, 0, msg=err)
+                self.assertIn("partition plan for 3 ranks (computed on %d): 1080 particles" % np,
+                              plan)
+                m = re.search(r"owned per rank:  min (\d+)  mean (\S+)  max (\d+)", plan)
+                self.assertEqual((int(m.group(1)), int(m.group(3))), (owned[0], owned[-1]))
+                self.assertAlmostEqual(float(m.group(2)), 360.0)
+                self.assertEqual(int(re.search(r"edge cut (\d+) pairs", plan).group(1)), cut)
+                self.assertIn("halo per step", plan)
+        self.assert_input_error(["partition", path], "partition needs --ranks P")
+        self.assert_input_error(["partition", path, "--ranks", "0"], "--ranks: expected an integer")
+
     def test_command_help(self):
         # Each command's usage and options on stdout, exit 0, on any rank count (rank 0 prints).
         options = {
@@ -86,6 +110,7 @@ class Cli(unittest.TestCase):
             "generate": ["--out", "--set", "--gap-tolerance", "--quiet"],
             "stats": ["--gap-tolerance", "--cylinder", "--box", "--bounding-cylinder"],
             "analyze": ["--range", "--strain", "--json"],
+            "partition": ["--ranks", "--set"],
         }
         for command, names in options.items():
             for args, np in (([command, "--help"], 2), ([command, "-h"], 1),

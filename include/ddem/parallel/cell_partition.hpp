@@ -34,9 +34,11 @@ struct CellGrid {
 };
 
 /// Collective: the grid for `n_global` particles over all ranks' owned positions, with cells of
-/// about `particles_per_cell` particles, but at least 64 cells per rank where there are that
-/// many particles (so that small specimens still spread over every rank).
-CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global,
+/// about `particles_per_cell` particles, but at least 64 cells per part where there are that
+/// many particles (so that small specimens still spread over every part). `parts` < 1: one part
+/// per rank of comm. The grid depends only on the positions, n_global and parts, not on how the
+/// particles are spread over the ranks.
+CellGrid make_cell_grid(MPI_Comm comm, const ParticleStore& p, std::int64_t n_global, int parts = 0,
                         std::int64_t particles_per_cell = 256);
 
 /// Collective, stage 1: the destination rank of every owned particle (per local index) for
@@ -53,5 +55,25 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
                                          const std::vector<CandidatePair>& pairs,
                                          const CellGrid& grid, int parts,
                                          PartitionReport* report = nullptr);
+
+/// A partition into `parts` parts planned on any number of ranks (ddem partition): per part the
+/// owned particles and the ghosts it needs (particles of other parts with a candidate pair to
+/// one of its own; the halo may send a few more), the pairs cut, the balance and the bytes the
+/// ghost refreshes of one step would move.
+struct PartitionPlan {
+  int parts = 1;
+  std::vector<std::int64_t> owned, ghosts;  ///< per part
+  std::int64_t edge_cut = 0;                ///< candidate pairs between parts
+  double imbalance = 1;                     ///< max over mean work (particles + pairs)
+  double halo_bytes_per_step = 0;           ///< all parts: ghosts x bytes_per_ghost
+};
+
+/// Collective: the partition the solver would make on `parts` ranks (the same cell graph, so the
+/// same METIS result), computed on the ranks of comm. Pre: p holds this rank's owned particles
+/// (any distribution, no ghosts); on return it holds them spread along the cell curve. `margin`
+/// and `skin` are the candidate-pair search's, `range` the ghost range; `bytes_per_ghost` what
+/// one step's refreshes send per ghost.
+PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_global, int parts,
+                             double margin, double skin, double range, double bytes_per_ghost);
 
 }  // namespace ddem

@@ -2,6 +2,8 @@
 // Specimen construction (infrastructure): lattice generators, the CSV particle file reader and
 // the dispatch to packings (packing.hpp) and particle files (specimen_io.hpp).
 // Every rank builds the same full list; global ids are the list positions.
+#include <mpi.h>
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -40,6 +42,11 @@ using BoxReduction = std::function<void(Vec3& lo, Vec3& hi)>;
 /// Memory and time O(end - begin) plus one pass over the z layers.
 SpecimenSlice generate_lattice_slice(const LatticeSpec& spec, std::int64_t begin, std::int64_t end,
                                      const BoxReduction& reduce = {});
+
+/// Collective: this rank's block of ids [N r / P, N (r + 1) / P) of the specimen `spec`
+/// describes. A lattice generates only its block; packings and particle files are still built
+/// whole on every rank, then cut.
+SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec);
 
 /// Particles in the lattice (without generating it).
 std::int64_t lattice_size(const LatticeSpec& spec);
