@@ -38,8 +38,8 @@ import sys
 
 import ddem
 from ddem import Failure, fail, main_guard, make_dir, note, read_table, read_timings
-from ddem.runner import (find_program, launcher_lines, mpi_env, mpirun_prefix, physical_cores,
-                         run_command)
+from ddem.runner import (find_program, mpi_env, mpirun_prefix, physical_cores,
+                         run_checked)
 from ddem.tables import OPTIONAL_PHASES
 from ddem.tables import TIMING_PHASES as PHASES
 
@@ -264,11 +264,6 @@ def parse_ranks(text):
     return ddem.common.parse_ranks(text, "1,2,4")
 
 
-def tail(text, lines=40):
-    parts = launcher_lines(text)
-    if len(parts) > lines:
-        parts = [f"[... {len(parts) - lines} lines cut ...]"] + parts[-lines:]
-    return "\n".join("    " + p for p in parts)
 
 
 def run_study(args):
@@ -315,19 +310,7 @@ def run_study(args):
             done += 1
             note(f"[{done}/{total}] {n} rank{'s' if n > 1 else ''}, repeat {k}"
                  + (f" (oversubscribed: {cores} cores, not bound)" if over else ""))
-            if args.verbose:
-                note("  " + shlex.join(cmd))
-            proc, _ = run_command(cmd, env)
-            if proc.returncode != 0:
-                why = {2: " (usage or input error)", 3: " (the run went unstable)"}.get(
-                    proc.returncode, "")
-                msg = [f"run failed with exit status {proc.returncode}{why}:",
-                       "  " + shlex.join(cmd)]
-                if proc.stderr.strip():
-                    msg += ["  stderr:", tail(proc.stderr)]
-                if proc.stdout.strip():
-                    msg += ["  stdout:", tail(proc.stdout, 15)]
-                fail("\n".join(msg))
+            run_checked(cmd, env, "run", args.verbose)
             t = read_run_timings(timings)
             if t["ranks"] != n:
                 fail(f"'{timings}' reports {t['ranks']} ranks, expected {n}: is --mpirun the MPI "

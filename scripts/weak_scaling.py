@@ -51,8 +51,8 @@ import sys
 
 import ddem
 from ddem import fail, main_guard, make_dir, note, say
-from ddem.runner import (Launcher, find_program, launcher_lines, mpi_env, physical_cores,
-                         run_command, time_step_of)
+from ddem.runner import (Launcher, find_program, mpi_env, physical_cores,
+                         output_tail, run_checked, time_step_of)
 from ddem.tables import TIMING_RESOURCES, read_csv_rows
 
 PROG = os.path.basename(sys.argv[0])
@@ -151,20 +151,7 @@ class Study:
         return out
 
     def launch(self, cmd, what):
-        if self.args.verbose:
-            note("  " + shlex.join(cmd))
-        proc, wall = run_command(cmd, self.env)
-        if proc.returncode != 0:
-            why = {2: " (usage or input error)", 3: " (the run went unstable)"}.get(
-                proc.returncode, "")
-            msg = [f"{what} failed with exit status {proc.returncode}{why}:",
-                   "  " + shlex.join(cmd)]
-            if proc.stderr.strip():
-                msg += ["  stderr:", tail(proc.stderr)]
-            if proc.stdout.strip():
-                msg += ["  stdout:", tail(proc.stdout, 15)]
-            fail("\n".join(msg))
-        return proc, wall
+        return run_checked(cmd, self.env, what, self.args.verbose)
 
     def time_step(self):
         """The scenario's time step (s), from one step of a 4 x 4 x 4 lattice on one rank."""
@@ -173,7 +160,7 @@ class Study:
         proc, _ = self.launch(cmd, "the time-step probe run")
         dt = time_step_of(proc.stdout)
         if dt is None or not dt > 0:
-            fail(f"the time-step probe run printed no time step:\n{tail(proc.stdout, 15)}")
+            fail(f"the time-step probe run printed no time step:\n{output_tail(proc.stdout, 15)}")
         return dt
 
     def run_once(self, ranks, n, end, k):
@@ -204,11 +191,6 @@ class Study:
         return t
 
 
-def tail(text, lines=40):
-    parts = launcher_lines(text)
-    if len(parts) > lines:
-        parts = [f"[... {len(parts) - lines} lines cut ...]"] + parts[-lines:]
-    return "\n".join("    " + p for p in parts)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,11 +2,12 @@
 environment (Open MPI as root, oversubscription), and reading errors out of a run's output."""
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import time
 
-from .common import fail
+from .common import fail, note
 
 
 def find_program(name, what, option):
@@ -70,6 +71,32 @@ def run_command(cmd, env=None, timeout=None):
     except OSError as e:
         fail(f"cannot start '{cmd[0]}': {e.strerror}")
     return proc, time.monotonic() - t0
+
+
+def output_tail(text, lines=40):
+    """The last `lines` lines of a program's output, indented, for an error message."""
+    parts = launcher_lines(text)
+    if len(parts) > lines:
+        parts = [f"[... {len(parts) - lines} lines cut ...]"] + parts[-lines:]
+    return "\n".join("    " + p for p in parts)
+
+
+def run_checked(cmd, env, what, verbose=False):
+    """run_command, failing with the exit status, the command and the tails of stderr and
+    stdout when `cmd` does not exit 0. Returns (CompletedProcess, wall seconds)."""
+    if verbose:
+        note("  " + shlex.join(cmd))
+    proc, wall = run_command(cmd, env)
+    if proc.returncode != 0:
+        why = {2: " (usage or input error)", 3: " (the run went unstable)"}.get(
+            proc.returncode, "")
+        msg = [f"{what} failed with exit status {proc.returncode}{why}:", "  " + shlex.join(cmd)]
+        if proc.stderr.strip():
+            msg += ["  stderr:", output_tail(proc.stderr)]
+        if proc.stdout.strip():
+            msg += ["  stdout:", output_tail(proc.stdout, 15)]
+        fail("\n".join(msg))
+    return proc, wall
 
 
 class Launcher:
