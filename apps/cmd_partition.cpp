@@ -76,10 +76,10 @@ Spread spread(const std::vector<std::int64_t>& v) {
           static_cast<double>(*hi)};
 }
 
-void print_plan(const PartitionPlan& plan, std::int64_t n, int computed_on, bool deformable) {
+void print_plan(const PartitionPlan& plan, std::int64_t n, int computed_on, bool deformable,
+                double per_ghost) {
   const Spread owned = spread(plan.owned), ghosts = spread(plan.ghosts);
   const double max_ghosts = ghosts.max;
-  const double per_ghost = (deformable ? 120.0 : 72.0);
   std::printf("partition plan for %d ranks (computed on %d): %lld particles\n", plan.parts,
               computed_on, static_cast<long long>(n));
   std::printf("  owned per rank:  min %.0f  mean %.1f  max %.0f\n", owned.min, owned.mean,
@@ -116,13 +116,17 @@ int partition_command(int argc, char** argv, int rank) {
     MPI_Allreduce(MPI_IN_PLACE, rho, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
     const double skin = sc.neighbor.skin * -rho[1];
     const double margin = sc.material.deformable ? sc.neighbor.strain_margin : 0.0;
-    const double per_ghost = sc.material.deformable ? 120.0 : 72.0;  // refresh_motion + strain
+    // What one step's ghost refreshes send per ghost: the motion fields, and the strain ones
+    // for deformable particles (the field table's classes).
+    const double per_ghost = static_cast<double>(
+        packed_bytes(static_cast<SyncMask>(GhostSync::motion)) +
+        (sc.material.deformable ? packed_bytes(static_cast<SyncMask>(GhostSync::strain)) : 0));
     const PartitionPlan plan =
         plan_partition(MPI_COMM_WORLD, p, slice.n_global, a.ranks, margin, skin,
                        search_distance(rho[0], rho[0], margin, skin), per_ghost);
     int size = 1;
     MPI_Comm_size(MPI_COMM_WORLD, &size);
-    if (rank == 0) print_plan(plan, slice.n_global, size, sc.material.deformable);
+    if (rank == 0) print_plan(plan, slice.n_global, size, sc.material.deformable, per_ghost);
   } catch (const InputError& e) {
     if (rank == 0) print_error(e.what());
     code = 2;
