@@ -1,11 +1,15 @@
 #include "ddem/analysis/bagi_strain.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exact_sum.hpp"
 
 namespace ddem {
 
@@ -55,74 +59,65 @@ Mat3 BagiStrain::displacement_gradient(const std::vector<Vec3>& u) const {
   return g;
 }
 
+std::vector<Vec3> BagiStrain::point_weights() const {
+  std::vector<Vec3> w(n_points_, Vec3{0, 0, 0});
+  for (std::size_t k = 0; k < vertices_.size(); ++k) {
+    const auto& t = vertices_[k];
+    for (int i = 0; i < 3; ++i) {
+      w[t[i + 1]] += cofactors_[k][i];
+      w[t[0]] -= cofactors_[k][i];
+    }
+  }
+  return w;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 namespace {
 
-// Gathers (gid, value) of the owned particles of every rank to rank 0, sorted by gid. On other
-// ranks the outputs are left empty.
-void gather_by_gid(MPI_Comm comm, const ParticleStore& p, const std::vector<Vec3>& values,
-                   std::vector<std::int64_t>& gids, std::vector<Vec3>& sorted) {
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  const int n_local = static_cast<int>(p.n_owned);
-  std::vector<int> counts(rank == 0 ? size : 0), displs(counts.size(), 0);
-  MPI_Gather(&n_local, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  std::vector<double> local(3 * p.n_owned);
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    local[3 * i] = values[i].x;
-    local[3 * i + 1] = values[i].y;
-    local[3 * i + 2] = values[i].z;
-  }
-  std::size_t total = 0;
-  if (rank == 0) {
-    for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
-    total = static_cast<std::size_t>(displs[size - 1] + counts[size - 1]);
-  }
-  std::vector<std::int64_t> gid(total);
-  MPI_Gatherv(p.gid.data(), n_local, MPI_INT64_T, gid.data(), counts.data(), displs.data(),
-              MPI_INT64_T, 0, comm);
-  for (auto& c : counts) c *= 3;
-  for (auto& d : displs) d *= 3;
-  std::vector<double> all(3 * total);
-  MPI_Gatherv(local.data(), 3 * n_local, MPI_DOUBLE, all.data(), counts.data(), displs.data(),
-              MPI_DOUBLE, 0, comm);
-  gids.clear();
-  sorted.clear();
-  if (rank != 0) return;
-  std::vector<std::size_t> order(total);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t l, std::size_t r) { return gid[l] < gid[r]; });
-  gids.resize(total);
-  sorted.resize(total);
-  for (std::size_t q = 0; q < total; ++q) {
-    const std::size_t s = order[q];
-    gids[q] = gid[s];
-    sorted[q] = {all[3 * s], all[3 * s + 1], all[3 * s + 2]};
-  }
+struct Candidate {  // a point of a rank's hull boundary, gathered to rank 0
+  std::int64_t gid;
+  Vec3 x0;
+};
+
+std::uint64_t mix(std::uint64_t z) {  // SplitMix64's finaliser
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
 }
 
 }  // namespace
 
-ParallelBagiStrain::ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p,
-                                       const BagiOptions& options)
+ParallelBagiStrain::IdSignature ParallelBagiStrain::id_signature(MPI_Comm comm,
+                                                                 const ParticleStore& p) {
+  std::uint64_t s[3] = {p.n_owned, 0, 0};
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    s[1] += static_cast<std::uint64_t>(p.gid[i]);
+    s[2] += mix(static_cast<std::uint64_t>(p.gid[i]));
+  }
+  // Unsigned sums wrap around: associative, so the same on any decomposition.
+  MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_UINT64_T, MPI_SUM, comm);
+  return {s[0], s[1], s[2]};
+}
+
+ParallelBagiStrain::ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p, double flat_tolerance)
     : comm_(comm) {
-  MPI_Comm_rank(comm_, &rank_);
-  std::vector<Vec3> x0;
-  gather_by_gid(comm_, p, p.x0, gids_, x0);
+  ids_ = id_signature(comm_, p);
+  stats_.n_points = static_cast<std::int64_t>(ids_.count);
+  const std::vector<Vec3> local(p.x0.begin(), p.x0.begin() + p.n_owned);
+  std::vector<Candidate> mine;
+  for (std::size_t i : convex_hull_boundary_points(local)) mine.push_back({p.gid[i], p.x0[i]});
+  std::vector<Candidate> all = gather_to_root(comm_, mine);
   std::string error;
-  if (rank_ == 0) {
+  if (rank_of(comm_) == 0) {
     try {
-      serial_.emplace_back(x0, options);
-      const BagiStrain& b = serial_.front();
-      stats_ = {static_cast<std::int64_t>(b.n_points()),
-                static_cast<std::int64_t>(b.n_cells()),
-                static_cast<std::int64_t>(b.n_flat_cells()),
-                static_cast<std::int64_t>(b.n_flat_used()),
-                static_cast<std::int64_t>(b.n_unused_points()),
-                b.volume()};
+      std::sort(all.begin(), all.end(),
+                [](const Candidate& l, const Candidate& r) { return l.gid < r.gid; });
+      std::vector<std::int64_t> gids(all.size());
+      std::vector<Vec3> x0(all.size());
+      for (std::size_t q = 0; q < all.size(); ++q) gids[q] = all[q].gid, x0[q] = all[q].x0;
+      stats_.n_candidates = static_cast<std::int64_t>(all.size());
+      build_on_root(std::move(gids), std::move(x0), flat_tolerance);
     } catch (const std::exception& e) {
       error = e.what();
       if (error.empty()) error = "ParallelBagiStrain: triangulation failed";
@@ -130,37 +125,73 @@ ParallelBagiStrain::ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p,
   }
   error = broadcast_error(comm_, std::move(error));
   if (!error.empty()) throw std::runtime_error(error);
-  std::int64_t counts[5] = {stats_.n_points, stats_.n_cells, stats_.n_flat, stats_.n_flat_used,
-                            stats_.n_unused_points};
-  MPI_Bcast(counts, 5, MPI_INT64_T, 0, comm_);
-  MPI_Bcast(&stats_.volume, 1, MPI_DOUBLE, 0, comm_);
-  stats_ = {counts[0], counts[1], counts[2], counts[3], counts[4], stats_.volume};
+  broadcast_from_root(comm_, surface_gids_);
+  broadcast_from_root(comm_, surface_weights_);
+  std::vector<Stats> stats{stats_};
+  broadcast_from_root(comm_, stats);
+  stats_ = stats.front();
+  std::vector<double> w{max_weight_};
+  broadcast_from_root(comm_, w);
+  max_weight_ = w.front();
+}
+
+// Rank 0: from the candidates (ascending ids), the surface points and their weights.
+void ParallelBagiStrain::build_on_root(std::vector<std::int64_t> gids, std::vector<Vec3> x0,
+                                       double flat_tolerance) {
+  if (std::adjacent_find(gids.begin(), gids.end()) != gids.end())
+    throw std::runtime_error("ParallelBagiStrain: a global id is owned by two ranks");
+  // Which candidates lie on the global hull's surface: the vertices of the boundary triangles
+  // of their tetrahedralisation (a candidate set that depends on the decomposition, a surface
+  // set that does not).
+  const std::vector<std::uint8_t> on_surface =
+      boundary_vertices(delaunay_tetrahedra(x0, flat_tolerance), x0.size());
+  std::vector<Vec3> surface;
+  for (std::size_t q = 0; q < gids.size(); ++q)
+    if (on_surface[q]) {
+      surface_gids_.push_back(gids[q]);
+      surface.push_back(x0[q]);
+    }
+  BagiOptions options;
+  options.flat_tolerance = flat_tolerance;
+  const BagiStrain bagi(surface, options);
+  surface_weights_ = bagi.point_weights();
+  for (const Vec3& w : surface_weights_)
+    max_weight_ = std::max({max_weight_, std::abs(w.x), std::abs(w.y), std::abs(w.z)});
+  stats_.n_surface_points = static_cast<std::int64_t>(surface.size());
+  stats_.n_cells = static_cast<std::int64_t>(bagi.n_cells());
+  stats_.volume = bagi.volume();
 }
 
 Mat3 ParallelBagiStrain::displacement_gradient(const ParticleStore& p) const {
-  std::vector<Vec3> u(p.n_owned);
-  for (std::size_t i = 0; i < p.n_owned; ++i) u[i] = p.x[i] - p.x0[i];
-  std::vector<std::int64_t> gids;
-  std::vector<Vec3> sorted;
-  gather_by_gid(comm_, p, u, gids, sorted);
-  std::string error;
-  Mat3 g;
-  if (rank_ == 0) {
-    if (gids != gids_)
-      error = "ParallelBagiStrain: the owned particles' global ids (" +
-              std::to_string(gids.size()) + ") are not the set the triangulation was built on (" +
-              std::to_string(gids_.size()) + ")";
-    else
-      g = serial_.front().displacement_gradient(sorted);
+  if (!(id_signature(comm_, p) == ids_))
+    throw std::runtime_error(
+        "ParallelBagiStrain: the owned particles' global ids are not the set the surface "
+        "weights were built on (" +
+        std::to_string(stats_.n_points) + " particles)");
+  // The owned surface particles, and the largest term for the exact sum's scale.
+  std::vector<std::pair<Vec3, Vec3>> terms;  // (u_p, w_p)
+  double largest = 0;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const auto it = std::lower_bound(surface_gids_.begin(), surface_gids_.end(), p.gid[i]);
+    if (it == surface_gids_.end() || *it != p.gid[i]) continue;
+    const Vec3 u = p.x[i] - p.x0[i];
+    terms.emplace_back(u, surface_weights_[it - surface_gids_.begin()]);
+    largest = std::max({largest, std::abs(u.x), std::abs(u.y), std::abs(u.z)});
   }
-  error = broadcast_error(comm_, std::move(error));
-  if (!error.empty()) throw std::runtime_error(error);
-  double buf[9];
+  largest = global_max(comm_, largest);
+  Mat3 g;
+  if (!std::isfinite(largest) || !std::isfinite(largest * max_weight_)) {
+    for (auto& row : g.m) row.fill(std::numeric_limits<double>::quiet_NaN());
+    return g;
+  }
+  ExactSum sum(9, largest * max_weight_);
+  for (const auto& [u, w] : terms)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) sum.add(3 * a + b, u[a] * w[b]);
+  const std::vector<double> total = sum.global(comm_);
+  const double inv_v = 1.0 / stats_.volume;
   for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) buf[3 * a + b] = g(a, b);
-  MPI_Bcast(buf, 9, MPI_DOUBLE, 0, comm_);
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) g(a, b) = buf[3 * a + b];
+    for (int b = 0; b < 3; ++b) g(a, b) = total[3 * a + b] * inv_v;
   return g;
 }
 

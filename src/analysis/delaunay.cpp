@@ -108,4 +108,70 @@ Tetrahedralisation delaunay_tetrahedra(const std::vector<Vec3>& points, double f
   return out;
 }
 
+std::vector<std::size_t> convex_hull_boundary_points(const std::vector<Vec3>& points) {
+  std::vector<std::size_t> all(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) all[i] = i;
+  if (points.size() < 5) return all;
+  std::vector<coordT> coords(3 * points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    coords[3 * i] = points[i].x;
+    coords[3 * i + 1] = points[i].y;
+    coords[3 * i + 2] = points[i].z;
+  }
+  FILE* err = std::fopen("/dev/null", "w");  // a refused (flat) set is not an error here
+  std::vector<std::uint8_t> on_boundary(points.size(), 0);
+  int exitcode = 0;
+  {
+    QhullRun run;
+    qhT* qh = run.get();
+    char options[] = "qhull Qc";
+    exitcode = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(), False, options,
+                            nullptr, err);
+    if (exitcode == 0) {
+      facetT* facet;
+      vertexT *vertex, **vertexp;
+      pointT *point, **pointp;
+      auto mark = [&](pointT* pt) {
+        const int id = qh_pointid(qh, pt);
+        if (id >= 0 && id < static_cast<int>(points.size())) on_boundary[id] = 1;
+      };
+      FORALLfacets {
+        FOREACHvertex_(facet->vertices) mark(vertex->point);
+        if (facet->coplanarset) FOREACHpoint_(facet->coplanarset) mark(point);
+      }
+    }
+  }
+  if (err) std::fclose(err);
+  if (exitcode != 0) return all;
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (on_boundary[i]) out.push_back(i);
+  return out;
+}
+
+std::vector<std::uint8_t> boundary_vertices(const Tetrahedralisation& mesh, std::size_t n_points) {
+  // Every face as its sorted vertex triple; a triple seen once is on the boundary.
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  faces.reserve(4 * mesh.size());
+  for (const auto& t : mesh.tets)
+    for (int skip = 0; skip < 4; ++skip) {
+      std::array<std::uint32_t, 3> f{};
+      int k = 0;
+      for (int v = 0; v < 4; ++v)
+        if (v != skip) f[k++] = t[v];
+      std::sort(f.begin(), f.end());
+      faces.push_back(f);
+    }
+  std::sort(faces.begin(), faces.end());
+  std::vector<std::uint8_t> out(n_points, 0);
+  for (std::size_t i = 0; i < faces.size();) {
+    std::size_t j = i + 1;
+    while (j < faces.size() && faces[j] == faces[i]) ++j;
+    if (j - i == 1)
+      for (auto v : faces[i]) out[v] = 1;
+    i = j;
+  }
+  return out;
+}
+
 }  // namespace ddem

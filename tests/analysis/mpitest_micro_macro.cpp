@@ -1,7 +1,7 @@
 // Micro-macro quantities of a distributed assembly (paper Section 4): Bagi's strain (Eq. 43)
-// gathered by global id is bit for bit independent of the decomposition, and the averaged
-// stress (Eq. 42, and the particle-stress form) of a bonded lattice in static equilibrium under
-// point loads equals F / A.
+// from the hull surface equals the serial cell sum and is bit for bit independent of the
+// decomposition, and the averaged stress (Eq. 42, and the particle-stress form) of a bonded
+// lattice in static equilibrium under point loads equals F / A.
 #include <gtest/gtest.h>
 #include <mpi.h>
 
@@ -70,7 +70,14 @@ ddem::ParticleStore distributed(const std::vector<Vec3>& x0, MPI_Comm comm) {
   return p;
 }
 
-TEST(ParallelBagiStrain, EqualsTheSerialResultBitForBit) {
+double max_abs(const Mat3& g) {
+  double m = 0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) m = std::max(m, std::abs(g(a, b)));
+  return m;
+}
+
+TEST(ParallelBagiStrain, EqualsTheSerialCellSumAndIsTheSameBitsOnAnyRanks) {
   const std::vector<Vec3> x0 = reference_points();
   std::vector<Vec3> u(x0.size());
   // Exactly the displacements the parallel class sees: (x0 + u) - x0.
@@ -78,22 +85,94 @@ TEST(ParallelBagiStrain, EqualsTheSerialResultBitForBit) {
   const ddem::BagiStrain serial(x0);
   const Mat3 expected = serial.displacement_gradient(u);
 
-  // On the world and on sub-communicators (even / odd ranks): the class uses the one it gets.
+  // Every rank alone (all points on one rank) gives the reference bits of the parallel class.
+  const ddem::ParticleStore all = distributed(x0, MPI_COMM_SELF);
+  const ddem::ParallelBagiStrain alone(MPI_COMM_SELF, all);
+  const Mat3 one_rank = alone.displacement_gradient(all);
+  // The surface sum equals the cell sum over the whole tiling up to round-off (the points are
+  // in general position, so both tile the same hull surface).
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      EXPECT_NEAR(one_rank(a, b), expected(a, b), 1e-12 * max_abs(expected)) << a << b;
+  EXPECT_NEAR(alone.stats().volume, serial.volume(), 1e-13 * serial.volume());
+  EXPECT_GT(std::abs(expected(2, 2)), 1e-4);  // a real deformation, not a trivial zero
+
+  // On the world and on sub-communicators (even / odd ranks): the class uses the one it gets,
+  // and the bits do not depend on how the particles are spread.
   MPI_Comm half;
   MPI_Comm_split(MPI_COMM_WORLD, rank_of(MPI_COMM_WORLD) % 2, 0, &half);
   for (MPI_Comm comm : {MPI_COMM_WORLD, half}) {
     const ddem::ParticleStore p = distributed(x0, comm);
     const ddem::ParallelBagiStrain bagi(comm, p);
-    const Mat3 g = bagi.displacement_gradient(p);
-    EXPECT_TRUE(same_bits(g, expected)) << "on " << size_of(comm) << " ranks";
-    EXPECT_EQ(bagi.stats().n_cells, static_cast<std::int64_t>(serial.n_cells()));
+    EXPECT_TRUE(same_bits(bagi.displacement_gradient(p), one_rank)) << "on " << size_of(comm);
     EXPECT_EQ(bagi.stats().n_points, static_cast<std::int64_t>(x0.size()));
-    EXPECT_EQ(bagi.stats().volume, serial.volume());
-    const Sym3 e = bagi.strain(p);
-    EXPECT_EQ(e, ddem::symmetric_part(expected));
-    EXPECT_GT(std::abs(e.zz), 1e-4);  // a real deformation, not a trivial zero
+    EXPECT_EQ(bagi.stats().n_surface_points, alone.stats().n_surface_points);
+    EXPECT_EQ(bagi.stats().volume, alone.stats().volume);
+    EXPECT_EQ(bagi.strain(p), ddem::symmetric_part(one_rank));
   }
   MPI_Comm_free(&half);
+}
+
+// Only points of the outer layer of the 6 x 5 x 7 lattice can be on the hull surface: the
+// table holds no interior point, and far fewer points than the specimen.
+TEST(ParallelBagiStrain, KeepsOnlyTheSurfacePoints) {
+  const std::vector<Vec3> x0 = reference_points();
+  const ddem::ParticleStore p = distributed(x0, MPI_COMM_WORLD);
+  const ddem::ParallelBagiStrain bagi(MPI_COMM_WORLD, p);
+  const auto& gids = bagi.surface_gids();
+  ASSERT_GE(gids.size(), 8u);
+  EXPECT_EQ(bagi.stats().n_surface_points, static_cast<std::int64_t>(gids.size()));
+  for (std::int64_t g : gids) {  // gid = (i * 5 + j) * 7 + k
+    const int i = static_cast<int>(g / 35), j = static_cast<int>(g / 7 % 5),
+              k = static_cast<int>(g % 7);
+    EXPECT_TRUE(i == 0 || i == 5 || j == 0 || j == 4 || k == 0 || k == 6) << "gid " << g;
+  }
+  EXPECT_LE(gids.size(), 210u - 60u);
+  EXPECT_LE(bagi.stats().n_candidates, 210);
+}
+
+// An exact lattice: its faces are planes full of coplanar points, the hard case for the hull
+// filter. Every one of the 5 x 4 x 6 - 3 x 2 x 4 = 96 boundary points must be found on any
+// decomposition, an affine field is reproduced, a field on interior points only averages to
+// exactly zero, and a non-affine field gives the same bits on any ranks.
+TEST(ParallelBagiStrain, ExactLatticeFindsEveryFacePoint) {
+  std::vector<Vec3> x0;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 6; ++k) x0.push_back({2e-3 * i, 2e-3 * j, 2e-3 * k});
+  auto evaluate = [&](MPI_Comm comm, auto field, std::int64_t* n_surface) {
+    ddem::ParticleStore p = distributed(x0, comm);
+    for (std::size_t i = 0; i < p.n_owned; ++i) p.x[i] = p.x0[i] + field(p.gid[i], p.x0[i]);
+    const ddem::ParallelBagiStrain bagi(comm, p);
+    *n_surface = bagi.stats().n_surface_points;
+    EXPECT_NEAR(bagi.stats().volume, 8e-3 * 6e-3 * 10e-3, 1e-15);
+    return bagi.displacement_gradient(p);
+  };
+  std::int64_t n_world = 0, n_self = 0;
+  auto affine = [](std::int64_t, const Vec3& x) {
+    return Vec3{1e-3 * x.x + 2e-4 * x.z, -5e-4 * x.y, 3e-4 * x.x - 2e-3 * x.z};
+  };
+  const Mat3 g = evaluate(MPI_COMM_WORLD, affine, &n_world);
+  EXPECT_EQ(n_world, 96);
+  EXPECT_NEAR(g(0, 0), 1e-3, 1e-15);
+  EXPECT_NEAR(g(0, 2), 2e-4, 1e-15);
+  EXPECT_NEAR(g(1, 1), -5e-4, 1e-15);
+  EXPECT_NEAR(g(2, 0), 3e-4, 1e-15);
+  EXPECT_NEAR(g(2, 2), -2e-3, 1e-15);
+  EXPECT_NEAR(g(0, 1), 0.0, 1e-15);
+  auto interior_only = [](std::int64_t gid, const Vec3&) {
+    const int i = static_cast<int>(gid / 24), j = static_cast<int>(gid / 6 % 4),
+              k = static_cast<int>(gid % 6);
+    const bool inside = i > 0 && i < 4 && j > 0 && j < 3 && k > 0 && k < 5;
+    return inside ? Vec3{1e-5, -2e-5, 3e-5} : Vec3{0, 0, 0};
+  };
+  EXPECT_EQ(max_abs(evaluate(MPI_COMM_WORLD, interior_only, &n_world)), 0.0);
+  auto wavy = [](std::int64_t, const Vec3& x) { return displacement(x); };
+  const Mat3 world = evaluate(MPI_COMM_WORLD, wavy, &n_world);
+  const Mat3 self = evaluate(MPI_COMM_SELF, wavy, &n_self);
+  EXPECT_TRUE(same_bits(world, self));
+  EXPECT_EQ(n_world, n_self);
+  EXPECT_GT(std::abs(world(2, 2)), 1e-4);
 }
 
 TEST(ParallelBagiStrain, AffineFieldExactAndMismatchedIdsRejected) {

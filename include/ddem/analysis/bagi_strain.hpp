@@ -84,6 +84,11 @@ class BagiStrain {
   std::size_t n_unused_points() const { return n_unused_; }
   double volume() const { return volume_; }  ///< V of Eq. 43, m^3
 
+  /// Per reference point, the weight w_p (m^2) with which its displacement enters the cell sum:
+  /// V grad u = sum_p u_p (x) w_p. With the flat cells kept and no region, w_p vanishes (up to
+  /// round-off) for points inside the hull.
+  std::vector<Vec3> point_weights() const;
+
  private:
   std::size_t n_points_ = 0, n_flat_ = 0, n_flat_used_ = 0, n_unused_ = 0;
   double volume_ = 0;
@@ -92,35 +97,69 @@ class BagiStrain {
 };
 
 /// Bagi strain of a distributed particle set, collective over `comm` (never MPI_COMM_WORLD
-/// implicitly). The reference positions x0 of the owned particles are gathered to rank 0 in
-/// global-id order, where the triangulation is built once; every evaluation gathers the
-/// displacements x - x0 by global id to rank 0, evaluates there and broadcasts, so the result
-/// is bit for bit the same on any number of ranks.
+/// implicitly), in O(N/P) per evaluation and bit for bit the same on any number of ranks.
+///
+/// Why it needs no global triangulation: with the flat cells kept, the cell sum of Eq. 43 over a
+/// conforming tiling of the convex hull telescopes to the boundary integral
+///   V grad u = \oint u (x) n dA
+/// of the interpolated field (see the top of this file), so only the points on the hull
+/// surface carry weight: grad u = (1/V) sum_{p on the surface} u_p (x) w_p, with w_p the sum of
+/// the cofactor terms of the cells at p. The set-up finds those points without ever holding all
+/// N on one rank: every rank keeps the boundary points of the hull of its own particles (a
+/// point of the global hull surface is on the hull of every subset that holds it), rank 0
+/// gathers these candidates, tetrahedralises them to learn which lie on the global surface,
+/// then tetrahedralises the surface points alone, in global-id order, for w_p and V. The
+/// surface set and its order do not depend on the decomposition, so neither do w_p and V.
+/// Every evaluation sums u_p (x) w_p over the owned surface particles with ExactSum (bit for
+/// bit independent of the rank count) and one reduction: no gather.
+///
+/// Memory: every rank keeps the table of surface points (global id, w_p: 32 bytes each, about
+/// 6 N^(2/3) entries for a compact specimen). The set-up gathers on rank 0 the boundary points of
+/// the ranks' hulls: some 6 (N/P)^(2/3) per rank on a lattice, much fewer on a packing.
+/// The inner-region and flat-cell options of BagiStrain are serial only: they need the cells
+/// inside the specimen.
 class ParallelBagiStrain {
  public:
-  /// Collective. `options.region` is called on rank 0 only. Throws std::runtime_error on every
-  /// rank if the triangulation fails on rank 0.
-  ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p, const BagiOptions& options = {});
+  /// Collective. `flat_tolerance`: see Tetrahedralisation::flat. Throws std::runtime_error on
+  /// every rank if a triangulation fails on rank 0 or the global ids are not unique.
+  ParallelBagiStrain(MPI_Comm comm, const ParticleStore& p, double flat_tolerance = 1e-10);
 
   /// Collective: average displacement gradient of the current displacements p.x - p.x0 of the
   /// owned particles (the same global ids as at construction, on any ranks), on every rank.
+  /// Throws std::runtime_error on every rank if the owned particles are not that set. NaN
+  /// entries if a displacement is not finite.
   Mat3 displacement_gradient(const ParticleStore& p) const;
   /// Collective: the macroscopic strain (Eq. 43), on every rank.
   Sym3 strain(const ParticleStore& p) const { return symmetric_part(displacement_gradient(p)); }
 
   /// Mesh statistics, on every rank.
   struct Stats {
-    std::int64_t n_points = 0, n_cells = 0, n_flat = 0, n_flat_used = 0, n_unused_points = 0;
-    double volume = 0;  ///< m^3
+    std::int64_t n_points = 0;          ///< particles of the specimen
+    std::int64_t n_candidates = 0;      ///< boundary points of the ranks' hulls, gathered once
+    std::int64_t n_surface_points = 0;  ///< points on the hull surface: those with a weight
+    std::int64_t n_cells = 0;           ///< cells of the surface points' tetrahedralisation
+    double volume = 0;                  ///< V of Eq. 43: the convex hull's, m^3
   };
   const Stats& stats() const { return stats_; }
 
+  /// Global ids (ascending) and weights w_p (m^2) of the surface points, on every rank.
+  const std::vector<std::int64_t>& surface_gids() const { return surface_gids_; }
+  const std::vector<Vec3>& surface_weights() const { return surface_weights_; }
+
  private:
+  struct IdSignature {  // count and two wrap-around sums of the global ids: a set fingerprint
+    std::uint64_t count = 0, sum = 0, mixed = 0;
+    bool operator==(const IdSignature&) const = default;
+  };
+  static IdSignature id_signature(MPI_Comm comm, const ParticleStore& p);
+  void build_on_root(std::vector<std::int64_t> gids, std::vector<Vec3> x0, double flat_tolerance);
+
   MPI_Comm comm_;
-  int rank_ = 0;
   Stats stats_;
-  std::vector<std::int64_t> gids_;  // rank 0: the global ids, ascending (point i of serial_)
-  std::vector<BagiStrain> serial_;  // rank 0 only (one element)
+  IdSignature ids_;
+  std::vector<std::int64_t> surface_gids_;
+  std::vector<Vec3> surface_weights_;
+  double max_weight_ = 0;  // max |component| of the weights, m^2
 };
 
 }  // namespace ddem

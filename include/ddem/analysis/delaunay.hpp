@@ -46,4 +46,17 @@ inline constexpr const char* kQhullDelaunayOptions = "qhull d Qt Qbb Qz";
 Tetrahedralisation delaunay_tetrahedra(const std::vector<Vec3>& points,
                                        double flat_tolerance = 1e-10);
 
+/// Indices (ascending) of the points on the boundary of their convex hull: Qhull's hull
+/// vertices and the points it finds coplanar with a hull facet (options "qhull Qc"). A point on
+/// the boundary of the hull of a set is on the boundary of the hull of any subset holding it,
+/// which is what makes this a filter for a distributed hull. Sets too small or too flat for a
+/// 3-d hull (fewer than 5 points, or Qhull refusing them) return every index: all their points
+/// are on the boundary anyway.
+std::vector<std::size_t> convex_hull_boundary_points(const std::vector<Vec3>& points);
+
+/// Per point of the tetrahedralised set: 1 if it is a vertex of a boundary triangle (a face of
+/// exactly one simplex, flat simplices counted), i.e. the point lies on the surface of the
+/// tiled convex hull; 0 for interior points. `n_points`: the size of the input point set.
+std::vector<std::uint8_t> boundary_vertices(const Tetrahedralisation& mesh, std::size_t n_points);
+
 }  // namespace ddem
