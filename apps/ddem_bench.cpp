@@ -1,24 +1,32 @@
-// Benchmark: time per particle-step of the contact-force pass, the DDEM stress/strain pass and
-// the whole step, for rigid and deformable particles on a bonded simple-cubic lattice, and
-// memory per particle. Prints figures; asserts nothing about speed.
+// Benchmark: time per particle-step of the whole step and of each phase, for rigid and
+// deformable particles on a bonded lattice (simple cubic or face-centred cubic), and memory per
+// particle. Prints figures; asserts nothing about speed.
 //   ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] [--warmup W]
-//   (default EDGE 47 -> 103,823 particles, S 200, both, W 15 EDGE)
+//              [--lattice sc|fcc]
+//   (default EDGE 47 -> 103,823 particles, S 200, both, W 15 EDGE, sc)
+// Besides the human-readable line, every measurement prints one machine-readable line
+//   BENCH {"lattice": ..., "mode": ..., "ranks": ..., "step_us": ..., "phase_us": {...}, ...}
+// (JSON after the tag; times in microseconds per particle-step, wall time of the slowest rank
+// for the step, rank 0's phase timers), which scripts/bench_peers.py collects.
 #include <mpi.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
+#include <utility>
 
 #include "ddem/solver/simulation.hpp"
 
 namespace {
 
-ddem::Scenario lattice_scenario(int edge, bool deformable) {
+ddem::Scenario lattice_scenario(int edge, bool deformable, ddem::LatticeType type) {
   ddem::Scenario sc;
   sc.file = "<benchmark>";
   ddem::LatticeSpec lat;
+  lat.type = type;
   lat.counts = {edge, edge, edge};
   lat.radius = 1e-3;
   sc.specimen.lattice = lat;
@@ -63,37 +71,78 @@ struct Figures {
   double step_us, contact_us, ddem_us, neighbor_us;
 };
 
-Figures measure(int edge, int steps, int warmup, bool deformable, int rank) {
+struct BenchCase {
+  int edge, steps, warmup;
+  bool deformable;
+  ddem::LatticeType lattice;
+  const char* lattice_name;
+};
+
+// The machine-readable line: every phase per particle-step (rank 0's timers).
+void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::PhaseTimes& d,
+                double step_us, double ps, double contacts_per_particle, double bytes,
+                double rss_growth, int ranks) {
+  const std::pair<const char*, double> phases[] = {
+      {"integrate", d.integrate}, {"halo", d.halo},   {"neighbor", d.neighbor},
+      {"contact", d.contact},     {"wall", d.wall},   {"gather", d.gather},
+      {"strain", d.strain},       {"loads", d.loads}, {"solve", d.solve}};
+  std::printf(
+      "BENCH {\"lattice\": \"%s\", \"mode\": \"%s\", \"ranks\": %d, \"particles\": %lld, "
+      "\"steps\": %d, \"contacts_per_particle\": %.4f, \"step_us\": %.6g, "
+      "\"contact_step_ns\": %.6g, \"bytes_per_particle\": %.1f, "
+      "\"rss_growth_bytes_per_particle\": %.1f, \"phase_us\": {",
+      c.lattice_name, c.deformable ? "deformable" : "rigid", ranks,
+      static_cast<long long>(sim.global_particle_count()), c.steps, contacts_per_particle, step_us,
+      step_us * 1e3 / contacts_per_particle, bytes, rss_growth);
+  for (std::size_t k = 0; k < std::size(phases); ++k)
+    std::printf("%s\"%s\": %.6g", k ? ", " : "", phases[k].first, phases[k].second / ps * 1e6);
+  std::printf("}}\n");
+}
+
+ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
+  return {a.integrate - b.integrate, a.halo - b.halo,   a.neighbor - b.neighbor,
+          a.contact - b.contact,     a.wall - b.wall,   a.gather - b.gather,
+          a.strain - b.strain,       a.loads - b.loads, a.solve - b.solve};
+}
+
+Figures measure(const BenchCase& c, int rank, int ranks) {
   const long rss0 = rss_kib();
-  ddem::Simulation sim(MPI_COMM_WORLD, lattice_scenario(edge, deformable));
+  ddem::Simulation sim(MPI_COMM_WORLD, lattice_scenario(c.edge, c.deformable, c.lattice));
   // Warm-up long enough for the loading wave from the top to cross the specimen, so that every
   // contact carries force, velocity and (DDEM) strain when the timing starts.
-  for (int s = 0; s < warmup; ++s) sim.step();
+  for (int s = 0; s < c.warmup; ++s) sim.step();
   const ddem::PhaseTimes before = sim.times();
   MPI_Barrier(MPI_COMM_WORLD);
   const double t0 = MPI_Wtime();
-  for (int s = 0; s < steps; ++s) sim.step();
+  for (int s = 0; s < c.steps; ++s) sim.step();
   MPI_Barrier(MPI_COMM_WORLD);
   const double wall = MPI_Wtime() - t0;
-  const ddem::PhaseTimes& t = sim.times();
-  const double ps = static_cast<double>(steps) * sim.global_particle_count();
-  Figures f{wall / ps * 1e6, (t.contact - before.contact) / ps * 1e6,
-            (t.gather - before.gather + t.strain - before.strain) / ps * 1e6,
-            (t.neighbor - before.neighbor) / ps * 1e6};
+  const ddem::PhaseTimes d = minus(sim.times(), before);
+  const double ps = static_cast<double>(c.steps) * sim.global_particle_count();
+  // Per particle-step of the job: wall time x ranks / (particles x steps) is the core time.
+  const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, (d.gather + d.strain) / ps * 1e6,
+                  d.neighbor / ps * 1e6};
+  double contacts = static_cast<double>(sim.contacts().size());
+  MPI_Allreduce(MPI_IN_PLACE, &contacts, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
   if (rank == 0) {
     const double n = static_cast<double>(sim.particles().size());
+    // Contacts are stored by both ranks of a cut pair: per particle of the job, the global
+    // count over the particles (owned + ghosts) is what the arrays hold.
     const double contacts_per_particle = sim.contacts().size() / n;
     const double bytes = ddem::ParticleStore::bytes_per_particle() +
                          contacts_per_particle * ddem::ContactStore::bytes_per_contact() +
                          contacts_per_particle * sizeof(ddem::Vec3);  // per-contact normal
-    const long rss1 = rss_kib();
+    const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;
     std::printf(
-        "%-10s particles %lld  contacts/particle %.2f  step %.4f us  contact %.4f us  "
+        "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact %.4f us  "
         "stress+strain %.4f us  neighbor %.4f us  (per particle-step)  memory %.0f B/particle "
         "(arrays), RSS growth %.0f B/particle\n",
-        deformable ? "deformable" : "rigid", static_cast<long long>(sim.global_particle_count()),
-        contacts_per_particle, f.step_us, f.contact_us, f.ddem_us, f.neighbor_us, bytes,
-        (rss1 - rss0) * 1024.0 / n);
+        c.deformable ? "deformable" : "rigid", c.lattice_name,
+        static_cast<long long>(sim.global_particle_count()), contacts_per_particle, f.step_us,
+        f.contact_us, f.ddem_us, f.neighbor_us, bytes, rss_growth);
+    print_json(c, sim, d, f.step_us, ps, contacts / sim.global_particle_count(), bytes, rss_growth,
+               ranks);
+    std::fflush(stdout);
   }
   return f;
 }
@@ -102,11 +151,13 @@ Figures measure(int edge, int steps, int warmup, bool deformable, int rank) {
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
-  int rank = 0;
+  int rank = 0, ranks = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   int edge = 47, steps = 200, warmup = -1;
-  std::string mode = "both";
-  for (int k = 1; k < argc; ++k) {
+  std::string mode = "both", lattice = "sc";
+  bool ok = true;
+  for (int k = 1; k < argc && ok; ++k) {
     if (!std::strcmp(argv[k], "--n") && k + 1 < argc)
       edge = std::atoi(argv[++k]);
     else if (!std::strcmp(argv[k], "--steps") && k + 1 < argc)
@@ -115,23 +166,35 @@ int main(int argc, char** argv) {
       mode = argv[++k];
     else if (!std::strcmp(argv[k], "--warmup") && k + 1 < argc)
       warmup = std::atoi(argv[++k]);
-    else {
-      if (rank == 0)
-        std::fprintf(stderr,
-                     "usage: ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] "
-                     "[--warmup W]\n");
-      MPI_Finalize();
-      return 2;
-    }
+    else if (!std::strcmp(argv[k], "--lattice") && k + 1 < argc)
+      lattice = argv[++k];
+    else
+      ok = false;
+  }
+  ok = ok && edge >= 2 && steps >= 1 &&
+       (mode == "both" || mode == "rigid" || mode == "deformable") &&
+       (lattice == "sc" || lattice == "fcc");
+  if (!ok) {
+    if (rank == 0)
+      std::fprintf(stderr,
+                   "usage: ddem_bench [--n EDGE >= 2] [--steps S >= 1] "
+                   "[--mode both|rigid|deformable] [--warmup W] [--lattice sc|fcc]\n");
+    MPI_Finalize();
+    return 2;
   }
   if (warmup < 0) warmup = 15 * edge;  // ~ two wave transits of the lattice height
+  const auto type =
+      lattice == "fcc" ? ddem::LatticeType::face_centred_cubic : ddem::LatticeType::simple_cubic;
+  BenchCase c{edge, steps, warmup, false, type, lattice.c_str()};
   if (mode != "both") {
-    measure(edge, steps, warmup, mode == "deformable", rank);
+    c.deformable = mode == "deformable";
+    measure(c, rank, ranks);
     MPI_Finalize();
     return 0;
   }
-  const Figures rigid = measure(edge, steps, warmup, false, rank);
-  const Figures deform = measure(edge, steps, warmup, true, rank);
+  const Figures rigid = measure(c, rank, ranks);
+  c.deformable = true;
+  const Figures deform = measure(c, rank, ranks);
   if (rank == 0)
     std::printf("DDEM overhead over rigid particles (whole step, same run): %+.1f%%\n",
                 100.0 * (deform.step_us / rigid.step_us - 1.0));

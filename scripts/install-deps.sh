@@ -16,6 +16,7 @@ packages=(
   googletest libgtest-dev libbenchmark-dev
   python3 python3-numpy python3-h5py python3-matplotlib python3-yaml
   python3-paraview xvfb xauth
+  lammps
 )
 
 missing=()

@@ -152,6 +152,15 @@ add_test(NAME scripts_weak_scaling
 set_tests_properties(scripts_weak_scaling PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 300 PROCESSORS 2 LABELS cli)
 
+# scripts/bench_peers.py --quick: LAMMPS (Debian lammps) and ddem_bench alternately on the
+# same 12^3 lattice, 2 repeats; the tables it writes and its exit statuses. About 30 s.
+add_test(NAME scripts_bench_peers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_bench_peers.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bench_peers)
+set_tests_properties(scripts_bench_peers PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 300 LABELS cli)
+
 # `cmake --install` of this build tree into a scratch prefix; the installed files; and the
 # consumer project tests/install/consumer built against the prefix through
 # find_package(ddem CONFIG) and through pkg-config, and run. About a minute in Release.
