@@ -5,8 +5,19 @@
 namespace ddem {
 
 void ParticleStore::resize(std::size_t n) {
-  for_each_particle_field([&](const auto& row) { (this->*row.data).resize(n); });
+  for_each_particle_field([&](const auto& row) {
+    auto& field = this->*row.data;
+    // std::vector would double its capacity here: appending the ghosts to exactly sized owned
+    // arrays then leaves up to half of every field unused for the whole run. A sixteenth of
+    // headroom still absorbs the ghost counts' drift between rebuilds.
+    if (n > field.capacity()) field.reserve(n + n / 16);
+    field.resize(n);
+  });
   if (n_owned > n) n_owned = n;
+}
+
+void ParticleStore::reserve(std::size_t n) {
+  for_each_particle_field([&](const auto& row) { (this->*row.data).reserve(n); });
 }
 
 void ParticleStore::select(const std::vector<std::size_t>& order) {

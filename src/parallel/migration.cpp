@@ -56,6 +56,7 @@ void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
   Reader r{buf.data()};
   const auto np = r.take<std::uint64_t>(), nc = r.take<std::uint64_t>(),
              ns = r.take<std::uint64_t>();
+  p.reserve(p.size() + np);
   for (std::uint64_t q = 0; q < np; ++q) {
     const std::size_t k = p.size();
     p.resize(k + 1);

@@ -90,6 +90,7 @@ void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* re
     p_ = restart->particles;
     p_.select(mine);  // every field exactly as written, ids ascending
   } else {
+    p_.reserve(slice.size());
     for (std::size_t i = 0; i < slice.size(); ++i)
       p_.push_back(slice.id[i], slice.x[i], slice.radius[i], sc_.material.density);
   }

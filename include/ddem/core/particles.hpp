@@ -61,8 +61,11 @@ struct ParticleStore {
   std::size_t size() const { return gid.size(); }
   std::size_t n_ghost() const { return size() - n_owned; }
 
-  /// Resizes every field to n entries (new entries value-initialised).
+  /// Resizes every field to n entries (new entries value-initialised). Growing past the
+  /// capacity reserves n + n/16, not the doubling of std::vector.
   void resize(std::size_t n);
+  /// Reserves room for n entries in every field (before appending a known number).
+  void reserve(std::size_t n);
   /// Appends one particle with the given static data at rest; returns its local index.
   std::size_t push_back(std::int64_t id, const Vec3& pos, double rho, double density);
   /// Keeps the entries listed in `order`, in that order, as the owned particles (no ghosts).
