@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include "ddem/parallel/messages.hpp"
+
 namespace ddem {
 
 namespace {
@@ -93,14 +95,10 @@ std::vector<std::vector<CellKey>> exchange_cells(const std::vector<CellKey>& min
   std::vector<std::vector<CellKey>> theirs(n);
   for (std::size_t q = 0; q < n; ++q) {
     theirs[q].resize(static_cast<std::size_t>(sizes[q]));
-    req.emplace_back();
-    MPI_Irecv(theirs[q].data(), static_cast<int>(sizes[q] * sizeof(CellKey)), MPI_BYTE, peers[q],
-              107, comm, &req.back());
-    req.emplace_back();
-    MPI_Isend(mine.data(), static_cast<int>(mine.size() * sizeof(CellKey)), MPI_BYTE, peers[q], 107,
-              comm, &req.back());
+    post_recv_bytes(comm, theirs[q].data(), theirs[q].size() * sizeof(CellKey), peers[q], 107, req);
+    post_send_bytes(comm, mine.data(), mine.size() * sizeof(CellKey), peers[q], 107, req);
   }
-  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+  wait_all(req);
   return theirs;
 }
 
@@ -121,21 +119,16 @@ void Halo::exchange(ParticleStore& p, std::size_t per, Pack pack, Unpack unpack,
   req.reserve(2 * peers_.size());
   unsigned char* recv_base = recv_buf_.data();
   for (const auto& peer : peers_) {
-    if (peer.recv_count == 0) continue;
-    req.emplace_back();
-    MPI_Irecv(recv_base + (peer.recv_begin - p.n_owned) * per,
-              static_cast<int>(peer.recv_count * per), MPI_BYTE, peer.rank, tag, comm_,
-              &req.back());
+    post_recv_bytes(comm_, recv_base + (peer.recv_begin - p.n_owned) * per, peer.recv_count * per,
+                    peer.rank, tag, req);
   }
   unsigned char* out = send_buf_.data();
   for (const auto& peer : peers_) {
     unsigned char* begin = out;
     for (auto i : peer.send) pack(out, i);
-    if (peer.send.empty()) continue;
-    req.emplace_back();
-    MPI_Isend(begin, static_cast<int>(out - begin), MPI_BYTE, peer.rank, tag, comm_, &req.back());
+    post_send_bytes(comm_, begin, static_cast<std::size_t>(out - begin), peer.rank, tag, req);
   }
-  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+  wait_all(req);
   const unsigned char* in = recv_buf_.data();
   for (std::size_t g = p.n_owned; g < p.size(); ++g) unpack(in, g);
 }

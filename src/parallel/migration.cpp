@@ -5,6 +5,8 @@
 #include <cstring>
 #include <numeric>
 
+#include "ddem/parallel/messages.hpp"
+
 namespace ddem {
 
 namespace {
@@ -81,29 +83,6 @@ void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
 }
 
 // Point-to-point exchange of one message per peer (sizes first; runs only at repartitioning).
-std::vector<std::vector<unsigned char>> exchange_messages(
-    MPI_Comm comm, const std::vector<std::vector<unsigned char>>& out) {
-  const int size = static_cast<int>(out.size());
-  std::vector<long long> send_n(size), recv_n(size);
-  for (int r = 0; r < size; ++r) send_n[r] = static_cast<long long>(out[r].size());
-  MPI_Alltoall(send_n.data(), 1, MPI_LONG_LONG, recv_n.data(), 1, MPI_LONG_LONG, comm);
-  std::vector<std::vector<unsigned char>> in(size);
-  std::vector<MPI_Request> req;
-  for (int r = 0; r < size; ++r) {
-    if (recv_n[r] > 0) {
-      in[r].resize(static_cast<std::size_t>(recv_n[r]));
-      req.emplace_back();
-      MPI_Irecv(in[r].data(), static_cast<int>(recv_n[r]), MPI_BYTE, r, 104, comm, &req.back());
-    }
-    if (send_n[r] > 0) {
-      req.emplace_back();
-      MPI_Isend(out[r].data(), static_cast<int>(send_n[r]), MPI_BYTE, r, 104, comm, &req.back());
-    }
-  }
-  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
-  return in;
-}
-
 }  // namespace
 
 TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
@@ -128,7 +107,7 @@ TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
       for (auto i : leaving[r]) collect(i, h);
     out[r] = pack_message(p, leaving[r], h);
   }
-  const auto in = exchange_messages(comm, out);
+  const auto in = exchange_bytes(comm, out);
 
   // Keep the staying particles, append the arrivals, restore ascending gid order.
   std::vector<std::size_t> keep;

@@ -6,10 +6,14 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "ddem/core/vec3.hpp"
+#include "ddem/parallel/messages.hpp"
 
 namespace ddem {
 
@@ -75,6 +79,8 @@ inline void broadcast(MPI_Comm comm, std::int64_t* values, int n, int root) {
 template <class T>
 std::vector<T> all_gather_equal(MPI_Comm comm, const std::vector<T>& mine) {
   std::vector<T> all(mine.size() * static_cast<std::size_t>(size_of(comm)));
+  if (all.size() * sizeof(T) > static_cast<std::size_t>(INT32_MAX))
+    throw std::length_error("all_gather_equal: more than 2^31 bytes gathered");
   const int bytes = static_cast<int>(mine.size() * sizeof(T));
   MPI_Allgather(mine.data(), bytes, MPI_BYTE, all.data(), bytes, MPI_BYTE, comm);
   return all;
@@ -86,6 +92,8 @@ inline std::vector<std::int64_t> all_gather_varying(MPI_Comm comm,
   const int size = size_of(comm);
   int n_local = static_cast<int>(mine.size());
   std::vector<int> counts(size), displs(size, 0);
+  if (mine.size() > static_cast<std::size_t>(INT32_MAX / size))
+    throw std::length_error("all_gather_varying: too many values for one MPI_Allgatherv");
   MPI_Allgather(&n_local, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
   for (int r = 1; r < size; ++r) displs[r] = displs[r - 1] + counts[r - 1];
   std::vector<std::int64_t> all(static_cast<std::size_t>(displs[size - 1] + counts[size - 1]));
@@ -98,34 +106,22 @@ inline std::vector<std::int64_t> all_gather_varying(MPI_Comm comm,
 /// other ranks get an empty vector. T must be trivially copyable.
 template <class T>
 std::vector<T> gather_to_root(MPI_Comm comm, const std::vector<T>& mine) {
-  const int size = size_of(comm), rank = rank_of(comm);
-  long long bytes = static_cast<long long>(mine.size() * sizeof(T));
-  std::vector<long long> counts(rank == 0 ? size : 0);
-  MPI_Gather(&bytes, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, 0, comm);
-  std::vector<int> icounts, displs;
-  std::vector<T> all;
-  if (rank == 0) {
-    long long total = 0;
-    for (auto c : counts) total += c;
-    all.resize(static_cast<std::size_t>(total) / sizeof(T));
-    for (int r = 0, at = 0; r < size; ++r) {
-      icounts.push_back(static_cast<int>(counts[r]));
-      displs.push_back(at);
-      at += static_cast<int>(counts[r]);
-    }
-  }
-  MPI_Gatherv(mine.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), icounts.data(),
-              displs.data(), MPI_BYTE, 0, comm);
+  static_assert(std::is_trivially_copyable_v<T>);
+  const std::vector<unsigned char> bytes =
+      gather_bytes_to_root(comm, mine.data(), mine.size() * sizeof(T));
+  std::vector<T> all(bytes.size() / sizeof(T));
+  if (!bytes.empty()) std::memcpy(all.data(), bytes.data(), bytes.size());
   return all;
 }
 
 /// Post: every rank holds rank 0's `values` (resized to rank 0's size). T trivially copyable.
 template <class T>
 void broadcast_from_root(MPI_Comm comm, std::vector<T>& values) {
+  static_assert(std::is_trivially_copyable_v<T>);
   unsigned long long n = values.size();
   MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, 0, comm);
   values.resize(static_cast<std::size_t>(n));
-  if (n > 0) MPI_Bcast(values.data(), static_cast<int>(n * sizeof(T)), MPI_BYTE, 0, comm);
+  broadcast_bytes(comm, values.data(), values.size() * sizeof(T), 0);
 }
 
 /// Post: every entry of values[0, n) holds its sum over ranks (exact integer sums).
