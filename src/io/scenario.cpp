@@ -828,6 +828,14 @@ const Fields<Scenario>& lagged_fields() {
   return fields;
 }
 
+/// The top-level `converged` section: options of the converged scheme.
+const Fields<Scenario>& converged_fields() {
+  static const Fields<Scenario> fields = {
+      choice("jacobian", &Scenario::converged_jacobian),
+  };
+  return fields;
+}
+
 template <class S>
 S read_section(const Reader& r, const Fields<S>& fields, S s = {}) {
   read_fields(r, fields, s);
@@ -1179,7 +1187,7 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
       {"title",       "scheme",  "specimen",           "material",  "damping", "sets",
        "constraints", "loads",   "initial_velocities", "walls",     "time",    "neighbor",
        "output",      "monitor", "reference",          "partition", "lagged",  "instability",
-       "checkpoint",  "macro"},
+       "checkpoint",  "macro",   "converged"},
       "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) s.scheme = top["scheme"].choice_of<Scheme>();
@@ -1208,6 +1216,7 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("checkpoint")) s.checkpoint = read_section(top["checkpoint"], checkpoint_fields());
   if (top.has("macro")) s.macro = read_macro(top["macro"], s.walls);
   if (top.has("lagged")) read_fields(top["lagged"], lagged_fields(), s);
+  if (top.has("converged")) read_fields(top["converged"], converged_fields(), s);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1411,6 +1420,7 @@ std::string emit_resolved(const Scenario& s) {
   write_section(w, "neighbor", neighbor_fields(), s.neighbor);
   write_section(w, "output", output_fields(), s.output);
   write_section(w, "lagged", lagged_fields(), s);
+  write_section(w, "converged", converged_fields(), s);
   write_section(w, "partition", partition_fields(), s.partition);
   write_section(w, "instability", instability_fields(), s.instability);
   write_section(w, "checkpoint", checkpoint_fields(), s.checkpoint);

@@ -65,7 +65,8 @@ void Simulation::choose_scheme() {
                        ": key 'scheme': expected 'lagged' for rigid particles "
                        "(material.deformable is false: there is nothing to converge), "
                        "got 'converged'");
-    solver_ = std::make_unique<StrainSolver>(comm_, "ddem_");
+    solver_ = std::make_unique<StrainSolver>(
+        comm_, "ddem_", sc_.converged_jacobian == ConvergedJacobian::assembled);
   } else if (sc_.scheme != Scheme::lagged) {
     throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
                      to_string(sc_.scheme) + "'");

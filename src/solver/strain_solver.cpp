@@ -2,7 +2,10 @@
 
 #include <petscsnes.h>
 
+#include <algorithm>
 #include <stdexcept>
+
+#include "ddem/io/scenario.hpp"
 
 namespace ddem {
 
@@ -14,20 +17,63 @@ void check(PetscErrorCode ierr, const char* what) {
                              " in " + what);
 }
 
+// The value of a prefixed PETSc option ("" if not given).
+std::string option_value(const std::string& prefix, const char* name) {
+  char value[256] = {0};
+  PetscBool set = PETSC_FALSE;
+  PetscOptionsGetString(nullptr, prefix.c_str(), name, value, sizeof value, &set);
+  return set ? std::string(value) : std::string();
+}
+
+// The option that chose the preconditioner set-up that failed, for the message.
+std::string offending_option(const std::string& prefix) {
+  for (const char* name : {"-pc_type", "-sub_pc_type", "-ksp_type", "-pc_factor_mat_solver_type"})
+    if (const std::string v = option_value(prefix, name); !v.empty())
+      return "-" + prefix + std::string(name + 1) + " " + v;
+  return "the PETSc options";
+}
+
+// PETSc log event of the Jacobian assembly (shown by -log_view beside PCSetUp, KSPSolve,
+// SNESFunctionEval).
+PetscLogEvent assembly_event() {
+  static PetscLogEvent event = [] {
+    PetscClassId id = 0;
+    PetscLogEvent e = 0;
+    PetscClassIdRegister("ddem", &id);
+    PetscLogEventRegister("DdemJacAssemble", id, &e);
+    return e;
+  }();
+  return event;
+}
+
 }  // namespace
 
 struct StrainSolver::Impl {
   MPI_Comm comm;
   std::string prefix;
+  bool assembled = false;
   SNES snes = nullptr;
   Mat jacobian = nullptr;
   Vec x = nullptr, r = nullptr;
   std::size_t n = static_cast<std::size_t>(-1);
+  std::uint64_t pattern = ~std::uint64_t{0};
   const Residual* residual = nullptr;
+  const Jacobian* jacobian_fn = nullptr;
+  BlockJacobian blocks;
+  bool pc_checked = false;
+  int extrapolation = 0;
+  int jacobian_lag = 10;
+  int solves_since_assembly = 1 << 30;
+  bool last_needed_more = false;
+  Vec reference = nullptr, work = nullptr;  // the previous step's strains; scratch
+  bool have_reference = false;
+  double target = 0;  // this solve's residual norm to reach
   int evals = 0;
+  double residual_seconds = 0, assembly_seconds = 0, pc_setup_seconds = 0;
 
   static PetscErrorCode form_function(SNES, Vec xv, Vec fv, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
+    const double t0 = MPI_Wtime();
     const PetscScalar* xa = nullptr;
     PetscScalar* fa = nullptr;
     PetscCall(VecGetArrayRead(xv, &xa));
@@ -36,42 +82,213 @@ struct StrainSolver::Impl {
     ++self->evals;
     PetscCall(VecRestoreArray(fv, &fa));
     PetscCall(VecRestoreArrayRead(xv, &xa));
+    self->residual_seconds += MPI_Wtime() - t0;
+    return 0;
+  }
+
+  // The Jacobian is constant during a solve (frozen topology, fixed positions): assembled once
+  // per solve, before SNESSolve. Only a matrix-free operator (-snes_mf_operator) is updated to
+  // the current point here.
+  static PetscErrorCode form_jacobian(SNES, Vec, Mat A, Mat P, void*) {
+    if (A != P) {
+      PetscCall(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+      PetscCall(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+    }
+    return 0;
+  }
+
+  // Assembles the matrix and sets the preconditioner up, timing both.
+  void assemble() {
+    if (solves_since_assembly < jacobian_lag && !last_needed_more) {
+      ++solves_since_assembly;
+      return;
+    }
+    solves_since_assembly = 1;
+    const double t0 = MPI_Wtime();
+    PetscLogEventBegin(assembly_event(), 0, 0, 0, 0);
+    (*jacobian_fn)(blocks, true);
+    check(fill(jacobian), "assembling the Jacobian");
+    PetscLogEventEnd(assembly_event(), 0, 0, 0, 0);
+    const double t1 = MPI_Wtime();
+    assembly_seconds += t1 - t0;
+    Mat A = nullptr, P = nullptr;
+    check(SNESGetJacobian(snes, &A, &P, nullptr, nullptr), "SNESGetJacobian");
+    if (P != jacobian) return;  // -snes_mf: nothing assembled is used
+    KSP ksp;
+    check(SNESGetKSP(snes, &ksp), "SNESGetKSP");
+    check(KSPSetOperators(ksp, A, P), "KSPSetOperators");
+    check(setup_pc(ksp), "KSPSetUp");
+    pc_setup_seconds += MPI_Wtime() - t1;
+  }
+
+  std::vector<PetscInt> cols;
+  PetscErrorCode fill(Mat P) {
+    const auto rows = static_cast<PetscInt>(blocks.row_offset.size() - 1);
+    for (PetscInt i = 0; i < rows; ++i) {
+      const PetscInt row = static_cast<PetscInt>(blocks.first_row) + i;
+      const auto b = blocks.row_offset[static_cast<std::size_t>(i)];
+      const auto e = blocks.row_offset[static_cast<std::size_t>(i) + 1];
+      cols.assign(blocks.col.begin() + b, blocks.col.begin() + e);
+      PetscCall(MatSetValuesBlocked(P, 1, &row, static_cast<PetscInt>(cols.size()), cols.data(),
+                                    blocks.values.data() + 36 * b, INSERT_VALUES));
+    }
+    PetscCall(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
+    return 0;
+  }
+
+  // The first set-up runs with PETSc's errors returned rather than printed: a preconditioner
+  // that cannot work with the block matrix is bad input, named in the message.
+  PetscErrorCode setup_pc(KSP ksp) {
+    if (pc_checked) return KSPSetUp(ksp);
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, nullptr));
+    const PetscErrorCode ierr = KSPSetUp(ksp);
+    PetscCall(PetscPopErrorHandler());
+    int failed = ierr != 0 ? 1 : 0, any = 0;
+    MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm);
+    if (any)
+      throw InputError("PETSc option " + offending_option(prefix) +
+                       ": the preconditioner cannot work with the converged scheme's assembled "
+                       "Jacobian (MATBAIJ, block size 6, rows distributed over the ranks); use "
+                       "none, jacobi, pbjacobi, bjacobi, asm or sor (ilu and lu on one rank or "
+                       "inside bjacobi/asm), or matrix-free Newton-Krylov (converged.jacobian: "
+                       "matrix_free)");
+    pc_checked = true;
+    return 0;
+  }
+
+  // Convergence as with the previous-step guess: ||F|| <= max(atol, rtol ||F(eps_prev)||), with
+  // F(eps_prev) = F(x0) + J (eps_prev - x0) (exact where the map is affine), so that the
+  // extrapolated guess saves iterations instead of asking for more digits. The first forcing
+  // term of Eisenstat-Walker is chosen so that one linear solve can reach the target. Otherwise
+  // PETSc's default test (maximum iterations, divergence, stol, relative to ||F(x0)||).
+  static PetscErrorCode converged_test(SNES s, PetscInt it, PetscReal xnorm, PetscReal step,
+                                       PetscReal fnorm, SNESConvergedReason* reason, void* ctx) {
+    auto* self = static_cast<Impl*>(ctx);
+    if (it == 0) PetscCall(self->set_target(s, fnorm));
+    if (fnorm <= self->target) {
+      *reason = SNES_CONVERGED_FNORM_RELATIVE;
+      return 0;
+    }
+    return SNESConvergedDefault(s, it, xnorm, step, fnorm, reason, nullptr);
+  }
+
+  PetscErrorCode set_target(SNES s, PetscReal fnorm0) {
+    PetscReal atol = 0, rtol = 0, stol = 0;
+    PetscInt maxit = 0, maxf = 0;
+    PetscCall(SNESGetTolerances(s, &atol, &rtol, &stol, &maxit, &maxf));
+    PetscReal ref = fnorm0;
+    Mat A = nullptr, P = nullptr;
+    PetscCall(SNESGetJacobian(s, &A, &P, nullptr, nullptr));
+    if (have_reference && P == jacobian) {
+      Vec f = nullptr;
+      PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
+      PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
+      PetscCall(MatMult(jacobian, work, reference));
+      PetscCall(VecAXPY(reference, 1.0, f));  // F(x0) + J (eps_prev - x0)
+      PetscCall(VecNorm(reference, NORM_2, &ref));
+      ref = std::max(ref, fnorm0);
+    }
+    target = std::max(atol, rtol * ref);
+    PetscBool ew = PETSC_FALSE;
+    PetscCall(SNESKSPGetUseEW(s, &ew));
+    if (ew && fnorm0 > 0) {
+      const PetscReal rtol0 = std::clamp(0.5 * target / fnorm0, 1e-12, 0.5);
+      PetscCall(SNESKSPSetParametersEW(s, PETSC_DEFAULT, rtol0, PETSC_DEFAULT, PETSC_DEFAULT,
+                                       PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+    }
     return 0;
   }
 
   void destroy() {
+    if (reference) VecDestroy(&reference);
+    if (work) VecDestroy(&work);
     if (jacobian) MatDestroy(&jacobian);
     if (x) VecDestroy(&x);
     if (r) VecDestroy(&r);
     if (snes) SNESDestroy(&snes);
   }
 
-  // (Re)creates the SNES and vectors for n local unknowns (n changes with migration).
-  void setup(std::size_t n_local) {
-    if (n_local == n && snes) return;
-    destroy();
-    n = n_local;
+  void create_matrix() {
+    const auto rows = static_cast<PetscInt>(blocks.row_offset.size() - 1);
+    std::vector<PetscInt> d_nnz(static_cast<std::size_t>(rows)), o_nnz(d_nnz.size());
+    const PetscInt lo = static_cast<PetscInt>(blocks.first_row), hi = lo + rows;
+    for (PetscInt i = 0; i < rows; ++i)
+      for (auto e = blocks.row_offset[static_cast<std::size_t>(i)];
+           e < blocks.row_offset[static_cast<std::size_t>(i) + 1]; ++e) {
+        const auto c = static_cast<PetscInt>(blocks.col[static_cast<std::size_t>(e)]);
+        ++(c >= lo && c < hi ? d_nnz : o_nnz)[static_cast<std::size_t>(i)];
+      }
+    check(MatCreate(comm, &jacobian), "MatCreate");
+    check(MatSetSizes(jacobian, 6 * rows, 6 * rows, PETSC_DETERMINE, PETSC_DETERMINE),
+          "MatSetSizes");
+    check(MatSetType(jacobian, MATBAIJ), "MatSetType");
+    check(MatSetBlockSize(jacobian, 6), "MatSetBlockSize");
+    check(MatSeqBAIJSetPreallocation(jacobian, 6, 0, d_nnz.data()), "MatSeqBAIJSetPreallocation");
+    check(MatMPIBAIJSetPreallocation(jacobian, 6, 0, d_nnz.data(), 0, o_nnz.data()),
+          "MatMPIBAIJSetPreallocation");
+    check(MatSetOption(jacobian, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE), "MatSetOption");
+    check(MatSetOption(jacobian, MAT_NO_OFF_PROC_ENTRIES, PETSC_TRUE), "MatSetOption");
+    // A block row is passed as its blocks one after the other, each column-major.
+    check(MatSetOption(jacobian, MAT_ROW_ORIENTED, PETSC_FALSE), "MatSetOption");
+  }
+
+  void create_snes() {
     check(SNESCreate(comm, &snes), "SNESCreate");
     check(SNESSetOptionsPrefix(snes, prefix.c_str()), "SNESSetOptionsPrefix");
     check(VecCreateMPI(comm, static_cast<PetscInt>(n), PETSC_DETERMINE, &x), "VecCreateMPI");
+    check(VecSetBlockSize(x, 6), "VecSetBlockSize");
     check(VecDuplicate(x, &r), "VecDuplicate");
     check(SNESSetFunction(snes, r, &Impl::form_function, this), "SNESSetFunction");
     check(SNESSetType(snes, SNESNEWTONLS), "SNESSetType");
-    check(MatCreateSNESMF(snes, &jacobian), "MatCreateSNESMF");
-    check(SNESSetJacobian(snes, jacobian, jacobian, MatMFFDComputeJacobian, nullptr),
-          "SNESSetJacobian");
     KSP ksp;
     PC pc;
     check(SNESGetKSP(snes, &ksp), "SNESGetKSP");
     check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
     check(KSPGetPC(ksp, &pc), "KSPGetPC");
-    check(PCSetType(pc, PCNONE), "PCSetType");
+    if (assembled) {
+      create_matrix();
+      check(SNESSetJacobian(snes, jacobian, jacobian, &Impl::form_jacobian, this),
+            "SNESSetJacobian");
+      check(PCSetType(pc, PCPBJACOBI), "PCSetType");
+      // Right preconditioning: the Krylov residual is the true linear one, which is the next
+      // nonlinear residual where the map is affine.
+      check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
+      check(VecDuplicate(x, &reference), "VecDuplicate");
+      check(VecDuplicate(x, &work), "VecDuplicate");
+      check(SNESSetConvergenceTest(snes, &Impl::converged_test, this, nullptr),
+            "SNESSetConvergenceTest");
+      // Inexact Newton: loose linear solves while far from the solution, tight near it.
+      check(SNESKSPSetUseEW(snes, PETSC_TRUE), "SNESKSPSetUseEW");
+    } else {
+      check(MatCreateSNESMF(snes, &jacobian), "MatCreateSNESMF");
+      check(SNESSetJacobian(snes, jacobian, jacobian, MatMFFDComputeJacobian, nullptr),
+            "SNESSetJacobian");
+      check(PCSetType(pc, PCNONE), "PCSetType");
+    }
     check(SNESSetTolerances(snes, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
     check(SNESSetFromOptions(snes), "SNESSetFromOptions");
+    check(SNESSetUp(snes), "SNESSetUp");
+  }
+
+  // (Re)creates the SNES, vectors and matrix when the local size or the pattern changes
+  // (migration, neighbor-list rebuilds).
+  void setup(std::size_t n_local) {
+    if (assembled) {
+      (*jacobian_fn)(blocks, false);
+      if (n_local == n && snes && blocks.pattern == pattern) return;
+      solves_since_assembly = 1 << 30;
+      pattern = blocks.pattern;
+    } else if (n_local == n && snes) {
+      return;
+    }
+    destroy();
+    n = n_local;
+    create_snes();
   }
 };
 
-StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix) : impl_(new Impl) {
+StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, bool assembled) : impl_(new Impl) {
   PetscBool initialised = PETSC_FALSE;
   PetscInitialized(&initialised);
   if (!initialised) {
@@ -81,6 +298,22 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix) : impl_(new Impl) 
   }
   impl_->comm = comm;
   impl_->prefix = std::move(prefix);
+  impl_->assembled = assembled;
+  PetscInt order = assembled ? 2 : 0;
+  PetscBool set = PETSC_FALSE;
+  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-extrapolation", &order, &set),
+        "PetscOptionsGetInt");
+  if (order < 0 || order > 2)
+    throw InputError("PETSc option -" + impl_->prefix + "extrapolation " + std::to_string(order) +
+                     ": expected 0 (previous strains), 1 (linear) or 2 (quadratic)");
+  impl_->extrapolation = static_cast<int>(order);
+  PetscInt lag = 10;
+  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-jacobian_lag", &lag, &set),
+        "PetscOptionsGetInt");
+  if (lag < 1)
+    throw InputError("PETSc option -" + impl_->prefix + "jacobian_lag " + std::to_string(lag) +
+                     ": expected a whole number >= 1 (solves an assembled Jacobian is kept for)");
+  impl_->jacobian_lag = static_cast<int>(lag);
 }
 
 StrainSolver::~StrainSolver() {
@@ -88,37 +321,59 @@ StrainSolver::~StrainSolver() {
   delete impl_;
 }
 
-StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual) {
-  impl_->setup(n);
-  impl_->residual = &residual;
-  impl_->evals = 0;
+StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
+                                         const Jacobian& jacobian, const double* previous) {
+  const double t0 = MPI_Wtime();
+  Impl& s = *impl_;
+  if (s.assembled && !jacobian)
+    throw std::logic_error("StrainSolver: the assembled variant needs the Jacobian callback");
+  s.residual = &residual;
+  s.jacobian_fn = &jacobian;
+  s.evals = 0;
+  s.residual_seconds = s.assembly_seconds = s.pc_setup_seconds = 0;
+  const double ts = MPI_Wtime();
+  s.setup(n);  // the pattern tells whether to recreate the matrix
+  s.assembly_seconds += MPI_Wtime() - ts;
+  if (s.assembled) s.assemble();
   PetscScalar* xa = nullptr;
-  check(VecGetArray(impl_->x, &xa), "VecGetArray");
+  check(VecGetArray(s.x, &xa), "VecGetArray");
   for (std::size_t k = 0; k < n; ++k) xa[k] = eps[k];
-  check(VecRestoreArray(impl_->x, &xa), "VecRestoreArray");
-  check(SNESSolve(impl_->snes, nullptr, impl_->x), "SNESSolve");
+  check(VecRestoreArray(s.x, &xa), "VecRestoreArray");
+  s.have_reference = previous != nullptr && s.reference != nullptr;
+  if (s.have_reference) {
+    check(VecGetArray(s.reference, &xa), "VecGetArray");
+    for (std::size_t k = 0; k < n; ++k) xa[k] = previous[k];
+    check(VecRestoreArray(s.reference, &xa), "VecRestoreArray");
+  }
+  check(SNESSolve(s.snes, nullptr, s.x), "SNESSolve");
 
   Result res;
   SNESConvergedReason reason;
-  check(SNESGetConvergedReason(impl_->snes, &reason), "SNESGetConvergedReason");
+  check(SNESGetConvergedReason(s.snes, &reason), "SNESGetConvergedReason");
   res.converged = reason > 0;
   res.reason = SNESConvergedReasons[reason];
   PetscInt its = 0, lits = 0;
-  check(SNESGetIterationNumber(impl_->snes, &its), "SNESGetIterationNumber");
-  check(SNESGetLinearSolveIterations(impl_->snes, &lits), "SNESGetLinearSolveIterations");
+  check(SNESGetIterationNumber(s.snes, &its), "SNESGetIterationNumber");
+  check(SNESGetLinearSolveIterations(s.snes, &lits), "SNESGetLinearSolveIterations");
   res.iterations = static_cast<int>(its);
+  s.last_needed_more = its > 1;
   res.linear_iterations = static_cast<int>(lits);
-  res.function_evals = impl_->evals;
+  res.function_evals = s.evals;
   PetscReal fnorm = 0;
   Vec f = nullptr;
-  check(SNESGetFunction(impl_->snes, &f, nullptr, nullptr), "SNESGetFunction");
+  check(SNESGetFunction(s.snes, &f, nullptr, nullptr), "SNESGetFunction");
   check(VecNorm(f, NORM_2, &fnorm), "VecNorm");
   res.residual_norm = static_cast<double>(fnorm);
   const PetscScalar* sol = nullptr;
-  check(VecGetArrayRead(impl_->x, &sol), "VecGetArrayRead");
+  check(VecGetArrayRead(s.x, &sol), "VecGetArrayRead");
   for (std::size_t k = 0; k < n; ++k) eps[k] = sol[k];
-  check(VecRestoreArrayRead(impl_->x, &sol), "VecRestoreArrayRead");
-  impl_->residual = nullptr;
+  check(VecRestoreArrayRead(s.x, &sol), "VecRestoreArrayRead");
+  s.residual = nullptr;
+  s.jacobian_fn = nullptr;
+  res.residual_seconds = s.residual_seconds;
+  res.assembly_seconds = s.assembly_seconds;
+  res.pc_setup_seconds = s.pc_setup_seconds;
+  res.total_seconds = MPI_Wtime() - t0;
   return res;
 }
 
@@ -128,5 +383,9 @@ std::string StrainSolver::type() const {
   SNESGetType(impl_->snes, &t);
   return t ? t : "";
 }
+
+bool StrainSolver::assembled() const { return impl_->assembled; }
+
+int StrainSolver::extrapolation_order() const { return impl_->extrapolation; }
 
 }  // namespace ddem

@@ -75,15 +75,27 @@ void Simulation::freeze_topology() {
 
 void Simulation::solve_strains() {
   // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
-  // of the previous step. Topology and bond states stay frozen until the commit pass.
+  // of the previous step (or extrapolated from the last steps' solutions). Topology and bond
+  // states stay frozen until the commit pass.
   freeze_topology();
   std::vector<double> eps;
   strains_to_vector(p_, eps);
+  const std::vector<double> previous = eps;
+  guess_strains(eps);
+  StrainSolver::Jacobian jacobian;
+  if (solver_->assembled())
+    jacobian = [this](BlockJacobian& J, bool values) { strain_jacobian(J, values); };
   const StrainSolver::Result res = solver_->solve(
-      eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); });
+      eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
+      jacobian, previous.data());
   last_solve_ = res;
   solver_iterations_total_ += res.iterations;
   solver_evals_total_ += res.function_evals;
+  solver_linear_total_ += res.linear_iterations;
+  solver_seconds_.residual += res.residual_seconds;
+  solver_seconds_.assembly += res.assembly_seconds;
+  solver_seconds_.pc_setup += res.pc_setup_seconds;
+  solver_seconds_.total += res.total_seconds;
   if (!res.converged) {
     std::ostringstream msg;
     msg << "the converged scheme's nonlinear solve failed at step " << step_ + 1
@@ -95,6 +107,7 @@ void Simulation::solve_strains() {
     instability_ = msg.str();
     return;
   }
+  remember_strains(eps);
   set_strains(eps.data());  // the converged strains, for the commit pass
 }
 

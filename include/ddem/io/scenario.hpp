@@ -71,6 +71,17 @@ inline constexpr ChoiceName<BondReference> kBondReferenceNames[] = {
 
 /// The spelling table of each choice enum (found by overload on the enum type).
 constexpr std::span<const ChoiceName<Scheme>> choice_names(Scheme) { return kSchemeNames; }
+
+/// Converged scheme: the Newton Jacobian (top-level `converged.jacobian`).
+enum class ConvergedJacobian {
+  assembled,   ///< block-sparse Jacobian of Eq. 32 from the frozen contact set (6 x 6 blocks)
+  matrix_free  ///< finite-difference Jacobian-vector products (MatCreateSNESMF), no preconditioner
+};
+inline constexpr ChoiceName<ConvergedJacobian> kConvergedJacobianNames[] = {
+    {ConvergedJacobian::assembled, "assembled"}, {ConvergedJacobian::matrix_free, "matrix_free"}};
+constexpr std::span<const ChoiceName<ConvergedJacobian>> choice_names(ConvergedJacobian) {
+  return kConvergedJacobianNames;
+}
 constexpr std::span<const ChoiceName<LatticeType>> choice_names(LatticeType) {
   return kLatticeTypeNames;
 }
@@ -343,6 +354,8 @@ struct Scenario {
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.
   double lagged_relaxation = 1.0;
+  /// Converged scheme: assembled Jacobian (the default) or matrix-free Newton-Krylov.
+  ConvergedJacobian converged_jacobian = ConvergedJacobian::assembled;
   std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };
 

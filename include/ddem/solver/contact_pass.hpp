@@ -54,6 +54,9 @@ class ContactPass {
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
   void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
 
+  /// Per contact, after freeze(): whether an unbonded pair may carry force in trial evaluations.
+  const std::vector<std::uint8_t>& frozen() const { return frozen_; }
+
   /// Pair parameters of particles i and j (stiffness, damping, friction).
   law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
 

@@ -124,6 +124,13 @@ class Simulation {
   const StrainSolver::Result& last_solve() const { return last_solve_; }
   std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
   std::int64_t solver_function_evals_total() const { return solver_evals_total_; }
+  std::int64_t solver_linear_iterations_total() const { return solver_linear_total_; }
+  /// Converged scheme, this rank's wall-clock seconds over all solves so far: residual
+  /// evaluations, Jacobian assembly, preconditioner set-up and the whole solves.
+  struct SolverSeconds {
+    double residual = 0, assembly = 0, pc_setup = 0, total = 0;
+  };
+  const SolverSeconds& solver_seconds() const { return solver_seconds_; }
 
   /// A run that went unstable: step() sets this instead of throwing; the caller stops cleanly.
   /// The bond breakages found on this rank since the last call (each bond once, on the rank
@@ -203,6 +210,11 @@ class Simulation {
   void freeze_topology();  // which pairs may carry force during trial evaluations
   void strain_residual(const double* eps, double* r);
   void set_strains(const double* eps);
+  // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
+  void strain_jacobian(BlockJacobian& J, bool values);
+  void jacobian_pattern(BlockJacobian& J);
+  void guess_strains(std::vector<double>& eps) const;
+  void remember_strains(const std::vector<double>& eps);
 
   double estimate_critical_dt();  // diagnostics.cpp
   double ghost_range(double strain_margin) const;
@@ -241,7 +253,12 @@ class Simulation {
   unsigned posted_ = 0, requests_ = 0;
   std::string instability_;
   StrainSolver::Result last_solve_;
-  std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0;
+  std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0, solver_linear_total_ = 0;
+  SolverSeconds solver_seconds_;
+  std::int64_t jacobian_rebuild_ = -1;               // rebuild count the Jacobian pattern is of
+  std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
+  std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
+  std::vector<std::int64_t> history_gid_;            // owned gids the history is of
   PhaseTimes times_;
 };
 

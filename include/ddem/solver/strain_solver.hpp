@@ -1,19 +1,39 @@
 #pragma once
-// Converged nonlocal scheme (infrastructure): solves the fixed point of Eq. 32 for the particle
-// strains, eps = G(eps), with PETSc SNES. The physics is a callback that evaluates the residual
-// eps - G(eps) for the owned particles' strains (6 per particle, distributed by ownership).
+// Converged nonlocal scheme: solves the fixed point of Eq. 32 for the particle strains,
+// eps = G(eps), with PETSc SNES. The physics is a callback that evaluates the residual
+// eps - G(eps) for the owned particles' strains (6 per particle, distributed by ownership) and,
+// for the assembled Jacobian, a callback that fills its 6 x 6 blocks.
 #include <mpi.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace ddem {
+
+/// Block rows of the residual's Jacobian d(eps - G)/d eps: one row of 6 x 6 blocks per owned
+/// particle (local order), columns in global block numbering (this rank's rows are
+/// first_row .. first_row + rows - 1). The pattern (row_offset, col) must stay the same while
+/// `pattern` does; the values may change at every call.
+struct BlockJacobian {
+  std::int64_t first_row = 0;
+  std::int64_t global_rows = 0;
+  std::vector<std::int64_t> row_offset;  ///< rows + 1 entries into col
+  std::vector<std::int64_t> col;         ///< global block column of each block
+  std::vector<double> values;            ///< 36 per block, column-major
+  std::uint64_t pattern = 0;             ///< changes whenever row_offset or col may change
+};
 
 class StrainSolver {
  public:
   /// residual(eps, r): r = eps - G(eps) for the n local unknowns. Collective over comm.
   using Residual = std::function<void(const double* eps, double* r)>;
+  /// jacobian(J, values): brings J's pattern up to date and, if `values`, fills its blocks at the
+  /// current positions and frozen topology (the Jacobian does not depend on eps there).
+  /// Collective over comm.
+  using Jacobian = std::function<void(BlockJacobian& J, bool values)>;
 
   struct Result {
     bool converged = false;
@@ -22,21 +42,42 @@ class StrainSolver {
     int function_evals = 0;     ///< residual evaluations (including finite-difference ones)
     double residual_norm = 0;   ///< 2-norm of the final residual
     std::string reason;         ///< SNES's converged/diverged reason
+    // Wall-clock seconds of this solve (this rank): residual evaluations, Jacobian assembly
+    // (block values and MatSetValues), preconditioner set-up, and the whole SNESSolve.
+    double residual_seconds = 0, assembly_seconds = 0, pc_setup_seconds = 0, total_seconds = 0;
   };
 
   /// Options are read with the prefix `prefix` (e.g. "ddem_" -> -ddem_snes_type anderson).
-  /// Defaults: Newton line search with a matrix-free (finite-difference) Jacobian, GMRES, no
-  /// preconditioner, rtol 1e-10, atol 1e-14. PETSc must be initialised by the program.
-  StrainSolver(MPI_Comm comm, std::string prefix);
+  /// assembled = true: Newton line search with the assembled block Jacobian (MATBAIJ, block size
+  /// 6), GMRES with point-block Jacobi, Eisenstat-Walker forcing terms. assembled = false:
+  /// matrix-free (finite-difference) Jacobian, GMRES without preconditioner. Both: rtol 1e-10,
+  /// atol 1e-14, 50 iterations at most. PETSc must be initialised by the program.
+  StrainSolver(MPI_Comm comm, std::string prefix, bool assembled = false);
   ~StrainSolver();
   StrainSolver(const StrainSolver&) = delete;
   StrainSolver& operator=(const StrainSolver&) = delete;
 
   /// Solves in place: eps holds the initial guess (n local values) and gets the solution.
-  Result solve(std::size_t n, double* eps, const Residual& residual);
+  /// `jacobian` is used by the assembled variant only. `previous` (optional, n values): the
+  /// previous step's strains when eps was extrapolated; the assembled variant then converges
+  /// when ||F|| <= max(atol, rtol ||F(previous)||), the criterion a solve started from
+  /// `previous` has, with F(previous) from the Jacobian. Throws InputError if a PETSc option
+  /// selects a solver that cannot work with the assembled Jacobian (naming the option).
+  Result solve(std::size_t n, double* eps, const Residual& residual, const Jacobian& jacobian = {},
+               const double* previous = nullptr);
 
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
+  bool assembled() const;
+  /// Order of the initial guess's extrapolation from the last converged strains (0: the previous
+  /// step's strains, 1: linear, 2: quadratic), option -<prefix>extrapolation N; default 2 for
+  /// the assembled variant, 0 for the matrix-free one.
+  int extrapolation_order() const;
+  /// The assembled Jacobian is kept for up to K solves (option -<prefix>jacobian_lag K, default
+  /// 10; 1 assembles at every solve): positions change little per step, and the convergence test
+  /// is on the true residual, so a slightly old Jacobian costs at most an extra iteration. It is
+  /// assembled afresh after a rebuild of the contact list and after a solve that needed more
+  /// than one Newton iteration.
 
  private:
   struct Impl;

@@ -1,0 +1,94 @@
+// The converged scheme's assembled Jacobian (docs/schemes.md): with the topology frozen the
+// strain residual of a bonded packing is affine, so with an accurate linear solve one Newton
+// step reaches round-off; matrix-free Newton-Krylov stays selectable and agrees; a
+// preconditioner that cannot work with the block matrix is refused naming the option.
+#include <gtest/gtest.h>
+#include <mpi.h>
+#include <petscsys.h>
+
+#include <cmath>
+#include <string>
+
+#include "ddem/io/scenario.hpp"
+#include "ddem/solver/simulation.hpp"
+#include "test_paths.hpp"
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+ddem::Scenario column(const std::string& jacobian, double c_times_1_plus_nu) {
+  const double E = 3 * 1e8 * 1.33 / (kPi * 1e-3 * c_times_1_plus_nu);
+  return ddem::parse_scenario(
+      ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
+      {"scheme=converged", "converged.jacobian=" + jacobian, "material.E_p=" + ddem::test::exact(E),
+       "specimen.lattice.counts=[3, 3, 6]", "time.end=2.0e-5",
+       "monitor.probe.position=[2.0e-3, 0, 4.0e-3]"});
+}
+
+// Sets PETSc options for the scope of a test.
+struct Options {
+  explicit Options(std::initializer_list<std::pair<const char*, const char*>> kv) {
+    for (const auto& [k, v] : kv) {
+      PetscOptionsSetValue(nullptr, k, v);
+      names.push_back(k);
+    }
+  }
+  ~Options() {
+    for (const char* k : names) PetscOptionsClearValue(nullptr, k);
+  }
+  std::vector<const char*> names;
+};
+
+TEST(StrainJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
+  // Beyond the lagged limit, so that the map is far from the identity.
+  const Options opts{{"-ddem_snes_ksp_ew", "false"},
+                     {"-ddem_ksp_rtol", "1e-13"},
+                     {"-ddem_jacobian_lag", "1"},
+                     {"-ddem_snes_rtol", "1e-14"}};
+  ddem::Simulation sim(MPI_COMM_WORLD, column("assembled", 3.0));
+  int steps = 0, max_iterations = 0;
+  double max_residual = 0;
+  while (sim.time() < sim.scenario().time.end && !sim.unstable()) {
+    sim.step();
+    ++steps;
+    max_iterations = std::max(max_iterations, sim.last_solve().iterations);
+    max_residual = std::max(max_residual, sim.last_solve().residual_norm);
+  }
+  ASSERT_FALSE(sim.unstable()) << sim.instability_message();
+  EXPECT_GT(steps, 100);
+  EXPECT_EQ(max_iterations, 1);    // one Newton step per time step
+  EXPECT_LT(max_residual, 1e-15);  // strains of order 1e-6: round-off
+  EXPECT_GT(sim.solver_function_evals_total(), 0);
+  EXPECT_LE(sim.solver_function_evals_total(), 2 * steps);  // F(x0) and F(x1) only
+}
+
+TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {
+  auto run = [](const std::string& jacobian) {
+    ddem::Simulation sim(MPI_COMM_WORLD, column(jacobian, 3.0));
+    while (sim.time() < sim.scenario().time.end && !sim.unstable()) sim.step();
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    return std::make_pair(sim.diagnostics(), sim.solver_function_evals_total());
+  };
+  const auto [assembled, evals_assembled] = run("assembled");
+  const auto [matrix_free, evals_matrix_free] = run("matrix_free");
+  EXPECT_GT(assembled.shortening, 0.0);
+  EXPECT_NEAR(matrix_free.shortening, assembled.shortening, 1e-8 * assembled.shortening);
+  EXPECT_NEAR(matrix_free.probe_u.x, assembled.probe_u.x, 1e-8 * std::abs(assembled.probe_u.x));
+  // Finite-difference Jacobian-vector products cost a residual evaluation each.
+  EXPECT_GT(evals_matrix_free, 2 * evals_assembled);
+}
+
+TEST(StrainJacobian, APreconditionerThatNeedsAnotherMatrixTypeIsRefusedByName) {
+  const Options opts{{"-ddem_pc_type", "gamg"}};
+  try {
+    ddem::Simulation sim(MPI_COMM_WORLD, column("assembled", 3.0));
+    sim.step();
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const ddem::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("-ddem_pc_type gamg"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("assembled Jacobian"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
