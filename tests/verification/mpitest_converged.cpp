@@ -7,9 +7,10 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
 #include "test_paths.hpp"
 
@@ -24,25 +25,30 @@ double young_for(double c_times_1_plus_nu) {
 }
 
 // Appendix A (A13, corrected A18, A20) for n_l layers.
-double shortening_closed_form(double E) {
+double shortening_closed_form(double E, double F = kF) {
   const double k1 = kPi * E * kRho * kKn / (3 * kKn + kPi * E * kRho);
   const double k2 = 4 * kPi * E * kRho * kKn / (9 * kKn + 4 * kPi * E * kRho);
-  return (kLayers - 3) * kF / k1 + 2 * kF / k2;
+  return (kLayers - 3) * F / k1 + 2 * F / k2;
 }
 // A22-A24 for a 5-wide specimen: the side particle sits 2 particles from the fixed mid plane,
 // so u_x = 4 Delta u_x.
-double lateral_closed_form(double E) {
-  return 4 * kRho * kNu * 3 * kF / (2 * kPi * E * kRho * kRho);
+double lateral_closed_form(double E, double F = kF) {
+  return 4 * kRho * kNu * 3 * F / (2 * kPi * E * kRho * kRho);
 }
 
-ddem::RunResult run(const std::string& scheme, double E, const std::string& name) {
+ddem::RunResult run(const std::string& scheme, double E, const std::string& name,
+                    std::vector<std::string> extra = {}) {
   const std::string out = ddem::test::scratch_dir("converged_" + name);
-  const ddem::Scenario sc =
-      ddem::parse_scenario(ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
-                           {"scheme=" + scheme, "material.E_p=" + ddem::test::exact(E),
-                            "specimen.lattice.counts=[5, 5, " + std::to_string(kLayers) + "]",
-                            "monitor.probe.position=[4.0e-3, 0, 8.0e-3]", "output.directory=" + out,
-                            "output.snapshot_every=1000000"});
+  std::vector<std::string> overrides = {
+      "scheme=" + scheme,
+      "material.E_p=" + ddem::test::exact(E),
+      "specimen.lattice.counts=[5, 5, " + std::to_string(kLayers) + "]",
+      "monitor.probe.position=[4.0e-3, 0, 8.0e-3]",
+      "output.directory=" + out,
+      "output.snapshot_every=1000000"};
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"), overrides);
   return ddem::run_scenario(MPI_COMM_WORLD, sc, true);
 }
 
@@ -66,6 +72,24 @@ TEST(ConvergedScheme, StableJustBeyondTheLaggedLimit) {
 TEST(ConvergedScheme, StableFarBeyondTheLaggedLimit) {
   const double E = young_for(3.0);
   expect_appendix_a(run("converged", E, "3"), E);
+}
+
+// Ten times the lagged limit (rho(B) about 10): the assembled Newton solve still converges every
+// step and the answer stays within 1% of Appendix A, shortening and lateral displacement. The
+// load is a tenth of Section 5.1's: at the full load these particles, ten times softer than at
+// the limit, would shorten the column by 40%, far outside the linear closed form (and the run
+// turns dynamically unstable near the end of the ramp with either Jacobian).
+TEST(ConvergedScheme, StableAtTenTimesTheLaggedLimit) {
+  const double E = young_for(10.0), F = 0.1 * kF;
+  const ddem::RunResult r =
+      run("converged", E, "10",
+          {"loads=[{set: top, direction: [0, 0, -1], curve: [[0, 0], [1.0e-3, " +
+           ddem::test::exact(F) + "], [1.2e-3, " + ddem::test::exact(F) + "]]}]"});
+  ASSERT_EQ(r.exit_code, 0);
+  const double dh = shortening_closed_form(E, F), ux = lateral_closed_form(E, F);
+  EXPECT_NEAR(r.final_state.shortening, dh, 0.01 * dh);
+  EXPECT_NEAR(r.final_state.probe_u.x, ux, 0.01 * ux);
+  EXPECT_LT(r.final_state.solver_residual, 1e-12);
 }
 
 TEST(ConvergedScheme, LaggedStableBelowTheLimit) {

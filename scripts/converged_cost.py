@@ -1,0 +1,175 @@
+#!/usr/bin/python3
+"""Cost of a converged step against a lagged step, measured side by side in one run.
+
+  converged_cost.py --out DIR [--ranks 1,2] [--cases c09,c3,lattice216k,plates]
+                    [--steps N] [--petsc '...'] [--ddem PATH]
+
+For every case and rank count it runs the same scenario twice, `scheme=lagged` and
+`scheme=converged` (the latter with PETSc's -log_view and --petsc), one after the other, and
+reads summary.txt (phase times, max over ranks), series.csv (written every step: the solver's
+linear iterations and function evaluations of each step) and the -log_view table (time in the
+Jacobian assembly, preconditioner set-up, Krylov solves and residual evaluations).
+
+Cases:
+  c09          Section 5.1 specimen (examples/simple_cubic/deformable_E2.0e11.yaml, 1,620
+               particles) with E_p for c (1 + nu_p) = 0.9 (lagged stable, rho(B) about 0.9)
+  c3           the same at c (1 + nu_p) = 3; the lagged run uses lagged.relaxation = 0.4 (the
+               plain lagged scheme diverges there; the cost of a lagged step does not depend
+               on the relaxation)
+  lattice216k  examples/scaling/lattice_216k.yaml, 216,000 particles
+  plates       examples/specimens/specimen1_packing.yaml: the Section 5.2 specimen 1 packing
+               (dense, bonded, porosity 0.3) compressed between two rigid plates
+
+Per-step time = the sum of the phase times without output, divided by the steps. Writes
+DIR/converged_cost.csv and prints a Markdown table (the one in docs/schemes.md).
+"""
+import argparse
+import csv
+import math
+import os
+import shlex
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from ddem.runner import mpi_env  # noqa: E402
+
+KN, RHO, NU = 1.0e8, 1.0e-3, 0.33
+
+
+def young_for(c_times_1_plus_nu):
+    return 3 * KN * (1 + NU) / (math.pi * RHO * c_times_1_plus_nu)
+
+
+def cases(steps):
+    """name -> (label, scenario, common overrides, lagged-only overrides)."""
+    sc51 = os.path.join(ROOT, "examples/simple_cubic/deformable_E2.0e11.yaml")
+    dt51 = 4.56e-8  # the auto time step of the Section 5.1 specimen, s
+    n51 = steps or 2000
+    return {
+        "c09": ("Section 5.1, 1,620 particles, c (1 + nu_p) = 0.9", sc51,
+                [f"material.E_p={young_for(0.9):.6e}", f"time.end={n51 * dt51:.4e}"], []),
+        "c3": ("Section 5.1, 1,620 particles, c (1 + nu_p) = 3", sc51,
+               [f"material.E_p={young_for(3.0):.6e}", f"time.end={n51 * dt51:.4e}"],
+               ["lagged.relaxation=0.4"]),
+        "lattice216k": ("lattice 216k, 216,000 particles",
+                        os.path.join(ROOT, "examples/scaling/lattice_216k.yaml"),
+                        [f"time.end={(steps or 30) * dt51:.4e}"], []),
+        "plates": ("specimen 1 packing between plates",
+                   os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"),
+                   [f"time.end={(steps or 200) * 2.0e-8:.4e}"], []),  # dt about 2e-8 s
+    }
+
+
+def read_summary(path):
+    """(steps, per-phase seconds dict) from summary.txt."""
+    steps, phases = None, {}
+    with open(path) as f:
+        for line in f:
+            line = line.strip()
+            if line.startswith("wall time"):
+                steps = int(line.split(",")[1].split()[0])
+            if line.startswith("phase times"):
+                words = line.split(":", 1)[1].split()
+                phases = {words[k]: float(words[k + 1]) for k in range(0, len(words) - 1, 2)}
+    return steps, phases
+
+
+def read_series_means(path):
+    """Mean linear iterations and function evaluations per step (rows after step 0)."""
+    with open(path) as f:
+        rows = [r for r in csv.DictReader(f) if int(r["step"]) > 0]
+    if not rows:
+        return float("nan"), float("nan")
+    lin = sum(float(r["solver_linear_iterations"]) for r in rows) / len(rows)
+    fev = sum(float(r["solver_function_evals"]) for r in rows) / len(rows)
+    return lin, fev
+
+
+def read_log_view(text):
+    """event -> max time (s) from PETSc's -log_view table."""
+    events = {}
+    for line in text.splitlines():
+        w = line.split()
+        if len(w) > 4 and w[0] in ("DdemJacAssemble", "PCSetUp", "KSPSolve", "SNESFunctionEval",
+                                   "SNESSolve"):
+            try:
+                events[w[0]] = float(w[3])
+            except ValueError:
+                pass
+    return events
+
+
+def run_one(args, scenario, overrides, out_dir, ranks, petsc):
+    cmd = ["mpirun", "-n", str(ranks), "--oversubscribe", "--bind-to", "none", args.ddem, "run",
+           scenario, "--quiet", "--set", f"output.directory={out_dir}",
+           "--set", "output.series_every=1", "--set", "output.snapshot_every=100000000"]
+    for o in overrides:
+        cmd += ["--set", o]
+    if petsc:
+        cmd += ["--"] + petsc
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, env=mpi_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    if proc.returncode != 0:
+        sys.exit(f"converged_cost.py: run failed ({proc.returncode}): {' '.join(cmd)}\n"
+                 f"{proc.stderr[-3000:]}")
+    steps, phases = read_summary(os.path.join(out_dir, "summary.txt"))
+    compute = sum(v for k, v in phases.items() if k != "output")
+    return {"steps": steps, "per_step": compute / steps, "phases": phases,
+            "log": read_log_view(proc.stdout), "wall": time.monotonic() - t0,
+            "series": os.path.join(out_dir, "series.csv")}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--ranks", default="1,2")
+    ap.add_argument("--cases", default="c09,c3,lattice216k,plates")
+    ap.add_argument("--steps", type=int, default=0, help="steps per run (default per case)")
+    ap.add_argument("--petsc", default="", help="PETSc options of the converged runs")
+    ap.add_argument("--ddem", default=os.path.join(ROOT, "build", "ddem"))
+    args = ap.parse_args()
+    table = cases(args.steps)
+    rows = []
+    for name in args.cases.split(","):
+        label, scenario, common, lagged_only = table[name]
+        for ranks in [int(r) for r in args.ranks.split(",")]:
+            base = os.path.join(args.out, f"{name}_np{ranks}")
+            lag = run_one(args, scenario, common + ["scheme=lagged"] + lagged_only,
+                          base + "_lagged", ranks, [])
+            con = run_one(args, scenario, common + ["scheme=converged"], base + "_converged",
+                          ranks, ["-log_view"] + shlex.split(args.petsc))
+            lin, fev = read_series_means(con["series"])
+            solve = con["phases"].get("solve", float("nan"))
+            log = con["log"]
+            share = lambda e: log.get(e, float("nan")) / solve if solve > 0 else float("nan")
+            row = {"case": label, "ranks": ranks, "steps": con["steps"],
+                   "lagged_ms": 1e3 * lag["per_step"], "converged_ms": 1e3 * con["per_step"],
+                   "ratio": con["per_step"] / lag["per_step"], "linear_its": lin,
+                   "function_evals": fev, "assembly": share("DdemJacAssemble"),
+                   "pc_setup": share("PCSetUp"), "krylov": share("KSPSolve"),
+                   "residual": share("SNESFunctionEval")}
+            rows.append(row)
+            print(f"{name} np={ranks}: {row}", file=sys.stderr)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "converged_cost.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    print("| case | ranks | steps | lagged ms/step | converged ms/step | converged / lagged | "
+          "linear its/step | residual evals/step | assembly | PC set-up | Krylov | residuals |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['case']} | {r['ranks']} | {r['steps']} | {r['lagged_ms']:.3g} | "
+              f"{r['converged_ms']:.3g} | {r['ratio']:.2f} | {r['linear_its']:.2f} | "
+              f"{r['function_evals']:.2f} | {100 * r['assembly']:.0f}% | "
+              f"{100 * r['pc_setup']:.0f}% | {100 * r['krylov']:.0f}% | "
+              f"{100 * r['residual']:.0f}% |")
+
+
+if __name__ == "__main__":
+    main()
