@@ -268,7 +268,6 @@ struct StrainSolver::Impl {
     }
     check(SNESSetTolerances(snes, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
     check(SNESSetFromOptions(snes), "SNESSetFromOptions");
-    check(SNESSetUp(snes), "SNESSetUp");
   }
 
   // (Re)creates the SNES, vectors and matrix when the local size or the pattern changes
