@@ -58,7 +58,7 @@ def cases(steps):
         "lattice216k": ("lattice 216k, 216,000 particles",
                         os.path.join(ROOT, "examples/scaling/lattice_216k.yaml"),
                         [f"time.end={(steps or 30) * dt51:.4e}"], []),
-        "plates": ("specimen 1 packing between plates",
+        "plates": ("specimen 1 packing (10,418 particles) between plates",
                    os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"),
                    [f"time.end={(steps or 200) * 2.0e-8:.4e}"], []),  # dt about 2e-8 s
     }
