@@ -108,15 +108,14 @@ void Simulation::guess_strains(std::vector<double>& eps) const {
   const std::size_t order =
       std::min<std::size_t>(static_cast<std::size_t>(std::max(solver_->extrapolation_order(), 0)),
                             strain_history_.empty() ? 0 : strain_history_.size() - 1);
-  // No history, or of particles since migrated: the strains at hand (the previous step's).
-  if (strain_history_.empty() || history_gid_.size() != p_.n_owned ||
+  // Order 0, no history, or of particles since migrated: the strains at hand (the previous
+  // step's, as the commit pass left them).
+  if (order == 0 || strain_history_.empty() || history_gid_.size() != p_.n_owned ||
       !std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin()))
     return;
   const std::vector<double>& e0 = strain_history_[0];
   for (std::size_t k = 0; k < eps.size(); ++k) {
-    if (order == 0)
-      eps[k] = e0[k];
-    else if (order == 1)
+    if (order == 1)
       eps[k] = 2.0 * e0[k] - strain_history_[1][k];
     else
       eps[k] = 3.0 * e0[k] - 3.0 * strain_history_[1][k] + strain_history_[2][k];
