@@ -66,8 +66,8 @@ int run_command(const Args& args, int rank, bool& check_leaks) {
   RunOptions options;
   options.quiet = args.quiet;
   if (!args.restart.empty()) {
-    // Every rank reads the checkpoint (the same file, the same outcome).
-    const CheckpointData ck = read_checkpoint(args.restart);
+    // Each rank reads its slice of the checkpoint; the state is redistributed by id.
+    const CheckpointData ck = read_checkpoint_slice(MPI_COMM_WORLD, args.restart);
     const Scenario sc = restart_scenario(ck, args);
     options.restart = &ck;
     const int code = run_scenario(MPI_COMM_WORLD, sc, options).exit_code;

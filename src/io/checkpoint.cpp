@@ -4,15 +4,19 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <numeric>
 #include <stdexcept>
 #include <string_view>
 #include <system_error>
+#include <type_traits>
 
 #include "ddem/io/scenario.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exchange.hpp"
+#include "ddem/parallel/migration.hpp"
 #include "io/hdf5_io.hpp"
 
 namespace ddem {
@@ -22,7 +26,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kFormat = "ddem checkpoint";
-constexpr std::int64_t kVersion = 1;
+constexpr std::int64_t kVersion = 2;  // 2: checksums
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Sym3) == 6 * sizeof(double));
 static_assert(sizeof(BondState) == 1);
@@ -37,7 +41,8 @@ std::string sync_file(const std::string& path) {
   return status == 0 ? std::string() : "cannot sync '" + path + "' to disk";
 }
 
-// How each field type of the particle table is stored: HDF5 types and columns per row.
+// How each field type of the particle table is stored: HDF5 types, columns per row, and how
+// a slice of its rows is read.
 template <class T>
 struct Stored;
 template <>
@@ -45,31 +50,27 @@ struct Stored<double> {
   static constexpr std::size_t cols = 1;
   static hid_t file_type() { return H5T_IEEE_F64LE; }
   static hid_t mem_type() { return H5T_NATIVE_DOUBLE; }
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.doubles(name, cols, rows);
+  static auto read(const h5::Reader& f, const char* name, std::size_t c, h5::Part part,
+                   h5::Rows& rows) {
+    return f.doubles(name, c, part, rows);
   }
 };
 template <>
 struct Stored<Vec3> : Stored<double> {
   static constexpr std::size_t cols = 3;
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.doubles(name, cols, rows);
-  }
 };
 template <>
 struct Stored<Sym3> : Stored<double> {
   static constexpr std::size_t cols = 6;
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.doubles(name, cols, rows);
-  }
 };
 template <>
 struct Stored<std::int64_t> {
   static constexpr std::size_t cols = 1;
   static hid_t file_type() { return H5T_STD_I64LE; }
   static hid_t mem_type() { return H5T_NATIVE_INT64; }
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.int64s(name, cols, rows);
+  static auto read(const h5::Reader& f, const char* name, std::size_t c, h5::Part part,
+                   h5::Rows& rows) {
+    return f.int64s(name, c, part, rows);
   }
 };
 template <>
@@ -77,8 +78,9 @@ struct Stored<std::int32_t> {
   static constexpr std::size_t cols = 1;
   static hid_t file_type() { return H5T_STD_I32LE; }
   static hid_t mem_type() { return H5T_NATIVE_INT32; }
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.int32s(name, cols, rows);
+  static auto read(const h5::Reader& f, const char* name, std::size_t c, h5::Part part,
+                   h5::Rows& rows) {
+    return f.int32s(name, c, part, rows);
   }
 };
 template <>
@@ -86,8 +88,9 @@ struct Stored<std::uint8_t> {
   static constexpr std::size_t cols = 1;
   static hid_t file_type() { return H5T_STD_U8LE; }
   static hid_t mem_type() { return H5T_NATIVE_UINT8; }
-  static auto read(const h5::Reader& f, const char* name, std::size_t& rows) {
-    return f.uint8s(name, cols, rows);
+  static auto read(const h5::Reader& f, const char* name, std::size_t c, h5::Part part,
+                   h5::Rows& rows) {
+    return f.uint8s(name, c, part, rows);
   }
 };
 
@@ -102,28 +105,17 @@ void write_particles(h5::ParallelWriter& f, const ParticleStore& p) {
   });
 }
 
-// Every field but the id, put in id order (row_of[id] is the id's row in the file).
-void read_particles(const h5::Reader& f, const std::string& head,
-                    const std::vector<std::size_t>& row_of, ParticleStore& p) {
-  const std::size_t n = row_of.size();
-  for_each_particle_field([&](const auto& row) {
-    using T = typename std::decay_t<decltype(row)>::value_type;
-    using S = Stored<T>;
-    if (std::string_view(row.name) == "id") return;  // the permutation itself
-    const std::string name = particle_dataset(row.name);
-    std::size_t rows = 0;
-    const auto stored = S::read(f, name.c_str(), rows);
-    if (rows != n)
-      throw InputError(head + ": dataset '" + name + "' has " + std::to_string(rows) +
-                       " rows, expected " + std::to_string(n));
-    auto& field = p.*row.data;
-    for (std::size_t i = 0; i < n; ++i)
-      std::memcpy(static_cast<void*>(&field[i]), &stored[S::cols * row_of[i]], sizeof(T));
-  });
+/// The checksum of the root attributes that describe the state (header_checksum).
+std::uint64_t header_checksum(const std::int64_t (&ints)[6], const double (&reals)[6],
+                              const std::string& scheme) {
+  const std::uint64_t rows = h5::rows_checksum(0, ints, 1, sizeof ints) ^
+                             h5::rows_checksum(1, reals, 1, sizeof reals) ^
+                             h5::rows_checksum(2, scheme.data(), 1, scheme.size());
+  return h5::finish_checksum(rows, 3);
 }
 
-/// Collective: the root attributes (format, version, counters, times, energies, scheme) and
-/// the scenario text, the header read_header checks before anything else is read.
+/// Collective: the root attributes (format, version, counters, times, energies, scheme, their
+/// checksum) and the scenario text, the header read_header checks before anything else.
 void write_header(h5::ParallelWriter& f, const CheckpointData& d, int size) {
   f.string_attribute("format", kFormat);
   const std::int64_t ints[] = {kVersion, d.step, d.n_particles, size, d.bonds_broken, d.rebuilds};
@@ -137,6 +129,8 @@ void write_header(h5::ParallelWriter& f, const CheckpointData& d, int size) {
   for (int k = 0; k < 6; ++k)
     f.scalar_attribute(real_names[k], H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &reals[k]);
   f.string_attribute("scheme", d.scheme);
+  const std::uint64_t sum = header_checksum(ints, reals, d.scheme);
+  f.scalar_attribute("header_checksum", H5T_STD_U64LE, H5T_NATIVE_UINT64, &sum);
   f.text_dataset("scenario", d.scenario_yaml);
 }
 
@@ -178,7 +172,8 @@ void write_wall_springs(h5::ParallelWriter& f, const std::vector<WallSpringRecor
 }
 
 /// Checks the format and version first (another program's file is told apart from a damaged
-/// one), then reads the header attributes and the scenario into `d` and checks them.
+/// one), then reads the header attributes and the scenario into `d` and checks them and their
+/// checksums.
 void read_header(const h5::Reader& f, const std::string& head, CheckpointData& d) {
   if (!f.has_attribute("format") || f.string_attribute("format") != kFormat)
     throw InputError(head + ": not a ddem checkpoint (no attribute format = '" +
@@ -199,96 +194,252 @@ void read_header(const h5::Reader& f, const std::string& head, CheckpointData& d
   d.energy_input = f.double_attribute("energy_input");
   d.max_energy_ratio = f.double_attribute("max_energy_ratio");
   d.scheme = f.string_attribute("scheme");
+  const std::int64_t ints[] = {version, d.step, d.n_particles, d.ranks, d.bonds_broken, d.rebuilds};
+  const double reals[] = {d.time,           d.dt,           d.dt_critical,
+                          d.energy_initial, d.energy_input, d.max_energy_ratio};
+  if (f.uint64_attribute("header_checksum") != header_checksum(ints, reals, d.scheme))
+    throw InputError(head +
+                     ": the root attributes (step, time, dt, counters, energies, scheme) fail "
+                     "their checksum 'header_checksum': the file is damaged or was edited");
   d.scenario_yaml = f.text("scenario");
+  const std::size_t bytes = d.scenario_yaml.size();
+  if (f.checksum_of("scenario") !=
+      h5::finish_checksum(h5::rows_checksum(0, d.scenario_yaml.data(), bytes, 1), bytes))
+    throw InputError(head +
+                     ": dataset 'scenario' fails its checksum: the stored scenario is damaged "
+                     "or was edited");
   if (d.step < 0 || d.n_particles <= 0 || !(d.dt > 0) || !(d.time >= 0))
     throw InputError(head + ": inconsistent header (step " + std::to_string(d.step) +
                      ", particles " + std::to_string(d.n_particles) + ", dt " +
                      std::to_string(d.dt) + ")");
 }
 
-/// Every dataset of a table must have its first dataset's rows: a short one is a damaged file.
-void expect_rows(const std::string& head, const char* name, std::size_t got, std::size_t want) {
-  if (got != want)
-    throw InputError(head + ": dataset '" + name + "' has " + std::to_string(got) +
-                     " rows, expected " + std::to_string(want));
-}
+/// One dataset's checksum: the stored value and this rank's part of the computed one.
+struct Check {
+  std::string dataset;
+  std::uint64_t stored = 0, local = 0, rows = 0;
+};
 
-/// The particle table (d.n_particles rows from the header), put in id order: the ids must be
-/// a permutation of 0..n-1, and every radius and mass positive.
-void read_particle_table(const h5::Reader& f, const std::string& head, CheckpointData& d) {
-  const std::size_t n = static_cast<std::size_t>(d.n_particles);
-  std::size_t rows = 0;
-  const std::vector<std::int64_t> id = f.int64s("particles/id", 1, rows);
-  expect_rows(head, "particles/id", rows, n);
-  std::vector<std::size_t> row_of(n, n);
-  for (std::size_t r = 0; r < n; ++r) {
-    if (id[r] < 0 || id[r] >= d.n_particles || row_of[id[r]] != n)
-      throw InputError(head + ": particle ids are not a permutation of 0.." +
-                       std::to_string(n - 1) + " (row " + std::to_string(r) + ")");
-    row_of[id[r]] = r;
-  }
-  ParticleStore& p = d.particles;
-  p.resize(n);
-  p.n_owned = n;
-  for (std::size_t i = 0; i < n; ++i) p.gid[i] = static_cast<std::int64_t>(i);
-  read_particles(f, head, row_of, p);
-  for (std::size_t i = 0; i < n; ++i)
-    if (!(p.radius[i] > 0) || !(p.mass[i] > 0))
-      throw InputError(head + ": particle " + std::to_string(i) +
-                       " has a non-positive radius or mass");
-}
+/// This rank's rows of the tables, as read (file order), before any check of their contents.
+struct RawSlice {
+  ParticleStore p;  ///< rows [first_row, first_row + p.size()) of particles/*
+  std::size_t first_row = 0;
+  std::vector<ContactRecord> contacts;
+  std::size_t contact_row = 0;
+  std::vector<WallSpringRecord> springs;
+  std::size_t spring_row = 0;
+};
 
-/// Contact histories, checked against the particle count and sorted by key (the writers'
-/// rank order is not the reader's).
-std::vector<ContactRecord> read_contacts(const h5::Reader& f, const std::string& head,
-                                         std::int64_t n_particles) {
-  std::size_t rows = 0;
-  const auto ids = f.int64s("contacts/ids", 2, rows);
-  const std::size_t nc = rows;
-  const auto state = f.uint8s("contacts/state", 1, rows);
-  expect_rows(head, "contacts/state", rows, nc);
-  const auto d0 = f.doubles("contacts/d0", 1, rows);
-  expect_rows(head, "contacts/d0", rows, nc);
-  const auto fte = f.doubles("contacts/f_te", 3, rows);
-  expect_rows(head, "contacts/f_te", rows, nc);
-  std::vector<ContactRecord> contacts(nc);
-  for (std::size_t k = 0; k < nc; ++k) {
-    const std::int64_t a = ids[2 * k], b = ids[2 * k + 1];
-    if (a < 0 || b >= n_particles || a >= b || state[k] > 2)
-      throw InputError(head + ": contact row " + std::to_string(k) + " is inconsistent (ids " +
-                       std::to_string(a) + ", " + std::to_string(b) + ", state " +
-                       std::to_string(state[k]) + ")");
-    contacts[k] = {a,
-                   b,
-                   static_cast<BondState>(state[k]),
-                   d0[k],
-                   {fte[3 * k], fte[3 * k + 1], fte[3 * k + 2]}};
+/// Reads this rank's part of datasets and notes their checksums.
+struct SliceReader {
+  const h5::Reader& f;
+  const std::string& head;
+  h5::Part part;
+  std::vector<Check> checks;
+
+  template <class E>
+  std::vector<E> read(const std::string& name, std::size_t cols, h5::Rows& rows) {
+    std::vector<E> v = Stored<E>::read(f, name.c_str(), cols, part, rows);
+    checks.push_back({name, f.checksum_of(name.c_str()),
+                      h5::rows_checksum(rows.begin, v.data(), rows.size(), cols * sizeof(E)),
+                      rows.total});
+    return v;
   }
-  std::sort(contacts.begin(), contacts.end(), [](const ContactRecord& l, const ContactRecord& r) {
-    return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
+  /// Every dataset of a table must have its first dataset's rows: a short one is damage.
+  void expect_rows(const std::string& name, std::size_t got, std::size_t want) const {
+    if (got != want)
+      throw InputError(head + ": dataset '" + name + "' has " + std::to_string(got) +
+                       " rows, expected " + std::to_string(want));
+  }
+};
+
+template <class T>
+using Element = std::conditional_t<std::is_same_v<T, Vec3> || std::is_same_v<T, Sym3>, double, T>;
+
+/// This rank's rows of every particles/<field> dataset (n rows each).
+void read_particle_rows(SliceReader& s, std::size_t n, RawSlice& raw) {
+  ParticleStore& p = raw.p;
+  bool first = true;
+  for_each_particle_field([&](const auto& row) {
+    using T = typename std::decay_t<decltype(row)>::value_type;
+    using E = Element<T>;
+    const std::string name = particle_dataset(row.name);
+    h5::Rows rows;
+    const std::vector<E> v = s.read<E>(name, Stored<T>::cols, rows);
+    s.expect_rows(name, rows.total, n);
+    if (first) p.resize(rows.size()), raw.first_row = rows.begin, first = false;
+    if (!v.empty())
+      std::memcpy(static_cast<void*>((p.*row.data).data()), v.data(), sizeof(E) * v.size());
   });
-  return contacts;
+  p.n_owned = p.size();
 }
 
-/// Tangential wall springs, checked against the particle count (kept in file order).
-std::vector<WallSpringRecord> read_wall_springs(const h5::Reader& f, const std::string& head,
-                                                std::int64_t n_particles) {
-  std::size_t rows = 0;
-  const auto wall = f.int32s("wall_springs/wall", 1, rows);
-  const std::size_t ns = rows;
-  const auto wid = f.int64s("wall_springs/id", 1, rows);
-  expect_rows(head, "wall_springs/id", rows, ns);
-  const auto spring = f.doubles("wall_springs/spring", 3, rows);
-  expect_rows(head, "wall_springs/spring", rows, ns);
-  std::vector<WallSpringRecord> springs(ns);
-  for (std::size_t k = 0; k < ns; ++k) {
-    if (wall[k] < 0 || wid[k] < 0 || wid[k] >= n_particles)
-      throw InputError(head + ": wall spring row " + std::to_string(k) + " is inconsistent");
-    springs[k] = {wall[k], wid[k], {spring[3 * k], spring[3 * k + 1], spring[3 * k + 2]}};
+/// This rank's rows of contacts/{ids, state, d0, f_te} (not yet checked).
+void read_contact_rows(SliceReader& s, RawSlice& raw) {
+  h5::Rows rows;
+  const auto ids = s.read<std::int64_t>("contacts/ids", 2, rows);
+  const std::size_t nc = rows.total;
+  raw.contact_row = rows.begin;
+  const auto state = s.read<std::uint8_t>("contacts/state", 1, rows);
+  s.expect_rows("contacts/state", rows.total, nc);
+  const auto d0 = s.read<double>("contacts/d0", 1, rows);
+  s.expect_rows("contacts/d0", rows.total, nc);
+  const auto fte = s.read<double>("contacts/f_te", 3, rows);
+  s.expect_rows("contacts/f_te", rows.total, nc);
+  raw.contacts.resize(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    raw.contacts[k] = {ids[2 * k],
+                       ids[2 * k + 1],
+                       static_cast<BondState>(state[k]),
+                       d0[k],
+                       {fte[3 * k], fte[3 * k + 1], fte[3 * k + 2]}};
+}
+
+/// This rank's rows of wall_springs/{wall, id, spring} (not yet checked).
+void read_spring_rows(SliceReader& s, RawSlice& raw) {
+  h5::Rows rows;
+  const auto wall = s.read<std::int32_t>("wall_springs/wall", 1, rows);
+  const std::size_t ns = rows.total;
+  raw.spring_row = rows.begin;
+  const auto wid = s.read<std::int64_t>("wall_springs/id", 1, rows);
+  s.expect_rows("wall_springs/id", rows.total, ns);
+  const auto spring = s.read<double>("wall_springs/spring", 3, rows);
+  s.expect_rows("wall_springs/spring", rows.total, ns);
+  raw.springs.resize(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    raw.springs[k] = {wall[k], wid[k], {spring[3 * k], spring[3 * k + 1], spring[3 * k + 2]}};
+}
+
+/// Collective: the first dataset whose checksum over all ranks' rows differs from the stored
+/// one (the same answer on every rank), or "".
+std::string checksum_error(MPI_Comm comm, const std::string& head, const std::vector<Check>& c) {
+  std::vector<std::uint64_t> sums(c.size());
+  for (std::size_t k = 0; k < c.size(); ++k) sums[k] = c[k].local;
+  if (!sums.empty())
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), static_cast<int>(sums.size()), MPI_UINT64_T, MPI_BXOR,
+                  comm);
+  for (std::size_t k = 0; k < c.size(); ++k)
+    if (h5::finish_checksum(sums[k], c[k].rows) != c[k].stored)
+      return head + ": dataset '" + c[k].dataset +
+             "' fails its checksum: the file is damaged or was edited";
+  return {};
+}
+
+/// The first non-finite value of this rank's rows of a floating-point particle field, or "".
+template <class T>
+std::string non_finite(const std::string& head, const char* field, const std::vector<T>& v,
+                       std::size_t first_row) {
+  if constexpr (std::is_same_v<Element<T>, double>) {
+    constexpr std::size_t cols = sizeof(T) / sizeof(double);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      double x[cols];
+      std::memcpy(x, &v[i], sizeof x);
+      for (double c : x)
+        if (!std::isfinite(c))
+          return head + ": dataset '" + particle_dataset(field) + "' row " +
+                 std::to_string(first_row + i) +
+                 " holds a non-finite value (NaN or infinity): the file is damaged";
+    }
   }
-  return springs;
+  return {};
 }
 
+/// This rank's first inconsistent row, or "": particle ids out of range, a non-positive
+/// radius or mass, non-finite values, contacts or wall springs naming no particle.
+std::string row_error(const std::string& head, std::int64_t n, const RawSlice& raw) {
+  const ParticleStore& p = raw.p;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const std::string row = std::to_string(raw.first_row + i);
+    if (p.gid[i] < 0 || p.gid[i] >= n)
+      return head + ": particle ids are not a permutation of 0.." + std::to_string(n - 1) +
+             " (row " + row + " holds id " + std::to_string(p.gid[i]) + ")";
+    if (!(p.radius[i] > 0) || !(p.mass[i] > 0))
+      return head + ": particle " + std::to_string(p.gid[i]) + " (row " + row +
+             ") has a non-positive radius or mass";
+  }
+  std::string error;
+  for_each_particle_field([&](const auto& f) {
+    if (error.empty()) error = non_finite(head, f.name, p.*f.data, raw.first_row);
+  });
+  if (!error.empty()) return error;
+  for (std::size_t k = 0; k < raw.contacts.size(); ++k) {
+    const ContactRecord& c = raw.contacts[k];
+    const auto state = static_cast<unsigned>(c.state);
+    if (c.gid_a < 0 || c.gid_b >= n || c.gid_a >= c.gid_b || state > 2)
+      return head + ": contact row " + std::to_string(raw.contact_row + k) +
+             " is inconsistent (ids " + std::to_string(c.gid_a) + ", " + std::to_string(c.gid_b) +
+             ", state " + std::to_string(state) + ")";
+  }
+  for (std::size_t k = 0; k < raw.springs.size(); ++k) {
+    const WallSpringRecord& s = raw.springs[k];
+    if (s.wall < 0 || s.gid < 0 || s.gid >= n)
+      return head + ": wall spring row " + std::to_string(raw.spring_row + k) + " is inconsistent";
+  }
+  return {};
+}
+
+/// Collective: ids that appear twice (each id's block rank sees all its rows), or "". With
+/// every id in range and n rows in all, no repeat means a permutation.
+std::string permutation_error(MPI_Comm comm, const std::string& head, const IdBlocks& blocks,
+                              const RawSlice& raw) {
+  struct IdRow {
+    std::int64_t id, row;
+  };
+  std::vector<IdRow> mine(raw.p.size());
+  std::vector<int> dest(raw.p.size());
+  for (std::size_t i = 0; i < raw.p.size(); ++i) {
+    mine[i] = {raw.p.gid[i], static_cast<std::int64_t>(raw.first_row + i)};
+    dest[i] = blocks.rank_of(raw.p.gid[i]);
+  }
+  std::vector<IdRow> got = exchange(comm, mine, dest);
+  std::sort(got.begin(), got.end(), [](const IdRow& l, const IdRow& r) {
+    return l.id != r.id ? l.id < r.id : l.row < r.row;
+  });
+  for (std::size_t k = 1; k < got.size(); ++k)
+    if (got[k].id == got[k - 1].id)
+      return head + ": particle ids are not a permutation of 0.." + std::to_string(blocks.n - 1) +
+             " (row " + std::to_string(got[k].row) + " repeats id " + std::to_string(got[k].id) +
+             " of row " + std::to_string(got[k - 1].row) + ")";
+  return {};
+}
+
+/// Collective: every particle to its id's block rank, every contact to the block ranks of its
+/// ends, every wall spring to its particle's; the result in `d`.
+void to_blocks(MPI_Comm comm, const IdBlocks& blocks, RawSlice& raw, CheckpointData& d) {
+  ParticleStore& p = raw.p;
+  std::vector<std::size_t> order(p.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t l, std::size_t r) { return p.gid[l] < p.gid[r]; });
+  p.select(order);
+  p.n_owned = p.size();
+  std::vector<int> dest(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) dest[i] = blocks.rank_of(p.gid[i]);
+  migrate_particles(comm, p, dest);
+  d.particles = std::move(p);
+  d.first_id = blocks.begin(rank_of(comm));
+
+  std::vector<ContactRecord> contacts;
+  dest.clear();
+  for (const ContactRecord& c : raw.contacts) {
+    const int ra = blocks.rank_of(c.gid_a), rb = blocks.rank_of(c.gid_b);
+    contacts.push_back(c), dest.push_back(ra);
+    if (rb != ra) contacts.push_back(c), dest.push_back(rb);
+  }
+  d.contacts = exchange(comm, contacts, dest);
+  std::sort(d.contacts.begin(), d.contacts.end(),
+            [](const ContactRecord& l, const ContactRecord& r) {
+              return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
+            });
+  dest.clear();
+  for (const WallSpringRecord& s : raw.springs) dest.push_back(blocks.rank_of(s.gid));
+  d.wall_springs = exchange(comm, raw.springs, dest);
+}
+
+/// Collective: `error` of the lowest rank that has one, thrown on every rank.
+void throw_first(MPI_Comm comm, const std::string& error) {
+  if (std::string first = first_error(comm, error); !first.empty()) throw InputError(first);
+}
 }  // namespace
 
 void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& d) {
@@ -301,6 +452,7 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
   try {
     h5::QuietErrors quiet;
     h5::ParallelWriter f(comm, tmp, "checkpoint");
+    f.enable_checksums();
     write_header(f, d, size);
     write_particles(f, d.particles);
     write_contacts(f, d.contacts);
@@ -331,23 +483,44 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
   if (!error.empty()) throw std::runtime_error(error);
 }
 
-CheckpointData read_checkpoint(const std::string& path) {
+CheckpointData read_checkpoint_slice(MPI_Comm comm, const std::string& path) {
   const std::string head = "checkpoint " + path;
-  h5::QuietErrors quiet;
   CheckpointData d;
-  try {
-    h5::Reader f(path);
-    read_header(f, head, d);
-    read_particle_table(f, head, d);
-    d.contacts = read_contacts(f, head, d.n_particles);
-    d.wall_springs = read_wall_springs(f, head, d.n_particles);
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception& e) {
-    // The HDF5 reader's messages start with the quoted path.
-    throw InputError("checkpoint " + std::string(e.what()));
+  RawSlice raw;
+  std::vector<Check> checks;
+  std::string error;
+  {
+    h5::QuietErrors quiet;
+    try {
+      h5::Reader f(path);
+      read_header(f, head, d);
+      SliceReader s{
+          f,
+          head,
+          {static_cast<std::size_t>(rank_of(comm)), static_cast<std::size_t>(size_of(comm))},
+          {}};
+      read_particle_rows(s, static_cast<std::size_t>(d.n_particles), raw);
+      read_contact_rows(s, raw);
+      read_spring_rows(s, raw);
+      checks = std::move(s.checks);
+    } catch (const InputError& e) {
+      error = e.what();
+    } catch (const std::exception& e) {
+      // The HDF5 reader's messages start with the quoted path.
+      error = "checkpoint " + std::string(e.what());
+    }
   }
+  throw_first(comm, error);
+  throw_first(comm, checksum_error(comm, head, checks));
+  throw_first(comm, row_error(head, d.n_particles, raw));
+  const IdBlocks blocks{d.n_particles, size_of(comm)};
+  throw_first(comm, permutation_error(comm, head, blocks, raw));
+  to_blocks(comm, blocks, raw, d);
   return d;
+}
+
+CheckpointData read_checkpoint(const std::string& path) {
+  return read_checkpoint_slice(MPI_COMM_SELF, path);
 }
 
 }  // namespace ddem

@@ -1,6 +1,7 @@
 #include "io/hdf5_io.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
@@ -23,6 +24,40 @@ std::string take_error() {
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
   H5Eclear2(H5E_DEFAULT);
   return detail;
+}
+
+// ---- checksums ----
+
+namespace {
+
+std::uint64_t mix64(std::uint64_t z) {  // the splitmix64 finaliser
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
+std::uint64_t rows_checksum(std::uint64_t first_row, const void* data, std::size_t n_rows,
+                            std::size_t row_bytes) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::uint64_t out = 0;
+  for (std::size_t r = 0; r < n_rows; ++r) {
+    std::uint64_t h = mix64((first_row + r) ^ 0x243f6a8885a308d3ULL);
+    const unsigned char* row = bytes + r * row_bytes;
+    for (std::size_t at = 0; at < row_bytes; at += 8) {
+      std::uint64_t word = 0;
+      std::memcpy(&word, row + at, std::min<std::size_t>(8, row_bytes - at));
+      h = mix64(h ^ word);
+    }
+    out ^= h;
+  }
+  return out;
+}
+
+std::uint64_t finish_checksum(std::uint64_t xor_of_rows, std::uint64_t n_rows) {
+  return xor_of_rows ^ mix64(~n_rows);
 }
 
 // ---- ParallelWriter ----
@@ -86,16 +121,28 @@ std::int64_t ParallelWriter::dataset(const char* name, hid_t file_type, hid_t me
           "write " + what);
   }
   if (components != nullptr) string_attribute_on(dset.get(), "components", components, what);
+  if (checksums_) {
+    const std::size_t row_bytes = cols * H5Tget_size(mem_type);
+    std::uint64_t sum = rows_checksum(static_cast<std::uint64_t>(offset), data, n_local, row_bytes);
+    MPI_Allreduce(MPI_IN_PLACE, &sum, 1, MPI_UINT64_T, MPI_BXOR, comm_);
+    sum = finish_checksum(sum, static_cast<std::uint64_t>(n_global));
+    scalar_attribute_on(dset.get(), "checksum", H5T_STD_U64LE, H5T_NATIVE_UINT64, &sum, what);
+  }
   return offset;
 }
 
 void ParallelWriter::scalar_attribute(const char* name, hid_t file_type, hid_t mem_type,
                                       const void* value) {
-  const std::string what = std::string("attribute '") + name + "'";
+  scalar_attribute_on(file_.get(), name, file_type, mem_type, value, "the file");
+}
+
+void ParallelWriter::scalar_attribute_on(hid_t loc, const char* name, hid_t file_type,
+                                         hid_t mem_type, const void* value,
+                                         const std::string& owner) {
+  const std::string what = std::string("attribute '") + name + "' of " + owner;
   Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-  Handle attr =
-      check(H5Acreate2(file_.get(), name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-            H5Aclose, "create " + what);
+  Handle attr = check(H5Acreate2(loc, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                      H5Aclose, "create " + what);
   check(H5Awrite(attr.get(), mem_type, value), "write " + what);
 }
 
@@ -214,6 +261,67 @@ std::vector<T> Reader::read_all(const char* name, hid_t mem_type, H5T_class_t ex
   if (!out.empty() && H5Dread(dset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
     fail(std::string("cannot read dataset '") + name + "' (truncated or damaged file)");
   return out;
+}
+
+template <class T>
+std::vector<T> Reader::read_part(const char* name, hid_t mem_type, H5T_class_t expected_class,
+                                 std::size_t expected_cols, Part part, Rows& rows) const {
+  Handle dset = open_dataset(name, expected_cols, rows.total, expected_class);
+  rows.begin = rows.total * part.index / part.count;
+  rows.end = rows.total * (part.index + 1) / part.count;
+  std::vector<T> out(rows.size() * expected_cols);
+  if (out.empty()) return out;
+  const int rank = expected_cols == 1 ? 1 : 2;
+  Handle file_space(H5Dget_space(dset.get()), H5Sclose);
+  const hsize_t start[2] = {rows.begin, 0}, count[2] = {rows.size(), expected_cols};
+  Handle mem_space(H5Screate_simple(rank, count, nullptr), H5Sclose);
+  if (file_space.get() < 0 || mem_space.get() < 0 ||
+      H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
+      H5Dread(dset.get(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, out.data()) < 0)
+    fail(std::string("cannot read rows ") + std::to_string(rows.begin) + ".." +
+         std::to_string(rows.end - 1) + " of dataset '" + name + "' (truncated or damaged file)");
+  return out;
+}
+
+std::vector<double> Reader::doubles(const char* name, std::size_t cols, Part part,
+                                    Rows& rows) const {
+  return read_part<double>(name, H5T_NATIVE_DOUBLE, H5T_FLOAT, cols, part, rows);
+}
+std::vector<std::int64_t> Reader::int64s(const char* name, std::size_t cols, Part part,
+                                         Rows& rows) const {
+  return read_part<std::int64_t>(name, H5T_NATIVE_INT64, H5T_INTEGER, cols, part, rows);
+}
+std::vector<std::int32_t> Reader::int32s(const char* name, std::size_t cols, Part part,
+                                         Rows& rows) const {
+  return read_part<std::int32_t>(name, H5T_NATIVE_INT32, H5T_INTEGER, cols, part, rows);
+}
+std::vector<std::uint8_t> Reader::uint8s(const char* name, std::size_t cols, Part part,
+                                         Rows& rows) const {
+  return read_part<std::uint8_t>(name, H5T_NATIVE_UINT8, H5T_INTEGER, cols, part, rows);
+}
+
+std::uint64_t Reader::checksum_of(const char* name) const {
+  const std::string what = std::string("dataset '") + name + "'";
+  if (!has(name)) fail("missing " + what);
+  Handle dset(H5Dopen2(file_.get(), name, H5P_DEFAULT), H5Dclose);
+  if (dset.get() < 0) fail("cannot open " + what);
+  if (H5Aexists(dset.get(), "checksum") <= 0) {
+    H5Eclear2(H5E_DEFAULT);
+    fail(what + " has no attribute 'checksum' (the file is damaged or was edited)");
+  }
+  Handle attr(H5Aopen(dset.get(), "checksum", H5P_DEFAULT), H5Aclose);
+  std::uint64_t v = 0;
+  if (attr.get() < 0 || H5Aread(attr.get(), H5T_NATIVE_UINT64, &v) < 0)
+    fail("cannot read the attribute 'checksum' of " + what);
+  return v;
+}
+
+std::uint64_t Reader::uint64_attribute(const char* name) const {
+  Handle attr = open_attribute(name, H5T_INTEGER);
+  std::uint64_t v = 0;
+  if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &v) < 0)
+    fail(std::string("cannot read attribute '") + name + "'");
+  return v;
 }
 
 std::vector<double> Reader::doubles(const char* name, std::size_t cols, std::size_t& rows) const {

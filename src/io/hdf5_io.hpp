@@ -62,6 +62,25 @@ class QuietErrors {
 /// The innermost entry of the current HDF5 error stack (the actual cause), then clears it.
 std::string take_error();
 
+/// Dataset checksums, computable from slices: each row's bytes are hashed (splitmix64 rounds)
+/// with its global row index as the key, and the row hashes are combined by XOR, so that ranks
+/// holding any partition of the rows get the whole dataset's value by an XOR reduction, in any
+/// order. `finish_checksum` folds in the total row count. A changed byte, a moved row or a
+/// missing row changes the value (but for a 2^-64 chance).
+std::uint64_t rows_checksum(std::uint64_t first_row, const void* data, std::size_t n_rows,
+                            std::size_t row_bytes);
+std::uint64_t finish_checksum(std::uint64_t xor_of_rows, std::uint64_t n_rows);
+
+/// A reader's share of a dataset's rows: [n index / count, n (index + 1) / count) of its n.
+struct Part {
+  std::size_t index = 0, count = 1;
+};
+/// Rows of a dataset: its total, and the [begin, end) that were read.
+struct Rows {
+  std::size_t total = 0, begin = 0, end = 0;
+  std::size_t size() const { return end - begin; }
+};
+
 /// One file open for a collective write. Every dataset is distributed by rows: each rank
 /// contributes its own rows, stacked in rank order. Throws std::runtime_error naming `label`
 /// and the file on any HDF5 failure (the same on every rank, as the calls are collective).
@@ -83,6 +102,9 @@ class ParallelWriter {
   void text_dataset(const char* name, const std::string& text);
   /// Collective: closes the file (flushing it); failure throws.
   void close();
+  /// From now on every dataset gets a uint64 attribute `checksum` (rows_checksum over all
+  /// ranks' rows, finish_checksum), the value of its elements in memory type.
+  void enable_checksums() { checksums_ = true; }
 
  private:
   [[noreturn]] void fail(const std::string& what) const;
@@ -90,9 +112,12 @@ class ParallelWriter {
   void check(herr_t status, const std::string& what) const;
   void string_attribute_on(hid_t loc, const char* name, const std::string& value,
                            const std::string& owner);
+  void scalar_attribute_on(hid_t loc, const char* name, hid_t file_type, hid_t mem_type,
+                           const void* value, const std::string& owner);
 
   MPI_Comm comm_;
   int rank_ = 0;
+  bool checksums_ = false;
   std::string path_, label_;
   Handle file_, dxpl_, dcpl_, lcpl_;
 };
@@ -118,6 +143,14 @@ class Reader {
   std::vector<std::uint8_t> uint8s(const char* name, std::size_t expected_cols,
                                    std::size_t& rows) const;
   std::string text(const char* name) const;  ///< a 1-D byte dataset written by text_dataset
+  /// The same, only the rows of `part` (a hyperslab: the other rows are not read).
+  std::vector<double> doubles(const char* name, std::size_t cols, Part part, Rows& rows) const;
+  std::vector<std::int64_t> int64s(const char* name, std::size_t cols, Part part, Rows& rows) const;
+  std::vector<std::int32_t> int32s(const char* name, std::size_t cols, Part part, Rows& rows) const;
+  std::vector<std::uint8_t> uint8s(const char* name, std::size_t cols, Part part, Rows& rows) const;
+  /// The `checksum` attribute of dataset `name` (ParallelWriter::enable_checksums).
+  std::uint64_t checksum_of(const char* name) const;
+  std::uint64_t uint64_attribute(const char* name) const;
   double double_attribute(const char* name) const;
   std::int64_t int64_attribute(const char* name) const;
   std::string string_attribute(const char* name) const;
@@ -126,6 +159,9 @@ class Reader {
  private:
   Handle open_dataset(const char* name, std::size_t expected_cols, std::size_t& rows,
                       H5T_class_t expected_class) const;
+  template <class T>
+  std::vector<T> read_part(const char* name, hid_t mem_type, H5T_class_t expected_class,
+                           std::size_t expected_cols, Part part, Rows& rows) const;
   template <class T>
   std::vector<T> read_all(const char* name, hid_t mem_type, H5T_class_t expected_class,
                           std::size_t expected_cols, std::size_t& rows) const;

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include "ddem/parallel/cell_partition.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exchange.hpp"
 #include "ddem/parallel/migration.hpp"
 #include "ddem/solver/simulation.hpp"
 #include "ddem/specimen/sets.hpp"
@@ -39,9 +41,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
 Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart)
     : comm_(comm), rank_(rank_of(comm)), size_(size_of(comm)), sc_(scenario), halo_(comm) {
   choose_scheme();
-  if (restart && restart->scheme != to_string(sc_.scheme))
-    throw InputError("checkpoint: written by the " + restart->scheme +
-                     " scheme, the scenario asks for " + to_string(sc_.scheme));
+  if (restart) check_restart(*restart);
   elasticity_ = {sc_.material.E_p, sc_.material.nu_p};
   pass_.configure(sc_.material);
 
@@ -72,12 +72,23 @@ void Simulation::choose_scheme() {
   }
 }
 
+void Simulation::check_restart(const CheckpointData& ck) const {
+  if (ck.scheme != to_string(sc_.scheme))
+    throw InputError("checkpoint: written by the " + ck.scheme + " scheme, the scenario asks for " +
+                     to_string(sc_.scheme));
+  // The stored scenario must describe the stored state (a checksum catches edits; this catches
+  // a scenario and a state that were put together).
+  if (sc_.specimen.lattice && lattice_size(*sc_.specimen.lattice) != ck.n_particles)
+    throw InputError(sc_.file + ": key 'specimen.lattice': the lattice has " +
+                     std::to_string(lattice_size(*sc_.specimen.lattice)) +
+                     " particles, the checkpoint holds " + std::to_string(ck.n_particles) +
+                     ": the stored scenario does not match the stored state");
+}
+
 SpecimenSlice Simulation::initial_slice(const CheckpointData* restart) const {
   SpecimenSlice slice;
-  if (restart) {  // the checkpoint is read whole on every rank (for now); keep a block of it
-    const auto [begin, end] = id_block(restart->n_particles, rank_, size_);
+  if (restart) {  // the particles come from the checkpoint (take_slice)
     slice.n_global = restart->n_particles;
-    for (std::int64_t id = begin; id < end; ++id) slice.id.push_back(id);
     return slice;
   }
   return build_specimen_slice(comm_, sc_.specimen);
@@ -86,9 +97,20 @@ SpecimenSlice Simulation::initial_slice(const CheckpointData* restart) const {
 void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* restart) {
   n_global_ = slice.n_global;
   if (restart) {
-    std::vector<std::size_t> mine(slice.id.begin(), slice.id.end());
-    p_ = restart->particles;
-    p_.select(mine);  // every field exactly as written, ids ascending
+    // Our block of ids, every field exactly as written, ids ascending: from a block read by
+    // read_checkpoint_slice on this communicator, or cut from a whole checkpoint.
+    const auto [begin, end] = id_block(n_global_, rank_, size_);
+    const ParticleStore& ck = restart->particles;
+    if (restart->first_id == begin && ck.size() == static_cast<std::size_t>(end - begin)) {
+      p_ = ck;
+    } else if (restart->first_id == 0 && ck.size() == static_cast<std::size_t>(n_global_)) {
+      std::vector<std::size_t> mine(static_cast<std::size_t>(end - begin));
+      for (std::size_t k = 0; k < mine.size(); ++k) mine[k] = static_cast<std::size_t>(begin) + k;
+      p_ = ck;
+      p_.select(mine);
+    } else {
+      throw std::logic_error("checkpoint data read on another communicator");
+    }
   } else {
     for (std::size_t i = 0; i < slice.size(); ++i)
       p_.push_back(slice.id[i], slice.x[i], slice.radius[i], sc_.material.density);
@@ -239,11 +261,28 @@ void Simulation::check_initial_overlaps() const {
   throw InputError(msg.str());
 }
 
-void Simulation::resume(const CheckpointData& ck) {
+TravellingHistories Simulation::restart_histories(const CheckpointData& ck) const {
+  // The histories of our block's ids go to the particles' owners after the partition.
+  const IdBlocks blocks{n_global_, size_};
+  const std::int64_t begin = blocks.begin(rank_), end = blocks.end(rank_);
+  const auto in_block = [&](std::int64_t gid) { return gid >= begin && gid < end; };
+  TravellingHistories held;
+  for (const ContactRecord& c : ck.contacts)
+    if (in_block(c.gid_a) || in_block(c.gid_b)) held.contacts.push_back(c);
   for (const WallSpringRecord& s : ck.wall_springs)
-    if (static_cast<std::size_t>(s.wall) >= walls_.size())
-      throw InputError("checkpoint: a wall spring refers to wall " + std::to_string(s.wall) +
-                       ", the scenario has " + std::to_string(walls_.size()) + " walls");
+    if (in_block(s.gid)) held.wall_springs.push_back(s);
+  TravellingHistories mine = route_to_owners(comm_, p_, blocks, held);
+  std::string error;
+  for (const WallSpringRecord& s : mine.wall_springs)
+    if (error.empty() && static_cast<std::size_t>(s.wall) >= walls_.size())
+      error = "checkpoint: a wall spring refers to wall " + std::to_string(s.wall) +
+              ", the scenario has " + std::to_string(walls_.size()) + " walls";
+  if (std::string first = first_error(comm_, error); !first.empty()) throw InputError(first);
+  return mine;
+}
+
+void Simulation::resume(const CheckpointData& ck) {
+  const TravellingHistories mine = restart_histories(ck);
   time_ = ck.time;
   step_ = ck.step;
   dt_ = ck.dt;
@@ -253,14 +292,11 @@ void Simulation::resume(const CheckpointData& ck) {
   rebuilds_ = ck.rebuilds;                           // the rebuild below counts as one more
   breaks_.count = rank_ == 0 ? ck.bonds_broken : 0;  // only the global sum is reported
   for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
-  // Histories with an owned end; rebuild() keeps those whose pair it finds.
-  std::vector<ContactRecord> imported;
-  for (const ContactRecord& c : ck.contacts)
-    if (owned_index(p_, c.gid_a) >= 0 || owned_index(p_, c.gid_b) >= 0) imported.push_back(c);
-  for (const WallSpringRecord& s : ck.wall_springs)
+  // Histories with an owned end (sorted by key); rebuild() keeps those whose pair it finds.
+  for (const WallSpringRecord& s : mine.wall_springs)
     if (owned_index(p_, s.gid) >= 0)
       walls_[static_cast<std::size_t>(s.wall)].spring[s.gid] = s.spring;
-  rebuild(imported);
+  rebuild(mine.contacts);
   rebalancer_.report(comm_, p_, contacts_, step_);
   rebalancer_.set_reference_imbalance(Rebalancer::load_imbalance(comm_, p_, contacts_));
   // As the last kick of the checkpointed step left it (the next step's stability test reads it).

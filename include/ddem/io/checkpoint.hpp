@@ -2,14 +2,17 @@
 // Checkpoint files (infrastructure): the complete state of a run in one HDF5 file, written
 // collectively and atomically, read back on any number of ranks.
 //
-// Layout (format "ddem checkpoint", version 1). Root attributes: format, version, step, time (s),
+// Layout (format "ddem checkpoint", version 2). Root attributes: format, version, step, time (s),
 // dt, dt_critical (s), n_particles, ranks (that wrote it), scheme, bonds_broken, rebuilds,
 // energy_initial, energy_input (J, the instability check's budget), max_energy_ratio (the
-// runner's running maximum). Datasets: scenario (bytes: the resolved scenario YAML);
-// particles/{id, radius, mass, inertia, fix, n_contacts, n_broken, x0, x, v, w, force, torque,
-// strain, deformation, stress}; contacts/{id_a, id_b, state, d0, f_te} (every pair with a
-// history, once); wall_springs/{wall, id, spring}. Rows are in the writers' rank order; readers
-// sort by id.
+// runner's running maximum), header_checksum (uint64 over the twelve numbers and the scheme).
+// Datasets: scenario (bytes: the resolved scenario YAML); particles/{id, radius, mass, inertia,
+// fix, n_contacts, n_broken, x0, x, v, w, force, torque, strain, deformation, stress};
+// contacts/{ids (N x 2), state, d0, f_te} (every pair with a history, once);
+// wall_springs/{wall, id, spring}. Every dataset has a uint64 attribute `checksum`
+// (h5::rows_checksum: per-row hashes keyed by the global row index, combined by XOR, so that
+// ranks verify it from their slices with one reduction). Rows are in the writers' rank order;
+// readers redistribute them by id.
 #include <mpi.h>
 
 #include <cstdint>
@@ -33,12 +36,15 @@ struct CheckpointData {
   double energy_input = 0;    ///< J, work of loads and walls so far
   double max_energy_ratio = 0;
   std::string scenario_yaml;  ///< resolved scenario of the run
-  /// Writing: this rank's owned particles. Reading: all particles, in id order (id = index).
+  /// Writing: this rank's owned particles. Reading: the reader's block of ids, [N r / P,
+  /// N (r + 1) / P) on rank r of P, in id order (all particles for read_checkpoint).
   ParticleStore particles;
+  std::int64_t first_id = 0;  ///< reading: the id of particles[0]
   /// Writing: the pairs this rank is responsible for (each pair on exactly one rank).
-  /// Reading: all pairs, sorted by (gid_a, gid_b).
+  /// Reading: the pairs with an end in the block, sorted by (gid_a, gid_b).
   std::vector<ContactRecord> contacts;
-  std::vector<WallSpringRecord> wall_springs;  ///< same convention as contacts
+  /// Writing as contacts. Reading: the springs of the block's particles, in file order.
+  std::vector<WallSpringRecord> wall_springs;
 };
 
 /// Collective: writes `local` (each rank its share) to `path` through `path.tmp` and a rename by
@@ -47,9 +53,19 @@ struct CheckpointData {
 /// rank) naming the file if anything fails; the previous checkpoint is then left untouched.
 void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& local);
 
-/// Reads a whole checkpoint (call on every rank that needs it; no communication). Throws
-/// InputError naming the file and what is wrong for a missing, non-HDF5, truncated or foreign
-/// file, a version this build does not know, or inconsistent contents.
+/// Collective: each rank reads its slice of the rows of every table (a hyperslab, N / P rows),
+/// verifies the checksums (one XOR reduction), checks the rows, and the records then move to
+/// the ranks of the id blocks (see CheckpointData): O(N / P) memory and reading per rank.
+/// Throws InputError on every rank, with the message of the lowest rank that found a problem
+/// (naming the file, and the dataset or row), for a missing, non-HDF5, truncated or foreign
+/// file, a version this build does not know, a checksum that fails (a flipped byte, an edited
+/// scenario), non-finite values (a damaged file), ids that are not a permutation, or other
+/// inconsistent contents.
+CheckpointData read_checkpoint_slice(MPI_Comm comm, const std::string& path);
+
+/// The whole checkpoint on the calling rank alone (read_checkpoint_slice on MPI_COMM_SELF):
+/// every particle in id order, every pair, every spring. For tests and tools; a run restarts
+/// with read_checkpoint_slice.
 CheckpointData read_checkpoint(const std::string& path);
 
 }  // namespace ddem

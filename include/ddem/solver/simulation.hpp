@@ -24,6 +24,7 @@
 #include "ddem/laws/deformation.hpp"
 #include "ddem/neighbor/neighbor.hpp"
 #include "ddem/parallel/halo.hpp"
+#include "ddem/parallel/migration.hpp"
 #include "ddem/parallel/partition.hpp"
 #include "ddem/solver/contact_pass.hpp"
 #include "ddem/solver/energy_monitor.hpp"
@@ -180,6 +181,8 @@ class Simulation {
   void start();
   void choose_time_step();
   void resume(const CheckpointData& ck);
+  void check_restart(const CheckpointData& ck) const;  // the scheme and the stored scenario
+  TravellingHistories restart_histories(const CheckpointData& ck) const;  // collective
   void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
   void locate_sets();                   // owned local indices of the load and monitor sets
 
