@@ -1,6 +1,7 @@
 #include "ddem/parallel/exchange.hpp"
 
 #include <algorithm>
+#include <limits>
 
 namespace ddem {
 
@@ -16,6 +17,12 @@ std::string first_error(MPI_Comm comm, const std::string& error) {
   std::string out = rank == first ? error : std::string(length, '\0');
   MPI_Bcast(out.data(), static_cast<int>(length), MPI_CHAR, first, comm);
   return out;
+}
+
+std::string first_error(MPI_Comm comm, const std::string& error, std::int64_t key) {
+  std::int64_t mine = error.empty() ? std::numeric_limits<std::int64_t>::max() : key, least = 0;
+  MPI_Allreduce(&mine, &least, 1, MPI_INT64_T, MPI_MIN, comm);
+  return first_error(comm, !error.empty() && mine == least ? error : std::string());
 }
 
 TravellingHistories route_to_owners(MPI_Comm comm, const ParticleStore& p, const IdBlocks& blocks,

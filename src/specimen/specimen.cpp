@@ -256,11 +256,8 @@ SpecimenParticles order_by_id(const SpecimenParticles& s, const std::vector<long
 
 }  // namespace
 
-SpecimenParticles parse_particle_csv(const std::string& text, const std::string& path) {
-  std::istringstream in(text);
-  SpecimenParticles s;
-  std::vector<long long> ids;
-  std::vector<int> id_lines;  // line of each id, for messages
+void parse_particle_csv_rows(std::istream& in, const std::string& path,
+                             const std::function<void(const CsvRow&)>& row) {
   std::string line;
   int line_no = 0;
   bool seen_data = false, seen_header_or_data = false;
@@ -292,19 +289,33 @@ SpecimenParticles parse_particle_csv(const std::string& text, const std::string&
     seen_data = true;
     seen_header_or_data = true;
     check_row_values(values, cells, where);
-    s.x.push_back({values[0], values[1], values[2]});
-    s.radius.push_back(values[3]);
+    CsvRow r{{values[0], values[1], values[2]}, values[3], -1, line_no};
     if (values.size() == 5) {
       // Bounded before the conversion: a double beyond long long's range is undefined to cast.
       const double id = values[4];
       if (!(id >= 0 && id <= 0x1p53 && id == std::floor(id)))
         throw InputError(where + column_name(4) + ": expected an integer in [0, 2^53], got " +
                          quoted(cells[4]));
-      ids.push_back(static_cast<long long>(id));
-      id_lines.push_back(line_no);
+      r.id = static_cast<long long>(id);
     }
+    row(r);
   }
-  if (s.x.empty()) throw InputError(path + ": expected at least one particle row, found none");
+  if (!seen_data) throw InputError(path + ": expected at least one particle row, found none");
+}
+
+SpecimenParticles parse_particle_csv(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
+  SpecimenParticles s;
+  std::vector<long long> ids;
+  std::vector<int> id_lines;  // line of each id, for messages
+  parse_particle_csv_rows(in, path, [&](const CsvRow& r) {
+    s.x.push_back(r.x);
+    s.radius.push_back(r.radius);
+    if (r.id >= 0) {
+      ids.push_back(r.id);
+      id_lines.push_back(r.line);
+    }
+  });
   if (!ids.empty()) return order_by_id(s, ids, id_lines, path);
   return s;
 }

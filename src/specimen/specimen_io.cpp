@@ -106,9 +106,11 @@ class Hdf5Reader {
   // Reads dataset `name` into `out` as `memory_type`, after checking its class and shape:
   // `columns` 0 means one-dimensional (N), otherwise two-dimensional N x columns. `rows` < 0
   // accepts any N (returned), otherwise N must equal it.
+  // Only the rows of `part` are read (a hyperslab); `first` returns the first one.
   template <class T>
   long long read(const std::string& name, H5T_class_t want, hid_t memory_type, int columns,
-                 long long rows, std::vector<T>& out, const std::string& expected) const {
+                 long long rows, std::vector<T>& out, const std::string& expected,
+                 FilePart part = {}, long long* first = nullptr) const {
     const Hid set(H5Dopen2(file_.get(), name.c_str(), H5P_DEFAULT), H5Dclose);
     if (!set.valid())
       fail(name, "expected a dataset of " + expected + ", got something else (a group?)");
@@ -128,9 +130,17 @@ class Hdf5Reader {
       fail(name, "expected shape " + want_shape + " (" + expected + "), got " + shape_text(dims));
     }
     const long long n = static_cast<long long>(dims[0]);
-    out.assign(static_cast<std::size_t>(n) * (columns > 0 ? columns : 1), T{});
-    if (!out.empty() &&
-        H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+    const auto [begin, end] = part.rows(n);
+    if (first != nullptr) *first = begin;
+    const hsize_t cols = columns > 0 ? columns : 1;
+    out.assign(static_cast<std::size_t>(end - begin) * cols, T{});
+    if (out.empty()) return n;
+    const hsize_t start[2] = {static_cast<hsize_t>(begin), 0},
+                  count[2] = {static_cast<hsize_t>(end - begin), cols};
+    const Hid memory(H5Screate_simple(columns > 0 ? 2 : 1, count, nullptr), H5Sclose);
+    if (!memory.valid() ||
+        H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
+        H5Dread(set.get(), memory_type, memory.get(), space.get(), H5P_DEFAULT, out.data()) < 0)
       fail(name, "cannot read the values (" + expected + ")");
     return n;
   }
@@ -205,60 +215,87 @@ void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
     throw InputError("cannot write particle file '" + path + "'");
 }
 
-SpecimenFile read_specimen_hdf5(const std::string& path) {
-  const SilenceHdf5 quiet;
-  const Hdf5Reader in(path);
-  SpecimenFile out;
-  SpecimenParticles& s = out.particles;
+namespace {
+
+// The particle rows of `part` (positions from 'position' or 'x', 'y', 'z'); the total count n.
+long long read_positions(const Hdf5Reader& in, FilePart part, std::vector<Vec3>& x,
+                         long long& first) {
   const std::string doubles = "floating-point numbers (m)";
   long long n = 0;
   if (in.has("position")) {
     std::vector<double> xyz;
-    n = in.read("position", H5T_FLOAT, H5T_NATIVE_DOUBLE, 3, -1, xyz, doubles);
-    s.x.resize(static_cast<std::size_t>(n));
-    for (std::size_t i = 0; i < s.x.size(); ++i)
-      s.x[i] = {xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
+    n = in.read("position", H5T_FLOAT, H5T_NATIVE_DOUBLE, 3, -1, xyz, doubles, part, &first);
+    x.resize(xyz.size() / 3);
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = {xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
   } else if (in.has("x") || in.has("y") || in.has("z")) {
     std::vector<double> c[3];
     const char* names[3] = {"x", "y", "z"};
     for (int k = 0; k < 3; ++k) {
       if (!in.has(names[k]))
         in.fail(names[k], "missing (expected 'position' N x 3, or all three of 'x', 'y', 'z')");
-      n = in.read(names[k], H5T_FLOAT, H5T_NATIVE_DOUBLE, 0, k == 0 ? -1 : n, c[k], doubles);
+      n = in.read(names[k], H5T_FLOAT, H5T_NATIVE_DOUBLE, 0, k == 0 ? -1 : n, c[k], doubles, part,
+                  &first);
     }
-    s.x.resize(static_cast<std::size_t>(n));
-    for (std::size_t i = 0; i < s.x.size(); ++i) s.x[i] = {c[0][i], c[1][i], c[2][i]};
+    x.resize(c[0].size());
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = {c[0][i], c[1][i], c[2][i]};
   } else {
     in.fail("position", "missing (expected N x 3 " + doubles + ", or datasets 'x', 'y', 'z')");
   }
   if (n == 0) in.fail("position", "expected at least one particle, got 0 rows");
+  return n;
+}
+
+// The rows of `part` of 'bonds', checked against the particle count n.
+void read_bonds(const Hdf5Reader& in, FilePart part, long long n,
+                std::vector<std::array<std::int64_t, 2>>& bonds) {
+  std::vector<std::int64_t> ids;
+  long long first = 0;
+  in.read("bonds", H5T_INTEGER, H5T_NATIVE_INT64, 2, -1, ids, "integer particle ids", part, &first);
+  bonds.resize(ids.size() / 2);
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    const std::int64_t i = ids[2 * b], j = ids[2 * b + 1];
+    if (i < 0 || j < 0 || i >= n || j >= n || i == j)
+      in.fail("bonds", "expected pairs of distinct particle ids in [0, " + std::to_string(n) +
+                           "), got [" + std::to_string(i) + ", " + std::to_string(j) + "] in row " +
+                           std::to_string(first + static_cast<long long>(b)));
+    bonds[b] = {i, j};
+  }
+}
+
+}  // namespace
+
+SpecimenFile read_specimen_hdf5_part(const std::string& path, FilePart part,
+                                     std::int64_t& first_row, std::int64_t& n_total) {
+  const SilenceHdf5 quiet;
+  const Hdf5Reader in(path);
+  SpecimenFile out;
+  SpecimenParticles& s = out.particles;
+  long long first = 0;
+  const long long n = read_positions(in, part, s.x, first);
   if (!in.has("radius"))
-    in.fail("radius", "missing (expected N = " + std::to_string(n) + " " + doubles + ")");
-  in.read("radius", H5T_FLOAT, H5T_NATIVE_DOUBLE, 0, n, s.radius, doubles);
+    in.fail("radius",
+            "missing (expected N = " + std::to_string(n) + " floating-point numbers (m))");
+  in.read("radius", H5T_FLOAT, H5T_NATIVE_DOUBLE, 0, n, s.radius, "floating-point numbers (m)",
+          part);
   for (std::size_t i = 0; i < s.x.size(); ++i) {
+    const std::string row = std::to_string(first + static_cast<long long>(i));
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(s.x[i][k]))
         in.fail(in.has("position") ? "position" : std::string(1, "xyz"[k]),
-                "expected finite values, got a non-finite one in row " + std::to_string(i));
+                "expected finite values, got a non-finite one in row " + row);
     if (!(s.radius[i] > 0 && std::isfinite(s.radius[i])))
-      in.fail("radius", "expected finite values > 0, got " + number_text(s.radius[i]) + " in row " +
-                            std::to_string(i));
+      in.fail("radius",
+              "expected finite values > 0, got " + number_text(s.radius[i]) + " in row " + row);
   }
-  if (in.has("bonds")) {
-    std::vector<std::int64_t> ids;
-    const long long m =
-        in.read("bonds", H5T_INTEGER, H5T_NATIVE_INT64, 2, -1, ids, "integer particle ids");
-    out.bonds.resize(static_cast<std::size_t>(m));
-    for (std::size_t b = 0; b < out.bonds.size(); ++b) {
-      const std::int64_t i = ids[2 * b], j = ids[2 * b + 1];
-      if (i < 0 || j < 0 || i >= n || j >= n || i == j)
-        in.fail("bonds", "expected pairs of distinct particle ids in [0, " + std::to_string(n) +
-                             "), got [" + std::to_string(i) + ", " + std::to_string(j) +
-                             "] in row " + std::to_string(b));
-      out.bonds[b] = {i, j};
-    }
-  }
+  if (in.has("bonds")) read_bonds(in, part, n, out.bonds);
+  first_row = first;
+  n_total = n;
   return out;
+}
+
+SpecimenFile read_specimen_hdf5(const std::string& path) {
+  std::int64_t first = 0, n = 0;
+  return read_specimen_hdf5_part(path, {}, first, n);
 }
 
 SpecimenParticles read_specimen_file(const std::string& path) {

@@ -51,6 +51,10 @@ std::vector<T> exchange(MPI_Comm comm, const std::vector<T>& items, const std::v
 /// failure found by one rank reading its slice of a file is thrown by all of them, once, with
 /// that rank's message.
 std::string first_error(MPI_Comm comm, const std::string& error);
+/// Collective: the error with the smallest `key` (a line or row of a file, say), the lowest
+/// rank among equal keys, on every rank; empty if no rank has one. The error that a serial
+/// reader would have met first, whichever rank found it.
+std::string first_error(MPI_Comm comm, const std::string& error, std::int64_t key);
 
 /// The set-up's blocks of ids: rank r of `size` takes [n r / size, n (r + 1) / size).
 struct IdBlocks {

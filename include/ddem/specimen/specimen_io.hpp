@@ -3,7 +3,10 @@
 // Serial; call from one rank to write, from any number of ranks to read.
 #include <array>
 #include <cstdint>
+#include <functional>
+#include <istream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ddem/specimen/specimen_particles.hpp"
@@ -36,6 +39,20 @@ void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
 /// not HDF5. HDF5's own error printing is off during the call.
 SpecimenFile read_specimen_hdf5(const std::string& path);
 
+/// A reader's share of a file's rows: [n index / count, n (index + 1) / count) of its n.
+struct FilePart {
+  long long index = 0, count = 1;
+  std::pair<long long, long long> rows(long long n) const {
+    return {n * index / count, n * (index + 1) / count};
+  }
+};
+
+/// read_specimen_hdf5 for the rows of `part` only (hyperslabs of every dataset; the bonds are
+/// split by their own rows): the same checks and messages, rows numbered as in the file.
+/// `first_row` returns the part's first particle row, `n_total` the file's particle count.
+SpecimenFile read_specimen_hdf5_part(const std::string& path, FilePart part,
+                                     std::int64_t& first_row, std::int64_t& n_total);
+
 /// read_specimen_hdf5 for .h5 / .hdf5 paths (bonds dropped), read_particle_csv otherwise.
 SpecimenParticles read_specimen_file(const std::string& path);
 
@@ -50,5 +67,19 @@ SpecimenParticles read_particle_csv(const std::string& path);
 
 /// The same rules on text already in memory; `name` stands for the file in messages.
 SpecimenParticles parse_particle_csv(const std::string& text, const std::string& name);
+
+/// One data row of a particle CSV file.
+struct CsvRow {
+  Vec3 x;             ///< m
+  double radius = 0;  ///< m
+  long long id = -1;  ///< the id column, -1 if the file has none
+  int line = 0;       ///< 1-based line in the file
+};
+
+/// The row checks of read_particle_csv (all but the id permutation, which needs all rows),
+/// streaming: `row` is called for each data row in file order; nothing is kept. Throws
+/// InputError with file and line as read_particle_csv does.
+void parse_particle_csv_rows(std::istream& in, const std::string& name,
+                             const std::function<void(const CsvRow&)>& row);
 
 }  // namespace ddem
