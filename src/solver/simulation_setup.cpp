@@ -48,6 +48,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   // Each rank takes a block of ids, then the particles move to their owners. Sets are evaluated
   // on the positions at t = 0: the specimen's, or x0 from the checkpoint.
   take_slice(initial_slice(restart), restart);
+  trace("block of ids");
   distribute();
   apply_sets(restart != nullptr);
   locate_probe();
@@ -56,6 +57,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
     resume(*restart);
   else
     start();
+  trace("ghosts and contacts", contacts_.size());
 }
 
 void Simulation::choose_scheme() {
@@ -137,13 +139,16 @@ void Simulation::distribute() {
   }
   const CellGrid grid = make_cell_grid(comm_, p_, n_global_);
   migrate_particles(comm_, p_, curve_destinations(comm_, p_, grid));
+  trace("curve cells");
   const double margin = sc_.material.deformable ? sc_.neighbor.strain_margin : 0.0;
   halo_.build(p_, ghost_range(margin));
   const std::vector<CandidatePair> pairs = find_candidate_pairs(p_, margin, skin_);
+  trace("curve cells with ghosts", pairs.size());
   const std::vector<int> dest =
       cell_graph_destinations(comm_, p_, pairs, grid, size_, &rebalancer_.current());
   p_.truncate_to_owned();
   migrate_particles(comm_, p_, dest);
+  trace("cell-graph partition");
 }
 
 void Simulation::apply_sets(bool restart) {

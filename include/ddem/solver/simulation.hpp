@@ -145,6 +145,13 @@ class Simulation {
   const PhaseTimes& times() const { return times_; }
   const PartitionReport& partition_report() const { return rebalancer_.current(); }
   std::int64_t rebuild_count() const { return rebuilds_; }
+  /// The particle store at each point of the set-up (for tests of the O(N / P) promise): the
+  /// stage, the particles stored (owned + ghosts) and owned, and the candidate pairs held.
+  struct SetupStage {
+    const char* stage;
+    std::size_t stored, owned, pairs;
+  };
+  const std::vector<SetupStage>& setup_trace() const { return setup_trace_; }
   MPI_Comm comm() const { return comm_; }
 
   /// Runs the force pass without moving (for tests and the initial state).
@@ -215,6 +222,10 @@ class Simulation {
   Scenario sc_;
   // State: particles (owned, then ghosts), pairs, walls.
   ParticleStore p_;
+  std::vector<SetupStage> setup_trace_;
+  void trace(const char* stage, std::size_t pairs = 0) {
+    setup_trace_.push_back({stage, p_.size(), p_.n_owned, pairs});
+  }
   ContactStore contacts_;
   std::vector<WallState> walls_;
   // Infrastructure.
