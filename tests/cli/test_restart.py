@@ -264,6 +264,46 @@ class Restart(unittest.TestCase):
         one_error(["run", path[0], "--restart", ck], "not both")
         one_error(["run", "--restart", ck, "--set", "checkpoint.every=-1"], "checkpoint.every")
 
+    def test_checksums_refuse_flipped_bytes_edits_and_nan(self):
+        # Issue 16: a flipped byte in any dataset, an edited stored scenario and NaN positions
+        # are a damaged file: exit 2, one message naming the file and the dataset.
+        path, out = self.scenario("checksum", t_end="2.0e-5", every=100)
+        code, _, err = run(["run"] + path, np=2)
+        self.assertEqual(code, 0, msg=err)
+        ck = os.path.join(out, "checkpoint.h5")
+        bad = os.path.join(self.dir, "damaged.h5")
+
+        def refused(name, np):
+            code, _, err = run(["run", "--restart", bad], np=np)
+            self.assertEqual(code, 2, msg=err)
+            self.assertEqual(err.count("ddem: error:"), 1, msg=err)
+            for frag in (bad, "dataset '%s'" % name, "checksum"):
+                self.assertIn(frag, err)
+
+        for k, name in enumerate(["particles/mass", "particles/torque", "particles/deformation",
+                                  "contacts/d0", "scenario"]):
+            shutil.copyfile(ck, bad)
+            with h5py.File(bad, "r") as f:
+                offset = f[name].id.get_offset()
+            with open(bad, "r+b") as f:
+                f.seek(offset + 3)
+                byte = f.read(1)[0]
+                f.seek(offset + 3)
+                f.write(bytes([byte ^ 0x04]))
+            refused(name, 1 + k % 3)
+        # The stored scenario edited in place (kn doubled), and a NaN position.
+        shutil.copyfile(ck, bad)
+        with h5py.File(bad, "r+") as f:
+            text = f["scenario"][()].tobytes()
+            self.assertIn(b"kn: 1e+08", text)
+            edited = text.replace(b"kn: 1e+08", b"kn: 3e+08", 1)
+            f["scenario"][...] = np.frombuffer(edited, dtype=np.uint8)
+        refused("scenario", 2)
+        shutil.copyfile(ck, bad)
+        with h5py.File(bad, "r+") as f:
+            f["particles/x"][0, 1] = np.nan
+        refused("particles/x", 4)
+
     def test_unstable_run_keeps_its_last_good_checkpoint(self):
         # The lagged scheme beyond Eq. B16 (3 kn (1 + nu) / (pi E rho) = 1.3): the particle
         # strains oscillate with growing amplitude. The energy check stops it early, on every
