@@ -44,8 +44,12 @@ SpecimenSlice generate_lattice_slice(const LatticeSpec& spec, std::int64_t begin
                                      const BoxReduction& reduce = {});
 
 /// Collective: this rank's block of ids [N r / P, N (r + 1) / P) of the specimen `spec`
-/// describes. A lattice generates only its block; packings and particle files are still built
-/// whole on every rank, then cut.
+/// describes. A lattice generates only its block; an HDF5 particle file is read by hyperslab
+/// (each rank its block's rows); a CSV file is checked by rank 0 in a streaming pass, then sent
+/// in chunks to the ranks of the rows' id blocks (never held whole). Bad files throw
+/// InputError on every rank with the serial reader's message (the first bad line or row in
+/// file order, whichever rank found it). Packings are still built whole on every rank, then
+/// cut.
 SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec);
 
 /// Particles in the lattice (without generating it).
