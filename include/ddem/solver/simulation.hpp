@@ -24,6 +24,7 @@
 #include "ddem/laws/deformation.hpp"
 #include "ddem/neighbor/neighbor.hpp"
 #include "ddem/parallel/halo.hpp"
+#include "ddem/parallel/migration.hpp"
 #include "ddem/parallel/partition.hpp"
 #include "ddem/solver/contact_pass.hpp"
 #include "ddem/solver/energy_monitor.hpp"
@@ -151,6 +152,13 @@ class Simulation {
   const PhaseTimes& times() const { return times_; }
   const PartitionReport& partition_report() const { return rebalancer_.current(); }
   std::int64_t rebuild_count() const { return rebuilds_; }
+  /// The particle store at each point of the set-up (for tests of the O(N / P) promise): the
+  /// stage, the particles stored (owned + ghosts) and owned, and the candidate pairs held.
+  struct SetupStage {
+    const char* stage;
+    std::size_t stored, owned, pairs;
+  };
+  const std::vector<SetupStage>& setup_trace() const { return setup_trace_; }
   MPI_Comm comm() const { return comm_; }
 
   /// Runs the force pass without moving (for tests and the initial state).
@@ -187,6 +195,8 @@ class Simulation {
   void start();
   void choose_time_step();
   void resume(const CheckpointData& ck);
+  void check_restart(const CheckpointData& ck) const;  // the scheme and the stored scenario
+  TravellingHistories restart_histories(const CheckpointData& ck) const;  // collective
   void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
   void locate_sets();                   // owned local indices of the load and monitor sets
 
@@ -224,6 +234,10 @@ class Simulation {
   Scenario sc_;
   // State: particles (owned, then ghosts), pairs, walls.
   ParticleStore p_;
+  std::vector<SetupStage> setup_trace_;
+  void trace(const char* stage, std::size_t pairs = 0) {
+    setup_trace_.push_back({stage, p_.size(), p_.n_owned, pairs});
+  }
   ContactStore contacts_;
   std::vector<WallState> walls_;
   // Infrastructure.
