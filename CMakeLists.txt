@@ -61,6 +61,7 @@ include(cmake/ddemVersion.cmake)
 file(GLOB_RECURSE DDEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ddem_core STATIC ${DDEM_SOURCES})
 add_library(ddem::ddem ALIAS ddem_core)
+add_dependencies(ddem_core ddem_version)
 # Installed as ddem::ddem (lib/cmake/ddem). The generated headers (ddem/version.hpp) sit in
 # build/generated and are installed beside include/ddem.
 set_target_properties(ddem_core PROPERTIES EXPORT_NAME ddem)
@@ -81,9 +82,10 @@ endif()
 
 # ---- programs ----
 add_executable(ddem apps/ddem.cpp apps/cli_common.cpp apps/cmd_run.cpp apps/cmd_stability.cpp
-                    apps/cmd_partition.cpp
+                    apps/cmd_partition.cpp apps/cmd_check.cpp
                     apps/cmd_generate.cpp apps/cmd_analyze.cpp)
 target_link_libraries(ddem PRIVATE ddem_core PETSc::PETSc)
+add_dependencies(ddem ddem_version)
 
 find_package(benchmark QUIET)
 add_executable(ddem_bench apps/ddem_bench.cpp)

@@ -16,6 +16,7 @@ namespace ddem::cli {
 
 Args parse_args(int argc, char** argv) {
   Args a;
+  a.argv.assign(argv, argv + argc);
   int k = 1;
   if (k < argc) a.command = argv[k++];
   for (; k < argc; ++k) {

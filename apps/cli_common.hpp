@@ -16,6 +16,7 @@ struct Args {
   std::string restart;
   int iterations = 3000;
   std::string error;
+  std::vector<std::string> argv;  ///< the whole command line, for the provenance
 };
 
 /// Parses argv[1..]: argv[1] is the command. A bad argument leaves its message in `error`.

@@ -59,7 +59,8 @@ namespace {
 struct SpecimenArgs {
   std::string input, out;
   std::vector<std::string> overrides;
-  double gap_tolerance = -1;  // < 0: not given
+  std::vector<std::string> argv;  ///< the whole command line, for the provenance
+  double gap_tolerance = -1;      // < 0: not given
   std::optional<ddem::DomainSpec> domain;
   bool bounding_cylinder = false;
   bool quiet = false;
@@ -67,6 +68,7 @@ struct SpecimenArgs {
 
 SpecimenArgs parse_specimen_args(int argc, char** argv) {
   SpecimenArgs a;
+  a.argv.assign(argv, argv + argc);
   const std::string command = argv[1];
   auto need = [&](int k, int count, const std::string& what) {
     if (k + count >= argc) throw ddem::InputError(std::string(argv[k]) + " needs " + what);
@@ -159,7 +161,9 @@ int generate_specimen(const SpecimenArgs& a) {
       std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
           (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
                                 : "gap tolerance from material.bond.gap_tolerance"));
-  ddem::write_specimen_file(a.out, s);
+  // generate runs on rank 0 alone: its provenance is rank 0's.
+  const ddem::Provenance provenance = ddem::make_provenance(MPI_COMM_SELF, a.argv, a.overrides);
+  ddem::write_specimen_file(a.out, s, &provenance);
   std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
   return 0;
 }

@@ -8,6 +8,7 @@
 
 #include "commands.hpp"
 #include "ddem/io/checkpoint.hpp"
+#include "ddem/io/provenance.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/run/runner.hpp"
 
@@ -65,6 +66,8 @@ ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args
 int run_command(const Args& args, int rank, bool& check_leaks) {
   RunOptions options;
   options.quiet = args.quiet;
+  const Provenance provenance = make_provenance(MPI_COMM_WORLD, args.argv, args.overrides);
+  options.provenance = &provenance;
   if (!args.restart.empty()) {
     // Every rank reads the checkpoint (the same file, the same outcome).
     const CheckpointData ck = read_checkpoint(args.restart);

@@ -13,6 +13,8 @@ extern const char* const kGenerateHelp;   // cmd_generate.cpp
 extern const char* const kStatsHelp;      // cmd_generate.cpp
 extern const char* const kAnalyzeHelp;    // cmd_analyze.cpp
 extern const char* const kPartitionHelp;  // cmd_partition.cpp
+extern const char* const kCheckHelp;      // cmd_check.cpp
+extern const char* const kSchemaHelp;     // cmd_check.cpp
 
 /// `ddem run SCENARIO.yaml` and `ddem run --restart CHECKPOINT.h5` (cmd_run.cpp).
 int run_command(const Args& args, int rank, bool& check_leaks);
@@ -35,5 +37,15 @@ int analyze_command(int argc, char** argv);
 /// `ddem partition SCENARIO.yaml --ranks P`: the partition a P-rank run would make, planned on
 /// the ranks at hand (cmd_partition.cpp). Collective; finalises MPI.
 int partition_command(int argc, char** argv, int rank);
+
+/// `ddem check SCENARIO.yaml [--set ...] [--ranks P] [--cost US]`: validates the scenario and
+/// prints the resolved scenario, the particle count, time step, step count and estimates of
+/// the memory per rank and the wall time, without running (cmd_check.cpp). Collective;
+/// finalises MPI.
+int check_command(int argc, char** argv, int rank);
+
+/// `ddem schema`: the JSON Schema of the scenario format (docs/scenario.schema.json), from the
+/// validator's key tables, on stdout (cmd_check.cpp). Rank 0 only; finalises MPI.
+int schema_command(int argc, char** argv, int rank);
 
 }  // namespace ddem::cli

@@ -23,6 +23,8 @@ const char* kUsage =
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
     "       ddem analyze RUN_DIR [--range LO HI] [--strain bagi|plate] [--json FILE]\n"
     "       ddem partition SCENARIO.yaml --ranks P [--set ...]\n"
+    "       ddem check SCENARIO.yaml [--set ...] [--ranks P] [--cost US] [--quiet]\n"
+    "       ddem schema\n"
     "       ddem COMMAND --help | ddem help COMMAND\n"
     "       ddem --help | --version\n"
     "\n"
@@ -42,6 +44,9 @@ const char* kUsage =
     "             also writes every printed value to FILE (JSON, full precision)\n"
     "  partition  the partition a P-rank run would make (owned and ghost particles per rank,\n"
     "             pairs cut, balance, halo bytes per step), computed on the ranks at hand\n"
+    "  check      validate the scenario and print the resolved scenario, particles, time step,\n"
+    "             steps and estimates of memory per rank and wall time, without running\n"
+    "  schema     the JSON Schema of the scenario format (docs/scenario.schema.json)\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n"
@@ -56,7 +61,8 @@ const char* command_help(int argc, char** argv) {
     const char* name;
     const char* help;
   } kHelp[] = {{"run", kRunHelp},     {"stability", kStabilityHelp}, {"generate", kGenerateHelp},
-               {"stats", kStatsHelp}, {"analyze", kAnalyzeHelp},     {"partition", kPartitionHelp}};
+               {"stats", kStatsHelp}, {"analyze", kAnalyzeHelp},     {"partition", kPartitionHelp},
+               {"check", kCheckHelp}, {"schema", kSchemaHelp}};
   if (argc < 3) return nullptr;
   const bool help_command = std::strcmp(argv[1], "help") == 0;
   const char* command = help_command ? argv[2] : argv[1];
@@ -99,6 +105,8 @@ int main(int argc, char** argv) {
   }
   if (argc > 1 && std::strcmp(argv[1], "analyze") == 0)
     return finish_on_rank0(rank == 0 ? analyze_command(argc, argv) : 0);
+  if (argc > 1 && std::strcmp(argv[1], "check") == 0) return check_command(argc, argv, rank);
+  if (argc > 1 && std::strcmp(argv[1], "schema") == 0) return schema_command(argc, argv, rank);
   if (argc > 1 && std::strcmp(argv[1], "partition") == 0)
     return partition_command(argc, argv, rank);
   if (argc > 1 && (std::strcmp(argv[1], "generate") == 0 || std::strcmp(argv[1], "stats") == 0))

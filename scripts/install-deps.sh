@@ -14,7 +14,7 @@ packages=(
   libeigen3-dev
   libyaml-cpp-dev
   googletest libgtest-dev libbenchmark-dev
-  python3 python3-numpy python3-h5py python3-matplotlib python3-yaml
+  python3 python3-numpy python3-h5py python3-matplotlib python3-yaml python3-jsonschema
   python3-paraview xvfb xauth
 )
 

@@ -102,7 +102,8 @@ void write_frame(h5::ParallelWriter& file, const EventColumns& e, std::int64_t s
 
 /// Writes broken_bonds.h5's datasets and attributes to `tmp_path` (rank 0 alone, on
 /// MPI_COMM_SELF), closed before it returns so that the caller may rename it.
-void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameColumns& fr) {
+void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameColumns& fr,
+                 const Provenance* provenance) {
   const std::size_t m = e.step.size(), nf = fr.step.size();
   h5::QuietErrors quiet;
   h5::ParallelWriter file(MPI_COMM_SELF, tmp_path.string(), "broken-bond file");
@@ -124,6 +125,7 @@ void write_table(const fs::path& tmp_path, const EventColumns& e, const FrameCol
   const auto n_events = static_cast<std::int64_t>(m);
   file.scalar_attribute("n_events", i64, H5T_NATIVE_INT64, &n_events);
   file.string_attribute("mode_meaning", "1 tensile (normal strength), 2 shear, 3 both");
+  if (provenance) file.provenance(*provenance);
   file.close();
 }
 
@@ -181,8 +183,9 @@ std::string xdmf_index(const FrameColumns& frames) {
 
 }  // namespace
 
-BrokenBondWriter::BrokenBondWriter(MPI_Comm comm, std::string directory)
-    : comm_(comm), directory_(std::move(directory)) {
+BrokenBondWriter::BrokenBondWriter(MPI_Comm comm, std::string directory,
+                                   const Provenance* provenance)
+    : comm_(comm), directory_(std::move(directory)), provenance_(provenance) {
   MPI_Comm_rank(comm_, &rank_);
 }
 
@@ -244,7 +247,7 @@ void BrokenBondWriter::write_files() const {
     frames.step.push_back(f.step), frames.count.push_back(f.count);
     frames.time.push_back(f.time);
   }
-  write_table(tmp_path, EventColumns(events_), frames);
+  write_table(tmp_path, EventColumns(events_), frames, provenance_);
   std::error_code ec;
   fs::rename(tmp_path, final_path, ec);
   if (ec)

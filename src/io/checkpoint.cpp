@@ -291,7 +291,8 @@ std::vector<WallSpringRecord> read_wall_springs(const h5::Reader& f, const std::
 
 }  // namespace
 
-void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& d) {
+void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& d,
+                      const Provenance* provenance) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -305,6 +306,7 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
     write_particles(f, d.particles);
     write_contacts(f, d.contacts);
     write_wall_springs(f, d.wall_springs);
+    if (provenance) f.provenance(*provenance);
     f.close();
   } catch (const std::exception& e) {
     error = e.what();  // the same on every rank: the calls above are collective

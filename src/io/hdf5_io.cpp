@@ -5,6 +5,9 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "ddem/io/provenance.hpp"
+#include "ddem/parallel/collective.hpp"
+
 namespace ddem::h5 {
 
 QuietErrors::QuietErrors() {
@@ -101,6 +104,25 @@ void ParallelWriter::scalar_attribute(const char* name, hid_t file_type, hid_t m
 
 void ParallelWriter::string_attribute(const char* name, const std::string& value) {
   string_attribute_on(file_.get(), name, value, "the file");
+}
+
+void ParallelWriter::provenance(const Provenance& p) {
+  for (const auto& [key, value] : p.entries()) {
+    const std::string name = "provenance_" + key;
+    if (key == "ranks") {
+      const std::int64_t ranks = p.ranks;
+      scalar_attribute(name.c_str(), H5T_STD_I64LE, H5T_NATIVE_INT64, &ranks);
+    } else {
+      string_attribute(name.c_str(), value);
+    }
+  }
+  std::vector<char> now;
+  if (rank_ == 0) {
+    const std::string t = utc_now();
+    now.assign(t.begin(), t.end());
+  }
+  broadcast_from_root(comm_, now);
+  string_attribute("provenance_written_time", std::string(now.begin(), now.end()));
 }
 
 void ParallelWriter::text_dataset(const char* name, const std::string& text) {

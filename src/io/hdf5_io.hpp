@@ -10,6 +10,10 @@
 #include <utility>
 #include <vector>
 
+namespace ddem {
+struct Provenance;
+}
+
 namespace ddem::h5 {
 
 /// Owns one HDF5 identifier and closes it with the matching H5?close on every path.
@@ -78,6 +82,9 @@ class ParallelWriter {
   void scalar_attribute(const char* name, hid_t file_type, hid_t mem_type, const void* value);
   /// Collective: a string attribute of the root group (same value on every rank).
   void string_attribute(const char* name, const std::string& value);
+  /// Collective: the root attributes provenance_<key> of every entry of `p` (strings;
+  /// provenance_ranks int64) and provenance_written_time (rank 0's clock now, UTC ISO 8601).
+  void provenance(const Provenance& p);
   /// Collective: a 1-D byte dataset holding `text` (written by rank 0; for texts too long for an
   /// attribute).
   void text_dataset(const char* name, const std::string& text);

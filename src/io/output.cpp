@@ -87,7 +87,8 @@ Rows place_rows(MPI_Comm comm, int rank, std::int64_t n_local) {
 /// Collective: writes the snapshot's datasets and attributes to `tmp_path`, every rank its
 /// rows at `rows.offset`, closed before it returns so that rank 0 may rename it.
 void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const ParticleStore& p,
-                         double time, std::int64_t step, const Rows& rows) {
+                         double time, std::int64_t step, const Rows& rows,
+                         const Provenance* provenance) {
   const std::size_t n = p.n_owned;
   std::vector<double> displacement(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -123,6 +124,7 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
   file.scalar_attribute("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time);
   file.scalar_attribute("step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step);
   file.scalar_attribute("n_particles", H5T_STD_I64LE, H5T_NATIVE_INT64, &rows.n_global);
+  if (provenance) file.provenance(*provenance);
   file.close();
 }
 
@@ -130,8 +132,8 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
 
 // ---- SnapshotWriter ----
 
-SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::string directory)
-    : comm_(comm), directory_(std::move(directory)) {
+SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::string directory, const Provenance* provenance)
+    : comm_(comm), directory_(std::move(directory)), provenance_(provenance) {
   MPI_Comm_rank(comm_, &rank_);
   std::string error;
   if (rank_ == 0) {
@@ -155,7 +157,7 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   const std::string relative = "snapshots/" + snapshot_name(step);
   const fs::path final_path = fs::path(directory_) / relative;
   const fs::path tmp_path = fs::path(final_path.string() + ".tmp");
-  write_snapshot_file(comm_, tmp_path, p, time, step, rows);
+  write_snapshot_file(comm_, tmp_path, p, time, step, rows, provenance_);
 
   // Every rank has closed the file before it gets its final name.
   MPI_Barrier(comm_);

@@ -119,21 +119,201 @@ std::string join(std::span<const std::string_view> items, std::string_view sep =
   return out;
 }
 
-// A predicate on numbers with the words that describe it in messages.
+// ---------------------------------------------------------------------------------------------
+// JSON values for the schema of the key tables (scenario_json_schema): scalars as JSON text,
+// objects with their members in order, arrays.
+
+struct Json {
+  enum class Kind { scalar, object, array } kind = Kind::scalar;
+  std::string text;                                   // scalar
+  std::vector<std::pair<std::string, Json>> members;  // object
+  std::vector<Json> items;                            // array
+};
+using JsonMembers = std::vector<std::pair<std::string, Json>>;
+
+Json jstring(std::string_view v) {
+  std::string t = "\"";
+  for (char c : v) {
+    if (c == '"' || c == '\\') t += '\\';
+    t += c;
+  }
+  return {Json::Kind::scalar, t + "\"", {}, {}};
+}
+Json jnumber(double v) { return {Json::Kind::scalar, format_number(v), {}, {}}; }
+Json jobject(JsonMembers m) { return {Json::Kind::object, {}, std::move(m), {}}; }
+Json jarray(std::vector<Json> items) { return {Json::Kind::array, {}, {}, std::move(items)}; }
+Json jtype(std::string_view type) { return jobject({{"type", jstring(type)}}); }
+
+void dump(const Json& j, std::string& out, int indent) {
+  const std::string pad(static_cast<std::size_t>(indent) + 2, ' ');
+  if (j.kind == Json::Kind::scalar) {
+    out += j.text;
+  } else if (j.kind == Json::Kind::array) {
+    const bool flat = std::all_of(j.items.begin(), j.items.end(),
+                                  [](const Json& i) { return i.kind == Json::Kind::scalar; });
+    out += "[";
+    for (std::size_t k = 0; k < j.items.size(); ++k) {
+      out += (k ? "," : "") + (flat ? std::string(k ? " " : "") : "\n" + pad);
+      dump(j.items[k], out, indent + 2);
+    }
+    out += (flat || j.items.empty() ? "" : "\n" + std::string(indent, ' ')) + "]";
+  } else {
+    out += "{";
+    for (std::size_t k = 0; k < j.members.size(); ++k) {
+      out += (k ? ",\n" : "\n") + pad + jstring(j.members[k].first).text + ": ";
+      dump(j.members[k].second, out, indent + 2);
+    }
+    out += (j.members.empty() ? "" : "\n" + std::string(indent, ' ')) + "}";
+  }
+}
+
+/// The range of a number check, for the schema (unset: unbounded on that side); `inf`: the
+/// word inf is also accepted.
+struct Bounds {
+  std::optional<double> min, exclusive_min, max, exclusive_max;
+  bool inf = false;
+};
+
+Bounds bounds(std::optional<double> min, std::optional<double> exclusive_min,
+              std::optional<double> max, std::optional<double> exclusive_max, bool inf = false) {
+  return {min, exclusive_min, max, exclusive_max, inf};
+}
+
+// A predicate on numbers with the words that describe it in messages and its range.
 struct Check {
   std::string_view what;
   bool (*ok)(double);
+  Bounds range = {};
 };
 
 const Check kFinite{"a number", [](double x) { return std::isfinite(x); }};
-const Check kPositive{"a number > 0", [](double x) { return std::isfinite(x) && x > 0; }};
-const Check kNonNegative{"a number >= 0", [](double x) { return std::isfinite(x) && x >= 0; }};
-const Check kStrength{"a number > 0 or inf", [](double x) { return x > 0; }};
-const Check kFraction{"a number in [0, 1)", [](double x) { return x >= 0 && x < 1; }};
-const Check kSafety{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }};
-const Check kPoisson{"a number in (-1, 0.5)", [](double x) { return x > -1 && x < 0.5; }};
-const Check kJitter{"a number in [0, 0.5)", [](double x) { return x >= 0 && x < 0.5; }};
-const Check kAboveOne{"a number > 1 or inf", [](double x) { return x > 1; }};
+const Check kPositive{"a number > 0", [](double x) { return std::isfinite(x) && x > 0; },
+                      bounds({}, 0, {}, {})};
+const Check kNonNegative{"a number >= 0", [](double x) { return std::isfinite(x) && x >= 0; },
+                         bounds(0, {}, {}, {})};
+const Check kStrength{"a number > 0 or inf", [](double x) { return x > 0; },
+                      bounds({}, 0, {}, {}, true)};
+const Check kFraction{"a number in [0, 1)", [](double x) { return x >= 0 && x < 1; },
+                      bounds(0, {}, {}, 1)};
+const Check kSafety{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; },
+                    bounds({}, 0, 1, {})};
+const Check kPoisson{"a number in (-1, 0.5)", [](double x) { return x > -1 && x < 0.5; },
+                     bounds({}, -1, {}, 0.5)};
+const Check kJitter{"a number in [0, 0.5)", [](double x) { return x >= 0 && x < 0.5; },
+                    bounds(0, {}, {}, 0.5)};
+const Check kAboveOne{"a number > 1 or inf", [](double x) { return x > 1; },
+                      bounds({}, 1, {}, {}, true)};
+const Check kPorosity{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; },
+                      bounds({}, 0, {}, 1)};
+const Check kMaxOverlap{"a number in [0, 2]", [](double x) { return x >= 0 && x <= 2; },
+                        bounds(0, {}, 2, {})};
+
+/// The schema of a number key: its range, described as the messages describe it.
+Json number_schema(const Check& c, std::string_view unit = {}) {
+  JsonMembers m = {{"type", jstring("number")}};
+  const Bounds& b = c.range;
+  if (b.min) m.emplace_back("minimum", jnumber(*b.min));
+  if (b.exclusive_min) m.emplace_back("exclusiveMinimum", jnumber(*b.exclusive_min));
+  if (b.max) m.emplace_back("maximum", jnumber(*b.max));
+  if (b.exclusive_max) m.emplace_back("exclusiveMaximum", jnumber(*b.exclusive_max));
+  const Json description =
+      jstring(std::string(c.what) + (unit.empty() ? "" : " (" + std::string(unit) + ")"));
+  if (!b.inf) {
+    m.insert(m.begin(), {"description", description});
+    return jobject(std::move(m));
+  }
+  const Json words = jobject(
+      {{"enum", jarray({jstring("inf"), jstring(".inf"), jstring("+inf"), jstring("+.inf")})}});
+  return jobject({{"description", description}, {"anyOf", jarray({jobject(std::move(m)), words})}});
+}
+
+Json integer_schema(long long min, long long max = INT_MAX) {
+  return jobject({{"type", jstring("integer")},
+                  {"minimum", {Json::Kind::scalar, std::to_string(min), {}, {}}},
+                  {"maximum", {Json::Kind::scalar, std::to_string(max), {}, {}}}});
+}
+
+Json vec3_schema(std::string_view unit = {}, Json item = jtype("number")) {
+  return jobject({{"description", jstring("a list of 3 numbers [x, y, z]" +
+                                          (unit.empty() ? "" : " (" + std::string(unit) + ")"))},
+                  {"type", jstring("array")},
+                  {"items", std::move(item)},
+                  {"minItems", jnumber(3)},
+                  {"maxItems", jnumber(3)}});
+}
+
+Json enum_schema(std::initializer_list<std::string_view> words) {
+  std::vector<Json> items;
+  for (const auto& w : words) items.push_back(jstring(w));
+  return jobject({{"enum", jarray(std::move(items))}});
+}
+
+template <class E>
+Json choice_schema() {
+  std::vector<Json> items;
+  for (const auto& c : choice_names(E{})) items.push_back(jstring(c.name));
+  return jobject({{"enum", jarray(std::move(items))}});
+}
+
+/// One key of a section whose reader is written by hand: its name, its schema and whether it
+/// is required. The reader rejects every key not in the table; the schema lists the same keys.
+struct Key {
+  std::string_view name;
+  Json schema;
+  bool required = false;
+};
+using Keys = std::vector<Key>;
+
+/// An object of exactly these keys.
+Json object_schema(const Keys& keys) {
+  JsonMembers props;
+  std::vector<Json> required;
+  for (const auto& k : keys) {
+    props.emplace_back(std::string(k.name), k.schema);
+    if (k.required) required.push_back(jstring(k.name));
+  }
+  JsonMembers m = {{"type", jstring("object")},
+                   {"additionalProperties", {Json::Kind::scalar, "false", {}, {}}},
+                   {"properties", jobject(std::move(props))}};
+  if (!required.empty()) m.emplace_back("required", jarray(std::move(required)));
+  return jobject(std::move(m));
+}
+
+std::vector<std::string_view> names_of(const Keys& keys) {
+  std::vector<std::string_view> names;
+  for (const auto& k : keys) names.push_back(k.name);
+  return names;
+}
+
+/// Levenshtein distance, case-insensitive (for "did you mean").
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                        std::tolower(static_cast<unsigned char>(b[j - 1]));
+      const std::size_t next = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
+      diagonal = row[j];
+      row[j] = next;
+    }
+  }
+  return row[b.size()];
+}
+
+/// "; did you mean 'k'?" for the valid key nearest to `key` when it is close (at most a third
+/// of the key's length plus one edits), else "".
+std::string suggestion(const std::string& key, std::span<const std::string_view> allowed) {
+  std::string_view best;
+  std::size_t best_distance = key.size() / 3 + 2;
+  for (const auto& a : allowed) {
+    const std::size_t d = edit_distance(key, a);
+    if (d < best_distance) best = a, best_distance = d;
+  }
+  return best.empty() ? std::string() : "; did you mean '" + std::string(best) + "'?";
+}
 
 // ---------------------------------------------------------------------------------------------
 // Where things are: file:line for parsed nodes, "--set path" for nodes an override put in place.
@@ -185,6 +365,10 @@ class Reader {
   void reject_unknown(std::initializer_list<std::string_view> allowed,
                       const std::string& what = "a map") const {
     reject_unknown(std::span<const std::string_view>(allowed.begin(), allowed.size()), what);
+  }
+  void reject_unknown(const Keys& allowed, const std::string& what = "a map") const {
+    const auto names = names_of(allowed);
+    reject_unknown(std::span<const std::string_view>(names), what);
   }
 
   bool has(const std::string& key) const { return find(key).has_value(); }
@@ -352,7 +536,7 @@ void Reader::reject_unknown(std::span<const std::string_view> allowed,
   for (const auto& e : entries(what)) {
     if (std::find(allowed.begin(), allowed.end(), e.key) == allowed.end()) {
       e.value.fail_message("expected a key among [" + join(allowed) + "], got unknown key '" +
-                           e.key + "'");
+                           e.key + "'" + suggestion(e.key, allowed));
     }
   }
 }
@@ -473,12 +657,15 @@ class Writer {
 
 int to_int(long long v) { return static_cast<int>(v); }
 
-/// One key of a section: how to read it from the section's map and how to write it back.
+/// One key of a section: how to read it from the section's map, how to write it back, and its
+/// JSON Schema (scenario_json_schema).
 template <class S>
 struct Field {
   std::string_view key;
   std::function<void(const Reader& section, S& s)> read;
   std::function<void(Writer& w, const S& s)> write;
+  Json schema = {};
+  bool required = false;
 };
 
 template <class S>
@@ -494,7 +681,8 @@ Field<S> number(std::string_view key, double S::*m, const Check& check, std::str
             const std::string k(key);
             if (need == Need::required || r.has(k)) s.*m = r[k].number(check, unit);
           },
-          [=](Writer& w, const S& s) { w.num(key, s.*m); }};
+          [=](Writer& w, const S& s) { w.num(key, s.*m); }, number_schema(check, unit),
+          need == Need::required};
 }
 
 /// An integer in [min, max], written in decimal.
@@ -505,7 +693,8 @@ Field<S> integer(std::string_view key, T S::*m, long long min, long long max = I
             const std::string k(key);
             if (r.has(k)) s.*m = static_cast<T>(r[k].integer(min, max));
           },
-          [=](Writer& w, const S& s) { w.integer(key, static_cast<long long>(s.*m)); }};
+          [=](Writer& w, const S& s) { w.integer(key, static_cast<long long>(s.*m)); },
+          integer_schema(min, max)};
 }
 
 template <class S>
@@ -515,7 +704,7 @@ Field<S> flag(std::string_view key, bool S::*m) {
             const std::string k(key);
             if (r.has(k)) s.*m = r[k].boolean();
           },
-          [=](Writer& w, const S& s) { w.flag(key, s.*m); }};
+          [=](Writer& w, const S& s) { w.flag(key, s.*m); }, jtype("boolean")};
 }
 
 /// A free-form string, written double-quoted; `nonempty` (if given) is what an empty one fails.
@@ -527,7 +716,7 @@ Field<S> text(std::string_view key, std::string S::*m, std::string_view nonempty
             if (r.has(k)) s.*m = r[k].string();
             if (!nonempty.empty() && (s.*m).empty()) r[k].fail(std::string(nonempty));
           },
-          [=](Writer& w, const S& s) { w.text(key, s.*m); }};
+          [=](Writer& w, const S& s) { w.text(key, s.*m); }, jtype("string")};
 }
 
 template <class S>
@@ -538,7 +727,8 @@ Field<S> vec3(std::string_view key, Vec3 S::*m, std::string_view unit = {},
             const std::string k(key);
             if (need == Need::required || r.has(k)) s.*m = r[k].vec3(unit);
           },
-          [=](Writer& w, const S& s) { w.vec(key, s.*m); }};
+          [=](Writer& w, const S& s) { w.vec(key, s.*m); }, vec3_schema(unit),
+          need == Need::required};
 }
 
 Vec3 unit_vector(const Reader& r);
@@ -551,7 +741,8 @@ Field<S> direction(std::string_view key, Vec3 S::*m, Need need) {
             const std::string k(key);
             if (need == Need::required || r.has(k)) s.*m = unit_vector(r[k]);
           },
-          [=](Writer& w, const S& s) { w.vec(key, s.*m); }};
+          [=](Writer& w, const S& s) { w.vec(key, s.*m); },
+          vec3_schema("a non-zero direction, normalised"), need == Need::required};
 }
 
 /// One of the words of E's table (choice_names), written as the same word.
@@ -562,13 +753,21 @@ Field<S> choice(std::string_view key, E S::*m) {
             const std::string k(key);
             if (r.has(k)) s.*m = r[k].template choice_of<E>();
           },
-          [=](Writer& w, const S& s) { w.word(key, to_string(s.*m)); }};
+          [=](Writer& w, const S& s) { w.word(key, to_string(s.*m)); }, choice_schema<E>()};
 }
 
 template <class S>
 void read_fields(const Reader& r, const Fields<S>& fields, S& s);
 template <class S>
 void write_section(Writer& w, std::string_view key, const Fields<S>& fields, const S& s);
+
+/// The schema of a section of plain keys: an object of exactly its keys.
+template <class S>
+Json fields_schema(const Fields<S>& fields) {
+  Keys keys;
+  for (const auto& f : fields) keys.push_back({f.key, f.schema, f.required});
+  return object_schema(keys);
+}
 
 /// A nested section of plain keys (absent: all defaults), always written out in full.
 template <class S, class T>
@@ -578,7 +777,8 @@ Field<S> section(std::string_view key, T S::*m, const Fields<T>& (*fields)()) {
             const std::string k(key);
             if (r.has(k)) read_fields(r[k], fields(), s.*m);
           },
-          [=](Writer& w, const S& s) { write_section(w, key, fields(), s.*m); }};
+          [=](Writer& w, const S& s) { write_section(w, key, fields(), s.*m); },
+          fields_schema(fields())};
 }
 
 template <class S>
@@ -645,14 +845,16 @@ const Fields<LatticeSpec>& lattice_fields() {
        [](Writer& w, const L& l) {
          w.key("counts") << YAML::Flow << YAML::BeginSeq << l.counts[0] << l.counts[1]
                          << l.counts[2] << YAML::EndSeq;
-       }},
+       },
+       vec3_schema("particles along x, y, z", integer_schema(1))},
       number("radius", &L::radius, kPositive, "m", Need::required),
       {"spacing",
        [](const Reader& r, L& l) {
          l.spacing =
              r.optional_number("spacing", touching_spacing(l.type, l.radius), kPositive, "m");
        },
-       [](Writer& w, const L& l) { w.num("spacing", l.spacing); }},
+       [](Writer& w, const L& l) { w.num("spacing", l.spacing); },
+       number_schema(kPositive, "m; default: touching neighbours")},
       choice("placement", &L::placement),
       vec3("origin", &L::origin, "m"),
       number("jitter", &L::jitter, kJitter, "fraction of spacing"),
@@ -695,7 +897,8 @@ const Fields<MaterialSpec>& material_fields() {
        },
        [](Writer& w, const M& m) {
          if (m.deformable || m.E_p > 0) w.num("E_p", m.E_p);
-       }},
+       },
+       number_schema(kPositive, "Pa; required when deformable is true")},
       number("nu_p", &M::nu_p, kPoisson),
       section("bond", &M::bond, bond_fields),
   };
@@ -760,7 +963,8 @@ const Fields<TimeSpec>& time_fields() {
          } else {
            w.word("dt", "auto");
          }
-       }},
+       },
+       jobject({{"anyOf", jarray({enum_schema({"auto"}), number_schema(kPositive, "s")})}})},
       number("safety", &T::safety, kSafety),
       flag("force_dt", &T::force_dt),
   };
@@ -834,8 +1038,137 @@ S read_section(const Reader& r, const Fields<S>& fields, S s = {}) {
   return s;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Key tables of the sections read by hand: the keys each reader accepts (reject_unknown) and
+// their schema.
+
+Json set_ref_schema() {
+  return jobject({{"description", jstring("the name of a set defined under sets")},
+                  {"type", jstring("string")}});
+}
+Json axis_schema() { return enum_schema({"x", "y", "z"}); }
+Json array_of(Json item, int min_items = 0) {
+  JsonMembers m = {{"type", jstring("array")}, {"items", std::move(item)}};
+  if (min_items > 0) m.emplace_back("minItems", jnumber(min_items));
+  return jobject(std::move(m));
+}
+
+const Keys& cylinder_keys() {
+  static const Keys keys = {{"diameter", number_schema(kPositive, "m"), true},
+                            {"height", number_schema(kPositive, "m"), true}};
+  return keys;
+}
+const Keys& box_keys() {
+  static const Keys keys = {{"min", vec3_schema("m"), true}, {"max", vec3_schema("m"), true}};
+  return keys;
+}
+const Keys& radius_keys() {
+  static const Keys keys = {{"distribution", choice_schema<RadiusDistribution>()},
+                            {"mean", number_schema(kPositive, "m")},
+                            {"std", number_schema(kNonNegative, "m")},
+                            {"cov", number_schema(kNonNegative)},
+                            {"min", number_schema(kPositive, "m"), true},
+                            {"max", number_schema(kPositive, "m"), true}};
+  return keys;
+}
+const Keys& packing_keys() {
+  static const Keys keys = {{"cylinder", object_schema(cylinder_keys())},
+                            {"box", object_schema(box_keys())},
+                            {"radius", object_schema(radius_keys()), true},
+                            {"porosity", number_schema(kPorosity)},
+                            {"count", integer_schema(1, 20'000'000)},
+                            {"seed", integer_schema(0, LLONG_MAX)},
+                            {"max_iterations", integer_schema(1000, 1'000'000'000)}};
+  return keys;
+}
+const Keys& specimen_keys() {
+  static const Keys keys = {
+      {"lattice", fields_schema(lattice_fields())},
+      {"packing", object_schema(packing_keys())},
+      {"file", jobject({{"description", jstring("a CSV or HDF5 (.h5) particle file, relative to "
+                                                "the scenario's folder")},
+                        {"type", jstring("string")}})},
+      {"max_overlap", number_schema(kMaxOverlap, "fraction of the smaller radius of a pair")}};
+  return keys;
+}
+const Keys& layer_keys() {
+  static const Keys keys = {{"axis", axis_schema(), true},
+                            {"side", enum_schema({"max", "min"}), true},
+                            {"tolerance", number_schema(kNonNegative, "m")}};
+  return keys;
+}
+const Keys& plane_keys() {
+  static const Keys keys = {{"axis", axis_schema(), true},
+                            {"value", number_schema(kFinite, "m"), true},
+                            {"tolerance", number_schema(kNonNegative, "m")}};
+  return keys;
+}
+const Keys& set_keys() {
+  static const Keys keys = {{"layer", object_schema(layer_keys())},
+                            {"plane", object_schema(plane_keys())},
+                            {"box", object_schema(box_keys())},
+                            {"ids", array_of(integer_schema(0, LLONG_MAX), 1)},
+                            {"all", jobject({{"const", {Json::Kind::scalar, "true", {}, {}}}})}};
+  return keys;
+}
+const Keys& constraint_keys() {
+  static const Keys keys = {{"set", set_ref_schema(), true},
+                            {"fix", array_of(axis_schema(), 1), true}};
+  return keys;
+}
+const Keys& load_keys() {
+  static const Keys keys = {
+      {"set", set_ref_schema(), true},
+      {"direction", vec3_schema("a non-zero direction, normalised")},
+      {"curve",
+       array_of(jobject({{"description", jstring("a [time (s), value (N)] point")},
+                         {"type", jstring("array")},
+                         {"items", jtype("number")},
+                         {"minItems", jnumber(2)},
+                         {"maxItems", jnumber(2)}}),
+                1),
+       true}};
+  return keys;
+}
+const Keys& initial_velocity_keys() {
+  static const Keys keys = {{"set", set_ref_schema(), true},
+                            {"velocity", vec3_schema("m/s"), true}};
+  return keys;
+}
+const Keys& shortening_keys() {
+  static const Keys keys = {
+      {"top", set_ref_schema(), true}, {"bottom", set_ref_schema(), true}, {"axis", axis_schema()}};
+  return keys;
+}
+const Keys& probe_keys() {
+  static const Keys keys = {{"id", integer_schema(0, LLONG_MAX)}, {"position", vec3_schema("m")}};
+  return keys;
+}
+const Keys& monitor_keys() {
+  static const Keys keys = {{"shortening", object_schema(shortening_keys())},
+                            {"probe", object_schema(probe_keys())}};
+  return keys;
+}
+const Keys& macro_keys() {
+  static const Keys keys = {
+      {"plate", jtype("string"), true},
+      {"base", jtype("string"), true},
+      {"axis", axis_schema()},
+      {"cylinder",
+       jobject({{"anyOf", jarray({enum_schema({"auto"}), object_schema(cylinder_keys())})}})},
+      {"every", integer_schema(0)}};
+  return keys;
+}
+const Keys& reference_keys() {
+  static const Keys keys = {{"shortening", number_schema(kFinite, "m")},
+                            {"probe_ux", number_schema(kFinite, "m")},
+                            {"source", jtype("string")},
+                            {"time", number_schema(kPositive, "s; default: the file's time.end")}};
+  return keys;
+}
+
 RadiusDistributionSpec read_radius_distribution(const Reader& r) {
-  r.reject_unknown({"distribution", "mean", "std", "cov", "min", "max"});
+  r.reject_unknown(radius_keys());
   RadiusDistributionSpec d;
   if (r.has("distribution")) d.kind = r["distribution"].choice_of<RadiusDistribution>();
   d.min = r.required_number("min", kPositive, "m");
@@ -863,7 +1196,7 @@ RadiusDistributionSpec read_radius_distribution(const Reader& r) {
 }
 
 PackingSpec read_packing(const Reader& r) {
-  r.reject_unknown({"cylinder", "box", "radius", "porosity", "count", "seed", "max_iterations"});
+  r.reject_unknown(packing_keys());
   PackingSpec p;
   const bool cylinder = r.has("cylinder"), box = r.has("box");
   if (cylinder == box)
@@ -873,14 +1206,14 @@ PackingSpec read_packing(const Reader& r) {
   double smallest_extent = 0;
   if (cylinder) {
     const Reader c = r["cylinder"];
-    c.reject_unknown({"diameter", "height"});
+    c.reject_unknown(cylinder_keys());
     p.domain.shape = DomainSpec::Shape::cylinder;
     p.domain.diameter = c.required_number("diameter", kPositive, "m");
     p.domain.height = c.required_number("height", kPositive, "m");
     smallest_extent = std::min(p.domain.diameter, p.domain.height);
   } else {
     const Reader b = r["box"];
-    b.reject_unknown({"min", "max"});
+    b.reject_unknown(box_keys());
     p.domain.shape = DomainSpec::Shape::box;
     p.domain.min = b["min"].vec3("m");
     p.domain.max = b["max"].vec3("m");
@@ -898,8 +1231,7 @@ PackingSpec read_packing(const Reader& r) {
                             format_number(0.5 * smallest_extent) + " (m)");
   if (r.has("porosity") && r.has("count"))
     r["count"].fail_message("expected only one of the keys [porosity, count], got both");
-  const Check porosity{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; }};
-  p.porosity = r.optional_number("porosity", p.porosity, porosity);
+  p.porosity = r.optional_number("porosity", p.porosity, kPorosity);
   if (r.has("count")) p.count = r["count"].integer(1, 20'000'000);
   if (r.has("seed")) p.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
   if (r.has("max_iterations")) p.max_iterations = r["max_iterations"].integer(1000, 1'000'000'000);
@@ -907,12 +1239,10 @@ PackingSpec read_packing(const Reader& r) {
 }
 
 SpecimenSpec read_specimen(const Reader& r, const Context& ctx) {
-  r.reject_unknown({"lattice", "packing", "file", "max_overlap"});
+  r.reject_unknown(specimen_keys());
   SpecimenSpec s;
-  s.max_overlap =
-      r.optional_number("max_overlap", s.max_overlap,
-                        Check{"a number in [0, 2]", [](double x) { return x >= 0 && x <= 2; }},
-                        "fraction of the smaller radius of a pair");
+  s.max_overlap = r.optional_number("max_overlap", s.max_overlap, kMaxOverlap,
+                                    "fraction of the smaller radius of a pair");
   const bool lattice = r.has("lattice"), packing = r.has("packing"), file = r.has("file");
   if (lattice + packing + file != 1) {
     const Reader at =
@@ -956,7 +1286,7 @@ SetSpec read_set(const std::string& name, const Reader& r) {
     r.fail_message("expected a set name matching [A-Za-z_][A-Za-z0-9_]*, got '" + name + "'");
   }
   const std::string what = "a map with exactly one of the keys [layer, plane, box, ids, all]";
-  r.reject_unknown({"layer", "plane", "box", "ids", "all"}, what);
+  r.reject_unknown(set_keys(), what);
   const auto entries = r.entries();
   if (entries.size() != 1) {
     if (entries.empty()) r.fail(what);
@@ -971,19 +1301,19 @@ SetSpec read_set(const std::string& name, const Reader& r) {
   const Reader p = entries[0].value;
   if (kind == "layer") {
     s.kind = SetSpec::Kind::layer;
-    p.reject_unknown({"axis", "side", "tolerance"});
+    p.reject_unknown(layer_keys());
     s.axis = p["axis"].axis();
     s.layer_max = p["side"].choice({"max", "min"}) == "max";
     s.tolerance = p.optional_number("tolerance", -1, kNonNegative, "m");
   } else if (kind == "plane") {
     s.kind = SetSpec::Kind::plane;
-    p.reject_unknown({"axis", "value", "tolerance"});
+    p.reject_unknown(plane_keys());
     s.axis = p["axis"].axis();
     s.value = p.required_number("value", kFinite, "m");
     s.tolerance = p.optional_number("tolerance", -1, kNonNegative, "m");
   } else if (kind == "box") {
     s.kind = SetSpec::Kind::box;
-    p.reject_unknown({"min", "max"});
+    p.reject_unknown(box_keys());
     s.box_min = p["min"].vec3("m");
     s.box_max = p["max"].vec3("m");
     for (int k = 0; k < 3; ++k) {
@@ -1029,7 +1359,7 @@ std::vector<ConstraintSpec> read_constraints(const Reader& r, const std::vector<
   const std::size_t n = r.list_size("a list of {set, fix} maps");
   for (std::size_t i = 0; i < n; ++i) {
     const Reader c = r.item(i);
-    c.reject_unknown({"set", "fix"});
+    c.reject_unknown(constraint_keys());
     ConstraintSpec spec;
     spec.set = read_set_ref(c["set"], sets);
     const Reader fix = c["fix"];
@@ -1074,7 +1404,7 @@ std::vector<LoadSpec> read_loads(const Reader& r, const std::vector<SetSpec>& se
   const std::size_t n = r.list_size("a list of {set, direction, curve} maps");
   for (std::size_t i = 0; i < n; ++i) {
     const Reader l = r.item(i);
-    l.reject_unknown({"set", "direction", "curve"});
+    l.reject_unknown(load_keys());
     LoadSpec spec;
     spec.set = read_set_ref(l["set"], sets);
     if (l.has("direction")) spec.direction = unit_vector(l["direction"]);
@@ -1090,7 +1420,7 @@ std::vector<InitialVelocitySpec> read_initial_velocities(const Reader& r,
   const std::size_t n = r.list_size("a list of {set, velocity} maps");
   for (std::size_t i = 0; i < n; ++i) {
     const Reader v = r.item(i);
-    v.reject_unknown({"set", "velocity"});
+    v.reject_unknown(initial_velocity_keys());
     out.push_back({read_set_ref(v["set"], sets), v["velocity"].vec3("m/s")});
   }
   return out;
@@ -1110,18 +1440,18 @@ std::vector<WallSpec> read_walls(const Reader& r) {
 }
 
 MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
-  r.reject_unknown({"shortening", "probe"});
+  r.reject_unknown(monitor_keys());
   MonitorSpec m;
   if (r.has("shortening")) {
     const Reader s = r["shortening"];
-    s.reject_unknown({"top", "bottom", "axis"});
+    s.reject_unknown(shortening_keys());
     m.top_set = read_set_ref(s["top"], sets);
     m.bottom_set = read_set_ref(s["bottom"], sets);
     m.axis = s.has("axis") ? s["axis"].axis() : m.axis;
   }
   if (r.has("probe")) {
     const Reader p = r["probe"];
-    p.reject_unknown({"id", "position"});
+    p.reject_unknown(probe_keys());
     if (p.has("id") == p.has("position")) {
       (p.has("id") ? p["position"] : p)
           .fail_message("expected exactly one of the keys [id, position], got " +
@@ -1137,7 +1467,7 @@ MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
 }
 
 MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
-  r.reject_unknown({"plate", "base", "axis", "cylinder", "every"});
+  r.reject_unknown(macro_keys());
   MacroSpec m;
   auto wall_ref = [&](const char* key) {
     const Reader w = r[key];
@@ -1156,7 +1486,7 @@ MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
     const Reader c = r["cylinder"];
     if (!(c.node().IsScalar() && c.node().Scalar() == "auto")) {
       if (!c.node().IsMap()) c.fail("auto or a map {diameter, height} (m)");
-      c.reject_unknown({"diameter", "height"});
+      c.reject_unknown(cylinder_keys());
       m.diameter = c.required_number("diameter", kPositive, "m");
       m.height = c.required_number("height", kPositive, "m");
     }
@@ -1166,21 +1496,58 @@ MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
 }
 
 ReferenceSpec read_reference(const Reader& r) {
-  r.reject_unknown({"shortening", "probe_ux", "source"});
+  r.reject_unknown(reference_keys());
   ReferenceSpec ref;
   if (r.has("shortening")) ref.shortening = r["shortening"].number(kFinite, "m");
   if (r.has("probe_ux")) ref.probe_ux = r["probe_ux"].number(kFinite, "m");
   ref.source = r.optional_string("source", ref.source);
+  if (r.has("time")) ref.time = r["time"].number(kPositive, "s");
   return ref;
 }
 
+/// The sections of a scenario, in the order they are read.
+const Keys& top_keys() {
+  static const Keys keys = [] {
+    Json set = object_schema(set_keys());
+    set.members.emplace_back("minProperties", jnumber(1));
+    set.members.emplace_back("maxProperties", jnumber(1));
+    const Json sets =
+        jobject({{"type", jstring("object")},
+                 {"propertyNames", jobject({{"pattern", jstring("^[A-Za-z_][A-Za-z0-9_]*$")}})},
+                 {"additionalProperties", set}});
+    return Keys{
+        {"title", jtype("string")},
+        {"scheme", choice_schema<Scheme>()},
+        {"specimen", object_schema(specimen_keys()), true},
+        {"material", fields_schema(material_fields()), true},
+        {"damping", fields_schema(damping_fields())},
+        {"sets", sets},
+        {"constraints", array_of(object_schema(constraint_keys()))},
+        {"loads", array_of(object_schema(load_keys()))},
+        {"initial_velocities", array_of(object_schema(initial_velocity_keys()))},
+        {"walls", array_of(fields_schema(wall_fields(nullptr)))},
+        {"time", fields_schema(time_fields()), true},
+        {"neighbor", fields_schema(neighbor_fields())},
+        {"output", fields_schema(output_fields())},
+        {"monitor", object_schema(monitor_keys())},
+        {"reference", object_schema(reference_keys())},
+        {"partition", fields_schema(partition_fields())},
+        {"lagged", fields_schema(lagged_fields())},
+        {"instability", fields_schema(instability_fields())},
+        {"checkpoint", fields_schema(checkpoint_fields())},
+        {"macro", object_schema(macro_keys())},
+        {"provenance", jobject({{"description", jstring("how a run was made: written by ddem "
+                                                        "into the resolved scenario, ignored "
+                                                        "when read")},
+                                {"type", jstring("object")}})}};
+  }();
+  return keys;
+}
+
+// `provenance` (how a run was made, which the runner appends to the resolved scenario) is
+// accepted at the top level and ignored, so that a resolved scenario runs again as it is.
 void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
-  top.reject_unknown(
-      {"title",       "scheme",  "specimen",           "material",  "damping", "sets",
-       "constraints", "loads",   "initial_velocities", "walls",     "time",    "neighbor",
-       "output",      "monitor", "reference",          "partition", "lagged",  "instability",
-       "checkpoint",  "macro"},
-      "a map of scenario sections (specimen, material, time, ...)");
+  top.reject_unknown(top_keys(), "a map of scenario sections (specimen, material, time, ...)");
   s.title = top.optional_string("title", s.title);
   if (top.has("scheme")) s.scheme = top["scheme"].choice_of<Scheme>();
   s.specimen = read_specimen(top["specimen"], ctx);
@@ -1393,6 +1760,7 @@ void write_reference(Writer& w, const ReferenceSpec& ref) {
   if (ref.shortening) w.num("shortening", *ref.shortening);
   if (ref.probe_ux) w.num("probe_ux", *ref.probe_ux);
   if (!ref.source.empty()) w.text("source", ref.source);
+  if (ref.time) w.num("time", *ref.time);
   w.end();
 }
 
@@ -1476,6 +1844,21 @@ YAML::Node load_document(const std::string& yaml, const std::string& name) {
   }
 }
 
+/// A `reference` without `time` is for the file's own time.end: that value is put in as
+/// reference.time before the overrides, so that --set time.end=... does not move it.
+void pin_reference_time(YAML::Node& root) {
+  if (!root.IsMap()) return;
+  const YAML::Node& croot = root;  // const lookups insert nothing
+  const YAML::Node ref = croot["reference"], time = croot["time"];
+  if (!ref.IsMap() || ref["time"].IsDefined() || !time.IsMap()) return;
+  const YAML::Node end = time["end"];
+  if (!end.IsScalar() || is_quoted(end)) return;
+  const auto v = parse_double(end.Scalar());
+  if (!v || !kPositive.ok(*v)) return;  // the validator reports time.end
+  YAML::Node r = root["reference"];
+  r["time"] = end.Scalar();
+}
+
 }  // namespace
 
 Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
@@ -1487,6 +1870,7 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
   Scenario s;
   s.file = name;
   try {
+    pin_reference_time(root);
     for (const auto& text : overrides) apply_override(root, text, ctx);
     read_scenario(Reader(ctx, root, "", ctx.locate("", root.Mark())), ctx, s);
     s.resolved_yaml = emit_resolved(s);
@@ -1496,6 +1880,19 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
     throw InputError(name + ": YAML error: " + e.msg);
   }
   return s;
+}
+
+std::string scenario_json_schema() {
+  Json schema = object_schema(top_keys());
+  schema.members.insert(
+      schema.members.begin(),
+      {{"$schema", jstring("https://json-schema.org/draft/2020-12/schema")},
+       {"title", jstring("ddem scenario")},
+       {"description", jstring("A ddem scenario file (docs/scenario.md). Generated by `ddem "
+                               "schema` from the validator's key tables: do not edit.")}});
+  std::string out;
+  dump(schema, out, 0);
+  return out + "\n";
 }
 
 Scenario parse_scenario(const std::string& path, const std::vector<std::string>& overrides) {

@@ -144,13 +144,33 @@ std::string checkpoint_path(const Scenario& sc) {
 
 namespace {
 
+/// The resolved scenario with its `provenance:` section (which the scenario reader ignores).
+void write_resolved(const std::string& dir, const Scenario& sc, const Provenance& prov) {
+  std::ofstream(dir + "/scenario.resolved.yaml") << sc.resolved_yaml << provenance_yaml(prov);
+}
+
+/// Empty if the reference values are for the time the run ended at (the run's last step is the
+/// first at or after reference.time; no reference time: always), else why they are not
+/// compared.
+std::string reference_elsewhere(const ReferenceSpec& ref, double time, double dt) {
+  if (!ref.time) return {};
+  const double t_ref = *ref.time, slack = 1e-9 * t_ref;
+  if (time >= t_ref - slack && time < t_ref + dt - slack) return {};
+  char text[128];
+  std::snprintf(text, sizeof text,
+                time < t_ref ? "reference at t=%g s not reached"
+                             : "reference is for t=%g s, not compared at the end",
+                t_ref);
+  return text;
+}
+
 /// Rank 0 creates the output directory and writes the resolved scenario into it before any rank
 /// builds the simulation (collective).
-std::string prepare_output(MPI_Comm comm, const Scenario& sc, int rank) {
+std::string prepare_output(MPI_Comm comm, const Scenario& sc, int rank, const Provenance& prov) {
   const std::string dir = sc.output.directory;
   if (rank == 0) {
     std::filesystem::create_directories(dir);
-    std::ofstream(dir + "/scenario.resolved.yaml") << sc.resolved_yaml;
+    write_resolved(dir, sc, prov);
   }
   MPI_Barrier(comm);
   return dir;
@@ -204,7 +224,8 @@ class ScenarioRun {
         rank_(rank),
         size_(size),
         talk_(rank == 0 && !options.quiet),
-        dir_(prepare_output(comm, sc, rank)),
+        prov_(options.provenance ? *options.provenance : make_provenance(comm, {}, {})),
+        dir_(prepare_output(comm, sc, rank, prov_)),
         t0_(MPI_Wtime()),
         sim_(restart_ ? Simulation(comm, sc, *restart_) : Simulation(comm, sc)),
         setup_seconds_(MPI_Wtime() - t0_),
@@ -227,6 +248,8 @@ class ScenarioRun {
   /// Exit code 3 (unstable) or 4 (stopped by a signal) with their messages; 0 otherwise.
   int report_interruption() const;
   void write_summary();
+  /// Collective: the end time into the provenance; rank 0 rewrites the resolved scenario.
+  void finish_provenance();
 
   RunResult& result() { return result_; }
   const Diagnostics& last() const { return last_; }
@@ -256,7 +279,8 @@ class ScenarioRun {
   const CheckpointData* restart_;
   bool quiet_;
   int rank_, size_;
-  bool talk_;  ///< rank 0 prints progress and the summary
+  bool talk_;        ///< rank 0 prints progress and the summary
+  Provenance prov_;  ///< written into every output file
   std::string dir_;
   double t0_;
   Simulation sim_;
@@ -317,7 +341,7 @@ void ScenarioRun::print_start() const {
 /// The writers (every rank holds them; only rank 0 touches the CSV files), continued after a
 /// restart; a fresh run also writes its t = 0 output, which is not part of the time loop.
 void ScenarioRun::open_outputs() {
-  snapshots_ = std::make_unique<SnapshotWriter>(comm_, dir_);
+  snapshots_ = std::make_unique<SnapshotWriter>(comm_, dir_, &prov_);
   series_ = restart_ ? std::make_unique<TimeSeriesWriter>(
                            comm_, dir_ + "/series.csv", series_columns(sc_),
                            TimeSeriesWriter::Continue{"step", static_cast<double>(restart_->step)})
@@ -325,7 +349,7 @@ void ScenarioRun::open_outputs() {
                                                           series_columns(sc_));
   if (restart_) snapshots_->resume(restart_->step);
   if (sc_.material.bond.enabled) {
-    breaks_ = std::make_unique<BrokenBondWriter>(comm_, dir_);
+    breaks_ = std::make_unique<BrokenBondWriter>(comm_, dir_, &prov_);
     if (restart_) breaks_->resume(restart_->step);
   }
   // Uniaxial compression measurements, at the series cadence by default.
@@ -371,7 +395,7 @@ bool ScenarioRun::write_checkpoint_now() {
     flush_breaks(false);
     CheckpointData data = sim_.checkpoint_state();
     data.max_energy_ratio = result_.max_energy_ratio_second_half_load;
-    write_checkpoint(comm_, ck_path_, data);
+    write_checkpoint(comm_, ck_path_, data, &prov_);
   });
   ++checkpoints_;
   return true;
@@ -467,8 +491,12 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
   const Diagnostics& d = last_;
   out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
   char line[256];
+  const std::string not_at = reference_elsewhere(sc_.reference, d.time, sim_.dt());
   auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {
-    if (ref && *ref == 0.0) {
+    if (ref && !not_at.empty()) {
+      std::snprintf(line, sizeof line, "  %-28s computed %.6e   %s\n", name, computed,
+                    not_at.c_str());
+    } else if (ref && *ref == 0.0) {
       std::snprintf(line, sizeof line, "  %-28s computed %.6e   reference 0   abs error %.3e\n",
                     name, computed, std::abs(computed));
     } else if (ref) {
@@ -547,7 +575,7 @@ void ScenarioRun::write_summary() {
   const ResourceUse use = resource_use(comm_, setup_seconds_);
   if (rank_ != 0) return;
   const std::string summary = summary_text(maxt, steps_run, loop_seconds, use);
-  std::ofstream(dir_ + "/summary.txt") << summary;
+  std::ofstream(dir_ + "/summary.txt") << summary << provenance_text(prov_);
   write_timings(maxt, steps_run, loop_seconds, use);
   if (!quiet_) {
     std::fputs(summary.c_str(), stdout);
@@ -555,6 +583,17 @@ void ScenarioRun::write_summary() {
                 dir_.c_str(), breaks_ ? ", broken_bonds.h5, broken_bonds.xdmf" : "");
     std::fflush(stdout);
   }
+}
+
+void ScenarioRun::finish_provenance() {
+  std::vector<char> now;
+  if (rank_ == 0) {
+    const std::string t = utc_now();
+    now.assign(t.begin(), t.end());
+  }
+  broadcast_from_root(comm_, now);
+  prov_.end_time.assign(now.begin(), now.end());
+  if (rank_ == 0) write_resolved(dir_, sc_, prov_);
 }
 
 }  // namespace
@@ -570,6 +609,7 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
   run.time_loop();
   RunResult& result = run.result();
   result.exit_code = run.report_interruption();
+  run.finish_provenance();
   if (result.exit_code == 0) run.write_summary();
   return result;
 }

@@ -166,6 +166,30 @@ void write_dataset(hid_t file, const std::string& path, const char* name, hid_t 
     throw InputError("cannot write dataset '" + std::string(name) + "' of '" + path + "'");
 }
 
+/// The root attributes provenance_<key> (strings; provenance_ranks int64) and
+/// provenance_written_time of a file written by one process.
+void write_provenance(hid_t file, const std::string& path, const Provenance& p) {
+  auto entries = p.entries();
+  entries.emplace_back("written_time", utc_now());
+  for (const auto& [key, value] : entries) {
+    const std::string name = "provenance_" + key;
+    const bool ranks = key == "ranks";
+    const std::int64_t n = p.ranks;
+    const Hid type(ranks ? H5Tcopy(H5T_STD_I64LE) : H5Tcopy(H5T_C_S1), H5Tclose);
+    if (!ranks && type.valid()) H5Tset_size(type.get(), std::max<std::size_t>(value.size(), 1));
+    const Hid space(H5Screate(H5S_SCALAR), H5Sclose);
+    const Hid attr(type.valid() && space.valid() ? H5Acreate2(file, name.c_str(), type.get(),
+                                                              space.get(), H5P_DEFAULT, H5P_DEFAULT)
+                                                 : -1,
+                   H5Aclose);
+    const std::string text = value.empty() ? std::string(1, '\0') : value;
+    const herr_t status = !attr.valid() ? -1
+                          : ranks       ? H5Awrite(attr.get(), H5T_NATIVE_INT64, &n)
+                                        : H5Awrite(attr.get(), type.get(), text.data());
+    if (status < 0) throw InputError("cannot write attribute '" + name + "' of '" + path + "'");
+  }
+}
+
 }  // namespace
 
 bool is_hdf5_path(const std::string& path) {
@@ -186,7 +210,8 @@ void write_particle_csv(const std::string& path, const SpecimenParticles& s) {
 }
 
 void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
-                         const std::vector<std::array<std::int64_t, 2>>& bonds) {
+                         const std::vector<std::array<std::int64_t, 2>>& bonds,
+                         const Provenance* provenance) {
   const SilenceHdf5 quiet;
   const Hid file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) throw InputError("cannot write particle file '" + path + "'");
@@ -201,6 +226,7 @@ void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
   if (!bonds.empty())
     write_dataset(file.get(), path, "bonds", H5T_STD_I64LE, H5T_NATIVE_INT64,
                   {static_cast<hsize_t>(bonds.size()), 2}, bonds.data());
+  if (provenance) write_provenance(file.get(), path, *provenance);
   if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0)
     throw InputError("cannot write particle file '" + path + "'");
 }
@@ -266,9 +292,10 @@ SpecimenParticles read_specimen_file(const std::string& path) {
   return read_particle_csv(path);
 }
 
-void write_specimen_file(const std::string& path, const SpecimenParticles& s) {
+void write_specimen_file(const std::string& path, const SpecimenParticles& s,
+                         const Provenance* provenance) {
   if (is_hdf5_path(path))
-    write_specimen_hdf5(path, s);
+    write_specimen_hdf5(path, s, {}, provenance);
   else
     write_particle_csv(path, s);
 }

@@ -3,6 +3,8 @@
 
 Each folder of include/ddem/ and src/ is a layer; a file may include headers of its own layer
 and of the layers listed before it, never of a later one. apps/ and tests/ may include anything.
+The generated build description ddem/version.hpp (cmake/version.hpp.in) belongs to no layer and
+may be included by every one (the provenance of results, io/provenance.cpp, needs it).
 Exit 0 if the rule holds, 1 with every offending include listed otherwise.
 """
 import argparse
@@ -12,6 +14,7 @@ import sys
 
 LAYERS = ["core", "laws", "neighbor", "parallel", "io", "specimen", "analysis", "solver", "run"]
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
+GENERATED = {"ddem/version.hpp"}
 
 
 def layer_of_include(name):
@@ -41,6 +44,8 @@ def main():
                 files += 1
                 for target in INCLUDE.findall(path.read_text()):
                     layer = layer_of_include(target)
+                    if target in GENERATED:
+                        continue
                     if layer is None:
                         if target.startswith("ddem/") or "/" not in target:
                             problems.append(f"{path.relative_to(root)}: includes \"{target}\", "

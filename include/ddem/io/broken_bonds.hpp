@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ddem/core/vec3.hpp"
+#include "ddem/io/provenance.hpp"
 
 namespace ddem {
 
@@ -33,8 +34,9 @@ struct BondBreak {
 /// file on disk is always whole.
 class BrokenBondWriter {
  public:
-  /// Collective. The communicator must outlive the writer.
-  BrokenBondWriter(MPI_Comm comm, std::string directory);
+  /// Collective. The communicator must outlive the writer, and so must `provenance`, which (if
+  /// given) the file carries as root attributes provenance_* (provenance.hpp).
+  BrokenBondWriter(MPI_Comm comm, std::string directory, const Provenance* provenance = nullptr);
   /// Local, no communication: events found on this rank since the last write.
   void add(std::vector<BondBreak> events);
   /// Collective: gathers the pending events to rank 0, adds a frame at (time, step) unless
@@ -58,6 +60,7 @@ class BrokenBondWriter {
   MPI_Comm comm_;
   int rank_ = 0;
   std::string directory_;
+  const Provenance* provenance_ = nullptr;
   std::vector<BondBreak> pending_;  // this rank, not yet gathered
   std::vector<BondBreak> events_;   // rank 0: every event so far, sorted
   std::vector<Frame> frames_;       // rank 0

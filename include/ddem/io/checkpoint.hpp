@@ -18,6 +18,7 @@
 
 #include "ddem/core/contacts.hpp"
 #include "ddem/core/particles.hpp"
+#include "ddem/io/provenance.hpp"
 
 namespace ddem {
 
@@ -45,7 +46,9 @@ struct CheckpointData {
 /// rank 0, after an fsync, so that `path` is always either the previous complete checkpoint or
 /// the new complete one. Scalars are taken from rank 0. Throws std::runtime_error (on every
 /// rank) naming the file if anything fails; the previous checkpoint is then left untouched.
-void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& local);
+/// `provenance`, if given, becomes the root attributes provenance_* (provenance.hpp).
+void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& local,
+                      const Provenance* provenance = nullptr);
 
 /// Reads a whole checkpoint (call on every rank that needs it; no communication). Throws
 /// InputError naming the file and what is wrong for a missing, non-HDF5, truncated or foreign

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "ddem/core/particles.hpp"
+#include "ddem/io/provenance.hpp"
 
 namespace ddem {
 
@@ -27,8 +28,9 @@ namespace ddem {
 class SnapshotWriter {
  public:
   /// Collective: rank 0 creates `<dir>/snapshots/`; every rank throws std::runtime_error if
-  /// that fails. The communicator must outlive the writer.
-  SnapshotWriter(MPI_Comm comm, std::string directory);
+  /// that fails. The communicator must outlive the writer, and so must `provenance`, which (if
+  /// given) every file carries as root attributes provenance_* (provenance.hpp).
+  SnapshotWriter(MPI_Comm comm, std::string directory, const Provenance* provenance = nullptr);
   /// Collective over comm. Throws std::runtime_error naming the file if HDF5 fails, and
   /// std::invalid_argument (on every rank) if any rank's store has fields shorter than n_owned.
   /// Writing a step again replaces that snapshot.
@@ -50,6 +52,7 @@ class SnapshotWriter {
   MPI_Comm comm_;
   int rank_ = 0;
   std::string directory_;
+  const Provenance* provenance_ = nullptr;
   std::vector<Entry> entries_;
 };
 

@@ -279,6 +279,9 @@ struct ReferenceSpec {
   std::optional<double> shortening;  ///< m
   std::optional<double> probe_ux;    ///< m, x displacement of the probe particle
   std::string source;                ///< where the value comes from
+  /// s, the time the values are for: `reference.time`, by default the scenario file's own
+  /// time.end (before --set), so that a shortened run does not compare against them.
+  std::optional<double> time;
 };
 
 /// Dynamic load balancing (top-level `partition`).
@@ -348,6 +351,10 @@ struct Scenario {
 
 /// Reads, applies `overrides` ("path.to.key=value", YAML value syntax), validates and resolves.
 /// Throws InputError naming file, line, key and the expectation on any bad input.
+/// The JSON Schema (draft 2020-12) of the scenario format, generated from the validator's key
+/// tables (the same names, types, ranges and required keys), as indented JSON text.
+std::string scenario_json_schema();
+
 Scenario parse_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// Same, from YAML text (`name` stands for the file in messages).

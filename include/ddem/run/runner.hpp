@@ -4,6 +4,7 @@
 #include <mpi.h>
 
 #include "ddem/io/checkpoint.hpp"
+#include "ddem/io/provenance.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
 
@@ -25,11 +26,15 @@ struct RunOptions {
   /// SIGTERM and SIGUSR1 (what batch schedulers send before the wall-time limit) make the run
   /// write a checkpoint and stop with exit code 4. Off for embedding in other programs.
   bool handle_signals = true;
+  /// How the run was started (make_provenance), written into every output; null: the runner
+  /// makes one without a command line (a program that embeds the library).
+  const Provenance* provenance = nullptr;
 };
 
 /// Runs the scenario to time.end. Collective. Rank 0 prints unless `quiet`.
 /// Writes into scenario.output.directory: scenario.resolved.yaml, series.csv, particles.xdmf,
-/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint.
+/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint; each carries the
+/// provenance (the resolved scenario's is rewritten with the end time when the run ends).
 RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, const RunOptions& options);
 inline RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, bool quiet) {
   RunOptions o;

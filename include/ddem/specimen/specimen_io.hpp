@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "ddem/io/provenance.hpp"
 #include "ddem/specimen/specimen_particles.hpp"
 
 namespace ddem {
@@ -25,9 +26,11 @@ void write_particle_csv(const std::string& path, const SpecimenParticles& s);
 
 /// Writes an HDF5 file with datasets `position` (N x 3, 64-bit float, m), `radius` (N, m) and,
 /// if `bonds` is not empty, `bonds` (M x 2, 64-bit integer particle ids). Replaces an existing
-/// file. Throws InputError if the file cannot be written.
+/// file. `provenance`, if given, becomes the root attributes provenance_* (provenance.hpp).
+/// Throws InputError if the file cannot be written.
 void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,
-                         const std::vector<std::array<std::int64_t, 2>>& bonds = {});
+                         const std::vector<std::array<std::int64_t, 2>>& bonds = {},
+                         const Provenance* provenance = nullptr);
 
 /// Reads an HDF5 specimen: `position` (N x 3 floating point) or the three datasets `x`, `y`, `z`
 /// (N each), `radius` (N, every value finite and > 0) and optionally `bonds` (M x 2 integers,
@@ -39,8 +42,9 @@ SpecimenFile read_specimen_hdf5(const std::string& path);
 /// read_specimen_hdf5 for .h5 / .hdf5 paths (bonds dropped), read_particle_csv otherwise.
 SpecimenParticles read_specimen_file(const std::string& path);
 
-/// write_specimen_hdf5 for .h5 / .hdf5 paths, write_particle_csv otherwise.
-void write_specimen_file(const std::string& path, const SpecimenParticles& s);
+/// write_specimen_hdf5 (with `provenance`) for .h5 / .hdf5 paths, write_particle_csv otherwise.
+void write_specimen_file(const std::string& path, const SpecimenParticles& s,
+                         const Provenance* provenance = nullptr);
 
 /// Reads `x,y,z,radius[,id]` rows (m). A first line that does not parse as numbers is a header;
 /// blank lines and lines starting with '#' are skipped. If ids are given they must be a
