@@ -102,6 +102,32 @@ add_test(NAME cli_bad_inputs
 set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
                                                LABELS cli)
 
+# Provenance in every output: summary.txt, the provenance_* attributes of every .h5 file and
+# the resolved scenario of a short 2-rank run of the Section 5.1 example, and of a generated
+# specimen; the commit against `git rev-parse HEAD`. About 10 s.
+add_test(NAME cli_provenance
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_provenance.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_provenance)
+set_tests_properties(cli_provenance PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     PROCESSORS 2 LABELS cli)
+
+# ddem check (estimates, no files written, exit codes) and the JSON Schema of the scenario
+# format: `ddem schema` equals docs/scenario.schema.json, every examples/**/*.yaml and a run's
+# resolved scenario validate against it, broken documents do not. A few seconds.
+add_test(NAME cli_check
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_check.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_check)
+set_tests_properties(cli_check PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     PROCESSORS 2 LABELS cli)
+add_test(NAME scenario_schema
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_schema.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/scenario_schema)
+set_tests_properties(scenario_schema PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     LABELS cli)
+
 # `ddem analyze` and the `macro` section through the program (2 ranks).
 add_test(NAME cli_analyze
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_analyze.py

@@ -1850,9 +1850,11 @@ void pin_reference_time(YAML::Node& root) {
   if (!root.IsMap()) return;
   const YAML::Node& croot = root;  // const lookups insert nothing
   const YAML::Node ref = croot["reference"], time = croot["time"];
-  if (!ref.IsMap() || ref["time"].IsDefined() || !time.IsMap()) return;
+  // A missing key gives an invalid node, on which only IsDefined() does not throw.
+  if (!ref.IsDefined() || !time.IsDefined() || !ref.IsMap() || !time.IsMap()) return;
+  if (ref["time"].IsDefined()) return;
   const YAML::Node end = time["end"];
-  if (!end.IsScalar() || is_quoted(end)) return;
+  if (!end.IsDefined() || !end.IsScalar() || is_quoted(end)) return;
   const auto v = parse_double(end.Scalar());
   if (!v || !kPositive.ok(*v)) return;  // the validator reports time.end
   YAML::Node r = root["reference"];

@@ -25,6 +25,7 @@ REQUIRED = [
     "empty_particle_set", "dt_above_critical", "load_curve_not_increasing", "csv_non_numeric",
     "csv_column_count", "duplicate_key", "bad_yaml_syntax", "undefined_set", "converged_rigid",
     "overlap_beyond_bond_tolerance", "malformed_hdf5_particle_file", "truncated_checkpoint",
+    "did_you_mean", "check_did_you_mean",
 ]
 
 
