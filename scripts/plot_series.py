@@ -4,12 +4,15 @@
 Writes <out>/series.png with one subplot per column against time, and, when the series has
 both applied_load and shortening columns, <out>/load_shortening.png (load against shortening);
 for a macro.csv (columns force_plate and height), <out>/force_displacement.png with the peak.
+Axes carry the columns' units (ddem.units); columns that are zero in every row (the solver
+columns of a lagged run, say) are left out unless named with --columns; the scenario's
+reference values (scenario.resolved.yaml beside the CSV) are marked on their columns.
 """
 import argparse
 import math
 import os
 
-from ddem import fail, main_guard, make_dir, note, read_table
+from ddem import Run, axis_label, fail, main_guard, make_dir, note, read_table, reference_marks
 
 
 def find_csv(path):
@@ -30,6 +33,37 @@ def grid_shape(n):
     return math.ceil(n / ncols), ncols
 
 
+def plan_columns(table, chosen=None, keep=()):
+    """(columns to plot, all-zero columns left out): every column but time by default, less
+    those that are zero in every row unless in `keep` (columns with a reference value); named
+    columns (`chosen`) are all kept."""
+    if chosen:
+        return [c for c in chosen if c != "time"], []
+    plotted, skipped = [], []
+    for name in table.names:
+        if name == "time":
+            continue
+        (skipped if not any(table[name]) and name not in keep else plotted).append(name)
+    return plotted, skipped
+
+
+def reference_text(ref, column):
+    """The legend entry of a reference mark."""
+    unit = axis_label(column)[len(column):].strip(" []")
+    when = "" if ref.time is None else f" at t = {ref.time:.4g} s"
+    return f"reference {ref.value:.4g} {unit}{when}".replace(" -", "")
+
+
+def mark_reference(ax, ref, column, t_last):
+    """The reference value as a dashed line, and a point at its time if the series reaches it."""
+    ax.axhline(ref.value, color="C3", ls="--", lw=1, label=reference_text(ref, column))
+    if ref.time is not None and ref.time <= t_last * (1 + 1e-9):
+        ax.plot([ref.time], [ref.value], "o", color="C3")
+    elif ref.time is not None:
+        ax.set_title(f"{column} (reference time not reached)", fontsize=10)
+    ax.legend(fontsize=7)
+
+
 def main():
     parser = argparse.ArgumentParser(
         description="Plot a ddem time-series CSV (first line: column names) to PNG files: "
@@ -42,7 +76,8 @@ def main():
     parser.add_argument("--out", metavar="DIR",
                         help="directory for the PNG files (default: the CSV's directory)")
     parser.add_argument("--columns", metavar="A,B,C",
-                        help="comma-separated columns to plot against time (default: all)")
+                        help="comma-separated columns to plot against time (default: all "
+                        "but those that are zero in every row)")
     parser.add_argument("--dpi", type=int, default=120, help="resolution of the PNGs (default 120)")
     args = parser.parse_args()
 
@@ -57,19 +92,21 @@ def main():
     if n_rows == 0:
         fail(f"'{path}' has a header but no data rows yet")
 
+    named = None
     if args.columns:
-        chosen = [c.strip() for c in args.columns.split(",") if c.strip()]
-        unknown = [c for c in chosen if c not in data]
+        named = [c.strip() for c in args.columns.split(",") if c.strip()]
+        unknown = [c for c in named if c not in data]
         if unknown:
             fail(f"no column {', '.join(unknown)} in '{path}' (columns: {', '.join(names)})")
-    else:
-        chosen = [c for c in names if c != "time"]
-    chosen = [c for c in chosen if c != "time"]
+    marks = reference_marks(Run(os.path.dirname(os.path.abspath(path))).scenario)
+    chosen, skipped = plan_columns(table, named, keep=marks)
+    if skipped:
+        note(f"left out, zero in every row: {', '.join(skipped)}")
     if not chosen:
-        fail("nothing to plot besides time")
+        fail("nothing to plot besides time" + (" (every other column is zero)" if skipped else ""))
 
     if "time" in data:
-        x, x_label = data["time"], "time [s]"
+        x, x_label = data["time"], axis_label("time")
     else:
         note("warning: no 'time' column, plotting against row number")
         x, x_label = list(range(n_rows)), "row"
@@ -89,6 +126,9 @@ def main():
     for ax, name in zip(axes.flat, chosen):
         ax.plot(x, data[name], lw=1.2, marker="." if n_rows < 50 else None)
         ax.set_title(name, fontsize=10)
+        ax.set_ylabel(axis_label(name), fontsize=8)
+        if name in marks and "time" in data:
+            mark_reference(ax, marks[name], name, max(x))
         ax.grid(True, alpha=0.3)
         # Scientific notation keeps small times and loads from overlapping their neighbors.
         ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
@@ -104,9 +144,13 @@ def main():
     fig.savefig(written[-1], dpi=args.dpi)
     plt.close(fig)
 
-    def xy_plot(x, y, xlabel, ylabel, title, name, peak=False):
+    def xy_plot(x, y, xlabel, ylabel, title, name, peak=False, x_reference=None):
         fig, ax = plt.subplots(figsize=(6, 4.5))
         ax.plot(x, y, lw=1.5)
+        if x_reference is not None:
+            ax.axvline(x_reference.value, color="C3", ls="--", lw=1,
+                       label=reference_text(x_reference, "shortening"))
+            ax.legend()
         if peak and y:
             k = max(range(len(y)), key=lambda i: y[i])
             ax.plot([x[k]], [y[k]], "o", color="C3", label=f"peak {y[k]:.4g} at {x[k]:.4g}")
@@ -122,8 +166,9 @@ def main():
         plt.close(fig)
 
     if "applied_load" in data and "shortening" in data:
-        xy_plot(data["shortening"], data["applied_load"], "shortening", "applied_load",
-                "load vs shortening", "load_shortening.png")
+        xy_plot(data["shortening"], data["applied_load"], axis_label("shortening"),
+                axis_label("applied_load"), "load vs shortening", "load_shortening.png",
+                x_reference=marks.get("shortening"))
     # macro.csv of a plate compression: the paper's Figure 14 (force against plate displacement).
     if "force_plate" in data and "height" in data and data["height"]:
         h0 = data["height"][0]

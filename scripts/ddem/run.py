@@ -23,6 +23,7 @@ class Run:
       series        series.csv (Table)            timings       timings.csv (dict)
       macro         macro.csv (Table)             summary       summary.txt (Summary)
       scenario      scenario.resolved.yaml (dict) broken_bonds  broken_bonds.h5 (BrokenBonds)
+      provenance    the scenario's provenance section (dict: version, commit, command line, ...)
       snapshots     the entries of particles.xdmf ([] without it), snapshot(i) reads one."""
 
     def __init__(self, directory):
@@ -57,6 +58,13 @@ class Run:
     @cached_property
     def scenario(self):
         return _optional(read_scenario, self.path("scenario.resolved.yaml"))
+
+    @cached_property
+    def provenance(self):
+        """How the run was made: the `provenance` section of scenario.resolved.yaml (version,
+        commit, command line, overrides, ranks, hosts, start and end time, ...), or None."""
+        sc = self.scenario
+        return None if sc is None else sc.get("provenance")
 
     @cached_property
     def broken_bonds(self):

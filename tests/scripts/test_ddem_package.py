@@ -272,5 +272,82 @@ class Package(unittest.TestCase):
         self.assertIn(os.path.basename(self.run_a.snapshots[-1].file), p.stdout)
 
 
+    def test_units_of_every_column(self):
+        # Every column ddem writes has a unit, so no plot axis goes without one.
+        for table in (self.run_a.series, self.run_a.macro):
+            for name in table.names:
+                self.assertIsNotNone(ddem.unit_of(name), name)
+        self.assertEqual(ddem.axis_label("applied_load"), "applied_load [N]")
+        self.assertEqual(ddem.axis_label("plate_fz"), "plate_fz [N]")
+        self.assertEqual(ddem.axis_label("plate_travel"), "plate_travel [m]")
+        self.assertEqual(ddem.axis_label("no_such_column"), "no_such_column")
+
+    def test_reference_marks(self):
+        self.assertEqual(ddem.reference_marks(self.run_a.scenario), {})  # it has none
+        sc = {"reference": {"shortening": 1.9e-3, "probe_ux": 0.0, "time": 1.2e-3,
+                            "source": "paper"}}
+        marks = ddem.reference_marks(sc)
+        self.assertEqual(marks["shortening"], ddem.Reference(1.9e-3, 1.2e-3, "paper"))
+        self.assertEqual(marks["probe_ux"].value, 0.0)
+
+    def test_plot_series(self):
+        sys.path.insert(0, os.path.join(ARGS.source, "scripts"))
+        import plot_series
+        rows = csv_lines(os.path.join(self.a, "series.csv"))
+        zero = [name for k, name in enumerate(rows[0])
+                if name != "time" and all(float(r[k]) == 0 for r in rows[1:])]
+        self.assertIn("solver_residual", zero)  # a lagged run: the solver columns are zero
+        plotted, skipped = plot_series.plan_columns(self.run_a.series)
+        self.assertEqual(skipped, zero)
+        self.assertEqual(plotted, [n for n in rows[0] if n != "time" and n not in zero])
+        kept, _ = plot_series.plan_columns(self.run_a.series, keep={"probe_ux": None})
+        self.assertIn("probe_ux", kept)
+        self.assertEqual(plot_series.plan_columns(self.run_a.series, ["bonds_broken"]),
+                         (["bonds_broken"], []))
+        # The reference mark: a dashed line at the value, a point at its time when reached.
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots()
+        ref = ddem.Reference(2.0e-6, 1.0e-6, "")
+        plot_series.mark_reference(ax, ref, "shortening", 3.0e-6)
+        ys = [list(line.get_ydata()) for line in ax.lines]
+        self.assertIn([2.0e-6, 2.0e-6], ys)
+        self.assertIn([2.0e-6], ys)
+        self.assertEqual(ax.get_legend().get_texts()[0].get_text(),
+                         "reference 2e-06 m at t = 1e-06 s")
+        plt.close(fig)
+        # End to end, with a reference in the run's scenario: PNGs and the note of what is out.
+        out = os.path.join(ARGS.work, "plots")
+        shutil.rmtree(out, ignore_errors=True)
+        withref = os.path.join(ARGS.work, "run_with_reference")
+        shutil.rmtree(withref, ignore_errors=True)
+        os.makedirs(withref)
+        shutil.copy(os.path.join(self.a, "series.csv"), withref)
+        with open(os.path.join(self.a, "scenario.resolved.yaml")) as f:
+            text = f.read()
+        with open(os.path.join(withref, "scenario.resolved.yaml"), "w") as f:
+            f.write(text.replace("\nprovenance:", "\nreference: {shortening: 1.0e-6, time: "
+                                 "2.0e-6}\nprovenance:"))
+        p = subprocess.run(["/usr/bin/python3", os.path.join(ARGS.source, "scripts",
+                                                             "plot_series.py"), withref,
+                            "--out", out], capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        # shortening (zero: the test's scenario sets no monitor) stays for its reference.
+        self.assertIn("shortening", zero)
+        kept_out = [name for name in zero if name != "shortening"]
+        self.assertIn("left out, zero in every row: " + ", ".join(kept_out) + "\n", p.stderr)
+        for name in ("series.png", "load_shortening.png"):
+            self.assertGreater(os.path.getsize(os.path.join(out, name)), 1000, name)
+
+    def test_provenance(self):
+        # The second run into run_a: its own command line, not the first run's.
+        prov = self.run_a.provenance
+        self.assertEqual(prov["ranks"], 2)
+        self.assertEqual(prov["overrides"], [f"time.end={3.0e-6}", f"output.directory={self.a}"])
+        self.assertEqual(prov, self.run_a.scenario["provenance"])
+        self.assertEqual(ddem.Run(self.b).provenance["ranks"], 1)
+
+
 if __name__ == "__main__":
     cli_common.main(sys.modules[__name__])
