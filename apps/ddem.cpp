@@ -51,7 +51,7 @@ const char* kUsage =
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n"
     "  --help     with a command: that command's usage and options\n"
-    "  --version  version, git commit, compiler, build type and flags of this build\n";
+    "  --version  version, git commit and dirty flag, compiler, build type and flags\n";
 
 /// The help text `ddem COMMAND --help` (or -h, before any "--") and `ddem help COMMAND` ask for;
 /// null when they do not.
@@ -83,6 +83,7 @@ void print_version() {
   std::string mpi_line(mpi, static_cast<std::size_t>(length));
   mpi_line = mpi_line.substr(0, mpi_line.find_first_of("\n,"));
   std::printf("ddem %s (git %s)\n", DDEM_VERSION, DDEM_GIT_DESCRIBE);
+  std::printf("  commit      %s (uncommitted changes: %s)\n", DDEM_GIT_COMMIT, DDEM_GIT_DIRTY);
   std::printf("  compiler    %s\n", DDEM_COMPILER);
   std::printf("  build type  %s\n", DDEM_BUILD_TYPE);
   std::printf("  flags       %s\n", DDEM_CXX_FLAGS);

@@ -72,8 +72,8 @@ std::string gathered_hosts(MPI_Comm comm) {
   std::string out;
   for (const auto& host : order) {
     const int n = count[host];
-    out += (out.empty() ? "" : ", ") + host + " (" + std::to_string(n) +
-           (n == 1 ? " rank)" : " ranks)");
+    if (!out.empty()) out += ", ";
+    out += host + " (" + std::to_string(n) + (n == 1 ? " rank)" : " ranks)");
   }
   return out;
 }
@@ -131,8 +131,10 @@ Provenance make_provenance(MPI_Comm comm, const std::vector<std::string>& argv,
   p.hdf5 = hdf5_version();
   p.metis = std::to_string(METIS_VER_MAJOR) + "." + std::to_string(METIS_VER_MINOR) + "." +
             std::to_string(METIS_VER_SUBMINOR);
-  for (const auto& word : argv)
-    p.command_line += (p.command_line.empty() ? "" : " ") + shell_quote(word);
+  for (const auto& word : argv) {
+    if (!p.command_line.empty()) p.command_line += ' ';
+    p.command_line += shell_quote(word);
+  }
   p.command_line = from_root(comm, p.command_line);
   p.overrides = overrides;
   p.petsc_options = from_root(comm, petsc_options());
@@ -144,7 +146,10 @@ Provenance make_provenance(MPI_Comm comm, const std::vector<std::string>& argv,
 
 std::vector<std::pair<std::string, std::string>> Provenance::entries() const {
   std::string sets;
-  for (const auto& o : overrides) sets += (sets.empty() ? "" : "\n") + o;
+  for (const auto& o : overrides) {
+    if (!sets.empty()) sets += '\n';
+    sets += o;
+  }
   return {{"version", version},
           {"git_describe", git_describe},
           {"commit", commit},

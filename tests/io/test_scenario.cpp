@@ -457,6 +457,36 @@ TEST(Scenario, ProbeById) {
   EXPECT_TRUE(s.monitor.top_set.empty());
 }
 
+// reference.time defaults to the file's own time.end, fixed before the overrides: a run
+// shortened with --set does not compare against values for the full run.
+TEST(Scenario, ReferenceTimeIsTheFilesEndTime) {
+  const std::string with_ref = kMinimal + "reference: {shortening: 1.0e-3}\n";
+  const Scenario full = parse_scenario_text(with_ref, "r.yaml");
+  ASSERT_TRUE(full.reference.time.has_value());
+  EXPECT_EQ(*full.reference.time, 0.01);
+  const Scenario shortened = parse_scenario_text(with_ref, "r.yaml", {"time.end=0.002"});
+  EXPECT_EQ(shortened.time.end, 0.002);
+  EXPECT_EQ(*shortened.reference.time, 0.01);
+  // The resolved scenario carries it, so a rerun of it keeps the time.
+  const Scenario again = parse_scenario_text(shortened.resolved_yaml, "again.yaml");
+  EXPECT_EQ(*again.reference.time, 0.01);
+  EXPECT_EQ(*parse_scenario_text(with_ref, "r.yaml", {"reference.time=0.005"}).reference.time,
+            0.005);
+  EXPECT_FALSE(parse_scenario_text(kMinimal, "n.yaml").reference.time.has_value());
+  expect_contains(error_of(kMinimal + "reference: {time: -1}\n"),
+                  {"key 'reference.time': expected a number > 0"});
+}
+
+// The provenance section the runner appends to the resolved scenario is accepted and ignored.
+TEST(Scenario, ProvenanceSectionIsIgnored) {
+  const std::string yaml =
+      kMinimal + "provenance:\n  commit: \"abc\"\n  ranks: 4\n  overrides: [\"a=1\"]\n";
+  const Scenario with = parse_scenario_text(yaml, "p.yaml");
+  const Scenario without = parse_scenario_text(kMinimal, "p.yaml");
+  EXPECT_EQ(with.resolved_yaml, without.resolved_yaml);
+  EXPECT_EQ(with.resolved_yaml.find("provenance"), std::string::npos);
+}
+
 TEST(LoadCurve, PiecewiseLinearAndConstantBeyondEnds) {
   LoadCurve c;
   EXPECT_EQ(c.at(1.0), 0.0);
@@ -490,6 +520,18 @@ TEST(ScenarioErrors, UnknownNestedKey) {
                         "bond]"});
   expect_contains(error_of(edit(4, "    radius: 0.5\n    radios: 1")),
                   {"case.yaml:5: ", "key 'specimen.lattice.radios'", "unknown key", "spacing"});
+}
+
+// An unknown key names the nearest valid key at its place when one is close, and only then.
+TEST(ScenarioErrors, DidYouMean) {
+  expect_contains(error_of(edit(9, "  end: 0.01\n  safty: 0.5")),
+                  {"case.yaml:10: ", "unknown key 'safty'; did you mean 'safety'?"});
+  expect_contains(error_of(kMinimal, {"material.Density=1"}),
+                  {"unknown key 'Density'; did you mean 'density'?"});
+  expect_contains(error_of(kMinimal + "sets: {a: {layr: {axis: z, side: max}}}\n"),
+                  {"unknown key 'layr'; did you mean 'layer'?"});
+  const std::string far = error_of(kMinimal + "colour: red\n");
+  EXPECT_EQ(far.find("did you mean"), std::string::npos) << far;
 }
 
 TEST(ScenarioErrors, WrongType) {
