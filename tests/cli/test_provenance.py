@@ -183,6 +183,27 @@ class Provenance(unittest.TestCase):
         self.assertEqual(proc.returncode, 0, proc.stderr)
         self.assertIn("is valid", proc.stdout)
 
+    def test_reference_only_at_its_time(self):
+        # The example's reference is for its own time.end (1.2e-3 s): a shortened run says so
+        # instead of printing an error against it; a reference given for the run's end compares.
+        with open(os.path.join(self.out, "summary.txt")) as f:
+            text = f.read()
+        self.assertIn("shortening Delta H (m)", text)
+        self.assertEqual(text.count("reference at t=0.0012 s not reached"), 2, text)
+        self.assertNotIn("error ", text.split("provenance:")[0])
+        out = os.path.join(ARGS.work, "at_reference")
+        shutil.rmtree(out, ignore_errors=True)
+        proc = subprocess.run([ARGS.ddem, "run", self.scenario, "--quiet", "--set",
+                               f"output.directory={out}", "--set", "time.end=2.0e-6", "--set",
+                               "reference.time=2.0e-6"], capture_output=True, text=True,
+                              timeout=300, env=cli_common.mpirun_env())
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        with open(os.path.join(out, "summary.txt")) as f:
+            text = f.read()
+        self.assertRegex(text, r"shortening Delta H \(m\) +computed \S+ +reference 2\.783000e-03 "
+                         r"+error [+-]\d")
+        self.assertNotIn("not reached", text)
+
     def test_generated_specimen(self):
         spec = os.path.join(ARGS.work, "specimen.h5")
         if os.path.exists(spec):
