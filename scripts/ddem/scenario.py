@@ -43,7 +43,9 @@ class Summary:
     """summary.txt, written when a run finishes: .text, and what it states as numbers (None when
     a line is missing): final_time (s), final_step, bonds_intact, bonds_broken, contacts,
     wall_seconds, steps, phase_seconds {phase: s, maximum over ranks}, setup_seconds (set-up
-    wall s) and peak_rss_mb_min, peak_rss_mb_mean, peak_rss_mb_max (peak RSS per rank, MiB)."""
+    wall s) and peak_rss_mb_min, peak_rss_mb_mean, peak_rss_mb_max (peak RSS per rank, MiB);
+    provenance {key: text} of its provenance block (overrides a list, ranks an int; {} without
+    one)."""
 
     def __init__(self, path, text):
         self.path, self.text = path, text
@@ -68,6 +70,27 @@ class Summary:
         self.peak_rss_mb_min = find(resources, float, 2)
         self.peak_rss_mb_mean = find(resources, float, 3)
         self.peak_rss_mb_max = find(resources, float, 4)
+        self.provenance = _provenance_block(text)
+
+
+def _provenance_block(text):
+    """The `provenance:` block of summary.txt: `  key: value` lines, overrides as
+    `    --set ...` lines under `  overrides:`."""
+    lines = text.splitlines()
+    if "provenance:" not in lines:
+        return {}
+    out, key = {}, None
+    for line in lines[lines.index("provenance:") + 1:]:
+        if line.startswith("    --set ") and key == "overrides":
+            out[key].append(line[len("    --set "):])
+            continue
+        m = re.match(r"^  ([a-z0-9_]+):(?: (.*))?$", line)
+        if not m:
+            break
+        key = m.group(1)
+        value = m.group(2) or ""
+        out[key] = [] if key == "overrides" else int(value) if key == "ranks" else value
+    return out
 
 
 def read_summary(path):

@@ -347,6 +347,8 @@ class Package(unittest.TestCase):
         self.assertEqual(prov["overrides"], [f"time.end={3.0e-6}", f"output.directory={self.a}"])
         self.assertEqual(prov, self.run_a.scenario["provenance"])
         self.assertEqual(ddem.Run(self.b).provenance["ranks"], 1)
+        # summary.txt's block says the same.
+        self.assertEqual(self.run_a.summary.provenance, prov)
 
 
 if __name__ == "__main__":
