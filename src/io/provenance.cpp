@@ -9,7 +9,6 @@
 
 #include <array>
 #include <cstdio>
-#include <ctime>
 #include <map>
 
 #include "ddem/parallel/collective.hpp"
@@ -106,15 +105,6 @@ std::string yaml_quoted(const std::string& s) {
 
 }  // namespace
 
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
-}
-
 Provenance make_provenance(MPI_Comm comm, const std::vector<std::string>& argv,
                            const std::vector<std::string>& overrides) {
   Provenance p;
@@ -142,32 +132,6 @@ Provenance make_provenance(MPI_Comm comm, const std::vector<std::string>& argv,
   p.hosts = gathered_hosts(comm);
   p.start_time = from_root(comm, utc_now());
   return p;
-}
-
-std::vector<std::pair<std::string, std::string>> Provenance::entries() const {
-  std::string sets;
-  for (const auto& o : overrides) {
-    if (!sets.empty()) sets += '\n';
-    sets += o;
-  }
-  return {{"version", version},
-          {"git_describe", git_describe},
-          {"commit", commit},
-          {"dirty", dirty},
-          {"compiler", compiler},
-          {"build_type", build_type},
-          {"cxx_flags", cxx_flags},
-          {"mpi", mpi},
-          {"petsc", petsc},
-          {"hdf5", hdf5},
-          {"metis", metis},
-          {"command_line", command_line},
-          {"overrides", sets},
-          {"petsc_options", petsc_options},
-          {"ranks", std::to_string(ranks)},
-          {"hosts", hosts},
-          {"start_time", start_time},
-          {"end_time", end_time}};
 }
 
 std::string provenance_text(const Provenance& p) {

@@ -7,6 +7,7 @@
 // `provenance_<key>` of every HDF5 file (docs/output.md).
 #include <mpi.h>
 
+#include <ctime>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,6 +34,34 @@ struct Provenance {
   std::vector<std::pair<std::string, std::string>> entries() const;
 };
 
+// Inline, as the specimen file writer uses it in builds without the rest of the library (the
+// fuzz targets).
+inline std::vector<std::pair<std::string, std::string>> Provenance::entries() const {
+  std::string sets;
+  for (const auto& o : overrides) {
+    if (!sets.empty()) sets += '\n';
+    sets += o;
+  }
+  return {{"version", version},
+          {"git_describe", git_describe},
+          {"commit", commit},
+          {"dirty", dirty},
+          {"compiler", compiler},
+          {"build_type", build_type},
+          {"cxx_flags", cxx_flags},
+          {"mpi", mpi},
+          {"petsc", petsc},
+          {"hdf5", hdf5},
+          {"metis", metis},
+          {"command_line", command_line},
+          {"overrides", sets},
+          {"petsc_options", petsc_options},
+          {"ranks", std::to_string(ranks)},
+          {"hosts", hosts},
+          {"start_time", start_time},
+          {"end_time", end_time}};
+}
+
 /// Collective: the provenance of a command started with `argv` (argv[0] included; empty for a
 /// program that embeds the library) and `overrides`, on the ranks of comm. Every rank gets the
 /// same values (host names gathered, rank 0's clock). Reads the PETSc options if PETSc is
@@ -41,7 +70,14 @@ Provenance make_provenance(MPI_Comm comm, const std::vector<std::string>& argv,
                            const std::vector<std::string>& overrides);
 
 /// The current UTC time, ISO 8601 with seconds.
-std::string utc_now();
+inline std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
 
 /// summary.txt's block: "provenance:" then one "  key: value" line per entry (an override per
 /// line).
