@@ -21,6 +21,7 @@
 
 #include "ddem/core/contacts.hpp"
 #include "ddem/core/particles.hpp"
+#include "ddem/io/provenance.hpp"
 
 namespace ddem {
 
@@ -51,7 +52,9 @@ struct CheckpointData {
 /// rank 0, after an fsync, so that `path` is always either the previous complete checkpoint or
 /// the new complete one. Scalars are taken from rank 0. Throws std::runtime_error (on every
 /// rank) naming the file if anything fails; the previous checkpoint is then left untouched.
-void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& local);
+/// `provenance`, if given, becomes the root attributes provenance_* (provenance.hpp).
+void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointData& local,
+                      const Provenance* provenance = nullptr);
 
 /// Collective: each rank reads its slice of the rows of every table (a hyperslab, N / P rows),
 /// verifies the checksums (one XOR reduction), checks the rows, and the records then move to
