@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "ddem/core/particles.hpp"
+#include "ddem/parallel/messages.hpp"
 #include "ddem/parallel/migration.hpp"
 
 namespace ddem {
@@ -24,26 +25,26 @@ std::vector<T> exchange(MPI_Comm comm, const std::vector<T>& items, const std::v
   static_assert(std::is_trivially_copyable_v<T>);
   int size = 1;
   MPI_Comm_size(comm, &size);
-  std::vector<int> send_counts(size, 0), recv_counts(size, 0), send_displs(size, 0),
-      recv_displs(size, 0);
-  for (int d : dest) ++send_counts[d];
-  MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, comm);
-  for (int r = 1; r < size; ++r) {
-    send_displs[r] = send_displs[r - 1] + send_counts[r - 1];
-    recv_displs[r] = recv_displs[r - 1] + recv_counts[r - 1];
+  // Byte messages per destination: any size (exchange_bytes splits what MPI's int counts
+  // cannot carry in one call).
+  std::vector<std::size_t> count(size, 0);
+  for (int d : dest) ++count[d];
+  std::vector<std::vector<unsigned char>> out(size);
+  for (int r = 0; r < size; ++r) out[r].reserve(count[r] * sizeof(T));
+  for (std::size_t k = 0; k < items.size(); ++k) {
+    const auto* b = reinterpret_cast<const unsigned char*>(&items[k]);
+    out[dest[k]].insert(out[dest[k]].end(), b, b + sizeof(T));
   }
-  std::vector<T> send(items.size()),
-      recv(static_cast<std::size_t>(recv_displs[size - 1] + recv_counts[size - 1]));
-  std::vector<int> at = send_displs;
-  for (std::size_t k = 0; k < items.size(); ++k) send[at[dest[k]]++] = items[k];
-  const auto bytes = [](std::vector<int> v) {
-    for (int& x : v) x *= static_cast<int>(sizeof(T));
-    return v;
-  };
-  const std::vector<int> sc = bytes(send_counts), sd = bytes(send_displs), rc = bytes(recv_counts),
-                         rd = bytes(recv_displs);
-  MPI_Alltoallv(send.data(), sc.data(), sd.data(), MPI_BYTE, recv.data(), rc.data(), rd.data(),
-                MPI_BYTE, comm);
+  const std::vector<std::vector<unsigned char>> in = exchange_bytes(comm, out);
+  std::size_t total = 0;
+  for (const auto& m : in) total += m.size() / sizeof(T);
+  std::vector<T> recv(total);
+  std::size_t at = 0;
+  for (const auto& m : in) {
+    if (!m.empty())
+      std::memcpy(reinterpret_cast<unsigned char*>(recv.data()) + at, m.data(), m.size());
+    at += m.size();
+  }
   return recv;
 }
 
