@@ -3,11 +3,14 @@
 
 #include <mpi.h>
 #include <petscsys.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 
 #include "ddem/core/leak_check.hpp"
 #include "ddem/io/scenario.hpp"
@@ -49,6 +52,15 @@ Args parse_args(int argc, char** argv) {
         return a;
       }
       a.iterations = static_cast<int>(n);
+    } else if (arg == "--max-particles" && k + 1 < argc) {
+      try {
+        a.max_particles = parse_max_particles(argv[++k]);
+      } catch (const InputError& e) {
+        a.error = e.what();
+        return a;
+      }
+    } else if (arg == "--overwrite") {
+      a.overwrite = true;
     } else if (arg == "--quiet" || arg == "-q") {
       a.quiet = true;
     } else if (!arg.empty() && arg[0] == '-') {
@@ -72,6 +84,34 @@ double parse_number_arg(const std::string& option, const char* text) {
   return v;
 }
 
+void check_writable_file(const std::string& option, const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::string problem;
+  if (path.empty())
+    problem = "expected a file name";
+  else if (fs::is_directory(p, ec))
+    problem = "it is a directory";
+  else if (!fs::is_directory(dir, ec))
+    problem = "its directory '" + dir.string() + "' does not exist";
+  else if (access(dir.c_str(), W_OK | X_OK) != 0 ||
+           (fs::exists(p, ec) && access(p.c_str(), W_OK) != 0))
+    problem = "it cannot be written (permissions)";
+  if (!problem.empty()) throw ddem::InputError(option + " '" + path + "': " + problem);
+}
+
+long long parse_max_particles(const char* text) {
+  char* end = nullptr;
+  errno = 0;
+  const long long n = std::strtoll(text, &end, 10);
+  if (end == text || *end != '\0' || errno == ERANGE || n < 1)
+    throw ddem::InputError(std::string("--max-particles: expected an integer >= 1, got '") +
+                           std::string(text).substr(0, 40) + "'");
+  return n;
+}
+
 void print_error(const std::string& message) {
   std::fprintf(stderr, "ddem: error: %s\n", message.c_str());
 }
@@ -92,6 +132,9 @@ std::string argument_error(const Args& args) {
     return "give either a scenario file or --restart CHECKPOINT, not both (a restart uses "
            "the scenario stored in the checkpoint)";
   if (args.scenario.empty() && args.restart.empty()) return args.command + " needs a scenario file";
+  if (args.overwrite && args.command != "run") return "--overwrite belongs to the run command";
+  if (args.overwrite && !args.restart.empty())
+    return "--overwrite does not go with --restart (a restart continues its directory's run)";
   return {};
 }
 

@@ -11,10 +11,12 @@ struct Args {
   std::string command, scenario;
   std::vector<std::string> overrides;
   bool quiet = false;
+  bool overwrite = false;  ///< run: remove an earlier run's files from output.directory
   std::vector<std::string> petsc;
   std::string csv;
   std::string restart;
   int iterations = 3000;
+  long long max_particles = 0;  ///< --max-particles N (0: the default limit)
   std::string error;
 };
 
@@ -23,6 +25,13 @@ Args parse_args(int argc, char** argv);
 
 /// A finite number given on the command line for `option`; InputError otherwise.
 double parse_number_arg(const std::string& option, const char* text);
+
+/// InputError naming `option` unless a file can be written at `path` (its directory exists and
+/// is writable, `path` is not a directory); checked before any work, writes nothing.
+void check_writable_file(const std::string& option, const std::string& path);
+
+/// --max-particles N: a count >= 1; InputError otherwise.
+long long parse_max_particles(const char* text);
 
 /// "ddem: error: MESSAGE" on stderr.
 void print_error(const std::string& message);

@@ -14,7 +14,8 @@
 namespace ddem::cli {
 
 const char* const kRunHelp =
-    "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
+    "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--overwrite] [--quiet]\n"
+    "                [-- PETSc options]\n"
     "       ddem run --restart CHECKPOINT.h5 [--set ...] [--quiet] [-- PETSc options]\n"
     "\n"
     "Run the scenario to time.end, writing into output.directory; on N ranks with\n"
@@ -27,13 +28,19 @@ const char* const kRunHelp =
     "                           scenario is the checkpoint's, output goes beside the checkpoint;\n"
     "                           --set may change time.end, output.*, checkpoint.*, partition.*,\n"
     "                           instability.* and title\n"
+    "  --overwrite              output.directory holds another run's files: remove them first\n"
+    "                           (only the files ddem writes); without it such a run is refused\n"
+    "  --max-particles N        the most particles the specimen may have (default 1e8)\n"
     "  --quiet, -q              no progress or summary on the terminal\n"
     "  -- PETSc options         everything after goes to PETSc, options prefix ddem_ (the\n"
     "                           converged scheme), e.g. -- -ddem_snes_type anderson\n"
     "  --help, -h               this help\n"
     "\n"
-    "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario or files), 3 unstable\n"
-    "run, 4 stopped by a signal\n";
+    "Nothing is written before every check has passed; the output directory is locked while\n"
+    "the run goes (a second run into it exits 2).\n"
+    "\n"
+    "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario, files or output\n"
+    "directory), 3 unstable run, 4 stopped by a signal\n";
 
 namespace {
 
@@ -65,16 +72,19 @@ ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args
 int run_command(const Args& args, int rank, bool& check_leaks) {
   RunOptions options;
   options.quiet = args.quiet;
+  options.overwrite = args.overwrite;
   if (!args.restart.empty()) {
     // Every rank reads the checkpoint (the same file, the same outcome).
     const CheckpointData ck = read_checkpoint(args.restart);
     const Scenario sc = restart_scenario(ck, args);
     options.restart = &ck;
+    options.restart_file = args.restart;
     const int code = run_scenario(MPI_COMM_WORLD, sc, options).exit_code;
     check_leaks = false;
     return code;
   }
-  const Scenario sc = parse_scenario(args.scenario, args.overrides);
+  Scenario sc = parse_scenario(args.scenario, args.overrides);
+  if (args.max_particles > 0) sc.specimen.max_particles = args.max_particles;
   if (!args.petsc.empty() && sc.scheme == Scheme::lagged && rank == 0)
     std::fprintf(stderr, "ddem: warning: PETSc options are not used by the lagged scheme\n");
   return run_scenario(MPI_COMM_WORLD, sc, options).exit_code;

@@ -9,12 +9,14 @@
 
 #include "commands.hpp"
 #include "ddem/core/leak_check.hpp"
+#include "ddem/run/runner.hpp"
 #include "ddem/version.hpp"
 
 namespace {
 
 const char* kUsage =
-    "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--quiet] [-- PETSc options]\n"
+    "usage: ddem run SCENARIO.yaml [--set path.to.key=value ...] [--overwrite] [--quiet]\n"
+    "                [-- PETSc options]\n"
     "       ddem run --restart CHECKPOINT.h5 [--set ...] [--quiet] [-- PETSc options]\n"
     "       ddem stability SCENARIO.yaml [--set ...] [--csv PATH] [--iterations N]\n"
     "       ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set ...] [--gap-tolerance T]\n"
@@ -43,6 +45,7 @@ const char* kUsage =
     "  partition  the partition a P-rank run would make (owned and ghost particles per rank,\n"
     "             pairs cut, balance, halo bytes per step), computed on the ranks at hand\n"
     "  --set      override any scenario key (YAML value syntax), repeatable\n"
+    "  --overwrite  run: remove an earlier run's files from output.directory (only ddem's)\n"
     "  --quiet    no progress or summary on the terminal\n"
     "  --         everything after goes to PETSc (used by the converged scheme)\n"
     "  --help     with a command: that command's usage and options\n"
@@ -89,6 +92,9 @@ void print_version() {
 
 int main(int argc, char** argv) {
   using namespace ddem::cli;
+  // First of all, so that the window in which SIGTERM/SIGUSR1 kill a run outright is as short
+  // as it can be (docs/running.md, "Signals under mpirun"); other commands keep the defaults.
+  if (argc > 1 && std::strcmp(argv[1], "run") == 0) ddem::install_stop_handlers_early();
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

@@ -4,6 +4,7 @@
 # signal stopped it (ddem writes a checkpoint and exits with status 4).
 #
 #   sbatch --export=ALL,SCENARIO=my_run.yaml jobs/ddem_run.slurm
+#   sbatch --export=ALL,SCENARIO=my_run.yaml,OVERWRITE=1 jobs/ddem_run.slurm  # replace OUT's run
 #
 # SLURM sends SIGUSR1 to every task 300 s before the limit (--signal below); ddem finishes the
 # step, checkpoints at the next one and stops. Choose the lead time longer than one checkpoint
@@ -28,12 +29,17 @@ OUT=${OUT:-ddem-out-$(basename "$SCENARIO" .yaml)}   # the run's output director
 DDEM=${DDEM:-build/ddem}
 CHECKPOINT="$OUT/checkpoint.h5"
 
-if [ -f "$CHECKPOINT" ]; then
+# Continue only the directory's own run: its checkpoint beside the scenario.resolved.yaml
+# that ddem wrote there (ddem itself refuses a checkpoint of another run, or one with nothing
+# left to run, with status 2 and changes nothing). Otherwise start afresh: ddem refuses (status
+# 2) a directory holding another run's files unless OVERWRITE=1 (--overwrite removes those
+# files, only the ones ddem writes), and a directory in use by a running job.
+if [ -f "$CHECKPOINT" ] && [ -f "$OUT/scenario.resolved.yaml" ]; then
   echo "ddem_run: continuing from $CHECKPOINT"
   srun "$DDEM" run --restart "$CHECKPOINT" --quiet
 else
   echo "ddem_run: starting $SCENARIO"
-  srun "$DDEM" run "$SCENARIO" --set "output.directory=$OUT" --quiet
+  srun "$DDEM" run "$SCENARIO" --set "output.directory=$OUT" ${OVERWRITE:+--overwrite} --quiet
 fi
 status=$?
 if [ "$status" -eq 4 ]; then

@@ -226,7 +226,7 @@ def run_schemes(args):
                 pass
             except OSError as e:
                 fail(f"cannot remove '{os.path.join(run_dir, f)}': {e.strerror}")
-        ddem_args = ["run", scenario, "--quiet"]
+        ddem_args = ["run", scenario, "--quiet", "--overwrite"]  # DIR/<scheme> is this script's
         for s in ["output.snapshot_every=1000000000"] + args.set + [
                 f"scheme={scheme}", f"output.directory={run_dir}"]:
             ddem_args += ["--set", s]

@@ -328,7 +328,8 @@ class Study:
         text, _, _ = self.scenario(run, d, 1, 1.0, t_end=1e-30)
         path = os.path.join(d, "scenario.yaml")
         self.write_scenario(path, text)
-        proc, _, _ = self.runner.run(["run", path] + self.user_sets, parallel=False)
+        proc, _, _ = self.runner.run(["run", path, "--overwrite"] + self.user_sets,
+                                     parallel=False)
         if proc.returncode != 0:
             fail(f"the scenario does not run on specimen {spec['label']}: "
                  f"{first_error(proc.stderr)}")
@@ -402,7 +403,8 @@ class Study:
                     os.remove(p)
             path = os.path.join(run_dir, "scenario.yaml")
             self.write_scenario(path, text)
-            proc, wall, _ = self.runner.run(["run", path, "--quiet"] + self.user_sets)
+            proc, wall, _ = self.runner.run(["run", path, "--quiet", "--overwrite"] +
+                                              self.user_sets)
             info = dict(exit_code=proc.returncode, wall_seconds=round(wall, 3),
                         bonds_broken="", status="")
             if proc.returncode == 0:

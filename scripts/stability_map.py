@@ -217,7 +217,7 @@ def run_map(args):
     fixed = ["scheme=lagged", "material.deformable=true", "output.progress=false"]
 
     def ddem_args(extra_sets, run_dir, quiet=True):
-        a = ["run", scenario]
+        a = ["run", scenario, "--overwrite"]  # the run directories are this script's
         for s in user_sets + fixed + extra_sets + [f"output.directory={run_dir}"]:
             a += ["--set", s]
         if quiet:

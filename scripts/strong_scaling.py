@@ -304,7 +304,8 @@ def run_study(args):
             # Open MPI refuses to bind more ranks than cores, so oversubscribed runs float.
             cmd = mpirun_prefix(mpirun, n, "core" if args.bind == "core" and not over else "none",
                                 oversubscribe=over, extra=extra)
-            cmd += [ddem_path, "run", scenario, "--quiet", "--set", f"output.directory={run_dir}"]
+            cmd += [ddem_path, "run", scenario, "--quiet", "--overwrite", "--set",
+                    f"output.directory={run_dir}"]
             for s in args.set:
                 cmd += ["--set", s]
             done += 1

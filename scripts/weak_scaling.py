@@ -143,7 +143,7 @@ class Study:
         return cmd[:k] + a.extra + cmd[k:]
 
     def ddem_args(self, run_dir, n, end, quiet=True):
-        out = ["run", self.args.scenario] + (["--quiet"] if quiet else [])
+        out = ["run", self.args.scenario, "--overwrite"] + (["--quiet"] if quiet else [])
         out += ["--set", f"specimen.lattice.counts=[{n},{n},{n}]", "--set", f"time.end={end!r}",
                 "--set", f"output.directory={run_dir}"]
         for s in self.args.set:

@@ -94,6 +94,15 @@ add_test(NAME cli_restart
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 900
                      PROCESSORS 2 LABELS "cli;long")
 
+# Output directories owned by one run: lock, another run's files, --overwrite, foreign
+# checkpoints, restarts with nothing left (2 ranks where it matters). About 30 s in Release.
+add_test(NAME cli_run_directory
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_directory.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_run_directory)
+set_tests_properties(cli_run_directory PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
+                     PROCESSORS 2 LABELS cli)
+
 # Bad-input corpus (tests/cli/bad_inputs): each case exits 2 with its one expected message.
 add_test(NAME cli_bad_inputs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_bad_inputs.py
@@ -121,8 +130,9 @@ set_tests_properties(scripts_micro_macro_sweep PROPERTIES ENVIRONMENT "${DDEM_TE
                      TIMEOUT 300 PROCESSORS 2 LABELS "cli;long")
 
 # The Python package scripts/ddem (the scripts' readers and helpers) against real run
-# directories: three runs of a 36-particle bonded lattice (2 ranks twice into one directory, 1
-# rank into another); every reader checked against the raw CSV, XDMF and HDF5 files. About 10 s.
+# directories: three runs of a 36-particle bonded lattice (2 ranks twice into one directory, the
+# second with --overwrite, 1 rank into another); every reader checked against the raw CSV, XDMF
+# and HDF5 files. About 10 s.
 add_test(NAME scripts_ddem_package
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_ddem_package.py
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}

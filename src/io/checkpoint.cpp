@@ -137,6 +137,7 @@ void write_header(h5::ParallelWriter& f, const CheckpointData& d, int size) {
   for (int k = 0; k < 6; ++k)
     f.scalar_attribute(real_names[k], H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &reals[k]);
   f.string_attribute("scheme", d.scheme);
+  f.string_attribute("run_id", d.run_id);
   f.text_dataset("scenario", d.scenario_yaml);
 }
 
@@ -199,6 +200,7 @@ void read_header(const h5::Reader& f, const std::string& head, CheckpointData& d
   d.energy_input = f.double_attribute("energy_input");
   d.max_energy_ratio = f.double_attribute("max_energy_ratio");
   d.scheme = f.string_attribute("scheme");
+  if (f.has_attribute("run_id")) d.run_id = f.string_attribute("run_id");
   d.scenario_yaml = f.text("scenario");
   if (d.step < 0 || d.n_particles <= 0 || !(d.dt > 0) || !(d.time >= 0))
     throw InputError(head + ": inconsistent header (step " + std::to_string(d.step) +

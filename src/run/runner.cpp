@@ -15,6 +15,7 @@
 #include "ddem/io/checkpoint.hpp"
 #include "ddem/io/output.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/run/run_directory.hpp"
 #include "ddem/run/uniaxial.hpp"
 
 namespace ddem {
@@ -90,7 +91,9 @@ void print_partition(const std::pair<std::int64_t, PartitionReport>& event, bool
 
 std::string format_duration(double s) {
   char buf[32];
-  if (s < 60)
+  if (!(s < 3.6e8))  // beyond 100,000 hours (or not a number): no int conversion
+    std::snprintf(buf, sizeof buf, "%.3gh", s / 3600);
+  else if (s < 60)
     std::snprintf(buf, sizeof buf, "%.0fs", s);
   else if (s < 3600)
     std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
@@ -102,19 +105,27 @@ std::string format_duration(double s) {
 // The signal that asked the run to stop (0: none). Set by the handler, read by the time loop.
 volatile std::sig_atomic_t g_stop_signal = 0;
 
+// Whether install_stop_handlers_early() ran: then a signal of the start-up is kept.
+volatile std::sig_atomic_t g_early_handlers = 0;
+
 extern "C" void remember_stop_signal(int signo) { g_stop_signal = signo; }
 
-// Installs the stop handlers for one run and restores the previous ones afterwards.
+void install_stop_handlers(struct sigaction* old_term, struct sigaction* old_usr1) {
+  struct sigaction sa {};
+  sa.sa_handler = remember_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, old_term);
+  sigaction(SIGUSR1, &sa, old_usr1);
+}
+
+// Installs the stop handlers for one run and restores the previous ones afterwards. A signal
+// remembered since install_stop_handlers_early() stays: the run stops after its first step.
 class StopSignals {
  public:
   explicit StopSignals(bool enable) : enabled_(enable) {
-    g_stop_signal = 0;
+    if (!(enabled_ && g_early_handlers)) g_stop_signal = 0;
     if (!enabled_) return;
-    struct sigaction sa {};
-    sa.sa_handler = remember_stop_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGTERM, &sa, &old_term_);
-    sigaction(SIGUSR1, &sa, &old_usr1_);
+    install_stop_handlers(&old_term_, &old_usr1_);
   }
   ~StopSignals() {
     if (!enabled_) return;
@@ -136,6 +147,11 @@ const char* signal_name(int signo) {
 
 }  // namespace
 
+void install_stop_handlers_early() {
+  install_stop_handlers(nullptr, nullptr);
+  g_early_handlers = 1;
+}
+
 std::string checkpoint_path(const Scenario& sc) {
   const std::filesystem::path file(sc.checkpoint.file);
   return file.is_absolute() ? file.string()
@@ -144,16 +160,64 @@ std::string checkpoint_path(const Scenario& sc) {
 
 namespace {
 
-/// Rank 0 creates the output directory and writes the resolved scenario into it before any rank
-/// builds the simulation (collective).
-std::string prepare_output(MPI_Comm comm, const Scenario& sc, int rank) {
-  const std::string dir = sc.output.directory;
-  if (rank == 0) {
-    std::filesystem::create_directories(dir);
-    std::ofstream(dir + "/scenario.resolved.yaml") << sc.resolved_yaml;
+/// The most steps a run may have: step numbers stay exact in the doubles of series.csv and far
+/// from the int64 range (docs/scenario.md, "Limits").
+constexpr double kMaxSteps = 1e15;
+
+/// The number of steps to t = time.end at `dt`; InputError if it overflows the limit.
+std::int64_t step_count(const Scenario& sc, double dt) {
+  const double steps = std::ceil(sc.time.end / dt - 1e-9);
+  if (!(steps <= kMaxSteps)) {
+    std::ostringstream msg;
+    msg << sc.file << ": keys 'time.end' and 'time.dt': time.end " << sc.time.end << " s at dt "
+        << dt << " s is " << steps << " steps, expected at most " << kMaxSteps << " steps";
+    throw InputError(msg.str());
   }
-  MPI_Barrier(comm);
-  return dir;
+  return std::max<std::int64_t>(0, static_cast<std::int64_t>(steps));
+}
+
+/// Collective: rank 0 checks the output paths, the directory's lock and whose files it holds
+/// (writing nothing); InputError on every rank with rank 0's message.
+void check_output_directory(MPI_Comm comm, const Scenario& sc, const DirectoryClaim& claim) {
+  std::string error;
+  if (rank_of(comm) == 0) {
+    error = output_path_error(sc);
+    if (error.empty()) error = lock_error(sc.output.directory);
+    if (error.empty()) error = ownership_error(sc, claim);
+  }
+  error = broadcast_error(comm, std::move(error));
+  if (!error.empty()) throw InputError(error);
+}
+
+/// The run id every rank uses: a restart's is its checkpoint's, a fresh run's rank 0's new one.
+std::string agreed_run_id(MPI_Comm comm, const RunOptions& options) {
+  if (options.restart && !options.restart->run_id.empty()) return options.restart->run_id;
+  return broadcast_error(comm, rank_of(comm) == 0 ? new_run_id() : std::string());
+}
+
+/// Collective, after every check: rank 0 locks the output directory (creating it), checks again
+/// under the lock whose files it holds, removes an earlier run's files if asked to, and writes
+/// the resolved scenario with the run id. InputError on every rank if any of it fails.
+void claim_output_directory(MPI_Comm comm, const Scenario& sc, const DirectoryClaim& claim,
+                            RunLock& lock) {
+  std::string error;
+  const std::string& dir = sc.output.directory;
+  if (rank_of(comm) == 0) {
+    error = lock.acquire(dir, claim.run_id);
+    if (error.empty()) error = ownership_error(sc, claim);
+    if (error.empty() && claim.overwrite) error = remove_run_files(sc);
+    if (error.empty()) {
+      std::ofstream out(dir + "/scenario.resolved.yaml");
+      out << "# ddem run id: " << claim.run_id << "\n" << sc.resolved_yaml;
+      out.flush();
+      if (!out)
+        error =
+            sc.file + ": key 'output.directory': cannot write '" + dir + "/scenario.resolved.yaml'";
+    }
+    if (!error.empty()) lock.release();
+  }
+  error = broadcast_error(comm, std::move(error));
+  if (!error.empty()) throw InputError(error);
 }
 
 /// "N steps per row" of an output: the scenario's value, or about `rows_per_run` rows over the run.
@@ -196,7 +260,8 @@ const char* const kPhaseNames[kPhases] = {"integrate", "halo",   "neighbor", "co
 
 class ScenarioRun {
  public:
-  ScenarioRun(MPI_Comm comm, const Scenario& sc, const RunOptions& options, int rank, int size)
+  ScenarioRun(MPI_Comm comm, const Scenario& sc, const RunOptions& options,
+              const DirectoryClaim& claim, int rank, int size)
       : comm_(comm),
         sc_(sc),
         restart_(options.restart),
@@ -204,11 +269,12 @@ class ScenarioRun {
         rank_(rank),
         size_(size),
         talk_(rank == 0 && !options.quiet),
-        dir_(prepare_output(comm, sc, rank)),
+        dir_(sc.output.directory),
+        run_id_(claim.run_id),
         t0_(MPI_Wtime()),
         sim_(restart_ ? Simulation(comm, sc, *restart_) : Simulation(comm, sc)),
         setup_seconds_(MPI_Wtime() - t0_),
-        n_steps_(static_cast<std::int64_t>(std::ceil(sc.time.end / sim_.dt() - 1e-9))),
+        n_steps_(step_count(sc, sim_.dt())),
         snap_every_(cadence(sc.output.snapshot_every, n_steps_, 20)),
         series_every_(cadence(sc.output.series_every, n_steps_, 1000)),
         first_step_(restart_ ? restart_->step + 1 : 1),
@@ -219,6 +285,16 @@ class ScenarioRun {
     d0_ = restart_ ? Diagnostics{} : sim_.diagnostics();
     last_ = d0_;
     if (restart_) result_.max_energy_ratio_second_half_load = restart_->max_energy_ratio;
+    if (restart_ && n_steps_ <= restart_->step) {
+      std::ostringstream msg;
+      msg << sc.file
+          << ": key 'time.end': expected a time after the checkpoint's t = " << restart_->time
+          << " s (step " << restart_->step << "), got " << sc.time.end
+          << " s: nothing is left to run (the run's files are unchanged)";
+      throw InputError(msg.str());
+    }
+    // Every check has passed: only now is anything written.
+    claim_output_directory(comm, sc, claim, lock_);
   }
 
   void print_start() const;
@@ -258,6 +334,8 @@ class ScenarioRun {
   int rank_, size_;
   bool talk_;  ///< rank 0 prints progress and the summary
   std::string dir_;
+  std::string run_id_;
+  RunLock lock_;  ///< rank 0: the lock on dir_, released when the run object goes
   double t0_;
   Simulation sim_;
   double setup_seconds_;
@@ -371,6 +449,7 @@ bool ScenarioRun::write_checkpoint_now() {
     flush_breaks(false);
     CheckpointData data = sim_.checkpoint_state();
     data.max_energy_ratio = result_.max_energy_ratio_second_half_load;
+    data.run_id = run_id_;
     write_checkpoint(comm_, ck_path_, data);
   });
   ++checkpoints_;
@@ -466,6 +545,7 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
   std::ostringstream out;
   const Diagnostics& d = last_;
   out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
+  out << "  run id " << run_id_ << "\n";
   char line[256];
   auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {
     if (ref && *ref == 0.0) {
@@ -564,7 +644,13 @@ RunResult run_scenario(MPI_Comm comm, const Scenario& sc, const RunOptions& opti
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
-  ScenarioRun run(comm, sc, options, rank, size);
+  DirectoryClaim claim;
+  claim.restart = options.restart != nullptr;
+  claim.checkpoint = options.restart_file.empty() ? checkpoint_path(sc) : options.restart_file;
+  claim.overwrite = options.overwrite && !claim.restart;
+  claim.run_id = agreed_run_id(comm, options);
+  check_output_directory(comm, sc, claim);  // at once: before the specimen is built
+  ScenarioRun run(comm, sc, options, claim, rank, size);
   run.print_start();
   run.open_outputs();
   run.time_loop();

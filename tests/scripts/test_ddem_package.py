@@ -41,13 +41,13 @@ SCRIPTS = ["compare_schemes.py", "micro_macro_sweep.py", "plot_series.py", "read
            "stability_map.py", "strong_scaling.py", "weak_scaling.py"]
 
 
-def run_ddem(out_dir, end, ranks):
+def run_ddem(out_dir, end, ranks, extra=()):
     """ddem run SCENARIO into out_dir up to t = end (s); asserts exit status 0."""
     path = os.path.join(ARGS.work, "scenario.yaml")
     with open(path, "w") as f:
         f.write(SCENARIO)
     cmd = [ARGS.mpiexec, "-n", str(ranks), "--oversubscribe", ARGS.ddem, "run", path, "--quiet",
-           "--set", f"time.end={end}", "--set", f"output.directory={out_dir}"]
+           "--set", f"time.end={end}", "--set", f"output.directory={out_dir}"] + list(extra)
     p = subprocess.run(cmd, capture_output=True, text=True, env=cli_common.mpirun_env(),
                        timeout=300)
     assert p.returncode == 0, p.stdout + p.stderr
@@ -78,11 +78,17 @@ class Package(unittest.TestCase):
         cls.b = os.path.join(ARGS.work, "run_b")
         for d in (cls.a, cls.b):
             shutil.rmtree(d, ignore_errors=True)
-        # 2 ranks, then again into the same directory, shorter: the files of the first run
-        # past the second's end stay in snapshots/ but are not in the index.
+        # 2 ranks, then again into the same directory, shorter, with --overwrite (which removes
+        # the first run's files); the first run's last snapshot, put back, lies in snapshots/
+        # past the second's end but is not in the index.
         run_ddem(cls.a, 6.0e-6, 2)
-        cls.first_files = len(glob.glob(os.path.join(cls.a, "snapshots", "snap_*.h5")))
-        run_ddem(cls.a, 3.0e-6, 2)
+        cls.stray = sorted(glob.glob(os.path.join(cls.a, "snapshots", "snap_*.h5")))[-1]
+        with open(cls.stray, "rb") as f:
+            stray = f.read()
+        run_ddem(cls.a, 3.0e-6, 2, ["--overwrite"])
+        assert not os.path.exists(cls.stray), "--overwrite kept the first run's snapshot"
+        with open(cls.stray, "wb") as f:
+            f.write(stray)
         run_ddem(cls.b, 2.0e-6, 1)
         cls.run_a = ddem.Run(cls.a)
 
@@ -153,8 +159,8 @@ class Package(unittest.TestCase):
         snaps = self.run_a.snapshots
         on_disk = glob.glob(os.path.join(self.a, "snapshots", "snap_*.h5"))
         self.assertEqual(len(snaps), len(grids))
-        self.assertGreaterEqual(len(on_disk), self.first_files)
-        self.assertLess(len(snaps), len(on_disk))  # a glob would mix in the first run
+        self.assertIn(self.stray, on_disk)
+        self.assertEqual(len(snaps) + 1, len(on_disk))  # a glob would mix in the stray file
         for entry, (time, rel) in zip(snaps, grids):
             self.assertEqual(entry.time, time)
             self.assertEqual(entry.file, os.path.join(self.a, rel))

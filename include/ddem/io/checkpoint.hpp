@@ -5,7 +5,8 @@
 // Layout (format "ddem checkpoint", version 1). Root attributes: format, version, step, time (s),
 // dt, dt_critical (s), n_particles, ranks (that wrote it), scheme, bonds_broken, rebuilds,
 // energy_initial, energy_input (J, the instability check's budget), max_energy_ratio (the
-// runner's running maximum). Datasets: scenario (bytes: the resolved scenario YAML);
+// runner's running maximum), run_id (the run's id, docs/running.md; absent in older files).
+// Datasets: scenario (bytes: the resolved scenario YAML);
 // particles/{id, radius, mass, inertia, fix, n_contacts, n_broken, x0, x, v, w, force, torque,
 // strain, deformation, stress}; contacts/{id_a, id_b, state, d0, f_te} (every pair with a
 // history, once); wall_springs/{wall, id, spring}. Rows are in the writers' rank order; readers
@@ -33,6 +34,9 @@ struct CheckpointData {
   double energy_input = 0;    ///< J, work of loads and walls so far
   double max_energy_ratio = 0;
   std::string scenario_yaml;  ///< resolved scenario of the run
+  /// The run's id (docs/running.md, "Output directories"); empty in checkpoints written before
+  /// run ids.
+  std::string run_id;
   /// Writing: this rank's owned particles. Reading: all particles, in id order (id = index).
   ParticleStore particles;
   /// Writing: the pairs this rank is responsible for (each pair on exactly one rank).

@@ -160,6 +160,9 @@ struct SpecimenSpec {
   /// radius; in [0, 2]. A sanity check against duplicated particles or mixed units (dense
   /// packings overlap up to about 0.3).
   double max_overlap = 0.5;
+  /// Most particles a specimen may have (not a scenario key: the command line's
+  /// --max-particles); lattice and packing counts are checked before anything is allocated.
+  std::int64_t max_particles = 100'000'000;
 };
 
 struct BondSpec {

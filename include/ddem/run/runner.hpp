@@ -22,14 +22,22 @@ struct RunOptions {
   /// Continue this checkpoint (read on every rank) instead of starting at t = 0. The scenario
   /// must be the checkpoint's (run-control keys may differ).
   const CheckpointData* restart = nullptr;
+  std::string restart_file;  ///< the file `restart` was read from (for messages)
   /// SIGTERM and SIGUSR1 (what batch schedulers send before the wall-time limit) make the run
   /// write a checkpoint and stop with exit code 4. Off for embedding in other programs.
   bool handle_signals = true;
+  /// A fresh run into a directory holding another run's files removes those files first
+  /// (only the files ddem writes); without it such a run is refused (InputError).
+  bool overwrite = false;
 };
 
 /// Runs the scenario to time.end. Collective. Rank 0 prints unless `quiet`.
 /// Writes into scenario.output.directory: scenario.resolved.yaml, series.csv, particles.xdmf,
-/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint.
+/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint. Everything that can
+/// be checked before the first byte is written is checked first (the scenario's specimen, sets,
+/// probe, overlaps and time step, the step count, the output paths, the directory's lock and
+/// owner, a restart's run id and time left): a refused run throws InputError on every rank and
+/// leaves no file behind (run_directory.hpp). The directory is locked while the run goes.
 RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, const RunOptions& options);
 inline RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, bool quiet) {
   RunOptions o;
@@ -37,6 +45,12 @@ inline RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, bool quie
   o.handle_signals = false;
   return run_scenario(comm, scenario, o);
 }
+
+/// Installs the SIGTERM/SIGUSR1 handlers of run_scenario now (the ddem program: first thing in
+/// main, before MPI_Init). A signal that arrives before the time loop is then remembered, and the
+/// run stops after its first step with a checkpoint (exit status 4), instead of killing the
+/// process; a run refused by its checks still exits 2.
+void install_stop_handlers_early();
 
 /// The checkpoint file of a scenario: checkpoint.file, relative to output.directory.
 std::string checkpoint_path(const Scenario& scenario);
