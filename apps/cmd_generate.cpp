@@ -19,7 +19,7 @@ namespace ddem::cli {
 
 const char* const kGenerateHelp =
     "usage: ddem generate SCENARIO.yaml --out FILE.{csv,h5} [--set path.to.key=value ...]\n"
-    "                     [--gap-tolerance T] [--quiet]\n"
+    "                     [--gap-tolerance T] [--max-particles N] [--quiet]\n"
     "\n"
     "Build the scenario's specimen (lattice, packing or file), print its statistics (Table 2)\n"
     "and write it as CSV or HDF5 (by extension: .h5/.hdf5 is HDF5), for use as specimen.file.\n"
@@ -31,6 +31,7 @@ const char* const kGenerateHelp =
     "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable\n"
     "  --gap-tolerance T        contacts: gap <= T (rho_i + rho_j) / 2, T >= 0; default the\n"
     "                           scenario's material.bond.gap_tolerance\n"
+    "  --max-particles N        the most particles the specimen may have (default 1e8)\n"
     "  --quiet, -q              no packing progress lines\n"
     "  --help, -h               this help\n"
     "\n"
@@ -63,6 +64,7 @@ struct SpecimenArgs {
   std::optional<ddem::DomainSpec> domain;
   bool bounding_cylinder = false;
   bool quiet = false;
+  long long max_particles = 0;  // --max-particles (0: the default limit)
 };
 
 SpecimenArgs parse_specimen_args(int argc, char** argv) {
@@ -79,6 +81,9 @@ SpecimenArgs parse_specimen_args(int argc, char** argv) {
     } else if (command == "generate" && arg == "--set") {
       need(k, 1, "an argument path.to.key=value");
       a.overrides.push_back(argv[++k]);
+    } else if (command == "generate" && arg == "--max-particles") {
+      need(k, 1, "an integer >= 1");
+      a.max_particles = parse_max_particles(argv[++k]);
     } else if (command == "generate" && (arg == "--quiet" || arg == "-q")) {
       a.quiet = true;
     } else if (arg == "--gap-tolerance") {
@@ -89,6 +94,7 @@ SpecimenArgs parse_specimen_args(int argc, char** argv) {
                                std::string(argv[k]));
     } else if (command == "stats" && arg == "--cylinder") {
       need(k, 2, "a diameter and a height D H (m)");
+      if (a.domain) throw ddem::InputError("give at most one of --cylinder, --box");
       ddem::DomainSpec d;
       d.shape = ddem::DomainSpec::Shape::cylinder;
       d.diameter = parse_number_arg(arg, argv[++k]);
@@ -98,6 +104,7 @@ SpecimenArgs parse_specimen_args(int argc, char** argv) {
       a.domain = d;
     } else if (command == "stats" && arg == "--box") {
       need(k, 6, "two corners X0 Y0 Z0 X1 Y1 Z1 (m)");
+      if (a.domain) throw ddem::InputError("give at most one of --cylinder, --box");
       ddem::DomainSpec d;
       d.shape = ddem::DomainSpec::Shape::box;
       for (int c = 0; c < 3; ++c) d.min[c] = parse_number_arg(arg, argv[++k]);
@@ -133,7 +140,9 @@ void print_statistics(const std::string& what, const ddem::SpecimenStatistics& s
 }
 
 int generate_specimen(const SpecimenArgs& a) {
-  const ddem::Scenario sc = ddem::parse_scenario(a.input, a.overrides);
+  check_writable_file("--out", a.out);  // before the work
+  ddem::Scenario sc = ddem::parse_scenario(a.input, a.overrides);
+  if (a.max_particles > 0) sc.specimen.max_particles = a.max_particles;
   ddem::PackingProgressCallback progress;
   if (!a.quiet)
     progress = [](const ddem::PackingProgress& p) {
@@ -166,6 +175,7 @@ int generate_specimen(const SpecimenArgs& a) {
 
 int specimen_file_statistics(const SpecimenArgs& a) {
   const ddem::SpecimenParticles s = ddem::read_specimen_file(a.input);
+  ddem::check_particle_extent(s, a.input);
   const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : 0.05;
   const ddem::DomainSpec domain = a.domain              ? *a.domain
                                   : a.bounding_cylinder ? ddem::bounding_cylinder_of_spheres(s)

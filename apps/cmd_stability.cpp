@@ -24,7 +24,9 @@ const char* const kStabilityHelp =
     "\n"
     "options:\n"
     "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable\n"
-    "  --csv PATH               also write the figures to PATH (CSV, one header and one row)\n"
+    "  --csv PATH               also write the figures to PATH (CSV, one header and one row;\n"
+    "                           checked writable before the work)\n"
+    "  --max-particles N        the most particles the specimen may have (default 1e8)\n"
     "  --iterations N           power iterations, an integer in [10, 1000000] (default 3000)\n"
     "  --help, -h               this help\n"
     "\n"
@@ -115,7 +117,10 @@ int stability(const ddem::Scenario& sc, const Args& args) {
 }  // namespace
 
 int stability_command(const Args& args, int /*rank*/, bool& /*check_leaks*/) {
-  return stability(parse_scenario(args.scenario, args.overrides), args);
+  if (!args.csv.empty()) check_writable_file("--csv", args.csv);  // before the work
+  Scenario sc = parse_scenario(args.scenario, args.overrides);
+  if (args.max_particles > 0) sc.specimen.max_particles = args.max_particles;
+  return stability(sc, args);
 }
 
 }  // namespace ddem::cli

@@ -244,8 +244,13 @@ void BrokenBondWriter::write_files() const {
     frames.step.push_back(f.step), frames.count.push_back(f.count);
     frames.time.push_back(f.time);
   }
-  write_table(tmp_path, EventColumns(events_), frames);
   std::error_code ec;
+  try {
+    write_table(tmp_path, EventColumns(events_), frames);
+  } catch (const std::exception&) {
+    fs::remove(tmp_path, ec);  // a full disk, say: no .tmp is left behind
+    throw;
+  }
   fs::rename(tmp_path, final_path, ec);
   if (ec)
     throw std::runtime_error("cannot rename '" + tmp_path.string() + "' to '" +

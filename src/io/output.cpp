@@ -155,7 +155,13 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   const std::string relative = "snapshots/" + snapshot_name(step);
   const fs::path final_path = fs::path(directory_) / relative;
   const fs::path tmp_path = fs::path(final_path.string() + ".tmp");
-  write_snapshot_file(comm_, tmp_path, p, time, step, rows);
+  try {
+    write_snapshot_file(comm_, tmp_path, p, time, step, rows);
+  } catch (const std::exception&) {
+    std::error_code ec;
+    if (rank_ == 0) fs::remove(tmp_path, ec);  // a full disk, say: no .tmp is left behind
+    throw;
+  }
 
   // Every rank has closed the file before it gets its final name.
   MPI_Barrier(comm_);

@@ -2,6 +2,9 @@
 // Scenario back to a fully resolved YAML document.
 #include "ddem/io/scenario.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
@@ -91,8 +94,21 @@ std::optional<long long> parse_integer(const std::string& text) {
   return v;
 }
 
-// yaml-cpp tags quoted scalars "!" and plain ones "?"; a quoted "5" is a string, not a number.
-bool is_quoted(const YAML::Node& n) { return n.Tag() == "!"; }
+// yaml-cpp tags quoted scalars "!" and plain ones "?" and keeps explicit tags (!!str 5 is
+// "tag:yaml.org,2002:str"). Only a plain scalar, or one tagged !!int, !!float or !!bool, can be a
+// number or a boolean: a quoted "5", !!str 5 and unknown tags (!metres 5) are not.
+bool is_quoted(const YAML::Node& n) {
+  const std::string& t = n.Tag();
+  return !(t == "?" || t == "tag:yaml.org,2002:int" || t == "tag:yaml.org,2002:float" ||
+           t == "tag:yaml.org,2002:bool");
+}
+
+// A scalar as messages quote it: at most 60 characters (garbage input is not echoed at length).
+std::string clipped(const std::string& text) {
+  constexpr std::size_t kMax = 60;
+  if (text.size() <= kMax) return text;
+  return text.substr(0, kMax) + "... (" + std::to_string(text.size()) + " characters)";
+}
 
 std::string describe(const YAML::Node& n) {
   if (!n.IsDefined()) return "nothing (missing required key)";
@@ -100,7 +116,13 @@ std::string describe(const YAML::Node& n) {
     case YAML::NodeType::Null:
       return "nothing (an empty value)";
     case YAML::NodeType::Scalar:
-      return is_quoted(n) ? "the quoted string \"" + n.Scalar() + "\"" : "'" + n.Scalar() + "'";
+      if (n.Tag() == "!") return "the quoted string \"" + clipped(n.Scalar()) + "\"";
+      if (is_quoted(n)) {
+        std::string tag = n.Tag();
+        if (tag.rfind("tag:yaml.org,2002:", 0) == 0) tag = "!!" + tag.substr(18);
+        return "'" + clipped(n.Scalar()) + "' tagged " + clipped(tag);
+      }
+      return "'" + clipped(n.Scalar()) + "'";
     case YAML::NodeType::Sequence:
       return "a list of " + std::to_string(n.size()) + " items";
     case YAML::NodeType::Map:
@@ -127,6 +149,13 @@ struct Check {
 
 const Check kFinite{"a number", [](double x) { return std::isfinite(x); }};
 const Check kPositive{"a number > 0", [](double x) { return std::isfinite(x) && x > 0; }};
+/// Physical sizes and moduli (radius, density, stiffness, E_p): far from subnormal numbers and
+/// from overflow in masses (density x radius^3) and inertias (x radius^5) (docs/scenario.md).
+const Check kPhysical{"a number in [1e-30, 1e30]",
+                      [](double x) { return x >= 1e-30 && x <= 1e30; }};
+/// The Verlet skin: beyond 10 smallest radii every particle has hundreds of candidate pairs,
+/// memory grows as the skin cubed, and nothing is gained (docs/scenario.md, "Limits").
+const Check kSkin{"a number in (0, 10]", [](double x) { return x > 0 && x <= 10; }};
 const Check kNonNegative{"a number >= 0", [](double x) { return std::isfinite(x) && x >= 0; }};
 const Check kStrength{"a number > 0 or inf", [](double x) { return x > 0; }};
 const Check kFraction{"a number in [0, 1)", [](double x) { return x >= 0 && x < 1; }};
@@ -646,7 +675,7 @@ const Fields<LatticeSpec>& lattice_fields() {
          w.key("counts") << YAML::Flow << YAML::BeginSeq << l.counts[0] << l.counts[1]
                          << l.counts[2] << YAML::EndSeq;
        }},
-      number("radius", &L::radius, kPositive, "m", Need::required),
+      number("radius", &L::radius, kPhysical, "m", Need::required),
       {"spacing",
        [](const Reader& r, L& l) {
          l.spacing =
@@ -677,8 +706,8 @@ const Fields<BondSpec>& bond_fields() {
 const Fields<MaterialSpec>& material_fields() {
   using M = MaterialSpec;
   static const Fields<M> fields = {
-      number("density", &M::density, kPositive, "kg/m^3", Need::required),
-      number("kn", &M::kn, kPositive, "N/m", Need::required),
+      number("density", &M::density, kPhysical, "kg/m^3", Need::required),
+      number("kn", &M::kn, kPhysical, "N/m", Need::required),
       number("kt_over_kn", &M::kt_over_kn, kNonNegative),
       number("xi_n", &M::xi_n, kNonNegative),
       number("xi_t", &M::xi_t, kNonNegative),
@@ -688,9 +717,9 @@ const Fields<MaterialSpec>& material_fields() {
       {"E_p",
        [](const Reader& r, M& m) {
          if (m.deformable) {
-           m.E_p = r.required_number("E_p", kPositive, "Pa; required when deformable is true");
+           m.E_p = r.required_number("E_p", kPhysical, "Pa; required when deformable is true");
          } else {
-           m.E_p = r.optional_number("E_p", m.E_p, kPositive, "Pa");
+           m.E_p = r.optional_number("E_p", m.E_p, kPhysical, "Pa");
          }
        },
        [](Writer& w, const M& m) {
@@ -729,7 +758,7 @@ Fields<WallSpec> wall_fields(const std::vector<WallSpec>* earlier) {
       vec3("point", &W::point, "m", Need::required),
       direction("normal", &W::normal, Need::required),
       vec3("velocity", &W::velocity, "m/s"),
-      number("kn", &W::kn, kPositive, "N/m", Need::required),
+      number("kn", &W::kn, kPhysical, "N/m", Need::required),
       number("kt", &W::kt, kNonNegative, "N/m"),
       number("xi_n", &W::xi_n, kNonNegative),
       number("xi_t", &W::xi_t, kNonNegative),
@@ -770,7 +799,7 @@ const Fields<TimeSpec>& time_fields() {
 const Fields<NeighborSpec>& neighbor_fields() {
   using N = NeighborSpec;
   static const Fields<N> fields = {
-      number("skin", &N::skin, kPositive, "fraction of the smallest radius"),
+      number("skin", &N::skin, kSkin, "fraction of the smallest radius"),
       number("strain_margin", &N::strain_margin, kNonNegative),
   };
   return fields;
@@ -838,8 +867,8 @@ RadiusDistributionSpec read_radius_distribution(const Reader& r) {
   r.reject_unknown({"distribution", "mean", "std", "cov", "min", "max"});
   RadiusDistributionSpec d;
   if (r.has("distribution")) d.kind = r["distribution"].choice_of<RadiusDistribution>();
-  d.min = r.required_number("min", kPositive, "m");
-  d.max = r.required_number("max", kPositive, "m");
+  d.min = r.required_number("min", kPhysical, "m");
+  d.max = r.required_number("max", kPhysical, "m");
   if (d.max < d.min) r["max"].fail("a number >= radius.min = " + format_number(d.min) + " (m)");
   if (d.kind == RadiusDistribution::uniform) {
     for (const char* key : {"mean", "std", "cov"})
@@ -848,7 +877,7 @@ RadiusDistributionSpec read_radius_distribution(const Reader& r) {
                             "' for the uniform distribution (uniform in [min, max]), got one");
     return d;
   }
-  d.mean = r.required_number("mean", kPositive, "m");
+  d.mean = r.required_number("mean", kPhysical, "m");
   if (d.mean < d.min || d.mean > d.max)
     r["mean"].fail("a number in [radius.min, radius.max] = [" + format_number(d.min) + ", " +
                    format_number(d.max) + "] (m)");
@@ -1498,21 +1527,49 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
   return s;
 }
 
+namespace {
+
+/// The largest scenario file read (docs/scenario.md, "Limits"): scenarios are a few kB.
+constexpr std::size_t kMaxScenarioBytes = 16u << 20;
+
+/// The text of a scenario file: a regular file (a FIFO, device or socket is refused without
+/// blocking: opened non-blocking, checked with fstat) of at most kMaxScenarioBytes.
+std::string read_scenario_file(const std::string& path) {
+  const std::string head = "cannot open scenario file '" + path + "': ";
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw InputError(head + std::strerror(errno));
+  struct stat st {};
+  std::string problem;
+  if (::fstat(fd, &st) != 0)
+    problem = std::strerror(errno);
+  else if (S_ISDIR(st.st_mode))
+    problem = "it is a directory";
+  else if (!S_ISREG(st.st_mode))
+    problem = "not a regular file (a FIFO, device or socket)";
+  else if (static_cast<std::uintmax_t>(st.st_size) > kMaxScenarioBytes)
+    problem = std::to_string(st.st_size) + " bytes, expected at most " +
+              std::to_string(kMaxScenarioBytes) + " (a scenario is a few kB)";
+  std::string text;
+  while (problem.empty()) {  // read with the cap, whatever the size said
+    char buf[65536];
+    const ssize_t got = ::read(fd, buf, sizeof buf);
+    if (got < 0 && errno == EINTR) continue;
+    if (got < 0) problem = std::string("read error: ") + std::strerror(errno);
+    if (got <= 0) break;
+    text.append(buf, static_cast<std::size_t>(got));
+    if (text.size() > kMaxScenarioBytes)
+      problem =
+          "more than " + std::to_string(kMaxScenarioBytes) + " bytes (a scenario is a few kB)";
+  }
+  ::close(fd);
+  if (!problem.empty()) throw InputError(head + problem);
+  return text;
+}
+
+}  // namespace
+
 Scenario parse_scenario(const std::string& path, const std::vector<std::string>& overrides) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    throw InputError("cannot open scenario file '" + path + "': it is a directory");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw InputError("cannot open scenario file '" + path + "': " + std::strerror(errno));
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    throw InputError("cannot open scenario file '" + path + "': read error");
-  }
-  return parse_scenario_text(text.str(), path, overrides);
+  return parse_scenario_text(read_scenario_file(path), path, overrides);
 }
 
 }  // namespace ddem

@@ -17,7 +17,8 @@ inline std::string exact_decimal(double v) {
 }
 
 /// Writes `text` to `<path>.tmp` and renames it to `path`, so that `path` is always a whole
-/// file. Throws std::runtime_error naming the file (`what` describes it) on failure.
+/// file. Throws std::runtime_error naming the file (`what` describes it) on failure, having
+/// removed `<path>.tmp`.
 inline void write_text_atomically(const std::filesystem::path& path, const std::string& text,
                                   const std::string& what) {
   const std::filesystem::path tmp = path.string() + ".tmp";
@@ -25,13 +26,20 @@ inline void write_text_atomically(const std::filesystem::path& path, const std::
     std::ofstream out(tmp, std::ios::trunc);
     out.write(text.data(), static_cast<std::streamsize>(text.size()));
     out.close();
-    if (!out) throw std::runtime_error("cannot write " + what + " '" + tmp.string() + "'");
+    if (!out) {  // a full disk, say: no .tmp is left behind
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw std::runtime_error("cannot write " + what + " '" + tmp.string() + "'");
+    }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec)
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
     throw std::runtime_error("cannot rename '" + tmp.string() + "' to '" + path.string() +
                              "': " + ec.message());
+  }
 }
 
 }  // namespace ddem

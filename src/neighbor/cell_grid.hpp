@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <vector>
 
 #include "ddem/core/vec3.hpp"
@@ -25,6 +26,9 @@ class CellGrid {
         hi_[k] = std::max(hi_[k], p[k]);
       }
     edge_ = cell_size;
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(hi_[k] - lo_[k]))
+        throw std::invalid_argument("CellGrid: the points span more than a double can hold");
     const double max_cells = 8.0 * static_cast<double>(n) + 64.0;
     for (;;) {
       double cells = 1;
@@ -87,8 +91,11 @@ class CellGrid {
   }
   std::size_t cell_index(const Vec3& p) const {
     int c[3];
-    for (int k = 0; k < 3; ++k)
-      c[k] = std::clamp(static_cast<int>(std::floor((p[k] - lo_[k]) / edge_)), 0, dims_[k] - 1);
+    for (int k = 0; k < 3; ++k) {
+      // Clamped as a double first: a NaN or far point never reaches an undefined cast.
+      const double f = std::floor((p[k] - lo_[k]) / edge_);
+      c[k] = !(f >= 0) ? 0 : f < dims_[k] - 1 ? static_cast<int>(f) : dims_[k] - 1;
+    }
     return flat(c[0], c[1], c[2]);
   }
 

@@ -38,8 +38,10 @@ struct Grid {
   double inv[3] = {0, 0, 0};  // cells per metre along each axis
   std::int64_t n_cells() const { return dims[0] * dims[1] * dims[2]; }
   std::int64_t cell_of(const Vec3& x, int k) const {
-    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x[k] - lo[k]) * inv[k]), 0,
-                                    dims[k] - 1);
+    // Clamped as a double first: a NaN or far position never reaches an undefined cast.
+    const double c = (x[k] - lo[k]) * inv[k];
+    if (!(c >= 0)) return 0;
+    return c < static_cast<double>(dims[k] - 1) ? static_cast<std::int64_t>(c) : dims[k] - 1;
   }
   std::int64_t index(const Vec3& x) const {
     return (cell_of(x, 2) * dims[1] + cell_of(x, 1)) * dims[0] + cell_of(x, 0);
@@ -74,6 +76,11 @@ Grid make_grid(const ParticleStore& p, double strain_margin, double skin) {
     const double shrink = std::cbrt(total / max_cells);
     for (auto& w : want) w = std::max(1.0, std::floor(w / shrink));
   }
+  // One axis may still want more than max_cells (a particle far away along it): bounded in
+  // floating point before the conversion, which is then exact.
+  for (auto& w : want) w = std::min(w, max_cells);
+  while (want[0] * want[1] * want[2] > max_cells)
+    for (auto& w : want) w = std::max(1.0, std::floor(w / 2));
   Grid g;
   g.lo = lo;
   for (int k = 0; k < 3; ++k) g.dims[k] = static_cast<std::int64_t>(want[k]);

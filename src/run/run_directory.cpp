@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -162,22 +163,58 @@ std::string output_path_error(const Scenario& sc) {
   return {};
 }
 
+namespace {
+
+/// The holder of a lock file: "pid host run-id" as acquire() wrote it.
+struct LockHolder {
+  long long pid = 0;
+  std::string host, run_id, text;
+  bool stale() const {  // its process is gone, on this host
+    return pid > 0 && host == host_name() && kill(static_cast<pid_t>(pid), 0) != 0 &&
+           errno == ESRCH;
+  }
+  std::string who() const {
+    return "process " + std::to_string(pid) + " on host " + host +
+           (run_id.empty() ? "" : ", run id " + run_id);
+  }
+};
+
+LockHolder read_lock(const fs::path& lock) {
+  LockHolder h;
+  std::ifstream in(lock);
+  std::getline(in, h.text);
+  std::istringstream(h.text) >> h.pid >> h.host >> h.run_id;
+  return h;
+}
+
+/// Removes the stale lock `lock` of `holder` (moved aside first, and put back if it is not the
+/// one read: another run took the directory meanwhile); true if it is gone.
+bool remove_stale_lock(const fs::path& lock, const LockHolder& holder) {
+  const fs::path aside = lock.string() + ".stale." + std::to_string(getpid());
+  if (rename(lock.c_str(), aside.c_str()) != 0) return errno == ENOENT;
+  if (read_lock(aside).text != holder.text) {
+    rename(aside.c_str(), lock.c_str());
+    return false;
+  }
+  unlink(aside.c_str());
+  std::fprintf(stderr,
+               "ddem: warning: removed the stale lock '%s' of a run that is no longer running "
+               "(%s)\n",
+               lock.c_str(), holder.who().c_str());
+  return true;
+}
+
+}  // namespace
+
 std::string lock_error(const std::string& directory) {
   const fs::path lock = fs::path(directory) / kLockFile;
   if (!exists_no_follow(lock)) return {};
-  std::ifstream in(lock);
-  long long pid = 0;
-  std::string host, run_id;
-  in >> pid >> host >> run_id;
-  const std::string who = "process " + std::to_string(pid) + " on host " + host +
-                          (run_id.empty() ? "" : ", run id " + run_id);
-  if (pid > 0 && host == host_name() && kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)
-    return "output.directory " + in_quotes(directory) + " has a stale lock " + in_quotes(lock) +
-           ": the run that took it (" + who +
-           ") is no longer running; if no other run uses the directory, remove the lock file "
-           "and run again";
-  return "output.directory " + in_quotes(directory) + " is in use by another run (" + who +
-         "; lock file " + in_quotes(lock) + "): wait for it to end, or choose another directory";
+  const LockHolder h = read_lock(lock);
+  if (h.stale()) return {};  // taken over by RunLock::acquire, with a warning
+  return "output.directory " + in_quotes(directory) + " is in use by another run (" + h.who() +
+         "; lock file " + in_quotes(lock) +
+         "): wait for it to end, or choose another directory (a lock left by a run killed on "
+         "another host: remove it by hand)";
 }
 
 std::string ownership_error(const Scenario& sc, const DirectoryClaim& claim) {
@@ -217,7 +254,14 @@ std::string RunLock::acquire(const std::string& directory, const std::string& ru
   fs::create_directories(directory, ec);
   if (ec) return "output.directory '" + directory + "': cannot create it: " + ec.message();
   const fs::path lock = fs::path(directory) / kLockFile;
-  const int fd = open(lock.c_str(), O_CREAT | O_EXCL | O_WRONLY, 0644);
+  int fd = open(lock.c_str(), O_CREAT | O_EXCL | O_WRONLY, 0644);
+  if (fd < 0 && errno == EEXIST) {
+    const LockHolder h = read_lock(lock);
+    if (h.stale() && remove_stale_lock(lock, h))
+      fd = open(lock.c_str(), O_CREAT | O_EXCL | O_WRONLY, 0644);
+    else
+      errno = EEXIST;
+  }
   if (fd < 0) {
     if (errno == EEXIST) {
       const std::string held = lock_error(directory);

@@ -2,12 +2,14 @@
 // build of the readers compiles).
 #include "ddem/parallel/collective.hpp"
 #include "ddem/specimen/specimen.hpp"
+#include "ddem/specimen/specimen_io.hpp"
 
 namespace ddem {
 
 SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec) {
   const int rank = rank_of(comm), size = size_of(comm);
-  if (spec.lattice) {  // generated where it is needed: O(N / P) per rank
+  check_particle_limit(spec);  // before anything is allocated
+  if (spec.lattice) {          // generated where it is needed: O(N / P) per rank
     const std::int64_t n = lattice_size(*spec.lattice);
     return generate_lattice_slice(*spec.lattice, n * rank / size, n * (rank + 1) / size,
                                   [&](Vec3& lo, Vec3& hi) {
@@ -18,6 +20,7 @@ SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec) {
                                   });
   }
   const SpecimenParticles all = build_specimen(spec);
+  if (!spec.packing) check_particle_extent(all, spec.file);  // a particle file, as a run takes it
   SpecimenSlice slice;
   slice.n_global = static_cast<std::int64_t>(all.size());
   const std::int64_t begin = slice.n_global * rank / size, end = slice.n_global * (rank + 1) / size;

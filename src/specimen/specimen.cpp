@@ -121,6 +121,43 @@ std::vector<LatticeLayer> lattice_layers(const LatticeSpec& spec, double& a) {
 
 }  // namespace
 
+double lattice_count_estimate(const LatticeSpec& spec) {
+  const double nx = spec.counts[0], ny = spec.counts[1], nz = spec.counts[2];
+  switch (spec.type) {
+    case LatticeType::body_centred_cubic:
+      return nx * ny * nz + (nx - 1) * (ny - 1) * (nz - 1);
+    case LatticeType::face_centred_cubic:
+      return std::ceil((2 * nx - 1) * (2 * ny - 1) * (2 * nz - 1) / 2);
+    default:
+      return nx * ny * nz;
+  }
+}
+
+void check_particle_limit(const SpecimenSpec& spec, double n_read) {
+  const double limit = static_cast<double>(spec.max_particles);
+  char text[320];
+  const char* raise = "raise the limit with --max-particles N (docs/scenario.md, \"Limits\")";
+  if (spec.lattice && lattice_count_estimate(*spec.lattice) > limit) {
+    const auto& c = spec.lattice->counts;
+    std::snprintf(text, sizeof text,
+                  "specimen.lattice.counts: [%d, %d, %d] makes %.4g particles, expected at most "
+                  "%.4g; %s",
+                  c[0], c[1], c[2], lattice_count_estimate(*spec.lattice), limit, raise);
+    throw InputError(text);
+  }
+  if (spec.packing && static_cast<double>(spec.packing->count) > limit) {
+    std::snprintf(text, sizeof text,
+                  "specimen.packing.count: %lld particles, expected at most %.4g; %s",
+                  static_cast<long long>(spec.packing->count), limit, raise);
+    throw InputError(text);
+  }
+  if (n_read > limit) {
+    std::snprintf(text, sizeof text, "%s: %.4g particles, expected at most %.4g; %s",
+                  spec.file.c_str(), n_read, limit, raise);
+    throw InputError(text);
+  }
+}
+
 std::int64_t lattice_size(const LatticeSpec& spec) {
   double a = 0;
   std::int64_t n = 0;
@@ -311,9 +348,12 @@ SpecimenParticles parse_particle_csv(const std::string& text, const std::string&
 
 SpecimenParticles build_specimen(const SpecimenSpec& spec,
                                  const PackingProgressCallback& progress) {
+  check_particle_limit(spec);
   if (spec.lattice) return generate_lattice(*spec.lattice);
   if (spec.packing) return generate_packing(*spec.packing, progress).particles;
-  return read_specimen_file(spec.file);
+  SpecimenParticles s = read_specimen_file(spec.file);
+  check_particle_limit(spec, static_cast<double>(s.size()));
+  return s;
 }
 
 }  // namespace ddem

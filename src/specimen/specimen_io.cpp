@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <utility>
 
 #include "ddem/io/scenario.hpp"
@@ -259,6 +260,36 @@ SpecimenFile read_specimen_hdf5(const std::string& path) {
     }
   }
   return out;
+}
+
+namespace {
+
+/// How far from the origin, in smallest radii, a particle may lie (docs/scenario.md, "Limits"):
+/// beyond it positions lose their resolution (a double's 1e-16 times 1e9 radii leaves 1e-7 of a
+/// radius) and the neighbour grid its meaning.
+constexpr double kMaxReach = 1e9;
+
+}  // namespace
+
+void check_particle_extent(const SpecimenParticles& s, const std::string& path) {
+  double rho_min = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s.radius.size(); ++i) {
+    if (!(s.radius[i] >= 1e-30 && s.radius[i] <= 1e30))
+      throw InputError(path + ": particle " + std::to_string(i) +
+                       ": radius: expected a number in [1e-30, 1e30] (m), got " +
+                       std::to_string(s.radius[i]));
+    rho_min = std::min(rho_min, s.radius[i]);
+  }
+  for (std::size_t i = 0; i < s.x.size(); ++i) {
+    const double reach = std::max({std::abs(s.x[i].x), std::abs(s.x[i].y), std::abs(s.x[i].z)});
+    if (reach <= kMaxReach * rho_min) continue;
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  ": particle %zu at (%.6g, %.6g, %.6g) m lies %.3g smallest radii (%.3g m) from "
+                  "the origin, expected at most %.0e (positions and radii in the same unit?)",
+                  i, s.x[i].x, s.x[i].y, s.x[i].z, reach / rho_min, rho_min, kMaxReach);
+    throw InputError(path + text);
+  }
 }
 
 SpecimenParticles read_specimen_file(const std::string& path) {

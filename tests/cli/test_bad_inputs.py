@@ -1,14 +1,19 @@
 #!/usr/bin/python3
 """Bad-input corpus: every file in tests/cli/bad_inputs/*.yaml is one case. Its first line is
 `# expect: <fragment>`; an optional second line `# args: <ddem arguments>` replaces the default
-`run {case}` ({case} is the file, {dir} the corpus folder, also in the fragment). Each case runs at 2 MPI ranks and
-must exit with status 2 and exactly one `ddem: error:` line on stderr, containing the fragment.
+`run {case}` ({case} is the file, {dir} the corpus folder, also in the fragment). Each case runs at
+2 MPI ranks and must exit with status 2 and exactly one `ddem: error:` line on stderr, containing
+the fragment, and write nothing: its working directory (where the default output.directory
+lies) stays empty and the corpus folder unchanged. Also: a scenario that is a FIFO, and a lattice
+of 10^9 particles under `ulimit -v` (refused before anything is allocated).
 
 usage: test_bad_inputs.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
 import glob
 import os
+import resource
 import shlex
+import shutil
 import subprocess
 import sys
 import unittest
@@ -25,6 +30,14 @@ REQUIRED = [
     "empty_particle_set", "dt_above_critical", "load_curve_not_increasing", "csv_non_numeric",
     "csv_column_count", "duplicate_key", "bad_yaml_syntax", "undefined_set", "converged_rigid",
     "overlap_beyond_bond_tolerance", "malformed_hdf5_particle_file", "truncated_checkpoint",
+    # issue 16: integer and float edges, bounded resources, output paths, strictness
+    "step_count_overflow", "step_count_overflow_dt", "far_away_particle",
+    "lattice_too_many_particles", "generate_too_many_particles", "max_particles_lowered",
+    "huge_skin", "subnormal_density", "output_directory_is_file", "output_directory_under_file",
+    "snapshots_is_file", "checkpoint_directory_missing", "checkpoint_is_directory",
+    "scenario_is_device", "stability_csv_unwritable", "generate_out_unwritable",
+    "stats_cylinder_and_box", "stats_huge_coordinates", "str_tag_number", "unknown_tag_number",
+    "garbage_value_clipped",
 ]
 
 
@@ -48,11 +61,27 @@ def read_case(path):
     return fragment, argv
 
 
-def run_ddem(argv, cwd):
+def run_ddem(argv, cwd, limit_bytes=None):
     env = cli_common.mpirun_env()
     cmd = [ARGS.mpiexec, "-n", str(RANKS), "--oversubscribe", ARGS.ddem] + argv
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+
+    def cap():  # ulimit -v for mpirun and the ranks it starts
+        resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300,
+                       preexec_fn=cap if limit_bytes else None)
     return p.returncode, p.stderr
+
+
+def corpus_state():
+    """Every file of the corpus folder with its size and modification time."""
+    out = {}
+    for root, dirs, files in os.walk(corpus_dir()):
+        for name in dirs + files:
+            st = os.lstat(os.path.join(root, name))
+            out[os.path.relpath(os.path.join(root, name), corpus_dir())] = (st.st_size,
+                                                                            st.st_mtime_ns)
+    return out
 
 
 class BadInputs(unittest.TestCase):
@@ -66,18 +95,47 @@ class BadInputs(unittest.TestCase):
     def test_each_case_fails_with_its_message(self):
         cases = self.cases()
         self.assertGreaterEqual(len(cases), len(REQUIRED))
+        corpus_before = corpus_state()
         for path in cases:
             name = os.path.splitext(os.path.basename(path))[0]
             with self.subTest(case=name):
                 fragment, argv = read_case(path)
-                # Its own working directory, so a run that got too far leaves nothing behind.
+                # Its own, empty working directory: a refused run writes nothing there.
                 work = os.path.join(ARGS.work, name)
-                os.makedirs(work, exist_ok=True)
+                shutil.rmtree(work, ignore_errors=True)
+                os.makedirs(work)
                 code, err = run_ddem(argv, work)
                 errors = [line for line in err.splitlines() if line.startswith("ddem: error:")]
                 self.assertEqual(code, 2, msg=err)
                 self.assertEqual(len(errors), 1, msg=err)
                 self.assertIn(fragment, errors[0])
+                self.assertEqual(os.listdir(work), [], "a refused run wrote files")
+        self.assertEqual(corpus_state(), corpus_before, "a refused run changed the corpus")
+
+    def test_scenario_fifo_does_not_block(self):
+        work = os.path.join(ARGS.work, "fifo")
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        fifo = os.path.join(work, "scenario.yaml")
+        os.mkfifo(fifo)
+        # Nobody writes to the FIFO: a blocking open would hang until the timeout.
+        code, err = run_ddem(["run", fifo], work)
+        self.assertEqual(code, 2, msg=err)
+        self.assertIn("not a regular file", err)
+
+    def test_lattice_count_refused_under_memory_cap(self):
+        # 10^9 particles would need far more than the 2 GB address space allowed here: the count
+        # is refused before anything is allocated (exit 2, not an out-of-memory failure).
+        case = os.path.join(corpus_dir(), "lattice_too_many_particles.yaml")
+        work = os.path.join(ARGS.work, "memory_cap")
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        for argv in (["run", case], ["generate", case, "--out", "specimen.csv"]):
+            with self.subTest(command=argv[0]):
+                code, err = run_ddem(argv, work, limit_bytes=2 << 30)
+                self.assertEqual(code, 2, msg=err)
+                self.assertIn("expected at most 1e+08", err)
+        self.assertEqual(os.listdir(work), [])
 
     def test_header_is_required(self):
         # The runner itself rejects a case without its expectation (so no case passes blindly).

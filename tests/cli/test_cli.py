@@ -166,12 +166,20 @@ class Cli(unittest.TestCase):
     def test_wrong_type_and_ranges(self):
         path = self.scenario()
         self.assert_input_error(["run", path, "--set", "material.density=heavy"],
-                                "material.density", "expected a number > 0")
+                                "material.density", "expected a number in [1e-30, 1e30]")
         self.assert_input_error(["run", path, "--set", "material.nu_p=0.5"],
                                 "material.nu_p", "(-1, 0.5)")
-        self.assert_input_error(["run", path, "--set", "material.E_p=0"], "material.E_p", "> 0")
+        self.assert_input_error(["run", path, "--set", "material.E_p=0"], "material.E_p",
+                                "[1e-30, 1e30]")
         self.assert_input_error(["run", path, "--set", "specimen.lattice.radius=-1"],
-                                "specimen.lattice.radius", "> 0")
+                                "specimen.lattice.radius", "[1e-30, 1e30]")
+        # Subnormal and absurd physical values, refused naming the key.
+        self.assert_input_error(["run", path, "--set", "material.density=1e-320"],
+                                "material.density", "[1e-30, 1e30]")
+        self.assert_input_error(["run", path, "--set", "specimen.lattice.radius=5e-324"],
+                                "specimen.lattice.radius", "[1e-30, 1e30]")
+        self.assert_input_error(["run", path, "--set", "material.E_p=1e300"], "material.E_p",
+                                "[1e-30, 1e30]")
         self.assert_input_error(["run", path, "--set", "lagged.relaxation=0"],
                                 "lagged.relaxation", "(0, 1]")
 
@@ -188,9 +196,10 @@ class Cli(unittest.TestCase):
             rows = list(csv.DictReader(f))
         self.assertGreater(max(float(r["solver_function_evals"]) for r in rows), 0)
         # A solve that cannot converge stops the run with SNES's reason and advice.
-        code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet", "--",
-                              "-ddem_snes_max_it", "1", "-ddem_snes_atol", "1e-300",
-                              "-ddem_snes_rtol", "1e-300", "-ddem_snes_stol", "0"], np=2)
+        code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet",
+                              "--overwrite", "--", "-ddem_snes_max_it", "1", "-ddem_snes_atol",
+                              "1e-300", "-ddem_snes_rtol", "1e-300", "-ddem_snes_stol", "0"],
+                             np=2)
         self.assertEqual(code, 3, msg=err)
         self.assertIn("nonlinear solve failed", err)
         self.assertIn("DIVERGED_MAX_IT", err)

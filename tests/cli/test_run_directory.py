@@ -150,17 +150,26 @@ class RunDirectory(unittest.TestCase):
     def test_stale_lock_reported_with_its_path(self):
         out = self.finished_run("stale")
         lock = os.path.join(out, ".ddem.lock")
-        # A process that is gone on this host: one that has just ended.
+        ck = os.path.join(out, "checkpoint.h5")
+        # A lock of another host cannot be judged: refused, nothing changed.
+        with open(lock, "w") as f:
+            f.write("1 elsewhere.example 0123456789abcdef\n")
+        before = tree(out)
+        result = run(["run", "--restart", ck, "--set", "time.end=4.0e-4", "--quiet"], 2)
+        self.assert_refused(result, "is in use by another run")
+        self.assertIn(lock, result[2])
+        self.assertEqual(tree(out), before)
+        # A lock of a process that is gone on this host (one that has just ended, as after a
+        # SIGKILL): reported with its path and taken over.
         gone = subprocess.Popen(["true"])
         gone.wait()
         with open(lock, "w") as f:
             f.write("%d %s 0123456789abcdef\n" % (gone.pid, socket.gethostname()))
-        before = tree(out)
-        result = run(["run", "--restart", os.path.join(out, "checkpoint.h5"),
-                      "--set", "time.end=4.0e-4", "--quiet"], 2)
-        self.assert_refused(result, "stale lock")
-        self.assertIn(lock, result[2])
-        self.assertEqual(tree(out), before)
+        code, _, err = run(["run", "--restart", ck, "--set", "time.end=4.0e-4", "--quiet"], 2)
+        self.assertEqual(code, 0, err)
+        self.assertIn("removed the stale lock '%s'" % lock, err)
+        self.assertEqual(err.count("stale lock"), 1, err)
+        self.assertFalse(os.path.exists(lock))
 
     def test_fresh_run_into_another_runs_directory(self):
         out = self.finished_run("old")

@@ -8,6 +8,7 @@
 
 #include "ddem/io/scenario.hpp"
 #include "ddem/specimen/specimen.hpp"
+#include "ddem/specimen/specimen_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
@@ -20,6 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                           std::isfinite(s.x[i].z) && std::isfinite(s.radius[i]);
       if (!finite || !(s.radius[i] > 0)) __builtin_trap();
     }
+    // What a run then checks of a particle file (radii, far-away particles): InputError only.
+    ddem::check_particle_extent(s, "fuzz.csv");
   } catch (const ddem::InputError&) {
   }
   return 0;

@@ -21,8 +21,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     const ddem::Scenario s = ddem::parse_scenario_text(text, "fuzz.yaml", overrides);
-    // Small lattices are generated too, to reach the generator with validated specs; large ones
+    // The particle limit of the run-start checks (MPI-free; the others need a Simulation), then
+    // small lattices are generated too, to reach the generator with validated specs; large ones
     // would only measure the allocator.
+    ddem::check_particle_limit(s.specimen);
     if (s.specimen.lattice) {
       const auto& c = s.specimen.lattice->counts;
       if (static_cast<long long>(c[0]) * c[1] * c[2] <= 4096)

@@ -493,9 +493,9 @@ TEST(ScenarioErrors, UnknownNestedKey) {
 }
 
 TEST(ScenarioErrors, WrongType) {
-  expect_contains(
-      error_of(edit(4, "    radius: big")),
-      {"case.yaml:4: ", "key 'specimen.lattice.radius'", "expected a number > 0", "got 'big'"});
+  expect_contains(error_of(edit(4, "    radius: big")),
+                  {"case.yaml:4: ", "key 'specimen.lattice.radius'",
+                   "expected a number in [1e-30, 1e30]", "got 'big'"});
   expect_contains(error_of(edit(3, "    counts: {x: 1}")),
                   {"case.yaml:3: ", "key 'specimen.lattice.counts'",
                    "expected a list of 3 integers", "got a map"});
@@ -503,9 +503,9 @@ TEST(ScenarioErrors, WrongType) {
                   {"case.yaml:3: ", "key 'specimen.lattice.counts.1'", "expected an integer >= 1",
                    "got '2.5'"});
   // A quoted number is a string.
-  expect_contains(
-      error_of(edit(6, "  density: \"2500\"")),
-      {"case.yaml:6: ", "key 'material.density'", "expected a number > 0", "quoted string"});
+  expect_contains(error_of(edit(6, "  density: \"2500\"")),
+                  {"case.yaml:6: ", "key 'material.density'", "expected a number in [1e-30, 1e30]",
+                   "quoted string"});
   expect_contains(error_of(kMinimal.substr(0, kMinimal.find("material")) +
                            "material: [1, 2]\ntime:\n  end: 1\n"),
                   {"case.yaml:5: ", "key 'material'", "expected a map", "got a list of 2 items"});
@@ -517,8 +517,8 @@ TEST(ScenarioErrors, WrongType) {
 TEST(ScenarioErrors, RadiusNotPositive) {
   for (const char* r : {"0", "-0.5"}) {
     expect_contains(error_of(edit(4, std::string("    radius: ") + r)),
-                    {"case.yaml:4: ", "key 'specimen.lattice.radius'", "expected a number > 0 (m)",
-                     std::string("got '") + r + "'"});
+                    {"case.yaml:4: ", "key 'specimen.lattice.radius'",
+                     "expected a number in [1e-30, 1e30] (m)", std::string("got '") + r + "'"});
   }
 }
 
@@ -531,14 +531,16 @@ TEST(ScenarioErrors, PoissonRatioOutOfRange) {
 }
 
 TEST(ScenarioErrors, YoungsModulus) {
-  expect_contains(error_of(edit(7, "  kn: 1.0e8\n  E_p: 0")),
-                  {"case.yaml:8: ", "key 'material.E_p'", "expected a number > 0", "got '0'"});
-  expect_contains(error_of(edit(7, "  kn: 1.0e8\n  deformable: true\n  E_p: -1e9")),
-                  {"case.yaml:9: ", "key 'material.E_p'", "expected a number > 0", "got '-1e9'"});
-  // Missing while deformable: reported at the line of the parent map (material:, line 5).
   expect_contains(
-      error_of(edit(7, "  kn: 1.0e8\n  deformable: true")),
-      {"case.yaml:5: ", "key 'material.E_p'", "expected a number > 0", "missing required key"});
+      error_of(edit(7, "  kn: 1.0e8\n  E_p: 0")),
+      {"case.yaml:8: ", "key 'material.E_p'", "expected a number in [1e-30, 1e30]", "got '0'"});
+  expect_contains(
+      error_of(edit(7, "  kn: 1.0e8\n  deformable: true\n  E_p: -1e9")),
+      {"case.yaml:9: ", "key 'material.E_p'", "expected a number in [1e-30, 1e30]", "got '-1e9'"});
+  // Missing while deformable: reported at the line of the parent map (material:, line 5).
+  expect_contains(error_of(edit(7, "  kn: 1.0e8\n  deformable: true")),
+                  {"case.yaml:5: ", "key 'material.E_p'", "expected a number in [1e-30, 1e30]",
+                   "missing required key"});
 }
 
 TEST(ScenarioErrors, RandomisedLatticeOutOfRange) {
@@ -588,9 +590,9 @@ TEST(ScenarioErrors, PartitionOutOfRange) {
 }
 
 TEST(ScenarioErrors, DensityNotPositive) {
-  expect_contains(
-      error_of(edit(6, "  density: -2500")),
-      {"case.yaml:6: ", "key 'material.density'", "expected a number > 0 (kg/m^3)", "got '-2500'"});
+  expect_contains(error_of(edit(6, "  density: -2500")),
+                  {"case.yaml:6: ", "key 'material.density'",
+                   "expected a number in [1e-30, 1e30] (kg/m^3)", "got '-2500'"});
 }
 
 TEST(ScenarioErrors, MissingRequired) {
@@ -709,9 +711,9 @@ TEST(ScenarioErrors, OverrideOfUnknownKey) {
   expect_contains(error_of(kMinimal, {"colour.x=red"}),
                   {"--set colour.x: ", "key 'colour'", "unknown key 'colour'"});
   // A bad value from an override is reported against the override, not a file line.
-  expect_contains(
-      error_of(kMinimal, {"material.density=-1"}),
-      {"--set material.density: ", "key 'material.density'", "expected a number > 0", "got '-1'"});
+  expect_contains(error_of(kMinimal, {"material.density=-1"}),
+                  {"--set material.density: ", "key 'material.density'",
+                   "expected a number in [1e-30, 1e30]", "got '-1'"});
 }
 
 TEST(ScenarioErrors, MissingSpecimenFile) {

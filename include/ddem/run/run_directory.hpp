@@ -32,8 +32,9 @@ std::vector<std::filesystem::path> existing_run_files(const Scenario& scenario);
 /// missing directory or that is a directory); empty when writing there can work. Writes nothing.
 std::string output_path_error(const Scenario& scenario);
 
-/// The message of a lock held on `directory` (by a running process, or stale: its process is
-/// gone on this host); empty without a lock.
+/// The message of a lock held on `directory` by a run that may be going; empty without a lock
+/// or with a stale one (its process gone on this host), which RunLock::acquire() removes with a
+/// warning naming the lock file.
 std::string lock_error(const std::string& directory);
 
 /// What a run into its output directory has to find there.
@@ -57,7 +58,8 @@ class RunLock {
   RunLock(const RunLock&) = delete;
   RunLock& operator=(const RunLock&) = delete;
 
-  /// Takes the lock; returns the message if the directory is locked or cannot be created.
+  /// Takes the lock (removing a stale one, with a warning on stderr); returns the message if
+  /// the directory is locked or cannot be created.
   std::string acquire(const std::string& directory, const std::string& run_id);
   void release();
 

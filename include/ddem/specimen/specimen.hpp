@@ -51,6 +51,13 @@ SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec);
 /// Particles in the lattice (without generating it).
 std::int64_t lattice_size(const LatticeSpec& spec);
 
+/// The particle count a lattice has, computed in floating point (no overflow, no allocation).
+double lattice_count_estimate(const LatticeSpec& spec);
+
+/// InputError naming the key if the specimen asks for more than spec.max_particles particles
+/// (lattice counts, packing count), or if `n_read` (a file's particles) exceeds it.
+void check_particle_limit(const SpecimenSpec& spec, double n_read = 0);
+
 /// The specimen a scenario describes: a lattice, a packing (generate_packing; `progress` is
 /// passed on) or a particle file (read_specimen_file: CSV, or HDF5 for .h5 / .hdf5).
 SpecimenParticles build_specimen(const SpecimenSpec& spec,

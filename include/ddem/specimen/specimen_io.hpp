@@ -39,6 +39,11 @@ SpecimenFile read_specimen_hdf5(const std::string& path);
 /// read_specimen_hdf5 for .h5 / .hdf5 paths (bonds dropped), read_particle_csv otherwise.
 SpecimenParticles read_specimen_file(const std::string& path);
 
+/// InputError naming `path` and the particle for a radius outside [1e-30, 1e30] m or a particle
+/// farther than 1e9 smallest radii from the origin (docs/scenario.md, "Limits"): what a run and
+/// `ddem stats` accept of a particle file.
+void check_particle_extent(const SpecimenParticles& particles, const std::string& path);
+
 /// write_specimen_hdf5 for .h5 / .hdf5 paths, write_particle_csv otherwise.
 void write_specimen_file(const std::string& path, const SpecimenParticles& s);
 

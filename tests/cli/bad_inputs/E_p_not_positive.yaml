@@ -1,4 +1,4 @@
-# expect: E_p_not_positive.yaml:9: key 'material.E_p': expected a number > 0 (Pa; required when deformable is true), got '0'
+# expect: E_p_not_positive.yaml:9: key 'material.E_p': expected a number in [1e-30, 1e30] (Pa; required when deformable is true), got '0'
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

@@ -1,4 +1,4 @@
-# expect: negative_radius_lattice.yaml:3: key 'specimen.lattice.radius': expected a number > 0 (m), got '-1.0e-3'
+# expect: negative_radius_lattice.yaml:3: key 'specimen.lattice.radius': expected a number in [1e-30, 1e30] (m), got '-1.0e-3'
 specimen:
   lattice: {counts: [2, 2, 2], radius: -1.0e-3}
 material:

@@ -1,4 +1,4 @@
-# expect: wrong_type.yaml:5: key 'material.density': expected a number > 0 (kg/m^3), got 'heavy'
+# expect: wrong_type.yaml:5: key 'material.density': expected a number in [1e-30, 1e30] (kg/m^3), got 'heavy'
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

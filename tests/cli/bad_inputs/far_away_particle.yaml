@@ -1,0 +1,18 @@
+# expect: far_away_particle.csv: particle 2 at (1e+30, 0, 0) m lies 1e+33 smallest radii
+specimen:
+  file: far_away_particle.csv
+material:
+  density: 7800
+  kn: 1.0e8
+  xi_n: 0.5
+  deformable: true
+  E_p: 2.0e11
+  nu_p: 0.3
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints:
+  - {set: bottom, fix: [x, y, z]}
+loads:
+  - {set: top, curve: [[0, 0], [1.0e-5, 10.0]]}
+time: {end: 1.0e-5}

@@ -1,0 +1,19 @@
+# expect: specimen.lattice.counts: [2000, 2000, 2000] makes 8e+09 particles, expected at most 1e+08
+# args: generate {case} --out too_many.csv
+specimen:
+  lattice: {counts: [2000, 2000, 2000], radius: 1.0e-3}
+material:
+  density: 7800
+  kn: 1.0e8
+  xi_n: 0.5
+  deformable: true
+  E_p: 2.0e11
+  nu_p: 0.3
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints:
+  - {set: bottom, fix: [x, y, z]}
+loads:
+  - {set: top, curve: [[0, 0], [1.0e-5, 10.0]]}
+time: {end: 1.0e-5}

@@ -1,0 +1,18 @@
+# expect: unknown_tag_number.yaml:5: key 'material.density': expected a number in [1e-30, 1e30] (kg/m^3), got '7800' tagged !kilograms
+specimen:
+  lattice: {counts: [2, 2, 2], radius: 1.0e-3}
+material:
+  density: !kilograms 7800
+  kn: 1.0e8
+  xi_n: 0.5
+  deformable: true
+  E_p: 2.0e11
+  nu_p: 0.3
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints:
+  - {set: bottom, fix: [x, y, z]}
+loads:
+  - {set: top, curve: [[0, 0], [1.0e-5, 10.0]]}
+time: {end: 1.0e-5}
