@@ -107,11 +107,12 @@ void write_particles(h5::ParallelWriter& f, const ParticleStore& p) {
 
 /// The checksum of the root attributes that describe the state (header_checksum).
 std::uint64_t header_checksum(const std::int64_t (&ints)[6], const double (&reals)[6],
-                              const std::string& scheme) {
+                              const std::string& scheme, const std::string& run_id) {
   const std::uint64_t rows = h5::rows_checksum(0, ints, 1, sizeof ints) ^
                              h5::rows_checksum(1, reals, 1, sizeof reals) ^
-                             h5::rows_checksum(2, scheme.data(), 1, scheme.size());
-  return h5::finish_checksum(rows, 3);
+                             h5::rows_checksum(2, scheme.data(), 1, scheme.size()) ^
+                             h5::rows_checksum(3, run_id.data(), 1, run_id.size());
+  return h5::finish_checksum(rows, 4);
 }
 
 /// Collective: the root attributes (format, version, counters, times, energies, scheme, their
@@ -129,7 +130,8 @@ void write_header(h5::ParallelWriter& f, const CheckpointData& d, int size) {
   for (int k = 0; k < 6; ++k)
     f.scalar_attribute(real_names[k], H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &reals[k]);
   f.string_attribute("scheme", d.scheme);
-  const std::uint64_t sum = header_checksum(ints, reals, d.scheme);
+  f.string_attribute("run_id", d.run_id);
+  const std::uint64_t sum = header_checksum(ints, reals, d.scheme, d.run_id);
   f.scalar_attribute("header_checksum", H5T_STD_U64LE, H5T_NATIVE_UINT64, &sum);
   f.text_dataset("scenario", d.scenario_yaml);
 }
@@ -194,13 +196,15 @@ void read_header(const h5::Reader& f, const std::string& head, CheckpointData& d
   d.energy_input = f.double_attribute("energy_input");
   d.max_energy_ratio = f.double_attribute("max_energy_ratio");
   d.scheme = f.string_attribute("scheme");
+  if (f.has_attribute("run_id")) d.run_id = f.string_attribute("run_id");
   const std::int64_t ints[] = {version, d.step, d.n_particles, d.ranks, d.bonds_broken, d.rebuilds};
   const double reals[] = {d.time,           d.dt,           d.dt_critical,
                           d.energy_initial, d.energy_input, d.max_energy_ratio};
-  if (f.uint64_attribute("header_checksum") != header_checksum(ints, reals, d.scheme))
-    throw InputError(head +
-                     ": the root attributes (step, time, dt, counters, energies, scheme) fail "
-                     "their checksum 'header_checksum': the file is damaged or was edited");
+  if (f.uint64_attribute("header_checksum") != header_checksum(ints, reals, d.scheme, d.run_id))
+    throw InputError(
+        head +
+        ": the root attributes (step, time, dt, counters, energies, scheme, run id) fail "
+        "their checksum 'header_checksum': the file is damaged or was edited");
   d.scenario_yaml = f.text("scenario");
   const std::size_t bytes = d.scenario_yaml.size();
   if (f.checksum_of("scenario") !=

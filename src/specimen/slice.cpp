@@ -2,10 +2,12 @@
 // build of the readers compiles).
 #include <algorithm>
 #include <fstream>
+#include <limits>
 
 #include "ddem/parallel/collective.hpp"
 #include "ddem/parallel/exchange.hpp"
 #include "ddem/specimen/specimen.hpp"
+#include "ddem/specimen/specimen_io.hpp"
 
 namespace ddem {
 
@@ -135,11 +137,24 @@ SpecimenSlice csv_slice(MPI_Comm comm, const std::string& path) {
   return slice;
 }
 
+/// Collective: check_particle_extent on the slices, the reach measured in the smallest radius
+/// of all of them; the message of the lowest particle id at fault, whichever rank holds it.
+void check_slice_extent(MPI_Comm comm, const SpecimenSlice& slice, const std::string& path) {
+  double smallest = std::numeric_limits<double>::infinity();
+  for (double r : slice.radius) smallest = std::min(smallest, r);
+  smallest = global_min(comm, smallest);
+  const std::string error = particle_extent_error(slice.x, slice.radius, slice.id, smallest, path);
+  std::int64_t key = std::numeric_limits<std::int64_t>::max();
+  if (!error.empty() && !slice.id.empty()) key = slice.id.front();  // the slice's first id
+  if (std::string first = first_error(comm, error, key); !first.empty()) throw InputError(first);
+}
+
 }  // namespace
 
 SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec) {
   const int rank = rank_of(comm), size = size_of(comm);
-  if (spec.lattice) {  // generated where it is needed: O(N / P) per rank
+  check_particle_limit(spec);  // before anything is allocated
+  if (spec.lattice) {          // generated where it is needed: O(N / P) per rank
     const std::int64_t n = lattice_size(*spec.lattice);
     return generate_lattice_slice(*spec.lattice, n * rank / size, n * (rank + 1) / size,
                                   [&](Vec3& lo, Vec3& hi) {
@@ -149,8 +164,12 @@ SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec) {
                                     hi = {box[3], box[4], box[5]};
                                   });
   }
-  if (!spec.packing)  // a particle file, read by slices: O(N / P) per rank
-    return is_hdf5_path(spec.file) ? hdf5_slice(comm, spec.file) : csv_slice(comm, spec.file);
+  if (!spec.packing) {  // a particle file, read by slices: O(N / P) per rank
+    SpecimenSlice slice =
+        is_hdf5_path(spec.file) ? hdf5_slice(comm, spec.file) : csv_slice(comm, spec.file);
+    check_slice_extent(comm, slice, spec.file);
+    return slice;
+  }
   const SpecimenParticles all = build_specimen(spec);
   SpecimenSlice slice;
   slice.n_global = static_cast<std::int64_t>(all.size());

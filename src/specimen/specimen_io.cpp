@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <utility>
 
 #include "ddem/io/scenario.hpp"
@@ -322,6 +323,45 @@ SpecimenFile read_specimen_hdf5_part(const std::string& path, FilePart part,
 SpecimenFile read_specimen_hdf5(const std::string& path) {
   std::int64_t first = 0, n = 0;
   return read_specimen_hdf5_part(path, {}, first, n);
+}
+
+namespace {
+
+/// How far from the origin, in smallest radii, a particle may lie (docs/scenario.md, "Limits"):
+/// beyond it positions lose their resolution (a double's 1e-16 times 1e9 radii leaves 1e-7 of a
+/// radius) and the neighbour grid its meaning.
+constexpr double kMaxReach = 1e9;
+
+}  // namespace
+
+std::string particle_extent_error(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                  const std::vector<std::int64_t>& ids, double smallest_radius,
+                                  const std::string& path) {
+  const auto name = [&](std::size_t i) { return ids.empty() ? std::int64_t(i) : ids[i]; };
+  for (std::size_t i = 0; i < radius.size(); ++i)
+    if (!(radius[i] >= 1e-30 && radius[i] <= 1e30))
+      return path + ": particle " + std::to_string(name(i)) +
+             ": radius: expected a number in [1e-30, 1e30] (m), got " + std::to_string(radius[i]);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double reach = std::max({std::abs(x[i].x), std::abs(x[i].y), std::abs(x[i].z)});
+    if (reach <= kMaxReach * smallest_radius) continue;
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  ": particle %lld at (%.6g, %.6g, %.6g) m lies %.3g smallest radii (%.3g m) "
+                  "from the origin, expected at most %.0e (positions and radii in the same "
+                  "unit?)",
+                  static_cast<long long>(name(i)), x[i].x, x[i].y, x[i].z, reach / smallest_radius,
+                  smallest_radius, kMaxReach);
+    return path + text;
+  }
+  return {};
+}
+
+void check_particle_extent(const SpecimenParticles& s, const std::string& path) {
+  double smallest = std::numeric_limits<double>::infinity();
+  for (double r : s.radius) smallest = std::min(smallest, r);
+  const std::string error = particle_extent_error(s.x, s.radius, {}, smallest, path);
+  if (!error.empty()) throw InputError(error);
 }
 
 SpecimenParticles read_specimen_file(const std::string& path) {

@@ -5,7 +5,8 @@
 // Layout (format "ddem checkpoint", version 2). Root attributes: format, version, step, time (s),
 // dt, dt_critical (s), n_particles, ranks (that wrote it), scheme, bonds_broken, rebuilds,
 // energy_initial, energy_input (J, the instability check's budget), max_energy_ratio (the
-// runner's running maximum), header_checksum (uint64 over the twelve numbers and the scheme).
+// runner's running maximum), run_id (the run's id, docs/running.md), header_checksum (uint64 over the
+// twelve numbers, the scheme and the run id).
 // Datasets: scenario (bytes: the resolved scenario YAML); particles/{id, radius, mass, inertia,
 // fix, n_contacts, n_broken, x0, x, v, w, force, torque, strain, deformation, stress};
 // contacts/{ids (N x 2), state, d0, f_te} (every pair with a history, once);
@@ -37,6 +38,9 @@ struct CheckpointData {
   double energy_input = 0;    ///< J, work of loads and walls so far
   double max_energy_ratio = 0;
   std::string scenario_yaml;  ///< resolved scenario of the run
+  /// The run's id (docs/running.md, "Output directories"); empty in checkpoints written before
+  /// run ids.
+  std::string run_id;
   /// Writing: this rank's owned particles. Reading: the reader's block of ids, [N r / P,
   /// N (r + 1) / P) on rank r of P, in id order (all particles for read_checkpoint).
   ParticleStore particles;

@@ -59,6 +59,17 @@ SpecimenFile read_specimen_hdf5_part(const std::string& path, FilePart part,
 /// read_specimen_hdf5 for .h5 / .hdf5 paths (bonds dropped), read_particle_csv otherwise.
 SpecimenParticles read_specimen_file(const std::string& path);
 
+/// InputError naming `path` and the particle for a radius outside [1e-30, 1e30] m or a particle
+/// farther than 1e9 smallest radii from the origin (docs/scenario.md, "Limits"): what a run and
+/// `ddem stats` accept of a particle file.
+void check_particle_extent(const SpecimenParticles& particles, const std::string& path);
+/// The message check_particle_extent would throw for the first particle at fault, measuring the
+/// reach in `smallest_radius` (of the whole specimen, for a slice), naming particles by `ids`
+/// (empty: by index); "" if none is.
+std::string particle_extent_error(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                  const std::vector<std::int64_t>& ids, double smallest_radius,
+                                  const std::string& path);
+
 /// write_specimen_hdf5 (with `provenance`) for .h5 / .hdf5 paths, write_particle_csv otherwise.
 void write_specimen_file(const std::string& path, const SpecimenParticles& s,
                          const Provenance* provenance = nullptr);
