@@ -34,13 +34,18 @@ void ParticleStore::select(const std::vector<std::size_t>& order) {
 std::size_t ParticleStore::push_back(std::int64_t id, const Vec3& pos, double rho, double density) {
   const std::size_t k = size();
   resize(k + 1);
+  set_at_rest(k, id, pos, rho, density);
+  return k;
+}
+
+void ParticleStore::set_at_rest(std::size_t k, std::int64_t id, const Vec3& pos, double rho,
+                                double density) {
   gid[k] = id;
   radius[k] = rho;
   mass[k] = density * sphere_volume(rho);
   inertia[k] = 0.4 * mass[k] * rho * rho;
   x0[k] = pos;
   x[k] = pos;
-  return k;
 }
 
 std::size_t ParticleStore::bytes_per_particle() { return packed_bytes(sync_all); }

@@ -1911,7 +1911,7 @@ void pin_reference_time(YAML::Node& root) {
   const auto v = parse_double(end.Scalar());
   if (!v || !kPositive.ok(*v)) return;  // the validator reports time.end
   YAML::Node r = root["reference"];
-  r["time"] = end.Scalar();
+  r["time"] = YAML::Load(end.Scalar());  // a plain scalar (tag "?"), as if the file had it
 }
 
 }  // namespace

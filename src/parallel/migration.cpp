@@ -58,12 +58,10 @@ void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
   Reader r{buf.data()};
   const auto np = r.take<std::uint64_t>(), nc = r.take<std::uint64_t>(),
              ns = r.take<std::uint64_t>();
-  p.reserve(p.size() + np);
-  for (std::uint64_t q = 0; q < np; ++q) {
-    const std::size_t k = p.size();
-    p.resize(k + 1);
-    unpack_particle<sync_all>(p, k, r.at);
-  }
+  const std::size_t first = p.size();
+  p.reserve(first + np);
+  p.resize(first + np);
+  for (std::uint64_t q = 0; q < np; ++q) unpack_particle<sync_all>(p, first + q, r.at);
   for (std::uint64_t q = 0; q < nc; ++q) {
     ContactRecord c;
     c.gid_a = r.take<std::int64_t>();

@@ -116,8 +116,9 @@ void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* re
     }
   } else {
     p_.reserve(slice.size());
+    p_.resize(slice.size());
     for (std::size_t i = 0; i < slice.size(); ++i)
-      p_.push_back(slice.id[i], slice.x[i], slice.radius[i], sc_.material.density);
+      p_.set_at_rest(i, slice.id[i], slice.x[i], slice.radius[i], sc_.material.density);
   }
   p_.n_owned = p_.size();
   double extremes[2] = {std::numeric_limits<double>::lowest(),

@@ -68,6 +68,9 @@ struct ParticleStore {
   void reserve(std::size_t n);
   /// Appends one particle with the given static data at rest; returns its local index.
   std::size_t push_back(std::int64_t id, const Vec3& pos, double rho, double density);
+  /// Entry k (already there, value-initialised) becomes that particle at rest: what push_back
+  /// appends, without growing every field one entry at a time.
+  void set_at_rest(std::size_t k, std::int64_t id, const Vec3& pos, double rho, double density);
   /// Keeps the entries listed in `order`, in that order, as the owned particles (no ghosts).
   void select(const std::vector<std::size_t>& order);
   /// Drops all ghosts (keeps owned particles).
