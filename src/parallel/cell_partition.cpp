@@ -53,23 +53,24 @@ struct CoarseGraph {
   std::vector<idx_t> vwgt, xadj, adjncy, adjwgt;
 };
 
-CoarseGraph assemble(std::vector<CellVertex> vertices, std::vector<CellEdge> edges) {
-  CoarseGraph g;
+// Contributions to the same cell (edge) summed into one, in cell (edge) order. Integer sums:
+// the result does not depend on how the contributions were split or ordered.
+std::vector<CellVertex> merged_vertices(std::vector<CellVertex> vertices) {
   std::sort(vertices.begin(), vertices.end(),
             [](const CellVertex& l, const CellVertex& r) { return l.cell < r.cell; });
+  std::vector<CellVertex> merged;
   for (const CellVertex& v : vertices) {
-    if (g.cell.empty() || g.cell.back() != v.cell) {
-      g.cell.push_back(v.cell);
-      g.particles.push_back(0);
-      g.vwgt.push_back(0);
+    if (!merged.empty() && merged.back().cell == v.cell) {
+      merged.back().particles += v.particles;
+      merged.back().weight += v.weight;
+    } else {
+      merged.push_back(v);
     }
-    g.particles.back() += v.particles;
-    g.vwgt.back() += static_cast<idx_t>(v.weight);
   }
-  const auto index = [&](std::int64_t cell) {
-    return static_cast<idx_t>(std::lower_bound(g.cell.begin(), g.cell.end(), cell) -
-                              g.cell.begin());
-  };
+  return merged;
+}
+
+std::vector<CellEdge> merged_edges(std::vector<CellEdge> edges) {
   std::sort(edges.begin(), edges.end(), [](const CellEdge& l, const CellEdge& r) {
     return l.u != r.u ? l.u < r.u : l.v < r.v;
   });
@@ -80,6 +81,21 @@ CoarseGraph assemble(std::vector<CellVertex> vertices, std::vector<CellEdge> edg
     else
       merged.push_back(e);
   }
+  return merged;
+}
+
+CoarseGraph assemble(std::vector<CellVertex> vertices, std::vector<CellEdge> edges) {
+  CoarseGraph g;
+  for (const CellVertex& v : merged_vertices(std::move(vertices))) {
+    g.cell.push_back(v.cell);
+    g.particles.push_back(v.particles);
+    g.vwgt.push_back(static_cast<idx_t>(v.weight));
+  }
+  const auto index = [&](std::int64_t cell) {
+    return static_cast<idx_t>(std::lower_bound(g.cell.begin(), g.cell.end(), cell) -
+                              g.cell.begin());
+  };
+  const std::vector<CellEdge> merged = merged_edges(std::move(edges));
   const std::size_t n = g.cell.size();
   std::vector<idx_t> degree(n, 0);
   for (const CellEdge& e : merged) ++degree[index(e.u)], ++degree[index(e.v)];
@@ -225,9 +241,13 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
   }
   for (std::size_t i = 0; i < p.n_owned; ++i) vertices.push_back({cell[i], 1, 1 + pairs_of[i]});
 
-  // Rank 0 assembles and partitions it; every rank learns the part of every non-empty cell.
-  const std::vector<CellVertex> all_vertices = gather_to_root(comm, vertices);
-  const std::vector<CellEdge> all_edges = gather_to_root(comm, edges);
+  // Summed per cell and per cell pair here, so that rank 0 receives about a coarse graph's
+  // worth from every rank (cells shared by ranks come more than once), never one entry per
+  // particle or pair. Rank 0 assembles and partitions it; every rank learns the part of every
+  // non-empty cell.
+  const std::vector<CellVertex> all_vertices =
+      gather_to_root(comm, merged_vertices(std::move(vertices)));
+  const std::vector<CellEdge> all_edges = gather_to_root(comm, merged_edges(std::move(edges)));
   std::vector<std::int64_t> cells;
   std::vector<int> part;
   std::vector<std::int64_t> summary(2 * static_cast<std::size_t>(parts) + 1,

@@ -38,6 +38,11 @@ std::vector<unsigned char> pack_message(const ParticleStore& p,
                                         const std::vector<std::uint32_t>& leaving,
                                         const TravellingHistories& h) {
   std::vector<unsigned char> buf;
+  // Exactly what is written below: no doubling of the buffer as it grows.
+  buf.reserve(3 * sizeof(std::uint64_t) + leaving.size() * packed_bytes(sync_all) +
+              h.contacts.size() *
+                  (2 * sizeof(std::int64_t) + sizeof(BondState) + sizeof(double) + sizeof(Vec3)) +
+              h.wall_springs.size() * (sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(Vec3)));
   Writer w{buf};
   w.put<std::uint64_t>(leaving.size());
   w.put<std::uint64_t>(h.contacts.size());
@@ -59,7 +64,6 @@ void unpack_message(const std::vector<unsigned char>& buf, ParticleStore& p,
   const auto np = r.take<std::uint64_t>(), nc = r.take<std::uint64_t>(),
              ns = r.take<std::uint64_t>();
   const std::size_t first = p.size();
-  p.reserve(first + np);
   p.resize(first + np);
   for (std::uint64_t q = 0; q < np; ++q) unpack_particle<sync_all>(p, first + q, r.at);
   for (std::uint64_t q = 0; q < nc; ++q) {
@@ -105,17 +109,30 @@ TravellingHistories migrate_particles(MPI_Comm comm, ParticleStore& p,
       for (auto i : leaving[r]) collect(i, h);
     out[r] = pack_message(p, leaving[r], h);
   }
-  const auto in = exchange_bytes(comm, out);
-
-  // Keep the staying particles, append the arrivals, restore ascending gid order.
+  // The leaving particles are packed: drop them before the messages arrive, so that a set-up
+  // migration (where most particles move) peaks at the store plus the messages, not at the old
+  // store, the messages and the new store at once.
   std::vector<std::size_t> keep;
   for (std::size_t i = 0; i < p.n_owned; ++i)
     if (stays[i]) keep.push_back(i);
   p.truncate_to_owned();
   p.select(keep);
+  std::vector<std::vector<unsigned char>> in = exchange_bytes(comm, out);
+  out = {};
+  // Room for every arrival at once (each message starts with its particle count).
+  std::size_t arriving = 0;
+  for (const auto& m : in)
+    if (m.size() >= sizeof(std::uint64_t)) {
+      std::uint64_t n = 0;
+      std::memcpy(&n, m.data(), sizeof n);
+      arriving += static_cast<std::size_t>(n);
+    }
+  p.reserve(p.size() + arriving);
   TravellingHistories arrived;
-  for (int r = 0; r < size; ++r)
+  for (int r = 0; r < size; ++r) {
     if (!in[r].empty()) unpack_message(in[r], p, arrived);
+    in[r] = {};  // each message freed once unpacked
+  }
   p.n_owned = p.size();
   std::vector<std::size_t> order(p.size());
   std::iota(order.begin(), order.end(), 0);
