@@ -165,13 +165,25 @@ std::string output_path_error(const Scenario& sc) {
 
 namespace {
 
+/// False if process `pid` does not exist or is a zombie: a SIGKILLed rank stays a zombie until
+/// its parent reaps it, and kill(pid, 0) still succeeds on it.
+bool process_alive(pid_t pid) {
+  if (kill(pid, 0) != 0 && errno == ESRCH) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return true;  // no /proc: trust kill()
+  const auto close = line.rfind(')');          // the name may hold spaces and parentheses
+  if (close == std::string::npos || close + 2 >= line.size()) return true;
+  const char state = line[close + 2];
+  return state != 'Z' && state != 'X';
+}
+
 /// The holder of a lock file: "pid host run-id" as acquire() wrote it.
 struct LockHolder {
   long long pid = 0;
   std::string host, run_id, text;
-  bool stale() const {  // its process is gone, on this host
-    return pid > 0 && host == host_name() && kill(static_cast<pid_t>(pid), 0) != 0 &&
-           errno == ESRCH;
+  bool stale() const {  // its process is gone (or a zombie, which writes nothing), on this host
+    return pid > 0 && host == host_name() && !process_alive(static_cast<pid_t>(pid));
   }
   std::string who() const {
     return "process " + std::to_string(pid) + " on host " + host +

@@ -65,6 +65,13 @@ class RunDirectory(unittest.TestCase):
                 "--set", "checkpoint.every=%d" % every,
                 "--set", "specimen.lattice.counts=[5, 4, 7]", "--quiet"]
 
+    def long_scenario(self, out):
+        """A run that stays busy for as long as a test needs it: time.end 1 s, and neither the
+        plate nor the load (the plate crushes the specimen and a loaded particle that breaks
+        off runs away, both unstable within a few thousand steps: the run would end, and free
+        its directory, in the middle of the test)."""
+        return self.scenario(out, "1.0", 0) + ["--set", "walls=[]", "--set", "loads=[]"]
+
     def assert_refused(self, result, fragment):
         code, _, err = result
         self.assertEqual(code, 2, err)
@@ -96,7 +103,7 @@ class RunDirectory(unittest.TestCase):
 
     def test_second_run_into_a_directory_in_use(self):
         out = os.path.join(self.dir, "busy")
-        job = subprocess.Popen(command(["run"] + self.scenario(out, "1.0", 0), 2),
+        job = subprocess.Popen(command(["run"] + self.long_scenario(out), 2),
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=cli_common.mpirun_env(), start_new_session=True)
         lock = os.path.join(out, ".ddem.lock")
@@ -127,7 +134,7 @@ class RunDirectory(unittest.TestCase):
         # line, before MPI_Init and the set-up): the run stops after its first step with a
         # checkpoint, status 4, instead of dying without one.
         out = os.path.join(self.dir, "early")
-        job = subprocess.Popen([ARGS.ddem, "run"] + self.scenario(out, "1.0", 0),
+        job = subprocess.Popen([ARGS.ddem, "run"] + self.long_scenario(out),
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=cli_common.mpirun_env())
         deadline = time.time() + 60
