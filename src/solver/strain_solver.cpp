@@ -3,6 +3,7 @@
 #include <petscsnes.h>
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 #include "ddem/io/scenario.hpp"
@@ -138,23 +139,34 @@ struct StrainSolver::Impl {
   }
 
   // The first set-up runs with PETSc's errors returned rather than printed: a preconditioner
-  // that cannot work with the block matrix is bad input, named in the message.
+  // that cannot work with the block matrix is bad input, named in the message. Those known to
+  // need an AIJ matrix are refused before their set-up is tried (a failed GAMG set-up leaks
+  // its coarsener in PETSc 3.18); the options are the same on every rank, so every rank throws.
   PetscErrorCode setup_pc(KSP ksp) {
     if (pc_checked) return KSPSetUp(ksp);
+    PC pc = nullptr;
+    PetscCall(KSPGetPC(ksp, &pc));
+    PCType type = nullptr;
+    PetscCall(PCGetType(pc, &type));
+    for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
+      if (type && std::strcmp(type, aij_only) == 0) throw unusable_preconditioner();
     PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, nullptr));
     const PetscErrorCode ierr = KSPSetUp(ksp);
     PetscCall(PetscPopErrorHandler());
     int failed = ierr != 0 ? 1 : 0, any = 0;
     MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm);
-    if (any)
-      throw InputError("PETSc option " + offending_option(prefix) +
-                       ": the preconditioner cannot work with the converged scheme's assembled "
-                       "Jacobian (MATBAIJ, block size 6, rows distributed over the ranks); use "
-                       "none, jacobi, pbjacobi, bjacobi, asm or sor (ilu and lu on one rank or "
-                       "inside bjacobi/asm), or matrix-free Newton-Krylov (converged.jacobian: "
-                       "matrix_free)");
+    if (any) throw unusable_preconditioner();
     pc_checked = true;
     return 0;
+  }
+
+  InputError unusable_preconditioner() const {
+    return InputError("PETSc option " + offending_option(prefix) +
+                      ": the preconditioner cannot work with the converged scheme's assembled "
+                      "Jacobian (MATBAIJ, block size 6, rows distributed over the ranks); use "
+                      "none, jacobi, pbjacobi, bjacobi, asm or sor (ilu and lu on one rank or "
+                      "inside bjacobi/asm), or matrix-free Newton-Krylov (converged.jacobian: "
+                      "matrix_free)");
   }
 
   // Convergence as with the previous-step guess: ||F|| <= max(atol, rtol ||F(eps_prev)||), with
