@@ -65,12 +65,17 @@ def read_case(path):
 def run_ddem(argv, cwd, limit_bytes=None):
     env = cli_common.mpirun_env()
     cmd = [ARGS.mpiexec, "-n", str(RANKS), "--oversubscribe", ARGS.ddem] + argv
+    # AddressSanitizer reserves terabytes of address space for its shadow memory, so it cannot
+    # start under ulimit -v: in the sanitizer build the same cap is its resident-memory limit.
+    sanitized = "ASAN_OPTIONS" in env
+    if limit_bytes and sanitized:
+        env["ASAN_OPTIONS"] += ":hard_rss_limit_mb=%d" % (limit_bytes >> 20)
 
     def cap():  # ulimit -v for mpirun and the ranks it starts
         resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
 
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=300,
-                       preexec_fn=cap if limit_bytes else None)
+                       preexec_fn=cap if limit_bytes and not sanitized else None)
     return p.returncode, p.stderr
 
 
