@@ -8,7 +8,9 @@
 # E_p = 2.0e11 Pa) on NP = 2 ranks; ddem prints the computed shortening and lateral
 # displacement beside the Appendix A values. Extra arguments after the scenario go to
 # `ddem run` (e.g. --set time.end=1e-4). The run starts in the repository root, so relative
-# output directories in the scenario (output.directory) are created there.
+# output directories in the scenario (output.directory) are created there. Running the example
+# again replaces the earlier run's files in its output directory (--overwrite, which removes
+# only the files ddem writes; not with --restart, which continues the run instead).
 set -euo pipefail
 
 prog=run_example
@@ -60,5 +62,12 @@ if [[ $(id -u) -eq 0 ]]; then
   export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 fi
 
-echo "$prog: mpirun ${mpi_flags[*]} build/ddem run $scenario${*:+ $*}"
-mpirun "${mpi_flags[@]}" build/ddem run "$scenario" "$@"
+run_args=("$@")
+restart=0
+for a in "$@"; do
+  [[ $a == --restart || $a == --overwrite ]] && restart=1
+done
+((restart)) || run_args+=(--overwrite)
+
+echo "$prog: mpirun ${mpi_flags[*]} build/ddem run $scenario${run_args[*]:+ ${run_args[*]}}"
+mpirun "${mpi_flags[@]}" build/ddem run "$scenario" "${run_args[@]}"
