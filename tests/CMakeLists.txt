@@ -221,3 +221,13 @@ add_test(NAME viz_paraview
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/viz)
 set_tests_properties(viz_paraview PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 120 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS viz)
+
+# scripts/reproduce_paper.py --quick: the CI-sized subset of every section of the paper
+# (docs/validation.md), each section's checks against the paper or a closed form with stated
+# tolerances; fails when any check fails. Its output stays in the build tree.
+add_test(NAME scripts_reproduce_paper_quick
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/reproduce_paper.py --quick
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/reproduce)
+set_tests_properties(scripts_reproduce_paper_quick PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 900 PROCESSORS 2 LABELS "cli;long")
