@@ -2,8 +2,8 @@
 # Install the dependencies, then build and test ddem in four stages, each in its own build tree:
 #
 #   release   build/       Release build, the whole ctest suite
-#   asan      build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g), the suite
-#                          without the tests labelled `long` and the 4-rank runs
+#   asan      build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g1): the unit
+#                          and MPI tests but the `long` ones and the 4-rank runs, and cli_bad_inputs
 #   valgrind  build/       valgrind memcheck on a few serial unit tests of the Release build
 #   fuzz      build-fuzz/  clang libFuzzer targets of the input readers: replay of the seed and
 #                          regression corpora, then a short bounded fuzzing run per target
@@ -77,17 +77,34 @@ stage_release() {
   (cd build && ctest --output-on-failure "$@")
 }
 
+# The sanitizer stage runs what the sanitizers can find that the Release suite cannot: every
+# unit and MPI test at 1, 2 and 3 ranks (the 4-rank runs, two ranks per core, take minutes each
+# under the sanitizers and take the same code paths), and of the command-line tests only
+# cli_bad_inputs (the error paths of the ddem program, which no library test reaches). Left out:
+# tests labelled `long`; the other command-line and script tests (`cli`, `install`, `viz`), which
+# drive the same library code as the MPI tests through Python and take most of the stage's time
+# under the sanitizers. Line tables only (-g1): enough for symbolised stack traces, and a
+# quicker build than full debug information.
+asan_flags="-O1 -g1"
 stage_asan() {
-  echo "$prog: building in build-asan/ (DDEM_SANITIZE=ON: ASan + UBSan, RelWithDebInfo -O1 -g)"
+  echo "$prog: building in build-asan/ (DDEM_SANITIZE=ON: ASan + UBSan, RelWithDebInfo $asan_flags)"
   cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDDEM_SANITIZE=ON \
-    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" &&
-    cmake --build build-asan -j "$jobs" || return 1
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$asan_flags" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$asan_flags" &&
+    cmake --build build-asan -j "$jobs" --target ddem_sanitizer_suite || return 1
   # ASAN_OPTIONS, LSAN_OPTIONS (Open MPI suppressions) and UBSAN_OPTIONS come from the tests'
-  # ENVIRONMENT property. Left out, for time: tests labelled `long`, and the 4-rank runs (two
-  # ranks per core, minutes each under the sanitizers; the 1-, 2- and 3-rank runs take the same
-  # code paths).
-  echo "$prog: ctest --output-on-failure -LE long -E '_np4\$' $*"
-  (cd build-asan && ctest --output-on-failure -LE long -E '_np4$' "$@")
+  # ENVIRONMENT property.
+  if [[ $# -gt 0 ]]; then  # a developer's own selection, still without the long and 4-rank runs
+    echo "$prog: ctest --output-on-failure -LE long -E '_np4\$' $*"
+    (cd build-asan && ctest --output-on-failure -LE long -E '_np4$' "$@")
+    return
+  fi
+  local status=0
+  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np4\$'"
+  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np4$') ||
+    status=1
+  echo "$prog: ctest --output-on-failure -R '^cli_bad_inputs\$'"
+  (cd build-asan && ctest --output-on-failure -R '^cli_bad_inputs$') || status=1
+  return $status
 }
 
 # Serial unit tests under valgrind memcheck. Open MPI's allocations from MPI_Init that it keeps

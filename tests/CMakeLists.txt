@@ -12,6 +12,11 @@ target_compile_definitions(ddem_test_main PUBLIC
 # White-box tests also reach the library's internal headers (src/, e.g. the HDF5 reader).
 target_include_directories(ddem_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
                                                  ${PROJECT_SOURCE_DIR}/src)
+# One precompiled header for every test executable (REUSE_FROM below): GoogleTest and the
+# standard headers every test includes cost about two seconds per test file otherwise, for some
+# fifty files, in each of the Release and sanitizer builds.
+target_precompile_headers(ddem_test_main PRIVATE <gtest/gtest.h> <mpi.h> <algorithm> <cmath>
+                          <cstdint> <string> <vector>)
 
 # Environment every MPI launch needs here: Open MPI refuses root without these.
 set(DDEM_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
@@ -30,6 +35,12 @@ function(ddem_add_test name source)
   cmake_parse_arguments(T "" "TIMEOUT" "RANKS;LABELS" ${ARGN})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ddem_test_main)
+  target_precompile_headers(${name} REUSE_FROM ddem_test_main)
+  # The sanitizer stage of scripts/run_tests.sh builds only what it runs (target
+  # ddem_sanitizer_suite: everything not labelled `long`).
+  if(NOT "long" IN_LIST T_LABELS)
+    set_property(GLOBAL APPEND PROPERTY DDEM_SANITIZER_SUITE ${name})
+  endif()
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
@@ -231,3 +242,8 @@ add_test(NAME scripts_reproduce_paper_quick
                  --out ${CMAKE_CURRENT_BINARY_DIR}/reproduce)
 set_tests_properties(scripts_reproduce_paper_quick PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 900 PROCESSORS 2 LABELS "cli;long")
+
+# What the sanitizer stage runs (scripts/run_tests.sh --only asan): ddem and the test
+# executables not labelled `long`.
+get_property(ddem_sanitizer_suite GLOBAL PROPERTY DDEM_SANITIZER_SUITE)
+add_custom_target(ddem_sanitizer_suite DEPENDS ddem ${ddem_sanitizer_suite})
