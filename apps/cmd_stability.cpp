@@ -45,16 +45,12 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   ddem::Scenario lagged = sc;
   lagged.scheme = ddem::Scheme::lagged;
   ddem::Simulation sim(MPI_COMM_WORLD, lagged);
-  const auto at_rest = sim.lagged_spectrum(args.iterations);
-  // Under load the plates touch the particles next to them: linearise about that contact too
-  // (within the bond gap tolerance, or 5% of a radius).
-  const bool any_deformed_wall = std::any_of(sc.walls.begin(), sc.walls.end(),
-                                             [](const auto& w) { return w.deformed_overlap; });
-  const double reach =
-      sc.material.bond.enabled ? std::max(sc.material.bond.gap_tolerance, 0.05) : 0.05;
-  const auto loaded =
-      any_deformed_wall ? sim.lagged_spectrum(args.iterations, 1e-7, reach) : at_rest;
-  const auto& spec = std::abs(loaded.dominant) > std::abs(at_rest.dominant) ? loaded : at_rest;
+  const auto estimate = sim.stability_estimate(args.iterations);
+  const auto& at_rest = estimate.at_rest;
+  const auto& loaded = estimate.loaded;
+  const auto& spec = estimate.spectrum;
+  const bool any_deformed_wall = estimate.deformed_walls;
+  const double reach = estimate.wall_reach, lo = estimate.lo, hi = estimate.hi;
   if (rank != 0) return 0;
 
   const double E = sc.material.E_p, nu = sc.material.nu_p, kn = sc.material.kn;
@@ -64,12 +60,7 @@ int stability(const ddem::Scenario& sc, const Args& args) {
   // rho(B) scales with 1/E_p (D ~ 1/E_p): the lagged scheme converges for E_p > E_p rho(B).
   const double e_min = E * radius;
   const double x_max = kn / (e_min * rho);
-  // Relaxed lagging: eigenvalues 1 - w (1 - lambda); the best w centres the spectrum's image.
-  const double lo = std::min(spec.dominant, spec.other_end),
-               hi = std::max(spec.dominant, spec.other_end);
-  double omega = 2.0 / (2.0 - lo - hi);
-  if (omega > 1.0) omega = 1.0;
-  const double factor = std::max(std::abs(1 - omega * (1 - lo)), std::abs(1 - omega * (1 - hi)));
+  const double omega = estimate.omega, factor = estimate.relaxed_factor;
 
   std::printf("ddem stability: %s\n", sc.title.empty() ? sc.file.c_str() : sc.title.c_str());
   std::printf("  particles %lld, E_p %.6g Pa, nu_p %.4g, k_n %.6g N/m, smallest radius %.6g m\n",
@@ -83,7 +74,7 @@ int stability(const ddem::Scenario& sc, const Args& args) {
         "  contacts at t = 0 only: rho(B) = %.6f; with the walls touching every particle within "
         "%.3g radii of them: rho(B) = %.6f%s\n",
         std::abs(at_rest.dominant), reach, std::abs(loaded.dominant),
-        &spec == &loaded ? " (used below)" : "");
+        estimate.loaded_used ? " (used below)" : "");
     for (const auto& w : sc.walls)
       if (w.deformed_overlap)
         std::printf(

@@ -1627,6 +1627,15 @@ void read_scenario(const Reader& top, const Context& ctx, Scenario& s) {
   if (top.has("macro")) s.macro = read_macro(top["macro"], s.walls);
   if (top.has("lagged")) read_fields(top["lagged"], lagged_fields(), s);
   if (top.has("converged")) read_fields(top["converged"], converged_fields(), s);
+  // `auto` picks the relaxation itself; the resolved scenario writes the default 1 back.
+  if (s.scheme == Scheme::automatic && s.lagged_relaxation != 1.0) {
+    std::ostringstream got;
+    got << s.lagged_relaxation;
+    top["lagged"]["relaxation"].fail_message(
+        "expected no relaxation (or 1) with scheme: auto, which chooses the relaxation from "
+        "the lagged iteration matrix at t = 0, got " +
+        got.str() + " (set scheme: lagged to use this relaxation)");
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

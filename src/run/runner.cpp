@@ -160,6 +160,20 @@ std::string checkpoint_path(const Scenario& sc) {
 
 namespace {
 
+/// The scheme that runs; for `scheme: auto` the choice, rho(B) and why.
+std::string scheme_description(const Simulation::SchemeChoice& c) {
+  const std::string name = to_string(c.scheme);
+  if (!c.automatic) return name;
+  char text[512];
+  if (c.scheme == Scheme::lagged && c.relaxation != 1.0)
+    std::snprintf(text, sizeof text, "auto: lagged with relaxation %.6g (%s; estimate %.2f s)",
+                  c.relaxation, c.reason.c_str(), c.seconds);
+  else
+    std::snprintf(text, sizeof text, "auto: %s (%s; estimate %.2f s)", name.c_str(),
+                  c.reason.c_str(), c.seconds);
+  return text;
+}
+
 /// The resolved scenario: the run id line, the scenario, its `provenance:` section (which the
 /// scenario reader ignores). False if it could not be written.
 bool write_resolved(const std::string& dir, const Scenario& sc, const std::string& run_id,
@@ -314,6 +328,7 @@ class ScenarioRun {
           << " s: nothing is left to run (the run's files are unchanged)";
       throw InputError(msg.str());
     }
+    prov_.scheme = scheme_description(sim_.scheme_choice());
     // Every check has passed: only now is anything written.
     claim_output_directory(comm, sc, claim, prov_, lock_);
   }
@@ -403,7 +418,7 @@ void ScenarioRun::print_start() const {
                   static_cast<long long>(sim_.global_particle_count()), size_, size_ > 1 ? "s" : "",
                   static_cast<long long>(d0_.bonds_intact),
                   sc_.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
-                  to_string(sc_.scheme).c_str());
+                  prov_.scheme.c_str());
       if (size_ > 1) print_partition(sim_.partition_history().front(), true);
       std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
                   sim_.dt(), sim_.critical_dt(), static_cast<long long>(n_steps_), sc_.time.end,
@@ -570,6 +585,7 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
   const Diagnostics& d = last_;
   out << "final state at t = " << d.time << " s (step " << d.step << ")\n";
   out << "  run id " << run_id_ << "\n";
+  out << "  scheme " << prov_.scheme << "\n";
   char line[256];
   const std::string not_at = reference_elsewhere(sc_.reference, d.time, sim_.dt());
   auto compare = [&](const char* name, double computed, const std::optional<double>& ref) {

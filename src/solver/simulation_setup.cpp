@@ -2,6 +2,8 @@
 // state of a checkpoint.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -40,7 +42,7 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
 
 Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart)
     : comm_(comm), rank_(rank_of(comm)), size_(size_of(comm)), sc_(scenario), halo_(comm) {
-  choose_scheme();
+  choose_scheme(restart);
   if (restart) check_restart(*restart);
   elasticity_ = {sc_.material.E_p, sc_.material.nu_p};
   pass_.configure(sc_.material);
@@ -60,23 +62,62 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
   trace("ghosts and contacts", contacts_.size());
 }
 
-void Simulation::choose_scheme() {
+void Simulation::choose_scheme(const CheckpointData* restart) {
+  choice_.scheme = sc_.scheme;
+  choice_.relaxation = sc_.lagged_relaxation;
+  if (sc_.scheme == Scheme::automatic) {
+    choice_.automatic = true;
+    // A restart continues with the choice made at t = 0, stored as auto:<scheme>:<w>;
+    // otherwise start() decides once the contacts exist.
+    if (restart) apply_stored_choice(*restart);
+    return;
+  }
   if (sc_.scheme == Scheme::converged) {
     if (!sc_.material.deformable)
       throw InputError(sc_.file +
                        ": key 'scheme': expected 'lagged' for rigid particles "
                        "(material.deformable is false: there is nothing to converge), "
                        "got 'converged'");
-    solver_ = std::make_unique<StrainSolver>(
-        comm_, "ddem_", sc_.converged_jacobian == ConvergedJacobian::assembled);
+    make_converged_solver();
   } else if (sc_.scheme != Scheme::lagged) {
-    throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
+    throw InputError(sc_.file + ": key 'scheme': expected 'lagged', 'converged' or 'auto', got '" +
                      to_string(sc_.scheme) + "'");
   }
 }
 
+void Simulation::make_converged_solver() {
+  solver_ = std::make_unique<StrainSolver>(comm_, "ddem_",
+                                           sc_.converged_jacobian == ConvergedJacobian::assembled);
+}
+
+std::string Simulation::scheme_tag() const {
+  if (!choice_.automatic) return to_string(sc_.scheme);
+  char w[40];
+  std::snprintf(w, sizeof w, "%.17g", choice_.relaxation);
+  return "auto:" + to_string(choice_.scheme) + ":" + w;
+}
+
+void Simulation::apply_stored_choice(const CheckpointData& ck) {
+  const std::string& tag = ck.scheme;
+  const auto second = tag.find(':', 5);
+  const std::string chosen = second == std::string::npos ? "" : tag.substr(5, second - 5);
+  char* end = nullptr;
+  const double w = second == std::string::npos ? 0 : std::strtod(tag.c_str() + second + 1, &end);
+  const bool ok = tag.rfind("auto:", 0) == 0 && (chosen == "lagged" || chosen == "converged") &&
+                  end && *end == '\0' && w > 0 && w <= 1;
+  if (!ok)
+    throw InputError("checkpoint: written by the " + tag +
+                     " scheme, the scenario asks for auto (a restart continues with the scheme "
+                     "of the run that wrote the checkpoint: set that scheme)");
+  choice_.scheme = chosen == "lagged" ? Scheme::lagged : Scheme::converged;
+  choice_.relaxation = w;
+  choice_.reason = "chosen at t = 0 by the run that wrote the checkpoint";
+  sc_.lagged_relaxation = w;
+  if (choice_.scheme == Scheme::converged) make_converged_solver();
+}
+
 void Simulation::check_restart(const CheckpointData& ck) const {
-  if (ck.scheme != to_string(sc_.scheme))
+  if (ck.scheme != scheme_tag())
     throw InputError("checkpoint: written by the " + ck.scheme + " scheme, the scenario asks for " +
                      to_string(sc_.scheme));
   // The stored scenario must describe the stored state (a checksum catches edits; this catches
@@ -214,6 +255,7 @@ void Simulation::start() {
   rebalancer_.report(comm_, p_, contacts_, step_);
   rebalancer_.set_reference_imbalance(Rebalancer::load_imbalance(comm_, p_, contacts_));
   choose_time_step();
+  if (choice_.automatic) choose_scheme_automatically();
   compute_forces();
   monitor_.work_local = 0;  // the set-up force pass did no work
   const Diagnostics d0 = diagnostics();
@@ -325,7 +367,7 @@ CheckpointData Simulation::checkpoint_state() const {
   d.dt = dt_;
   d.dt_critical = dt_critical_;
   d.n_particles = n_global_;
-  d.scheme = to_string(sc_.scheme);
+  d.scheme = scheme_tag();
   // Global sums: bonds broken, and the work not yet folded in by a step's reduction (added the
   // way the next step would add it, so the budget continues exactly).
   double sums[2] = {static_cast<double>(breaks_.count), monitor_.work_local};

@@ -1,5 +1,8 @@
 // The nonlocal deformation (paper Section 3): the lagged strain update (Eq. 37, optionally
 // relaxed), the converged scheme's fixed point (Eq. 32) and the lagged iteration's spectrum.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "ddem/parallel/collective.hpp"
@@ -160,6 +163,68 @@ Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, doubl
   contacts_ = contacts;
   halo_.refresh_strain(p_);
   return out;
+}
+
+Simulation::StabilityEstimate Simulation::stability_estimate(int max_iterations) {
+  StabilityEstimate e;
+  e.at_rest = lagged_spectrum(max_iterations);
+  // Under load the plates touch the particles next to them: linearise about that contact too
+  // (within the bond gap tolerance, or 5% of a radius).
+  e.deformed_walls = std::any_of(sc_.walls.begin(), sc_.walls.end(),
+                                 [](const WallSpec& w) { return w.deformed_overlap; });
+  e.wall_reach = sc_.material.bond.enabled ? std::max(sc_.material.bond.gap_tolerance, 0.05) : 0.05;
+  e.loaded = e.deformed_walls ? lagged_spectrum(max_iterations, 1e-7, e.wall_reach) : e.at_rest;
+  e.loaded_used = std::abs(e.loaded.dominant) > std::abs(e.at_rest.dominant);
+  e.spectrum = e.loaded_used ? e.loaded : e.at_rest;
+  e.spectral_radius = std::abs(e.spectrum.dominant);
+  // Relaxed lagging maps an eigenvalue lambda to 1 - w (1 - lambda); the best w centres the
+  // image of [lo, hi] on zero (at most 1: w > 1 would over-relax a spectrum that converges).
+  e.lo = std::min(e.spectrum.dominant, e.spectrum.other_end);
+  e.hi = std::max(e.spectrum.dominant, e.spectrum.other_end);
+  const double lo = e.lo, hi = e.hi;
+  e.omega = std::min(1.0, 2.0 / (2.0 - lo - hi));
+  e.relaxed_factor = std::max(std::abs(1 - e.omega * (1 - lo)), std::abs(1 - e.omega * (1 - hi)));
+  return e;
+}
+
+void Simulation::choose_scheme_automatically() {
+  const double t0 = MPI_Wtime();
+  SchemeChoice& c = choice_;
+  char why[256];
+  if (!sc_.material.deformable) {
+    c.scheme = Scheme::lagged;
+    c.relaxation = 1;
+    c.reason = "rigid particles: there is no nonlocal strain iteration";
+    return;
+  }
+  const StabilityEstimate e = stability_estimate();
+  c.spectral_radius = e.spectral_radius;
+  if (e.spectral_radius <= kAutoLaggedLimit) {
+    c.scheme = Scheme::lagged;
+    c.relaxation = 1;
+    c.relaxed_factor = e.spectral_radius;
+    std::snprintf(why, sizeof why, "rho(B) = %.4f <= %.2f: the lagged scheme converges",
+                  e.spectral_radius, kAutoLaggedLimit);
+  } else if (e.relaxed_factor <= kAutoRelaxedLimit) {
+    c.scheme = Scheme::lagged;
+    c.relaxation = e.omega;
+    c.relaxed_factor = e.relaxed_factor;
+    std::snprintf(
+        why, sizeof why, "rho(B) = %.4f > %.2f, relaxation %.4f gives the factor %.4f <= %.2f",
+        e.spectral_radius, kAutoLaggedLimit, e.omega, e.relaxed_factor, kAutoRelaxedLimit);
+  } else {
+    c.scheme = Scheme::converged;
+    c.relaxation = 1;
+    c.relaxed_factor = e.relaxed_factor;
+    std::snprintf(why, sizeof why,
+                  "rho(B) = %.4f > %.2f and the best relaxation %.4f gives the factor %.4f > %.2f",
+                  e.spectral_radius, kAutoLaggedLimit, e.omega, e.relaxed_factor,
+                  kAutoRelaxedLimit);
+    make_converged_solver();
+  }
+  c.reason = why;
+  sc_.lagged_relaxation = c.relaxation;
+  c.seconds = global_max(comm_, MPI_Wtime() - t0);
 }
 
 }  // namespace ddem

@@ -27,7 +27,7 @@ ARGS = None
 RANKS = 2
 KEYS = ["version", "git_describe", "commit", "dirty", "compiler", "build_type", "cxx_flags",
         "mpi", "petsc", "hdf5", "metis", "command_line", "overrides", "petsc_options", "ranks",
-        "hosts", "start_time", "end_time"]
+        "hosts", "start_time", "end_time", "scheme"]
 SETS = ["time.end=3.0e-6", "output.snapshot_every=20", "checkpoint.every=30",
         "output.progress=false"]
 PETSC = ["-ddem_snes_rtol", "1e-9"]

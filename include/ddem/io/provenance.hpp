@@ -28,6 +28,9 @@ struct Provenance {
   std::string hosts;  ///< host names with their rank counts, e.g. "n01 (4 ranks), n02 (4 ranks)"
   std::string start_time;  ///< UTC, ISO 8601 (2026-12-15T01:02:03Z)
   std::string end_time;    ///< UTC, ISO 8601; empty until the command ends
+  /// ddem run: the scheme that ran; for `scheme: auto` the choice made at t = 0, rho(B) and
+  /// why ("" for the other commands).
+  std::string scheme;
 
   /// (key, value) in a fixed order, every key always present (the overrides joined by
   /// newlines, the rank count in decimal, an empty end time while running).
@@ -59,7 +62,8 @@ inline std::vector<std::pair<std::string, std::string>> Provenance::entries() co
           {"ranks", std::to_string(ranks)},
           {"hosts", hosts},
           {"start_time", start_time},
-          {"end_time", end_time}};
+          {"end_time", end_time},
+          {"scheme", scheme}};
 }
 
 /// Collective: the provenance of a command started with `argv` (argv[0] included; empty for a

@@ -39,11 +39,14 @@ struct ChoiceName {
 
 /// Time integration of the particle strains (top-level `scheme`).
 enum class Scheme {
-  lagged,    ///< strains of the previous step (Eq. 37)
-  converged  ///< strains consistent with this step's forces (Eq. 32, PETSc SNES)
+  lagged,     ///< strains of the previous step (Eq. 37)
+  converged,  ///< strains consistent with this step's forces (Eq. 32, PETSc SNES)
+  /// `auto`: chosen at t = 0 from the lagged iteration matrix's spectrum (Simulation's
+  /// SchemeChoice): lagged, relaxed lagged or converged.
+  automatic
 };
-inline constexpr ChoiceName<Scheme> kSchemeNames[] = {{Scheme::lagged, "lagged"},
-                                                      {Scheme::converged, "converged"}};
+inline constexpr ChoiceName<Scheme> kSchemeNames[] = {
+    {Scheme::lagged, "lagged"}, {Scheme::converged, "converged"}, {Scheme::automatic, "auto"}};
 
 /// Lattice of a generated specimen (specimen.lattice.type).
 enum class LatticeType { simple_cubic, body_centred_cubic, face_centred_cubic };
@@ -356,7 +359,8 @@ struct Scenario {
   InstabilitySpec instability;
   CheckpointSpec checkpoint;
   std::optional<MacroSpec> macro;  ///< uniaxial compression measurements, if set
-  Scheme scheme = Scheme::lagged;  ///< lagged (Eq. 37) or converged (Eq. 32 with PETSc SNES)
+  /// lagged (Eq. 37), converged (Eq. 32 with PETSc SNES) or auto (one of them, chosen at t = 0)
+  Scheme scheme = Scheme::lagged;
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.
   double lagged_relaxation = 1.0;

@@ -121,6 +121,39 @@ class Simulation {
   LaggedSpectrum lagged_spectrum(int max_iterations = 3000, double tolerance = 1e-7,
                                  double wall_reach = 0);
 
+  /// The lagged scheme's stability at t = 0 as `ddem stability` reports it: the spectrum at
+  /// rest and, with walls that deform particles, linearised about contact with the walls as
+  /// well (particles within max(bond gap tolerance, 5%) radii of a wall), the larger one in
+  /// `spectrum`; the best relaxation w (Eq. 37 relaxed: eigenvalues 1 - w (1 - lambda)) and the
+  /// convergence factor it gives. Leaves the state unchanged. Collective.
+  struct StabilityEstimate {
+    LaggedSpectrum at_rest, loaded, spectrum;  ///< loaded = at_rest without deforming walls
+    bool deformed_walls = false;               ///< a wall deforms particles: `loaded` was computed
+    double wall_reach = 0;       ///< radii within which particles count as touching a wall
+    bool loaded_used = false;    ///< spectrum is `loaded`
+    double lo = 0, hi = 0;       ///< the spectrum's ends, lo <= hi
+    double spectral_radius = 0;  ///< rho(B) = |spectrum.dominant|
+    double omega = 1;            ///< relaxation that centres the spectrum's image, <= 1
+    double relaxed_factor = 0;   ///< max |1 - omega (1 - lambda)| over the spectrum's ends
+  };
+  StabilityEstimate stability_estimate(int max_iterations = 3000);
+
+  /// What runs: for `scheme: auto` the choice made at t = 0 (thresholds kAutoLaggedLimit and
+  /// kAutoRelaxedLimit) and why; otherwise the scenario's scheme.
+  struct SchemeChoice {
+    bool automatic = false;
+    Scheme scheme = Scheme::lagged;  ///< lagged or converged
+    double relaxation = 1;           ///< lagged: the strain update's relaxation w
+    double spectral_radius = 0;      ///< auto: rho(B) at t = 0
+    double relaxed_factor = 0;       ///< auto: the convergence factor with `relaxation`
+    double seconds = 0;              ///< auto: wall time of the estimate, s
+    std::string reason;              ///< auto: one sentence
+  };
+  /// auto: plain lagged (w = 1) when rho(B) <= kAutoLaggedLimit, relaxed lagged when its
+  /// factor is <= kAutoRelaxedLimit, converged otherwise.
+  static constexpr double kAutoLaggedLimit = 0.9, kAutoRelaxedLimit = 0.9;
+  const SchemeChoice& scheme_choice() const { return choice_; }
+
   /// The converged scheme's last solve (all zero for the lagged scheme).
   const StrainSolver::Result& last_solve() const { return last_solve_; }
   std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
@@ -186,7 +219,11 @@ class Simulation {
 
   Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData* restart);
   // Set-up (simulation_setup.cpp), in the order the constructor calls them.
-  void choose_scheme();
+  void choose_scheme(const CheckpointData* restart);
+  void choose_scheme_automatically();  // scheme: auto, in start() once the contacts exist
+  void make_converged_solver();
+  void apply_stored_choice(const CheckpointData& ck);
+  std::string scheme_tag() const;  // the checkpoint's `scheme`: lagged, converged, auto:...
   SpecimenSlice initial_slice(const CheckpointData* restart) const;
   void take_slice(const SpecimenSlice& slice, const CheckpointData* restart);
   void distribute();
@@ -248,6 +285,7 @@ class Simulation {
   EnergyMonitor monitor_;
   Rebalancer rebalancer_;
   std::unique_ptr<StrainSolver> solver_;  // converged scheme only
+  SchemeChoice choice_;
   // Boundary conditions and monitors.
   std::vector<LoadState> loads_;
   std::optional<ResolvedSet> top_set_, bottom_set_;  // monitor sets
