@@ -151,7 +151,8 @@ void print_check(const Simulation& sim, const Diagnostics& d, int rank, int size
   const double bytes = particles * ParticleStore::bytes_per_particle() +
                        rank_contacts * ContactStore::bytes_per_contact();
   double cost = sc.material.deformable ? kCostDeformable : kCostRigid;
-  if (sc.scheme == Scheme::converged) cost *= kConvergedFactor;
+  const auto& choice = sim.scheme_choice();  // scheme: auto decides while the Simulation is built
+  if (choice.scheme == Scheme::converged) cost *= kConvergedFactor;
   if (g_check.cost > 0) cost = g_check.cost;
   const double wall = static_cast<double>(n) * static_cast<double>(steps) * cost / ranks;
   std::printf("ddem check: %s is valid\n", sc.file.c_str());
@@ -162,6 +163,9 @@ void print_check(const Simulation& sim, const Diagnostics& d, int rank, int size
               sim.critical_dt());
   std::printf("  steps            %lld to time.end = %g s\n", static_cast<long long>(steps),
               sc.time.end);
+  if (choice.automatic)
+    std::printf("  scheme           auto: %s, relaxation %.6g (%s)\n",
+                to_string(choice.scheme).c_str(), choice.relaxation, choice.reason.c_str());
   std::printf(
       "  memory per rank  %s on %d rank%s (busiest: %lld owned + %lld ghost particles x "
       "%zu B, %.0f contacts x %zu B)\n",
