@@ -2,10 +2,12 @@
 """Cost of a converged step against a lagged step, measured side by side in one run.
 
   converged_cost.py --out DIR [--ranks 1,2] [--cases c09,c3,lattice216k,plates]
-                    [--steps N] [--petsc '...'] [--ddem PATH]
+                    [--jacobians assembled,contact_operator] [--steps N] [--petsc '...']
+                    [--ddem PATH]
 
 For every case and rank count it runs the same scenario twice, `scheme=lagged` and
-`scheme=converged` (the latter with PETSc's -log_view and --petsc), one after the other, and
+`scheme=converged` once per --jacobians entry (converged.jacobian; default: the scenario's),
+each with PETSc's -log_view and --petsc, one after the other, and
 reads summary.txt (phase times, max over ranks), series.csv (written every step: the solver's
 linear iterations and function evaluations of each step) and the -log_view table (time in the
 Jacobian assembly, preconditioner set-up, Krylov solves and residual evaluations).
@@ -124,6 +126,19 @@ def run_one(args, scenario, overrides, out_dir, ranks, petsc):
             "series": os.path.join(out_dir, "series.csv")}
 
 
+def cost_row(label, ranks, lag, con):
+    lin, fev = read_series_means(con["series"])
+    solve = con["phases"].get("solve", float("nan"))
+    log = con["log"]
+    share = lambda e: log.get(e, float("nan")) / solve if solve > 0 else float("nan")
+    return {"case": label, "ranks": ranks, "steps": con["steps"],
+            "lagged_ms": 1e3 * lag["per_step"], "converged_ms": 1e3 * con["per_step"],
+            "ratio": con["per_step"] / lag["per_step"], "linear_its": lin,
+            "function_evals": fev, "assembly": share("DdemJacAssemble"),
+            "pc_setup": share("PCSetUp"), "krylov": share("KSPSolve"),
+            "residual": share("SNESFunctionEval")}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True)
@@ -131,6 +146,8 @@ def main():
     ap.add_argument("--cases", default="c09,c3,lattice216k,plates")
     ap.add_argument("--steps", type=int, default=0, help="steps per run (default per case)")
     ap.add_argument("--petsc", default="", help="PETSc options of the converged runs")
+    ap.add_argument("--jacobians", default="",
+                    help="converged.jacobian values to compare (default: the scenario's)")
     ap.add_argument("--ddem", default=os.path.join(ROOT, "build", "ddem"))
     args = ap.parse_args()
     table = cases(args.steps)
@@ -141,20 +158,13 @@ def main():
             base = os.path.join(args.out, f"{name}_np{ranks}")
             lag = run_one(args, scenario, common + ["scheme=lagged"] + lagged_only,
                           base + "_lagged", ranks, [])
-            con = run_one(args, scenario, common + ["scheme=converged"], base + "_converged",
-                          ranks, ["-log_view"] + shlex.split(args.petsc))
-            lin, fev = read_series_means(con["series"])
-            solve = con["phases"].get("solve", float("nan"))
-            log = con["log"]
-            share = lambda e: log.get(e, float("nan")) / solve if solve > 0 else float("nan")
-            row = {"case": label, "ranks": ranks, "steps": con["steps"],
-                   "lagged_ms": 1e3 * lag["per_step"], "converged_ms": 1e3 * con["per_step"],
-                   "ratio": con["per_step"] / lag["per_step"], "linear_its": lin,
-                   "function_evals": fev, "assembly": share("DdemJacAssemble"),
-                   "pc_setup": share("PCSetUp"), "krylov": share("KSPSolve"),
-                   "residual": share("SNESFunctionEval")}
-            rows.append(row)
-            print(f"{name} np={ranks}: {row}", file=sys.stderr)
+            for jac in args.jacobians.split(",") if args.jacobians else [""]:
+                extra = [f"converged.jacobian={jac}"] if jac else []
+                con = run_one(args, scenario, common + ["scheme=converged"] + extra,
+                              base + "_converged" + (f"_{jac}" if jac else ""), ranks,
+                              ["-log_view"] + shlex.split(args.petsc))
+                rows.append(cost_row(label + (f" [{jac}]" if jac else ""), ranks, lag, con))
+                print(f"{name} np={ranks} {jac}: {rows[-1]}", file=sys.stderr)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "converged_cost.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))

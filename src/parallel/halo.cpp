@@ -205,16 +205,21 @@ void Halo::refresh_motion(ParticleStore& p) {
 }
 
 void Halo::refresh_values(ParticleStore& p, std::vector<double>& values) {
+  refresh_blocks(p, values, 1);
+}
+
+void Halo::refresh_blocks(ParticleStore& p, std::vector<double>& values, std::size_t width) {
   if (peers_.empty()) return;
+  const std::size_t bytes = width * sizeof(double);
   exchange(
-      p, sizeof(double),
+      p, bytes,
       [&](unsigned char*& out, std::uint32_t i) {
-        std::memcpy(out, &values[i], sizeof(double));
-        out += sizeof(double);
+        std::memcpy(out, &values[width * i], bytes);
+        out += bytes;
       },
       [&](const unsigned char*& in, std::size_t g) {
-        std::memcpy(&values[g], in, sizeof(double));
-        in += sizeof(double);
+        std::memcpy(&values[width * g], in, bytes);
+        in += bytes;
       },
       105);
 }

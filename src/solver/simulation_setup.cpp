@@ -86,8 +86,12 @@ void Simulation::choose_scheme(const CheckpointData* restart) {
 }
 
 void Simulation::make_converged_solver() {
-  solver_ = std::make_unique<StrainSolver>(comm_, "ddem_",
-                                           sc_.converged_jacobian == ConvergedJacobian::assembled);
+  const JacobianMode mode = sc_.converged_jacobian == ConvergedJacobian::assembled
+                                ? JacobianMode::assembled
+                            : sc_.converged_jacobian == ConvergedJacobian::contact_operator
+                                ? JacobianMode::contact_operator
+                                : JacobianMode::matrix_free;
+  solver_ = std::make_unique<StrainSolver>(comm_, "ddem_", mode);
 }
 
 std::string Simulation::scheme_tag() const {

@@ -53,6 +53,10 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
   J.col.clear();
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     J.col.push_back(static_cast<std::int64_t>(index[i]));
+    if (J.diagonal_only) {
+      J.row_offset[i + 1] = static_cast<std::int64_t>(J.col.size());
+      continue;
+    }
     for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
       const std::uint32_t k = contacts_.adj_contact[e];
       const std::uint32_t j = contacts_.adj_is_a[e] ? contacts_.b[k] : contacts_.a[k];
@@ -88,18 +92,91 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
       const Vec3 n = (1.0 / norm(d)) * d;
       std::fill(rank_one, rank_one + 36, 0.0);
       add_normal_block(rank_one, 1.0, n, elasticity_);
-      double* off = J.values.data() + 36 * slot;
       const double ci = scale * rho_i, cj = scale * p_.radius[j];
-      for (int q = 0; q < 36; ++q) {
-        diag[q] += ci * rank_one[q];
-        off[q] += cj * rank_one[q];
-      }
+      for (int q = 0; q < 36; ++q) diag[q] += ci * rank_one[q];
+      if (J.diagonal_only) continue;
+      double* off = J.values.data() + 36 * slot;
+      for (int q = 0; q < 36; ++q) off[q] += cj * rank_one[q];
     }
     for (const WallState& w : walls_)
       if (w.spec.deformed_overlap && w.frozen[i])
         add_normal_block(diag, rho_i / sphere_volume(rho_i) * w.spec.kn * rho_i, w.spec.normal,
                          elasticity_);
   }
+}
+
+void Simulation::prepare_jacobian_operator() {
+  // Per solve (positions and topology are frozen): the springs of the contact operator, each
+  // with q = n n (xx yy zz xy yz xz) and the two rows' coefficients (rho / V) k_n; wall springs
+  // go into their particle's diagonal term. jacobian_apply is then a loop over this list.
+  const double kn = sc_.material.kn;
+  const std::vector<std::uint8_t>& frozen = pass_.frozen();
+  JacobianOperator& op = jacobian_op_;
+  op.springs.clear();
+  for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
+    if (contacts_.state[k] != BondState::intact && !frozen[k]) continue;
+    const std::uint32_t i = contacts_.a[k], j = contacts_.b[k];
+    const bool own_i = i < p_.n_owned, own_j = j < p_.n_owned;
+    if (!own_i && !own_j) continue;
+    const Vec3 d = p_.x[j] - p_.x[i];
+    const Vec3 n = (1.0 / norm(d)) * d;
+    const double ri = p_.radius[i], rj = p_.radius[j];
+    op.springs.push_back({i,
+                          j,
+                          ri,
+                          rj,
+                          own_i ? ri / sphere_volume(ri) * kn : 0.0,
+                          own_j ? rj / sphere_volume(rj) * kn : 0.0,
+                          {n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z}});
+  }
+  op.wall_springs.clear();
+  for (const WallState& w : walls_) {
+    if (!w.spec.deformed_overlap) continue;
+    const Vec3 n = w.spec.normal;
+    for (std::uint32_t i = 0; i < p_.n_owned; ++i)
+      if (w.frozen[i]) {
+        const double r = p_.radius[i];
+        op.wall_springs.push_back(
+            {i,
+             i,
+             r,
+             0.0,
+             r / sphere_volume(r) * w.spec.kn,
+             0.0,
+             {n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z}});
+      }
+  }
+}
+
+void Simulation::jacobian_apply(const double* v, double* out) {
+  // out = J v = v + sum over springs of (rho_a / V_a) k D:(n n) s for each owned end a, with
+  // s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never stored.
+  // D:(n n) = ((1 + nu) n n - nu I) / E_p for the isotropic particles (Eq. 25), tr(n n) = 1.
+  jacobian_v_.resize(6 * p_.size());
+  std::copy(v, v + 6 * p_.n_owned, jacobian_v_.begin());
+  halo_.refresh_blocks(p_, jacobian_v_, 6);
+  const double* w = jacobian_v_.data();
+  std::copy(v, v + 6 * p_.n_owned, out);
+  const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
+  auto add = [&](const JacobianOperator::Spring& sp, bool pair) {
+    const double* q = sp.q;
+    const double* vi = w + 6 * sp.i;
+    auto qv = [q](const double* x) {
+      return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
+             2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
+    };
+    const double s = sp.rho_i * qv(vi) + (pair ? sp.rho_j * qv(w + 6 * sp.j) : 0.0);
+    auto row = [&](double coef, std::uint32_t r) {
+      double* o = out + 6 * r;
+      const double ca = coef * s * a, cb = coef * s * b;
+      o[0] += ca * q[0] - cb, o[1] += ca * q[1] - cb, o[2] += ca * q[2] - cb;
+      o[3] += ca * q[3], o[4] += ca * q[4], o[5] += ca * q[5];
+    };
+    if (sp.coef_i != 0.0) row(sp.coef_i, sp.i);
+    if (sp.coef_j != 0.0) row(sp.coef_j, sp.j);
+  };
+  for (const auto& sp : jacobian_op_.springs) add(sp, true);
+  for (const auto& sp : jacobian_op_.wall_springs) add(sp, false);
 }
 
 void Simulation::guess_strains(std::vector<double>& eps) const {

@@ -52,9 +52,12 @@ PetscLogEvent assembly_event() {
 struct StrainSolver::Impl {
   MPI_Comm comm;
   std::string prefix;
-  bool assembled = false;
+  bool assembled = false;  // a matrix is assembled: the Jacobian, or its block diagonal (shell)
+  bool shell = false;      // contact_operator: the Krylov operator is `op`, applied by apply_fn
   SNES snes = nullptr;
   Mat jacobian = nullptr;
+  Mat op = nullptr;
+  const Operator* apply_fn = nullptr;
   Vec x = nullptr, r = nullptr;
   std::size_t n = static_cast<std::size_t>(-1);
   std::uint64_t pattern = ~std::uint64_t{0};
@@ -84,6 +87,21 @@ struct StrainSolver::Impl {
     PetscCall(VecRestoreArray(fv, &fa));
     PetscCall(VecRestoreArrayRead(xv, &xa));
     self->residual_seconds += MPI_Wtime() - t0;
+    return 0;
+  }
+
+  // The contact operator's product (MATSHELL): the exact Jacobian, never stored.
+  static PetscErrorCode shell_mult(Mat A, Vec xv, Vec yv) {
+    void* ctx = nullptr;
+    PetscCall(MatShellGetContext(A, &ctx));
+    auto* self = static_cast<Impl*>(ctx);
+    const PetscScalar* xa = nullptr;
+    PetscScalar* ya = nullptr;
+    PetscCall(VecGetArrayRead(xv, &xa));
+    PetscCall(VecGetArray(yv, &ya));
+    (*self->apply_fn)(xa, ya);
+    PetscCall(VecRestoreArray(yv, &ya));
+    PetscCall(VecRestoreArrayRead(xv, &xa));
     return 0;
   }
 
@@ -196,8 +214,8 @@ struct StrainSolver::Impl {
       Vec f = nullptr;
       PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
       PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
-      PetscCall(MatMult(jacobian, work, reference));
-      PetscCall(VecAXPY(reference, 1.0, f));  // F(x0) + J (eps_prev - x0)
+      PetscCall(MatMult(A, work, reference));         // the operator: the Jacobian itself
+      PetscCall(VecAXPY(reference, 1.0, f));          // F(x0) + J (eps_prev - x0)
       PetscCall(VecNorm(reference, NORM_2, &ref));
       ref = std::max(ref, fnorm0);
     }
@@ -216,6 +234,7 @@ struct StrainSolver::Impl {
     if (reference) VecDestroy(&reference);
     if (work) VecDestroy(&work);
     if (jacobian) MatDestroy(&jacobian);
+    if (op) MatDestroy(&op);
     if (x) VecDestroy(&x);
     if (r) VecDestroy(&r);
     if (snes) SNESDestroy(&snes);
@@ -260,7 +279,15 @@ struct StrainSolver::Impl {
     check(KSPGetPC(ksp, &pc), "KSPGetPC");
     if (assembled) {
       create_matrix();
-      check(SNESSetJacobian(snes, jacobian, jacobian, &Impl::form_jacobian, this),
+      if (shell) {
+        const auto local = static_cast<PetscInt>(n);
+        check(MatCreateShell(comm, local, local, PETSC_DETERMINE, PETSC_DETERMINE, this, &op),
+              "MatCreateShell");
+        check(MatShellSetOperation(op, MATOP_MULT,
+                                   reinterpret_cast<void (*)(void)>(&Impl::shell_mult)),
+              "MatShellSetOperation");
+      }
+      check(SNESSetJacobian(snes, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
             "SNESSetJacobian");
       check(PCSetType(pc, PCPBJACOBI), "PCSetType");
       // Right preconditioning: the Krylov residual is the true linear one, which is the next
@@ -299,7 +326,8 @@ struct StrainSolver::Impl {
   }
 };
 
-StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, bool assembled) : impl_(new Impl) {
+StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode) : impl_(new Impl) {
+  const bool assembled = mode != JacobianMode::matrix_free;
   PetscBool initialised = PETSC_FALSE;
   PetscInitialized(&initialised);
   if (!initialised) {
@@ -310,6 +338,8 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, bool assembled) : 
   impl_->comm = comm;
   impl_->prefix = std::move(prefix);
   impl_->assembled = assembled;
+  impl_->shell = mode == JacobianMode::contact_operator;
+  impl_->blocks.diagonal_only = impl_->shell;
   PetscInt order = assembled ? 2 : 0;
   PetscBool set = PETSC_FALSE;
   check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-extrapolation", &order, &set),
@@ -333,11 +363,15 @@ StrainSolver::~StrainSolver() {
 }
 
 StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
-                                         const Jacobian& jacobian, const double* previous) {
+                                         const Jacobian& jacobian, const double* previous,
+                                         const Operator& apply) {
   const double t0 = MPI_Wtime();
   Impl& s = *impl_;
   if (s.assembled && !jacobian)
     throw std::logic_error("StrainSolver: the assembled variant needs the Jacobian callback");
+  if (s.shell && !apply)
+    throw std::logic_error("StrainSolver: the contact operator needs the operator callback");
+  s.apply_fn = &apply;
   s.residual = &residual;
   s.jacobian_fn = &jacobian;
   s.evals = 0;
@@ -381,6 +415,7 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   check(VecRestoreArrayRead(s.x, &sol), "VecRestoreArrayRead");
   s.residual = nullptr;
   s.jacobian_fn = nullptr;
+  s.apply_fn = nullptr;
   res.residual_seconds = s.residual_seconds;
   res.assembly_seconds = s.assembly_seconds;
   res.pc_setup_seconds = s.pc_setup_seconds;

@@ -86,11 +86,12 @@ void Simulation::solve_strains() {
   const std::vector<double> previous = eps;
   guess_strains(eps);
   StrainSolver::Jacobian jacobian;
+  if (sc_.converged_jacobian == ConvergedJacobian::contact_operator) prepare_jacobian_operator();
   if (solver_->assembled())
     jacobian = [this](BlockJacobian& J, bool values) { strain_jacobian(J, values); };
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
-      jacobian, previous.data());
+      jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); });
   last_solve_ = res;
   solver_iterations_total_ += res.iterations;
   solver_evals_total_ += res.function_evals;

@@ -6,8 +6,11 @@
 #include <mpi.h>
 #include <petscsys.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
@@ -40,13 +43,18 @@ struct Options {
   std::vector<const char*> names;
 };
 
-TEST(StrainJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
+// Both exact Jacobians: the assembled one and the contact operator (applied spring by spring,
+// never stored). Were either wrong, Newton would need more than one step or stop short of
+// round-off.
+class ExactJacobian : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ExactJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
   // Beyond the lagged limit, so that the map is far from the identity.
   const Options opts{{"-ddem_snes_ksp_ew", "false"},
                      {"-ddem_ksp_rtol", "1e-13"},
                      {"-ddem_jacobian_lag", "1"},
                      {"-ddem_snes_rtol", "1e-14"}};
-  ddem::Simulation sim(MPI_COMM_WORLD, column("assembled", 3.0));
+  ddem::Simulation sim(MPI_COMM_WORLD, column(GetParam(), 3.0));
   int steps = 0, max_iterations = 0;
   double max_residual = 0;
   while (sim.time() < sim.scenario().time.end && !sim.unstable()) {
@@ -61,6 +69,42 @@ TEST(StrainJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
   EXPECT_LT(max_residual, 1e-15);  // strains of order 1e-6: round-off
   EXPECT_GT(sim.solver_function_evals_total(), 0);
   EXPECT_LE(sim.solver_function_evals_total(), 2 * steps);  // F(x0) and F(x1) only
+}
+
+INSTANTIATE_TEST_SUITE_P(Converged, ExactJacobian,
+                         ::testing::Values("assembled", "contact_operator"));
+
+// The contact operator against the assembled Jacobian where everything happens: a plate that
+// deforms the particles it touches (wall springs in the operator), friction, bonds that break,
+// contacts that open and close. Positions equal to the solver tolerance.
+TEST(StrainJacobian, ContactOperatorAgreesWithTheAssembledJacobianUnderAPlate) {
+  auto run = [](const char* jacobian) {
+    const ddem::Scenario sc = ddem::parse_scenario(
+        ddem::test::source_path("tests/data/plate_crush.yaml"),
+        {"scheme=converged", std::string("converged.jacobian=") + jacobian, "time.end=3.0e-5"});
+    ddem::Simulation sim(MPI_COMM_WORLD, sc);
+    while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
+    const ddem::ParticleStore& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
+    MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM,
+                  MPI_COMM_WORLD);
+    return std::make_tuple(all, sim.solver_linear_iterations_total(), sim.diagnostics());
+  };
+  const auto [xa, its_a, da] = run("assembled");
+  const auto [xc, its_c, dc] = run("contact_operator");
+  ASSERT_EQ(xa.size(), xc.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < xa.size(); ++k) worst = std::max(worst, std::abs(xa[k] - xc[k]));
+  EXPECT_LT(worst, 1e-12) << "m, largest position difference (radius 1e-3 m)";
+  EXPECT_EQ(da.bonds_broken, dc.bonds_broken);
+  EXPECT_GT(its_a, 0);
+  // The assembled Jacobian is kept for up to 10 solves (-ddem_jacobian_lag) and refreshed when
+  // a solve needs a second Newton iteration; the operator is always that of the current
+  // positions, so it needs no more linear iterations (measured: 6,138 against 7,570 on 1 rank).
+  EXPECT_LE(its_c, its_a + its_a / 20) << its_c << " against " << its_a;
 }
 
 TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {

@@ -77,11 +77,16 @@ constexpr std::span<const ChoiceName<Scheme>> choice_names(Scheme) { return kSch
 
 /// Converged scheme: the Newton Jacobian (top-level `converged.jacobian`).
 enum class ConvergedJacobian {
-  assembled,   ///< block-sparse Jacobian of Eq. 32 from the frozen contact set (6 x 6 blocks)
-  matrix_free  ///< finite-difference Jacobian-vector products (MatCreateSNESMF), no preconditioner
+  assembled,    ///< block-sparse Jacobian of Eq. 32 from the frozen contact set (6 x 6 blocks)
+  matrix_free,  ///< finite-difference Jacobian-vector products (MatCreateSNESMF), no preconditioner
+  /// the exact Jacobian applied contact by contact (its rank-one blocks, never stored), with the
+  /// assembled block diagonal as preconditioner
+  contact_operator
 };
 inline constexpr ChoiceName<ConvergedJacobian> kConvergedJacobianNames[] = {
-    {ConvergedJacobian::assembled, "assembled"}, {ConvergedJacobian::matrix_free, "matrix_free"}};
+    {ConvergedJacobian::assembled, "assembled"},
+    {ConvergedJacobian::matrix_free, "matrix_free"},
+    {ConvergedJacobian::contact_operator, "contact_operator"}};
 constexpr std::span<const ChoiceName<ConvergedJacobian>> choice_names(ConvergedJacobian) {
   return kConvergedJacobianNames;
 }
@@ -364,8 +369,9 @@ struct Scenario {
   /// Lagged scheme: relaxation of the strain update, eps = (1 - w) eps_old + w eps_new, (0, 1];
   /// 1 is the paper's scheme.
   double lagged_relaxation = 1.0;
-  /// Converged scheme: assembled Jacobian (the default) or matrix-free Newton-Krylov.
-  ConvergedJacobian converged_jacobian = ConvergedJacobian::assembled;
+  /// Converged scheme: the contact operator (the default), the assembled Jacobian or
+  /// matrix-free Newton-Krylov.
+  ConvergedJacobian converged_jacobian = ConvergedJacobian::contact_operator;
   std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };
 

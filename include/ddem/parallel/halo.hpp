@@ -9,7 +9,7 @@
 //   refresh_motion  neighbor ranks only; post: ghost x, v, w equal their owners'.
 //   refresh_strain  neighbor ranks only; post: ghost deformation equals their owners'.
 //   refresh_values  neighbor ranks only; post: ghost entries of a per-particle array equal
-//                   their owners'.
+//                   their owners' (refresh_blocks: several values per particle).
 // On one rank there are no ghosts and every verb returns at once.
 #include <mpi.h>
 
@@ -29,6 +29,8 @@ class Halo {
   /// Neighbor ranks only; `values` has one entry per local particle: post: ghost entries equal
   /// their owners'. For per-particle quantities the physics needs on ghosts only now and then.
   void refresh_values(ParticleStore& p, std::vector<double>& values);
+  /// As refresh_values for `width` consecutive values per local particle.
+  void refresh_blocks(ParticleStore& p, std::vector<double>& values, std::size_t width);
 
   /// Ranks this rank exchanges ghosts with.
   std::size_t neighbor_count() const { return peers_.size(); }

@@ -260,6 +260,8 @@ class Simulation {
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
   void strain_jacobian(BlockJacobian& J, bool values);
   void jacobian_pattern(BlockJacobian& J);
+  void prepare_jacobian_operator();                   // the contact operator's springs
+  void jacobian_apply(const double* v, double* out);  // the contact operator: out = J v
   void guess_strains(std::vector<double>& eps) const;
   void remember_strains(const std::vector<double>& eps);
 
@@ -310,7 +312,17 @@ class Simulation {
   std::int64_t jacobian_rebuild_ = -1;               // rebuild count the Jacobian pattern is of
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
-  std::vector<std::int64_t> history_gid_;            // owned gids the history is of
+  std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
+  struct JacobianOperator {
+    struct Spring {
+      std::uint32_t i, j;     // local indices (a wall spring: j unused)
+      double rho_i, rho_j;    // radii, m
+      double coef_i, coef_j;  // (rho / V) k of each owned end, 0 for a ghost end
+      double q[6];            // n n: xx yy zz xy yz xz
+    };
+    std::vector<Spring> springs, wall_springs;
+  } jacobian_op_;
+  std::vector<std::int64_t> history_gid_;  // owned gids the history is of
   PhaseTimes times_;
 };
 

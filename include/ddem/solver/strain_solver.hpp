@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ddem {
@@ -24,6 +25,16 @@ struct BlockJacobian {
   std::vector<std::int64_t> col;         ///< global block column of each block
   std::vector<double> values;            ///< 36 per block, column-major
   std::uint64_t pattern = 0;             ///< changes whenever row_offset or col may change
+  /// Set by the solver: only the diagonal blocks are wanted (the preconditioner of the contact
+  /// operator), one block per row.
+  bool diagonal_only = false;
+};
+
+/// How the Newton step's linear system is formed.
+enum class JacobianMode {
+  matrix_free,      ///< finite-difference products (MatCreateSNESMF), no preconditioner
+  assembled,        ///< the block Jacobian assembled (MATBAIJ, bs 6), point-block Jacobi
+  contact_operator  ///< the exact Jacobian applied by a callback, its block diagonal assembled
 };
 
 class StrainSolver {
@@ -34,6 +45,8 @@ class StrainSolver {
   /// current positions and frozen topology (the Jacobian does not depend on eps there).
   /// Collective over comm.
   using Jacobian = std::function<void(BlockJacobian& J, bool values)>;
+  /// apply(v, out): out = J v for the n local unknowns (contact_operator). Collective over comm.
+  using Operator = std::function<void(const double* v, double* out)>;
 
   struct Result {
     bool converged = false;
@@ -52,7 +65,12 @@ class StrainSolver {
   /// 6), GMRES with point-block Jacobi, Eisenstat-Walker forcing terms. assembled = false:
   /// matrix-free (finite-difference) Jacobian, GMRES without preconditioner. Both: rtol 1e-10,
   /// atol 1e-14, 50 iterations at most. PETSc must be initialised by the program.
-  StrainSolver(MPI_Comm comm, std::string prefix, bool assembled = false);
+  StrainSolver(MPI_Comm comm, std::string prefix, bool assembled = false)
+      : StrainSolver(comm, std::move(prefix),
+                     assembled ? JacobianMode::assembled : JacobianMode::matrix_free) {}
+  /// contact_operator: as assembled, but GMRES applies the exact Jacobian through `apply` (see
+  /// solve), and only the block diagonal is assembled, for point-block Jacobi.
+  StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode);
   ~StrainSolver();
   StrainSolver(const StrainSolver&) = delete;
   StrainSolver& operator=(const StrainSolver&) = delete;
@@ -63,8 +81,9 @@ class StrainSolver {
   /// when ||F|| <= max(atol, rtol ||F(previous)||), the criterion a solve started from
   /// `previous` has, with F(previous) from the Jacobian. Throws InputError if a PETSc option
   /// selects a solver that cannot work with the assembled Jacobian (naming the option).
+  /// contact_operator: `apply` applies the Jacobian (required).
   Result solve(std::size_t n, double* eps, const Residual& residual, const Jacobian& jacobian = {},
-               const double* previous = nullptr);
+               const double* previous = nullptr, const Operator& apply = {});
 
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
