@@ -365,6 +365,7 @@ struct Context {
   std::string file;
   fs::path base_dir;                                   // for relative specimen files
   std::map<std::string, std::string> override_source;  // key path -> "--set a.b.c"
+  mutable std::map<std::string, std::string> seen;     // key path -> where it was read
 
   std::string locate(const std::string& path, const YAML::Mark& mark) const {
     // The most specific override covering the path wins.
@@ -387,7 +388,9 @@ struct Entry;
 class Reader {
  public:
   Reader(const Context& ctx, YAML::Node node, std::string path, std::string where)
-      : ctx_(&ctx), node_(std::move(node)), path_(std::move(path)), where_(std::move(where)) {}
+      : ctx_(&ctx), node_(std::move(node)), path_(std::move(path)), where_(std::move(where)) {
+    if (node_.IsDefined() && !path_.empty()) ctx_->seen.emplace(path_, where_);
+  }
 
   const std::string& path() const { return path_; }
   const YAML::Node& node() const { return node_; }
@@ -1929,12 +1932,23 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
     for (const auto& text : overrides) apply_override(root, text, ctx);
     read_scenario(Reader(ctx, root, "", ctx.locate("", root.Mark())), ctx, s);
     s.resolved_yaml = emit_resolved(s);
+    s.where = KeyLocations(name);
+    s.where.lines = std::move(ctx.seen);
   } catch (const YAML::Exception& e) {
     // Node access is not expected to throw after a successful load; if yaml-cpp does, it is
     // still bad input, not a crash.
     throw InputError(name + ": YAML error: " + e.msg);
   }
   return s;
+}
+
+std::string KeyLocations::operator()(const std::string& key) const {
+  for (std::string k = key; !k.empty();) {
+    if (const auto it = lines.find(k); it != lines.end()) return it->second;
+    const auto dot = k.rfind('.');
+    k = dot == std::string::npos ? std::string() : k.substr(0, dot);
+  }
+  return file;
 }
 
 std::string scenario_json_schema() {

@@ -148,7 +148,7 @@ std::vector<fs::path> existing_run_files(const Scenario& sc) {
 
 std::string output_path_error(const Scenario& sc) {
   const fs::path dir = sc.output.directory;
-  const std::string head = sc.file + ": key 'output.directory': ";
+  const std::string head = sc.where("output.directory") + ": key 'output.directory': ";
   if (dir.empty()) return head + "expected a directory path, got an empty string";
   if (std::string e = directory_error(dir); !e.empty()) return head + e;
   std::error_code ec;
@@ -159,7 +159,7 @@ std::string output_path_error(const Scenario& sc) {
   if (fs::is_directory(snaps, ec) && !can_create_in(snaps))
     return head + "the directory " + in_quotes(snaps) + " is not writable";
   if (std::string e = checkpoint_error(sc); !e.empty())
-    return sc.file + ": key 'checkpoint.file': " + e;
+    return sc.where("checkpoint.file") + ": key 'checkpoint.file': " + e;
   return {};
 }
 

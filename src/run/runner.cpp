@@ -194,8 +194,9 @@ std::int64_t step_count(const Scenario& sc, double dt) {
   const double steps = std::ceil(sc.time.end / dt - 1e-9);
   if (!(steps <= kMaxSteps)) {
     std::ostringstream msg;
-    msg << sc.file << ": keys 'time.end' and 'time.dt': time.end " << sc.time.end << " s at dt "
-        << dt << " s is " << steps << " steps, expected at most " << kMaxSteps << " steps";
+    msg << sc.where("time.end") << ": keys 'time.end' and 'time.dt': time.end " << sc.time.end
+        << " s at dt " << dt << " s is " << steps << " steps, expected at most " << kMaxSteps
+        << " steps";
     throw InputError(msg.str());
   }
   return std::max<std::int64_t>(0, static_cast<std::int64_t>(steps));
@@ -308,7 +309,7 @@ class ScenarioRun {
     if (restart_) result_.max_energy_ratio_second_half_load = restart_->max_energy_ratio;
     if (restart_ && n_steps_ <= restart_->step) {
       std::ostringstream msg;
-      msg << sc.file
+      msg << sc.where("time.end")
           << ": key 'time.end': expected a time after the checkpoint's t = " << restart_->time
           << " s (step " << restart_->step << "), got " << sc.time.end
           << " s: nothing is left to run (the run's files are unchanged)";

@@ -18,7 +18,7 @@ double component(const Vec3& v, int axis) { return axis == 0 ? v.x : axis == 1 ?
 std::size_t wall_index(const Scenario& sc, const std::string& name) {
   for (std::size_t w = 0; w < sc.walls.size(); ++w)
     if (sc.walls[w].name == name) return w;
-  throw InputError("macro: no wall named '" + name + "'");
+  throw InputError(sc.where("macro") + ": key 'macro': no wall named '" + name + "'");
 }
 
 }  // namespace
@@ -108,12 +108,12 @@ UniaxialRecorder::UniaxialRecorder(MPI_Comm comm, const Simulation& sim, const M
   const int a = spec.axis, b = (a + 1) % 3, c = (a + 2) % 3;
   if (std::abs(std::abs(component(base.normal, a)) - 1) > 1e-9 ||
       norm(plate.normal + base.normal) > 1e-9)
-    throw InputError("macro: the walls '" + plate.name + "' and '" + base.name +
-                     "' must face each other with normals along the macro axis");
+    throw InputError(sc.where("macro") + ": key 'macro': the walls '" + plate.name + "' and '" +
+                     base.name + "' must face each other with normals along the macro axis");
   const double h0 = dot(plate.point - base.point, base.normal);
   if (!(h0 > 0))
-    throw InputError("macro: the plate '" + plate.name + "' is not on the particle side of '" +
-                     base.name + "'");
+    throw InputError(sc.where("macro") + ": key 'macro': the plate '" + plate.name +
+                     "' is not on the particle side of '" + base.name + "'");
 
   const ParticleStore& p = sim.particles();
   // Bounding box across the axis, then the bounding cylinder about its centre.

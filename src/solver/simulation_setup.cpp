@@ -63,14 +63,15 @@ Simulation::Simulation(MPI_Comm comm, const Scenario& scenario, const Checkpoint
 void Simulation::choose_scheme() {
   if (sc_.scheme == Scheme::converged) {
     if (!sc_.material.deformable)
-      throw InputError(sc_.file +
+      throw InputError(sc_.where("scheme") +
                        ": key 'scheme': expected 'lagged' for rigid particles "
                        "(material.deformable is false: there is nothing to converge), "
                        "got 'converged'");
     solver_ = std::make_unique<StrainSolver>(
         comm_, "ddem_", sc_.converged_jacobian == ConvergedJacobian::assembled);
   } else if (sc_.scheme != Scheme::lagged) {
-    throw InputError(sc_.file + ": key 'scheme': expected 'lagged' or 'converged', got '" +
+    throw InputError(sc_.where("scheme") +
+                     ": key 'scheme': expected 'lagged' or 'converged', got '" +
                      to_string(sc_.scheme) + "'");
   }
 }
@@ -82,7 +83,7 @@ void Simulation::check_restart(const CheckpointData& ck) const {
   // The stored scenario must describe the stored state (a checksum catches edits; this catches
   // a scenario and a state that were put together).
   if (sc_.specimen.lattice && lattice_size(*sc_.specimen.lattice) != ck.n_particles)
-    throw InputError(sc_.file + ": key 'specimen.lattice': the lattice has " +
+    throw InputError(sc_.where("specimen.lattice") + ": key 'specimen.lattice': the lattice has " +
                      std::to_string(lattice_size(*sc_.specimen.lattice)) +
                      " particles, the checkpoint holds " + std::to_string(ck.n_particles) +
                      ": the stored scenario does not match the stored state");
@@ -94,7 +95,13 @@ SpecimenSlice Simulation::initial_slice(const CheckpointData* restart) const {
     slice.n_global = restart->n_particles;
     return slice;
   }
-  return build_specimen_slice(comm_, sc_.specimen);
+  try {
+    return build_specimen_slice(comm_, sc_.specimen);
+  } catch (const InputError& e) {
+    if (sc_.specimen.file.empty()) throw;  // the parser's keys, named already
+    // A particle file's problem, from the key that named the file.
+    throw InputError(sc_.where("specimen.file") + ": key 'specimen.file': " + e.what());
+  }
 }
 
 void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* restart) {
@@ -156,7 +163,8 @@ void Simulation::distribute() {
 
 void Simulation::apply_sets(bool restart) {
   const auto resolve = [&](const std::string& set) {
-    return resolve_set(comm_, find_set(sc_.sets, set, sc_.file), p_, n_global_, rho_min_, sc_.file);
+    return resolve_set(comm_, find_set(sc_.sets, set, sc_.where), p_, n_global_, rho_min_,
+                       sc_.where);
   };
   // A restart has its constraints in the particles' fix masks and must not get its initial
   // velocities again.
@@ -178,7 +186,8 @@ void Simulation::locate_probe() {
   if (sc_.monitor.probe_gid) {
     probe_gid_ = *sc_.monitor.probe_gid;
     if (probe_gid_ >= n_global_)
-      throw InputError(sc_.file + ": key 'monitor.probe.id': expected an id below " +
+      throw InputError(sc_.where("monitor.probe.id") +
+                       ": key 'monitor.probe.id': expected an id below " +
                        std::to_string(n_global_) + ", got " + std::to_string(probe_gid_));
   } else if (sc_.monitor.probe_position) {
     // The particle nearest at t = 0, the lowest id among equals: each rank's best, then the
@@ -226,7 +235,7 @@ void Simulation::start() {
 void Simulation::choose_time_step() {
   dt_critical_ = estimate_critical_dt();
   if (!std::isfinite(dt_critical_) && sc_.time.dt == 0.0)
-    throw InputError(sc_.file +
+    throw InputError(sc_.where("time.dt") +
                      ": key 'time.dt': expected a number, got auto, but there is no "
                      "contact or wall spring at t = 0 to estimate a time step from");
   if (sc_.time.dt == 0.0) {
@@ -236,9 +245,9 @@ void Simulation::choose_time_step() {
   dt_ = sc_.time.dt;
   if (dt_ > dt_critical_ && !sc_.time.force_dt) {
     std::ostringstream msg;
-    msg << sc_.file << ": key 'time.dt': expected at most the critical time step " << dt_critical_
-        << " s (central differences with contact damping, docs/physics.md), got " << dt_
-        << " s; set time.force_dt: true to run anyway";
+    msg << sc_.where("time.dt") << ": key 'time.dt': expected at most the critical time step "
+        << dt_critical_ << " s (central differences with contact damping, docs/physics.md), got "
+        << dt_ << " s; set time.force_dt: true to run anyway";
     throw InputError(msg.str());
   }
 }
@@ -262,9 +271,9 @@ void Simulation::check_initial_overlaps() const {
   if (!(worst.value > sc_.specimen.max_overlap)) return;
   broadcast(comm_, ids, 2, worst.rank);
   std::ostringstream msg;
-  msg << sc_.file << ": key 'specimen.max_overlap': particles " << ids[0] << " and " << ids[1]
-      << " overlap by " << worst.value << " of the smaller radius at t = 0, expected at most "
-      << sc_.specimen.max_overlap
+  msg << sc_.where("specimen.max_overlap") << ": key 'specimen.max_overlap': particles " << ids[0]
+      << " and " << ids[1] << " overlap by " << worst.value
+      << " of the smaller radius at t = 0, expected at most " << sc_.specimen.max_overlap
       << " (duplicated particles, or radii and positions in different units?)";
   throw InputError(msg.str());
 }

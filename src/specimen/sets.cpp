@@ -9,7 +9,7 @@
 namespace ddem {
 
 std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenParticles& s,
-                                           const std::string& scenario_file) {
+                                           const KeyLocations& where) {
   std::vector<std::int64_t> ids;
   const std::size_t n = s.size();
   double tol = set.tolerance;
@@ -47,7 +47,7 @@ std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenPar
     case SetSpec::Kind::ids:
       for (auto id : set.ids) {
         if (id < 0 || id >= static_cast<std::int64_t>(n))
-          throw InputError(scenario_file + ": key 'sets." + set.name +
+          throw InputError(where("sets." + set.name + ".ids") + ": key 'sets." + set.name +
                            ".ids': expected ids in [0, " + std::to_string(n) + "), got " +
                            std::to_string(id));
         ids.push_back(id);
@@ -57,7 +57,7 @@ std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenPar
       break;
   }
   if (ids.empty())
-    throw InputError(scenario_file + ": key 'sets." + set.name +
+    throw InputError(where("sets." + set.name) + ": key 'sets." + set.name +
                      "': expected the predicate to select at least one particle, it selects none");
   return ids;
 }
@@ -82,7 +82,7 @@ bool ResolvedSet::contains(std::int64_t id, const Vec3& x0) const {
 }
 
 ResolvedSet resolve_set(MPI_Comm comm, const SetSpec& set, const ParticleStore& p,
-                        std::int64_t n_global, double rho_min, const std::string& scenario_file) {
+                        std::int64_t n_global, double rho_min, const KeyLocations& where) {
   ResolvedSet r;
   r.spec = set;
   r.tolerance = set.tolerance < 0 ? 0.5 * (n_global > 0 ? rho_min : 0.0) : set.tolerance;
@@ -97,15 +97,16 @@ ResolvedSet resolve_set(MPI_Comm comm, const SetSpec& set, const ParticleStore& 
   if (set.kind == SetSpec::Kind::ids) {
     for (auto id : set.ids)
       if (id < 0 || id >= n_global)
-        throw InputError(scenario_file + ": key 'sets." + set.name + ".ids': expected ids in [0, " +
-                         std::to_string(n_global) + "), got " + std::to_string(id));
+        throw InputError(where("sets." + set.name + ".ids") + ": key 'sets." + set.name +
+                         ".ids': expected ids in [0, " + std::to_string(n_global) + "), got " +
+                         std::to_string(id));
     std::sort(r.spec.ids.begin(), r.spec.ids.end());
     r.spec.ids.erase(std::unique(r.spec.ids.begin(), r.spec.ids.end()), r.spec.ids.end());
   }
   r.count =
       static_cast<std::int64_t>(global_sum(comm, static_cast<double>(owned_members(r, p).size())));
   if (r.count == 0)
-    throw InputError(scenario_file + ": key 'sets." + set.name +
+    throw InputError(where("sets." + set.name) + ": key 'sets." + set.name +
                      "': expected the predicate to select at least one particle, it selects none");
   return r;
 }
@@ -118,10 +119,10 @@ std::vector<std::uint32_t> owned_members(const ResolvedSet& set, const ParticleS
 }
 
 const SetSpec& find_set(const std::vector<SetSpec>& sets, const std::string& name,
-                        const std::string& scenario_file) {
+                        const KeyLocations& where) {
   for (const auto& s : sets)
     if (s.name == name) return s;
-  throw InputError(scenario_file + ": set '" + name + "' is not defined under 'sets'");
+  throw InputError(where.file + ": set '" + name + "' is not defined under 'sets'");
 }
 
 }  // namespace ddem

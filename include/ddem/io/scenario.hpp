@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -336,8 +337,21 @@ struct MacroSpec {
   int every = 0;  ///< steps between rows; 0 -> the series cadence (output.series_every)
 };
 
+/// Where each key of a scenario was given: "file:line", or "--set key" for a key an override
+/// put in place. Messages of checks made after parsing (sets, probe, overlaps, time step,
+/// particle file) start with where(key), as the parser's own messages do.
+struct KeyLocations {
+  std::string file;                          ///< the scenario file (where keys not found are)
+  std::map<std::string, std::string> lines;  ///< key path ("sets.top.ids") -> location
+  KeyLocations() = default;
+  KeyLocations(std::string scenario_file) : file(std::move(scenario_file)) {}  // NOLINT
+  /// The location of `key`, else of its nearest parent key that has one, else `file`.
+  std::string operator()(const std::string& key) const;
+};
+
 struct Scenario {
-  std::string file;  ///< path the scenario was read from
+  std::string file;    ///< path the scenario was read from
+  KeyLocations where;  ///< where each key was given (for messages after parsing)
   std::string title;
   SpecimenSpec specimen;
   MaterialSpec material;

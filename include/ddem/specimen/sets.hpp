@@ -15,11 +15,11 @@ namespace ddem {
 /// use `tolerance`, or half the smallest radius when it is negative. Throws InputError naming
 /// the set when it selects no particle.
 std::vector<std::int64_t> select_particles(const SetSpec& set, const SpecimenParticles& s,
-                                           const std::string& scenario_file);
+                                           const KeyLocations& where);
 
 /// The set named `name` among `sets` (InputError if absent).
 const SetSpec& find_set(const std::vector<SetSpec>& sets, const std::string& name,
-                        const std::string& scenario_file);
+                        const KeyLocations& where);
 
 /// A set with its global quantities resolved (layer extreme, tolerance, member count), so that
 /// membership is a pure function of a particle's id and position at t = 0: each rank evaluates
@@ -38,7 +38,7 @@ struct ResolvedSet {
 /// select_particles: InputError naming the set when it selects no particle or an id is out of
 /// range.
 ResolvedSet resolve_set(MPI_Comm comm, const SetSpec& set, const ParticleStore& p,
-                        std::int64_t n_global, double rho_min, const std::string& scenario_file);
+                        std::int64_t n_global, double rho_min, const KeyLocations& where);
 
 /// Local indices of the owned particles in the set, ascending.
 std::vector<std::uint32_t> owned_members(const ResolvedSet& set, const ParticleStore& p);

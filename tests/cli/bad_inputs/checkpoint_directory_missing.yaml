@@ -1,4 +1,4 @@
-# expect: checkpoint_directory_missing.yaml: key 'checkpoint.file': its directory '/nonexistent-ddem-dir' does not exist
+# expect: checkpoint_directory_missing.yaml:19: key 'checkpoint.file': its directory '/nonexistent-ddem-dir' does not exist
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

@@ -1,4 +1,4 @@
-# expect: csv_non_numeric.csv:3: column 3 (z): expected a number, got 'abc'
+# expect: csv_non_numeric.yaml:3: key 'specimen.file': {dir}/csv_non_numeric.csv:3: column 3 (z): expected a number, got 'abc'
 specimen:
   file: csv_non_numeric.csv
 material:

@@ -1,4 +1,4 @@
-# expect: dt_above_critical.yaml: key 'time.dt': expected at most the critical time step
+# expect: dt_above_critical.yaml:18: key 'time.dt': expected at most the critical time step
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

@@ -1,4 +1,4 @@
-# expect: empty_particle_set.csv: expected at least one particle row, found none
+# expect: empty_particle_set.yaml:3: key 'specimen.file': {dir}/empty_particle_set.csv: expected at least one particle row, found none
 specimen:
   file: empty_particle_set.csv
 material:

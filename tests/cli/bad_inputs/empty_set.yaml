@@ -1,4 +1,4 @@
-# expect: empty_set.yaml: key 'sets.top': expected the predicate to select at least one particle, it selects none
+# expect: empty_set.yaml:12: key 'sets.top': expected the predicate to select at least one particle, it selects none
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

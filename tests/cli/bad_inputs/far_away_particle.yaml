@@ -1,4 +1,4 @@
-# expect: far_away_particle.csv: particle 2 at (1e+30, 0, 0) m lies 1e+33 smallest radii
+# expect: far_away_particle.yaml:3: key 'specimen.file': {dir}/far_away_particle.csv: particle 2 at (1e+30, 0, 0) m lies 1e+33 smallest radii
 specimen:
   file: far_away_particle.csv
 material:

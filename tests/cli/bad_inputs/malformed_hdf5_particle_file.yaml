@@ -1,4 +1,4 @@
-# expect: malformed_hdf5_particle_file.h5: dataset 'position': expected shape N x 3
+# expect: malformed_hdf5_particle_file.yaml:3: key 'specimen.file': {dir}/malformed_hdf5_particle_file.h5: dataset 'position': expected shape N x 3
 specimen:
   file: malformed_hdf5_particle_file.h5
 material:

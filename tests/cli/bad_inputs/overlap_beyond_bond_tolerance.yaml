@@ -1,4 +1,4 @@
-# expect: key 'specimen.max_overlap': particles 0 and 3 overlap by
+# expect: overlap_beyond_bond_tolerance.yaml:2: key 'specimen.max_overlap': particles 0 and 3 overlap by
 specimen:
   file: overlap_beyond_bond_tolerance.csv
 material:

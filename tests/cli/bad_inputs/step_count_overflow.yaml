@@ -1,4 +1,4 @@
-# expect: step_count_overflow.yaml: keys 'time.end' and 'time.dt': time.end 1e+300 s at dt
+# expect: step_count_overflow.yaml:18: keys 'time.end' and 'time.dt': time.end 1e+300 s at dt
 specimen:
   lattice: {counts: [2, 2, 2], radius: 1.0e-3}
 material:

@@ -1,0 +1,21 @@
+# expect: probe_id_out_of_range.yaml:21: key 'monitor.probe.id': expected an id below 8, got 8
+# The probe is an id the specimen does not have (8 particles: ids 0..7).
+specimen:
+  lattice: {counts: [2, 2, 2], radius: 1.0e-3}
+material:
+  density: 7800
+  kn: 1.0e8
+  xi_n: 0.5
+  deformable: true
+  E_p: 2.0e11
+  nu_p: 0.3
+sets:
+  top: {layer: {axis: z, side: max}}
+  bottom: {layer: {axis: z, side: min}}
+constraints:
+  - {set: bottom, fix: [x, y, z]}
+loads:
+  - {set: top, curve: [[0, 0], [1.0e-5, 10.0]]}
+time: {end: 1.0e-5}
+monitor:
+  probe: {id: 8}
