@@ -1022,6 +1022,7 @@ const Fields<NeighborSpec>& neighbor_fields() {
   static const Fields<N> fields = {
       number("skin", &N::skin, kSkin, "fraction of the smallest radius"),
       number("strain_margin", &N::strain_margin, kNonNegative),
+      integer("max_pairs_per_particle", &N::max_pairs_per_particle, 1, 100000),
   };
   return fields;
 }

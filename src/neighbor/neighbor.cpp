@@ -93,8 +93,10 @@ Grid make_grid(const ParticleStore& p, double strain_margin, double skin) {
 }  // namespace
 
 std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double strain_margin,
-                                                double skin) {
+                                                double skin, std::size_t max_pairs,
+                                                bool* overflow) {
   std::vector<CandidatePair> out;
+  if (overflow) *overflow = false;
   const std::size_t n = p.size();
   if (n < 2) return out;
   const Grid g = make_grid(p, strain_margin, skin);
@@ -115,7 +117,7 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
       order[fill[cell_index[i]]++] = static_cast<std::uint32_t>(i);
   }
 
-  out.reserve(8 * n);
+  out.reserve(std::min<std::size_t>(8 * n, max_pairs));
   for (std::int64_t cz = 0; cz < dims[2]; ++cz)
     for (std::int64_t cy = 0; cy < dims[1]; ++cy)
       for (std::int64_t cx = 0; cx < dims[0]; ++cx) {
@@ -130,8 +132,14 @@ std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double s
               for (std::uint32_t s = start[c]; s < start[c + 1]; ++s) {
                 const std::uint32_t i = order[s];
                 const std::uint32_t t0 = (d == c) ? s + 1 : start[d];
-                for (std::uint32_t t = t0; t < start[d + 1]; ++t)
+                for (std::uint32_t t = t0; t < start[d + 1]; ++t) {
                   consider(p, i, order[t], strain_margin, skin, out);
+                  if (out.size() > max_pairs) {  // one too many: stop, report, keep the cap
+                    out.pop_back();
+                    if (overflow) *overflow = true;
+                    return out;
+                  }
+                }
               }
             }
       }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "ddem/parallel/collective.hpp"
 #include "ddem/parallel/migration.hpp"
@@ -178,6 +179,27 @@ double Simulation::ghost_range(double strain_margin) const {
   return search_distance(rho_max_, rho_max_, strain_margin, skin_);
 }
 
+std::vector<CandidatePair> Simulation::candidate_pairs(double margin) const {
+  const auto per = static_cast<std::size_t>(sc_.neighbor.max_pairs_per_particle);
+  const std::size_t cap = per * p_.size();  // n (n - 1) / 2 < 256 n up to n = 513
+  bool overflow = false;
+  std::vector<CandidatePair> pairs = find_candidate_pairs(p_, margin, skin_, cap, &overflow);
+  // The largest list that overflowed, over all ranks (0: none did).
+  const double worst = global_max(comm_, overflow ? static_cast<double>(p_.size()) : 0.0);
+  if (worst > 0) {
+    std::ostringstream msg;
+    msg << sc_.where("neighbor.max_pairs_per_particle")
+        << ": key 'neighbor.max_pairs_per_particle': a rank holding " << worst
+        << " particles has more than " << per << " x " << worst << " candidate pairs at step "
+        << step_
+        << ", expected at most that (particles piled on each other, or radii far apart with a "
+           "large skin?); raise neighbor.max_pairs_per_particle if the specimen is right "
+           "(docs/scenario.md, \"Limits\")";
+    throw InputError(msg.str());
+  }
+  return pairs;
+}
+
 void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
   double margin = 0;
   if (sc_.material.deformable) {
@@ -187,7 +209,7 @@ void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
     margin = std::max(sc_.neighbor.strain_margin, 1.5 * global_max(comm_, eps));
   }
   halo_.build(p_, ghost_range(margin));
-  contacts_.rebuild(p_, find_candidate_pairs(p_, margin, skin_), imported);
+  contacts_.rebuild(p_, candidate_pairs(margin), imported);
   tracker_.record(p_, skin_, margin);
   pass_.prepare(p_, contacts_);  // damping coefficients depend only on the pair's masses
   ++rebuilds_;

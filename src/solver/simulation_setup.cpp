@@ -152,7 +152,7 @@ void Simulation::distribute() {
   trace("curve cells");
   const double margin = sc_.material.deformable ? sc_.neighbor.strain_margin : 0.0;
   halo_.build(p_, ghost_range(margin));
-  const std::vector<CandidatePair> pairs = find_candidate_pairs(p_, margin, skin_);
+  const std::vector<CandidatePair> pairs = candidate_pairs(margin);
   trace("curve cells with ghosts", pairs.size());
   const std::vector<int> dest =
       cell_graph_destinations(comm_, p_, pairs, grid, size_, &rebalancer_.current());

@@ -271,6 +271,9 @@ struct TimeSpec {
 struct NeighborSpec {
   double skin = 0.2;            ///< Verlet skin as a fraction of the smallest radius, > 0
   double strain_margin = 0.02;  ///< DDEM strain headroom in the search distance, >= 0
+  /// The candidate list of a rank holds at most this many pairs per particle it stores
+  /// (owned and ghosts); more is bad input (exit 2), checked as the list grows.
+  int max_pairs_per_particle = 256;
 };
 
 struct OutputSpec {

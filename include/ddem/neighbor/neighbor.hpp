@@ -1,6 +1,7 @@
 #pragma once
 // Neighbor search (infrastructure, no physics): cell lists producing a Verlet candidate list
 // with a skin, and the test that decides when it must be rebuilt.
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -19,8 +20,12 @@ inline double search_distance(double rho_a, double rho_b, double strain_margin, 
 
 /// All pairs (at least one owned) closer than search_distance, sorted by (gid[a], gid[b]).
 /// Cell lists with cells no smaller than the largest search distance: O(N).
+/// The list holds at most `max_pairs` pairs: when one more would be added, the search stops and
+/// `*overflow` (if given) is set, so that memory stays bounded whatever the positions and radii
+/// (the caller reports it, collectively).
 std::vector<CandidatePair> find_candidate_pairs(const ParticleStore& p, double strain_margin,
-                                                double skin);
+                                                double skin, std::size_t max_pairs = SIZE_MAX,
+                                                bool* overflow = nullptr);
 
 /// Reference O(N^2) implementation, for tests.
 std::vector<CandidatePair> find_candidate_pairs_brute_force(const ParticleStore& p,

@@ -206,6 +206,10 @@ class Simulation {
   bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
   void rebuild(const std::vector<ContactRecord>& imported = {});
+  /// Collective: the candidate pairs of the stored particles, at most
+  /// neighbor.max_pairs_per_particle per particle; InputError on every rank if a
+  /// rank's list would hold more.
+  std::vector<CandidatePair> candidate_pairs(double margin) const;
   void migrate_to(const std::vector<int>& destination);  // per owned local index
   void contact_forces();
   void wall_pass();
