@@ -1,9 +1,13 @@
 #include "ddem/specimen/specimen.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -133,6 +137,34 @@ double lattice_count_estimate(const LatticeSpec& spec) {
   }
 }
 
+double particle_file_byte_limit(const SpecimenSpec& spec) {
+  return kParticleFileBaseBytes +
+         kParticleFileBytesPerParticle * static_cast<double>(spec.max_particles);
+}
+
+void check_particle_file(const SpecimenSpec& spec) {
+  // stat, not open: a FIFO would block an open, a device has no size.
+  struct stat st {};
+  std::string problem;
+  if (::stat(spec.file.c_str(), &st) != 0)
+    problem = std::string("cannot open particle file '") + spec.file + "': " + std::strerror(errno);
+  else if (!S_ISREG(st.st_mode))
+    problem = "cannot open particle file '" + spec.file +
+              "': not a regular file (a directory, FIFO, device or socket)";
+  else if (static_cast<double>(st.st_size) > particle_file_byte_limit(spec)) {
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "%s: %lld bytes, expected at most %.4g bytes (%.0f bytes per particle for at "
+                  "most %.4g particles); raise the limit with --max-particles N (docs/scenario.md, "
+                  "\"Limits\")",
+                  spec.file.c_str(), static_cast<long long>(st.st_size),
+                  particle_file_byte_limit(spec), kParticleFileBytesPerParticle,
+                  static_cast<double>(spec.max_particles));
+    problem = text;
+  }
+  if (!problem.empty()) throw InputError(problem);
+}
+
 void check_particle_limit(const SpecimenSpec& spec, double n_read) {
   const double limit = static_cast<double>(spec.max_particles);
   char text[320];
@@ -151,6 +183,7 @@ void check_particle_limit(const SpecimenSpec& spec, double n_read) {
                   static_cast<long long>(spec.packing->count), limit, raise);
     throw InputError(text);
   }
+  if (!spec.lattice && !spec.packing && !spec.file.empty()) check_particle_file(spec);
   if (n_read > limit) {
     std::snprintf(text, sizeof text, "%s: %.4g particles, expected at most %.4g; %s",
                   spec.file.c_str(), n_read, limit, raise);

@@ -5,7 +5,9 @@
 2 MPI ranks and must exit with status 2 and exactly one `ddem: error:` line on stderr, containing
 the fragment, and write nothing: its working directory (where the default output.directory
 lies) stays empty and the corpus folder unchanged. Also: a scenario that is a FIFO, and a lattice
-of 10^9 particles under `ulimit -v` (refused before anything is allocated).
+of 10^9 particles under `ulimit -v` (refused before anything is allocated); particle files and
+checkpoints that are FIFOs or devices (refused without blocking) and particle files over the
+size cap (refused from their size, before a byte is read).
 
 usage: test_bad_inputs.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
@@ -39,6 +41,8 @@ REQUIRED = [
     "scenario_is_device", "stability_csv_unwritable", "generate_out_unwritable",
     "stats_cylinder_and_box", "stats_huge_coordinates", "str_tag_number", "unknown_tag_number",
     "garbage_value_clipped",
+    # run-start checks name file:line: key; the candidate-pair cap
+    "set_ids_out_of_range", "probe_id_out_of_range", "candidate_pairs_over_cap",
 ]
 
 
@@ -142,6 +146,77 @@ class BadInputs(unittest.TestCase):
                 self.assertEqual(code, 2, msg=err)
                 self.assertIn("expected at most 1e+08", err)
         self.assertEqual(os.listdir(work), [])
+
+    def special_file_case(self, name, make):
+        """Work directory `name` holding scenario.yaml, whose specimen.file is made by `make`."""
+        work = os.path.join(ARGS.work, name)
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        target = make(work)
+        scenario = os.path.join(work, "scenario.yaml")
+        with open(os.path.join(corpus_dir(), "empty_particle_set.yaml"), encoding="utf-8") as f:
+            text = f.read().replace("file: empty_particle_set.csv", "file: " + target)
+        with open(scenario, "w", encoding="utf-8") as f:
+            f.write(text)
+        return work, scenario
+
+    def assert_refused(self, argv, work, fragment, keep):
+        """Exit 2, one error line holding `fragment`, and no file in `work` but `keep`."""
+        code, err = run_ddem(argv, work)
+        errors = [line for line in err.splitlines() if line.startswith("ddem: error:")]
+        self.assertEqual(code, 2, msg=err)
+        self.assertEqual(len(errors), 1, msg=err)
+        self.assertIn(fragment, errors[0])
+        self.assertEqual(sorted(os.listdir(work)), sorted(keep), "a refused run wrote files")
+
+    def test_particle_file_fifo_or_device_does_not_block(self):
+        # Nobody writes to the FIFO: an open for reading would block until the timeout.
+        def fifo(work):
+            os.mkfifo(os.path.join(work, "particles.csv"))
+            return "particles.csv"
+        for name, make in (("particle_fifo", fifo), ("particle_device", lambda w: "/dev/zero")):
+            with self.subTest(file=name):
+                work, scenario = self.special_file_case(name, make)
+                keep = os.listdir(work)
+                self.assert_refused(["run", scenario], work, "not a regular file", keep)
+
+    def test_particle_file_over_the_size_cap(self):
+        # A sparse file of 64 GiB (no disk space used): more than 256 bytes for each of the 1e8
+        # particles allowed, refused from its size before a byte is read; --max-particles
+        # lowers the cap with the count.
+        for suffix in ("csv", "h5"):
+            with self.subTest(format=suffix):
+                def sparse(work):
+                    with open(os.path.join(work, "huge." + suffix), "wb") as f:
+                        f.truncate(64 << 30)
+                    return "huge." + suffix
+                work, scenario = self.special_file_case("particle_size_" + suffix, sparse)
+                keep = os.listdir(work)
+                self.assert_refused(["run", scenario], work,
+                                    "huge.%s: %d bytes, expected at most 2.56e+10 bytes" %
+                                    (suffix, 64 << 30), keep)
+        def rows(work):  # 1,800 good rows (about 72 kB): above the cap of 10 particles
+            with open(os.path.join(work, "rows.csv"), "w", encoding="utf-8") as f:
+                for i in range(1800):
+                    f.write("%.9f,%.9f,%.9f,0.001\n" % (0.002 * i, 0.0, 0.0))
+            return "rows.csv"
+        work, scenario = self.special_file_case("particle_size_lowered", rows)
+        keep = os.listdir(work)
+        self.assert_refused(["run", scenario, "--max-particles", "10"], work,
+                            "expected at most 6.81e+04 bytes (256 bytes per particle for at most "
+                            "10 particles)", keep)
+
+    def test_checkpoint_fifo_or_device_does_not_block(self):
+        work = os.path.join(ARGS.work, "checkpoint_special")
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        fifo = os.path.join(work, "checkpoint.h5")
+        os.mkfifo(fifo)
+        for target in (fifo, "/dev/zero"):
+            with self.subTest(checkpoint=target):
+                self.assert_refused(["run", "--restart", target], work,
+                                    "checkpoint '%s' does not exist or is not a regular file" %
+                                    target, ["checkpoint.h5"])
 
     def test_header_is_required(self):
         # The runner itself rejects a case without its expectation (so no case passes blindly).

@@ -58,8 +58,19 @@ std::int64_t lattice_size(const LatticeSpec& spec);
 /// The particle count a lattice has, computed in floating point (no overflow, no allocation).
 double lattice_count_estimate(const LatticeSpec& spec);
 
+/// Particle files are at most kParticleFileBaseBytes + kParticleFileBytesPerParticle times
+/// spec.max_particles bytes (a CSV row of five %.17g numbers is about 120 bytes).
+inline constexpr double kParticleFileBaseBytes = 65536;
+inline constexpr double kParticleFileBytesPerParticle = 256;
+double particle_file_byte_limit(const SpecimenSpec& spec);
+
+/// InputError naming the file if spec.file is not a regular file (checked with stat, so a FIFO
+/// never blocks) or is larger than particle_file_byte_limit(spec); called before any read.
+void check_particle_file(const SpecimenSpec& spec);
+
 /// InputError naming the key if the specimen asks for more than spec.max_particles particles
-/// (lattice counts, packing count), or if `n_read` (a file's particles) exceeds it.
+/// (lattice counts, packing count), or if `n_read` (a file's particles) exceeds it; a particle
+/// file is first checked by check_particle_file.
 void check_particle_limit(const SpecimenSpec& spec, double n_read = 0);
 
 /// The specimen a scenario describes: a lattice, a packing (generate_packing; `progress` is
