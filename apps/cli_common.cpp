@@ -13,6 +13,7 @@
 #include <filesystem>
 
 #include "ddem/core/leak_check.hpp"
+#include "ddem/io/output.hpp"
 #include "ddem/io/scenario.hpp"
 
 namespace ddem::cli {
@@ -169,6 +170,19 @@ int run_in_petsc_session(const Args& args, const char* program, int rank, PetscC
     // Every rank read the same input and failed the same way; rank 0 speaks for all.
     if (rank == 0) print_error(e.what());
     code = 2;
+  } catch (const OutputError& e) {
+    // A full disk, say: thrown on every rank together, with the same message.
+    if (rank == 0)
+      print_error(std::string(e.what()) +
+                  "; the files written before are kept (the last checkpoint can be restarted "
+                  "from once there is room)");
+    code = 1;
+    // HDF5 would close a half-written file in MPI_Finalize, collectively, and wait forever:
+    // then every rank ends here, after rank 0's message is out.
+    int left_open = hdf5_file_left_open() ? 1 : 0;
+    std::fflush(stderr);
+    MPI_Allreduce(MPI_IN_PLACE, &left_open, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    if (left_open) MPI_Abort(MPI_COMM_WORLD, 1);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ddem: error (rank %d): %s\n", rank, e.what());
     PetscFinalize();

@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "ddem/core/leak_check.hpp"
+#include "ddem/io/output.hpp"
 #include "ddem/run/runner.hpp"
 #include "ddem/version.hpp"
 
@@ -102,6 +103,7 @@ int main(int argc, char** argv) {
   // First of all, so that the window in which SIGTERM/SIGUSR1 kill a run outright is as short
   // as it can be (docs/running.md, "Signals under mpirun"); other commands keep the defaults.
   if (argc > 1 && std::strcmp(argv[1], "run") == 0) ddem::install_stop_handlers_early();
+  ddem::keep_hdf5_files_at_exit();  // before any HDF5 call
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

@@ -111,6 +111,20 @@ add_test(NAME cli_bad_inputs
 set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
                                                LABELS cli)
 
+# A full disk (ENOSPC from the LD_PRELOAD shim full_disk_shim.c, EFBIG from a file size limit) in
+# each output: exit 1, one message, no .tmp left, the last checkpoint restarts. About 40 s.
+# The shim is built without sanitizers (it is preloaded before their runtime).
+add_library(ddem_full_disk_shim MODULE cli/full_disk_shim.c)
+target_compile_options(ddem_full_disk_shim PRIVATE -Wall -Wextra)
+target_link_libraries(ddem_full_disk_shim PRIVATE ${CMAKE_DL_LIBS})
+add_test(NAME cli_full_disk
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_full_disk.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/cli_full_disk
+                 --shim $<TARGET_FILE:ddem_full_disk_shim>)
+set_tests_properties(cli_full_disk PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 300
+                     PROCESSORS 2 LABELS cli)
+
 # Provenance in every output: summary.txt, the provenance_* attributes of every .h5 file and
 # the resolved scenario of a short 2-rank run of the Section 5.1 example, and of a generated
 # specimen; the commit against `git rev-parse HEAD`. About 10 s.

@@ -236,7 +236,7 @@ void BrokenBondWriter::write(double time, std::int64_t step, bool new_frame) {
     }
   }
   error = broadcast_error(comm_, std::move(error));
-  if (!error.empty()) throw std::runtime_error(error);
+  if (!error.empty()) throw OutputError(error);
 }
 
 void BrokenBondWriter::write_files() const {
@@ -255,9 +255,11 @@ void BrokenBondWriter::write_files() const {
     throw;
   }
   fs::rename(tmp_path, final_path, ec);
-  if (ec)
-    throw std::runtime_error("cannot rename '" + tmp_path.string() + "' to '" +
-                             final_path.string() + "': " + ec.message());
+  if (ec) {
+    fs::remove(tmp_path, ec);
+    throw OutputError("cannot rename '" + tmp_path.string() + "' to '" + final_path.string() +
+                      "': " + ec.message());
+  }
   write_text_atomically(fs::path(directory_) / "broken_bonds.xdmf", xdmf_index(frames),
                         "XDMF index");
 }

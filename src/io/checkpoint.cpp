@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -35,10 +36,11 @@ static_assert(sizeof(BondState) == 1);
 // crash right after the rename cannot leave a named but empty checkpoint.
 std::string sync_file(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) return "cannot open '" + path + "' to sync it";
+  if (fd < 0) return "cannot open '" + path + "' to sync it: " + std::strerror(errno);
   const int status = ::fsync(fd);
+  const int err = errno;
   ::close(fd);
-  return status == 0 ? std::string() : "cannot sync '" + path + "' to disk";
+  return status == 0 ? std::string() : "cannot sync '" + path + "' to disk: " + std::strerror(err);
 }
 
 // How each field type of the particle table is stored: HDF5 types, columns per row, and how
@@ -467,12 +469,12 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
   } catch (const std::exception& e) {
     error = e.what();  // the same on every rank: the calls above are collective
   }
-  if (!error.empty()) {
+  if (!error.empty()) {  // every rank: the failures of ParallelWriter are agreed on
     if (rank == 0) {
       std::error_code ec;
-      fs::remove(tmp, ec);
+      fs::remove(tmp, ec);  // the previous checkpoint stays as it was
     }
-    throw std::runtime_error(error);
+    throw OutputError(error);
   }
 
   // Every rank has closed the file; rank 0 makes it durable and gives it its name.
@@ -484,9 +486,11 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
       fs::rename(tmp, path, ec);
       if (ec) error = "cannot rename checkpoint '" + tmp + "' to '" + path + "': " + ec.message();
     }
+    std::error_code ec;
+    if (!error.empty()) fs::remove(tmp, ec);
   }
   error = broadcast_error(comm, std::move(error));
-  if (!error.empty()) throw std::runtime_error(error);
+  if (!error.empty()) throw OutputError(error);
 }
 
 CheckpointData read_checkpoint_slice(MPI_Comm comm, const std::string& path) {

@@ -1,13 +1,16 @@
 #include "io/hdf5_io.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
 
 #include "ddem/io/provenance.hpp"
+#include "ddem/io/scenario.hpp"
 #include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exchange.hpp"
 
 namespace ddem::h5 {
 
@@ -72,8 +75,9 @@ ParallelWriter::ParallelWriter(MPI_Comm comm, std::string path, std::string labe
   check(H5Pset_fapl_mpio(fapl.get(), comm_, MPI_INFO_NULL), "select the MPI-IO driver");
   // Metadata written once by one rank rather than by all.
   check(H5Pset_coll_metadata_write(fapl.get(), true), "enable collective metadata writes");
-  file_ = check(H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
-                "create the file");
+  errno = 0;
+  file_ = check_all(H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
+                    "create the file");
   dxpl_ = check(H5Pcreate(H5P_DATASET_XFER), H5Pclose, "create a transfer list");
   check(H5Pset_dxpl_mpio(dxpl_.get(), H5FD_MPIO_COLLECTIVE), "select collective transfers");
   dcpl_ = check(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create a dataset creation list");
@@ -98,9 +102,10 @@ std::int64_t ParallelWriter::dataset(const char* name, hid_t file_type, hid_t me
   const hsize_t file_dims[2] = {static_cast<hsize_t>(n_global), cols};
   Handle file_space = check(H5Screate_simple(rank, file_dims, nullptr), H5Sclose,
                             "create the file dataspace of " + what);
-  Handle dset = check(H5Dcreate2(file_.get(), name, file_type, file_space.get(), lcpl_.get(),
-                                 dcpl_.get(), H5P_DEFAULT),
-                      H5Dclose, "create " + what);
+  errno = 0;
+  Handle dset = check_all(H5Dcreate2(file_.get(), name, file_type, file_space.get(), lcpl_.get(),
+                                     dcpl_.get(), H5P_DEFAULT),
+                          H5Dclose, "create " + what);
   // A rank without rows still takes part, with empty selections (a 0-row dataspace is not a
   // valid memory space in every HDF5 version, so it gets one row and selects none).
   const hsize_t mem_dims[2] = {std::max<hsize_t>(n_local, 1), cols};
@@ -119,9 +124,10 @@ std::int64_t ParallelWriter::dataset(const char* name, hid_t file_type, hid_t me
   // rank knows the global count, so all skip the collective write together.
   if (n_global > 0) {
     const double dummy = 0;  // some HDF5 versions reject a null buffer even for no elements
-    check(H5Dwrite(dset.get(), mem_type, mem_space.get(), file_space.get(), dxpl_.get(),
-                   data != nullptr && n_local > 0 ? data : &dummy),
-          "write " + what);
+    errno = 0;
+    check_all(H5Dwrite(dset.get(), mem_type, mem_space.get(), file_space.get(), dxpl_.get(),
+                       data != nullptr && n_local > 0 ? data : &dummy),
+              "write " + what);
   }
   if (components != nullptr) string_attribute_on(dset.get(), "components", components, what);
   if (checksums_) {
@@ -144,9 +150,10 @@ void ParallelWriter::scalar_attribute_on(hid_t loc, const char* name, hid_t file
                                          const std::string& owner) {
   const std::string what = std::string("attribute '") + name + "' of " + owner;
   Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-  Handle attr = check(H5Acreate2(loc, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                      H5Aclose, "create " + what);
-  check(H5Awrite(attr.get(), mem_type, value), "write " + what);
+  errno = 0;
+  Handle attr = check_all(H5Acreate2(loc, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                          H5Aclose, "create " + what);
+  check_all(H5Awrite(attr.get(), mem_type, value), "write " + what);
 }
 
 void ParallelWriter::string_attribute(const char* name, const std::string& value) {
@@ -180,7 +187,8 @@ void ParallelWriter::close() {
   lcpl_.close();
   dcpl_.close();
   dxpl_.close();
-  check(file_.close(), "close (flush) the file");
+  errno = 0;
+  check_all(file_.close(), "close (flush) the file");
 }
 
 void ParallelWriter::string_attribute_on(hid_t loc, const char* name, const std::string& value,
@@ -190,10 +198,11 @@ void ParallelWriter::string_attribute_on(hid_t loc, const char* name, const std:
   check(H5Tset_size(type.get(), std::max<std::size_t>(value.size(), 1)),
         "size the string type of " + what);
   Handle space = check(H5Screate(H5S_SCALAR), H5Sclose, "create the dataspace of " + what);
-  Handle attr = check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                      H5Aclose, "create " + what);
+  errno = 0;
+  Handle attr = check_all(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                          H5Aclose, "create " + what);
   const std::string padded = value.empty() ? std::string(1, '\0') : value;
-  check(H5Awrite(attr.get(), type.get(), padded.data()), "write " + what);
+  check_all(H5Awrite(attr.get(), type.get(), padded.data()), "write " + what);
 }
 
 void ParallelWriter::fail(const std::string& what) const {
@@ -209,6 +218,57 @@ Handle ParallelWriter::check(hid_t id, Handle::Closer closer, const std::string&
 
 void ParallelWriter::check(herr_t status, const std::string& what) const {
   if (status < 0) fail(what);
+}
+
+namespace {
+
+/// The system's reason for a failed write, if errno holds one that a write can cause.
+std::string write_errno_text(int err) {
+  switch (err) {
+    case ENOSPC:
+    case EFBIG:
+    case EDQUOT:
+    case EIO:
+    case EROFS:
+    case EACCES:
+      return std::strerror(err);
+    default:
+      return {};
+  }
+}
+
+}  // namespace
+
+namespace {
+bool g_file_left_open = false;
+}  // namespace
+
+void keep_files_at_exit() { H5dont_atexit(); }
+
+bool file_left_open() { return g_file_left_open; }
+
+void ParallelWriter::check_all(herr_t status, const std::string& what) {
+  const int err = errno;  // before any other call can change it
+  std::string message;
+  if (status < 0) {
+    const std::string detail = take_error(), reason = write_errno_text(err);
+    message = label_ + " '" + path_ + "': failed to " + what +
+              (reason.empty() ? "" : ": " + reason) + (detail.empty() ? "" : " (" + detail + ")");
+  }
+  // One reduction when all went well; the lowest failing rank's message otherwise.
+  if (std::string first = first_error(comm_, message); !first.empty()) {
+    if (file_.get() >= 0) {  // a collective close would wait forever: the ranks' states differ
+      file_.abandon();
+      g_file_left_open = true;
+    }
+    throw OutputError(first);
+  }
+}
+
+Handle ParallelWriter::check_all(hid_t id, Handle::Closer closer, const std::string& what) {
+  Handle h(id, closer);  // closed if another rank failed (an invalid id is never closed)
+  check_all(static_cast<herr_t>(id < 0 ? -1 : 0), what);
+  return h;
 }
 
 // ---- Reader ----

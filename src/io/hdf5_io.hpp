@@ -43,11 +43,20 @@ class Handle {
     id_ = H5I_INVALID_HID;
     return status;
   }
+  /// Forgets the id without closing it (a file left open on purpose, see ParallelWriter).
+  void abandon() noexcept { id_ = H5I_INVALID_HID; }
 
  private:
   hid_t id_ = H5I_INVALID_HID;
   Closer closer_ = nullptr;
 };
+
+/// Before any other HDF5 call: HDF5 does not close open files at exit (a file a failed
+/// ParallelWriter left open would make the ranks wait for each other forever).
+void keep_files_at_exit();
+
+/// Whether a ParallelWriter of this process left a file open after a failed write.
+bool file_left_open();
 
 /// Turns HDF5's automatic error-stack printing off for a scope (failures become exceptions
 /// carrying the stack's innermost message instead) and restores the caller's setting.
@@ -86,8 +95,15 @@ struct Rows {
 };
 
 /// One file open for a collective write. Every dataset is distributed by rows: each rank
-/// contributes its own rows, stacked in rank order. Throws std::runtime_error naming `label`
-/// and the file on any HDF5 failure (the same on every rank, as the calls are collective).
+/// contributes its own rows, stacked in rank order. A failure of a call that writes (file
+/// creation, dataset and attribute creation and writes, the close) is agreed on by all ranks,
+/// which throw OutputError with the same message (the lowest failing rank's, naming `label`,
+/// the file and the system's reason, "No space left on device" say): one rank's full disk
+/// cannot leave the others waiting in a collective call. After such a failure the file is left
+/// open, never closed: the ranks' HDF5 states differ then, and a collective close would wait
+/// forever (the caller removes the file; as HDF5 would still close it in MPI_Finalize, `ddem`
+/// ends such a run with MPI_Abort after its message, see file_left_open). Other failures throw
+/// std::runtime_error.
 class ParallelWriter {
  public:
   ParallelWriter(MPI_Comm comm, std::string path, std::string label);
@@ -117,6 +133,9 @@ class ParallelWriter {
   [[noreturn]] void fail(const std::string& what) const;
   Handle check(hid_t id, Handle::Closer closer, const std::string& what) const;
   void check(herr_t status, const std::string& what) const;
+  /// Collective: as check, but every rank learns whether any rank failed (see the class).
+  Handle check_all(hid_t id, Handle::Closer closer, const std::string& what);
+  void check_all(herr_t status, const std::string& what);
   void string_attribute_on(hid_t loc, const char* name, const std::string& value,
                            const std::string& owner);
   void scalar_attribute_on(hid_t loc, const char* name, hid_t file_type, hid_t mem_type,

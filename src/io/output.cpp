@@ -130,6 +130,10 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
 
 }  // namespace
 
+void keep_hdf5_files_at_exit() { h5::keep_files_at_exit(); }
+
+bool hdf5_file_left_open() { return h5::file_left_open(); }
+
 // ---- SnapshotWriter ----
 
 SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::string directory, const Provenance* provenance)
@@ -147,7 +151,7 @@ SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::string directory, const Prove
   }
   // The broadcast doubles as the barrier: nobody writes before the directory exists.
   error = broadcast_error(comm_, std::move(error));
-  if (!error.empty()) throw std::runtime_error(error);
+  if (!error.empty()) throw OutputError(error);
 }
 
 void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t step) {
@@ -159,7 +163,7 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   const fs::path tmp_path = fs::path(final_path.string() + ".tmp");
   try {
     write_snapshot_file(comm_, tmp_path, p, time, step, rows, provenance_);
-  } catch (const std::exception&) {
+  } catch (const OutputError&) {  // every rank: the file is closed on all of them
     std::error_code ec;
     if (rank_ == 0) fs::remove(tmp_path, ec);  // a full disk, say: no .tmp is left behind
     throw;
@@ -196,7 +200,7 @@ void SnapshotWriter::write(const ParticleStore& p, double time, std::int64_t ste
   MPI_Bcast(&renamed, 1, MPI_INT, 0, comm_);
   error = broadcast_error(comm_, std::move(error));
   if (renamed) entries_ = std::move(next);
-  if (!error.empty()) throw std::runtime_error(error);
+  if (!error.empty()) throw OutputError(error);
 }
 
 void SnapshotWriter::resume(std::int64_t max_step) {
@@ -302,7 +306,7 @@ TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
 
 TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
                                    std::vector<std::string> columns, const Continue& resume)
-    : path_(path), n_columns_(columns.size()) {
+    : comm_(comm), path_(path), n_columns_(columns.size()) {
   MPI_Comm_rank(comm, &rank_);
   if (columns.empty()) throw std::invalid_argument("TimeSeriesWriter '" + path + "': no columns");
   for (const std::string& c : columns) {
@@ -346,10 +350,7 @@ TimeSeriesWriter::TimeSeriesWriter(MPI_Comm comm, const std::string& path,
     }
   }
   MPI_Bcast(&error, 1, MPI_INT, 0, comm);
-  if (error != 0) {
-    throw std::runtime_error("TimeSeriesWriter: cannot write '" + path +
-                             "': " + std::strerror(error));
-  }
+  if (error != 0) throw OutputError("cannot write '" + path + "': " + std::strerror(error));
 }
 
 TimeSeriesWriter::~TimeSeriesWriter() {
@@ -362,15 +363,19 @@ void TimeSeriesWriter::row(const std::vector<double>& values) {
                                 std::to_string(values.size()) + " values for " +
                                 std::to_string(n_columns_) + " columns");
   }
-  if (file_ == nullptr) return;
-  int status = 0;
-  for (std::size_t i = 0; i < values.size() && status >= 0; ++i) {
-    status = std::fprintf(file_, i == 0 ? "%.10g" : ",%.10g", values[i]);
+  int error = 0;
+  if (file_ != nullptr) {
+    errno = 0;
+    int status = 0;
+    for (std::size_t i = 0; i < values.size() && status >= 0; ++i)
+      status = std::fprintf(file_, i == 0 ? "%.10g" : ",%.10g", values[i]);
+    if (status < 0 || std::fputc('\n', file_) == EOF || std::fflush(file_) != 0)
+      error = errno != 0 ? errno : EIO;
   }
-  if (status < 0 || std::fputc('\n', file_) == EOF || std::fflush(file_) != 0) {
-    throw std::runtime_error("TimeSeriesWriter: cannot write a row to '" + path_ +
-                             "': " + std::strerror(errno));
-  }
+  // Rank 0's outcome, for every rank: a failed row ends the run on all of them together.
+  MPI_Bcast(&error, 1, MPI_INT, 0, comm_);
+  if (error != 0)
+    throw OutputError("cannot write a row to '" + path_ + "': " + std::strerror(error));
 }
 
 }  // namespace ddem

@@ -17,6 +17,7 @@
 #include "ddem/parallel/collective.hpp"
 #include "ddem/run/run_directory.hpp"
 #include "ddem/run/uniaxial.hpp"
+#include "io/text_file.hpp"
 
 namespace ddem {
 
@@ -161,13 +162,9 @@ std::string checkpoint_path(const Scenario& sc) {
 namespace {
 
 /// The resolved scenario: the run id line, the scenario, its `provenance:` section (which the
-/// scenario reader ignores). False if it could not be written.
-bool write_resolved(const std::string& dir, const Scenario& sc, const std::string& run_id,
-                    const Provenance& prov) {
-  std::ofstream out(dir + "/scenario.resolved.yaml");
-  out << "# ddem run id: " << run_id << "\n" << sc.resolved_yaml << provenance_yaml(prov);
-  out.flush();
-  return static_cast<bool>(out);
+/// scenario reader ignores).
+std::string resolved_text(const Scenario& sc, const std::string& run_id, const Provenance& prov) {
+  return "# ddem run id: " + run_id + "\n" + sc.resolved_yaml + provenance_yaml(prov);
 }
 
 /// Empty if the reference values are for the time the run ended at (the run's last step is the
@@ -226,19 +223,26 @@ std::string agreed_run_id(MPI_Comm comm, const RunOptions& options) {
 /// the resolved scenario with the run id. InputError on every rank if any of it fails.
 void claim_output_directory(MPI_Comm comm, const Scenario& sc, const DirectoryClaim& claim,
                             const Provenance& prov, RunLock& lock) {
-  std::string error;
+  std::string error, output_error;
   const std::string& dir = sc.output.directory;
   if (rank_of(comm) == 0) {
     error = lock.acquire(dir, claim.run_id);
     if (error.empty()) error = ownership_error(sc, claim);
     if (error.empty() && claim.overwrite) error = remove_run_files(sc);
-    if (error.empty() && !write_resolved(dir, sc, claim.run_id, prov))
-      error =
-          sc.file + ": key 'output.directory': cannot write '" + dir + "/scenario.resolved.yaml'";
-    if (!error.empty()) lock.release();
+    if (error.empty()) {
+      try {  // the directory passed every check: a failure here is a full disk, say
+        write_text_atomically(dir + "/scenario.resolved.yaml",
+                              resolved_text(sc, claim.run_id, prov), "resolved scenario");
+      } catch (const OutputError& e) {
+        output_error = e.what();
+      }
+    }
+    if (!error.empty() || !output_error.empty()) lock.release();
   }
   error = broadcast_error(comm, std::move(error));
   if (!error.empty()) throw InputError(error);
+  output_error = broadcast_error(comm, std::move(output_error));
+  if (!output_error.empty()) throw OutputError(output_error);
 }
 
 /// "N steps per row" of an output: the scenario's value, or about `rows_per_run` rows over the run.
@@ -340,8 +344,8 @@ class ScenarioRun {
   void print_progress(std::int64_t s, double& last_progress) const;
   std::string summary_text(const double (&maxt)[kPhases], std::int64_t steps_run,
                            double loop_seconds, const ResourceUse& use) const;
-  void write_timings(const double (&maxt)[kPhases], std::int64_t steps_run, double loop_seconds,
-                     const ResourceUse& use) const;
+  std::string timings_text(const double (&maxt)[kPhases], std::int64_t steps_run,
+                           double loop_seconds, const ResourceUse& use) const;
 
   /// Times `write` into the output phase of this rank.
   template <class F>
@@ -628,9 +632,9 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
 
 /// Machine-readable timing for scaling studies (scripts/strong_scaling.py, weak_scaling.py):
 /// the phase columns, then set-up seconds and peak RSS per rank (MiB; min, mean, max).
-void ScenarioRun::write_timings(const double (&maxt)[kPhases], std::int64_t steps_run,
-                                double loop_seconds, const ResourceUse& use) const {
-  std::ofstream timing(dir_ + "/timings.csv");
+std::string ScenarioRun::timings_text(const double (&maxt)[kPhases], std::int64_t steps_run,
+                                      double loop_seconds, const ResourceUse& use) const {
+  std::ostringstream timing;
   timing << "ranks,particles,steps,loop_seconds";
   for (int k = 0; k < kPhases; ++k) timing << "," << kPhaseNames[k];
   timing << ",setup_seconds,peak_rss_mb_min,peak_rss_mb_mean,peak_rss_mb_max";
@@ -640,6 +644,7 @@ void ScenarioRun::write_timings(const double (&maxt)[kPhases], std::int64_t step
   timing << "," << use.setup_seconds << "," << use.rss_mb_min << "," << use.rss_mb_mean << ","
          << use.rss_mb_max;
   timing << "\n";
+  return timing.str();
 }
 
 /// Phase times, maximum over ranks (the slowest rank sets the pace; collective), set-up time and
@@ -654,10 +659,13 @@ void ScenarioRun::write_summary() {
   const double loop_seconds = MPI_Wtime() - loop_start_;
   const std::int64_t steps_run = sim_.step_count() - (first_step_ - 1);  // by this process
   const ResourceUse use = resource_use(comm_, setup_seconds_);
+  const std::string summary =
+      rank_ == 0 ? summary_text(maxt, steps_run, loop_seconds, use) : std::string();
+  write_text_on_rank0(comm_, dir_ + "/summary.txt", summary + provenance_text(prov_), "summary");
+  write_text_on_rank0(comm_, dir_ + "/timings.csv",
+                      rank_ == 0 ? timings_text(maxt, steps_run, loop_seconds, use) : "",
+                      "timings");
   if (rank_ != 0) return;
-  const std::string summary = summary_text(maxt, steps_run, loop_seconds, use);
-  std::ofstream(dir_ + "/summary.txt") << summary << provenance_text(prov_);
-  write_timings(maxt, steps_run, loop_seconds, use);
   if (!quiet_) {
     std::fputs(summary.c_str(), stdout);
     std::printf("  output: %s/{series.csv, particles.xdmf, snapshots/, summary.txt%s}\n",
@@ -674,7 +682,8 @@ void ScenarioRun::finish_provenance() {
   }
   broadcast_from_root(comm_, now);
   prov_.end_time.assign(now.begin(), now.end());
-  if (rank_ == 0) write_resolved(dir_, sc_, run_id_, prov_);
+  write_text_on_rank0(comm_, dir_ + "/scenario.resolved.yaml", resolved_text(sc_, run_id_, prov_),
+                      "resolved scenario");
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <limits>
 
+#include "io/text_file.hpp"
+
 namespace ddem {
 
 namespace {
@@ -164,7 +166,8 @@ UniaxialRecorder::UniaxialRecorder(MPI_Comm comm, const Simulation& sim, const M
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
   if (resume_step < 0) {
-    if (rank == 0) std::ofstream(dir + "/specimen_stats.csv") << format_uniaxial_specimen_csv(s);
+    write_text_on_rank0(comm, dir + "/specimen_stats.csv", format_uniaxial_specimen_csv(s),
+                        "specimen statistics");
     writer_ = std::make_unique<TimeSeriesWriter>(comm, dir + "/macro.csv", uniaxial_columns());
   } else {
     writer_ = std::make_unique<TimeSeriesWriter>(

@@ -13,6 +13,16 @@
 
 namespace ddem {
 
+/// Call first thing in a program that writes outputs (before any HDF5 call): HDF5 then leaves
+/// files open at exit. A writer that failed (a full disk) leaves its file open on purpose,
+/// since the ranks can no longer close it together (see OutputError).
+void keep_hdf5_files_at_exit();
+
+/// True once a writer of this process failed in the middle of an HDF5 file and left it open:
+/// HDF5 would try to close it collectively in MPI_Finalize and wait forever, so the program
+/// must end with MPI_Abort instead (after its one message).
+bool hdf5_file_left_open();
+
 /// Writes one HDF5 file per snapshot, `<dir>/snapshots/snap_<step>.h5`, each holding the owned
 /// particles of every rank (collective, each rank its own contiguous slab; rank order), and keeps
 /// `<dir>/particles.xdmf` as a temporal collection of all snapshots written so far (rewritten
@@ -61,8 +71,8 @@ class SnapshotWriter {
 /// other ranks' calls are no-ops.
 class TimeSeriesWriter {
  public:
-  /// Collective (so that every rank throws std::runtime_error, naming the path, if rank 0
-  /// cannot create the file). Column names must be non-empty and free of commas, quotes and
+  /// Collective (so that every rank throws OutputError, naming the path and the reason, if
+  /// rank 0 cannot create the file). Column names must be non-empty and free of commas, quotes and
   /// line breaks (std::invalid_argument otherwise).
   TimeSeriesWriter(MPI_Comm comm, const std::string& path, std::vector<std::string> columns);
   /// Continues an existing file (a restarted run): if it has the same header, keeps the rows
@@ -77,11 +87,13 @@ class TimeSeriesWriter {
   ~TimeSeriesWriter();
   TimeSeriesWriter(const TimeSeriesWriter&) = delete;
   TimeSeriesWriter& operator=(const TimeSeriesWriter&) = delete;
-  /// values.size() must equal the number of columns (std::invalid_argument otherwise, on every
-  /// rank). Values are written with %.10g; a failed write throws std::runtime_error on rank 0.
+  /// Collective. values.size() must equal the number of columns (std::invalid_argument
+  /// otherwise, on every rank). Values are written with %.10g; a failed write (a full disk)
+  /// throws OutputError on every rank, naming the file and the reason.
   void row(const std::vector<double>& values);
 
  private:
+  MPI_Comm comm_;
   int rank_ = 0;
   std::string path_;
   std::size_t n_columns_ = 0;

@@ -24,6 +24,15 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// An output that could not be written (a full disk, a file size limit, a vanished directory):
+/// a message naming the file and the system's reason. Writers throw it collectively, on every
+/// rank with the same message, having removed their temporary files; `ddem` prints it once and
+/// exits with status 1. What was written before stays whole (every file is replaced by rename).
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // ---------------------------------------------------------------------------------------------
