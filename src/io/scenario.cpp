@@ -1521,6 +1521,22 @@ MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
   return m;
 }
 
+/// The plate and the base must face each other along the macro axis, the plate on the particle
+/// side of the base (checked here, before any output, as the recorder needs it; same tolerance).
+void check_macro_walls(const Reader& r, const MacroSpec& m, const std::vector<WallSpec>& walls) {
+  const auto named = [&](const std::string& name) -> const WallSpec& {
+    return *std::find_if(walls.begin(), walls.end(),
+                         [&](const WallSpec& w) { return w.name == name; });
+  };
+  const WallSpec &plate = named(m.plate), &base = named(m.base);
+  if (std::abs(std::abs(base.normal[m.axis]) - 1) > 1e-9 || norm(plate.normal + base.normal) > 1e-9)
+    r.fail_message("the walls '" + plate.name + "' and '" + base.name +
+                   "' must face each other with normals along the macro axis");
+  if (!(dot(plate.point - base.point, base.normal) > 0))
+    r.fail_message("the plate '" + plate.name + "' is not on the particle side of '" + base.name +
+                   "'");
+}
+
 MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
   r.reject_unknown(macro_keys());
   MacroSpec m;
@@ -1537,6 +1553,7 @@ MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
   m.base = wall_ref("base");
   if (m.base == m.plate) r["base"].fail("a wall other than the plate '" + m.plate + "'");
   m.axis = r.has("axis") ? r["axis"].axis() : m.axis;
+  check_macro_walls(r, m, walls);
   if (r.has("cylinder")) {
     const Reader c = r["cylinder"];
     if (!(c.node().IsScalar() && c.node().Scalar() == "auto")) {

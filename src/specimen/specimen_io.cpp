@@ -1,6 +1,8 @@
 // Specimen files (include/ddem/specimen/specimen_io.hpp): CSV writer, HDF5 reader and writer.
 #include "ddem/specimen/specimen_io.hpp"
 
+#include "ddem/specimen/specimen.hpp"
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -365,6 +367,9 @@ void check_particle_extent(const SpecimenParticles& s, const std::string& path) 
 }
 
 SpecimenParticles read_specimen_file(const std::string& path) {
+  SpecimenSpec spec;  // the default particle limit: a regular file of bounded size (ddem stats)
+  spec.file = path;
+  check_particle_file(spec);  // stat only: a FIFO or device never blocks the read below
   if (is_hdf5_path(path)) return read_specimen_hdf5(path).particles;
   return read_particle_csv(path);
 }

@@ -43,6 +43,7 @@ REQUIRED = [
     "garbage_value_clipped",
     # run-start checks name file:line: key; the candidate-pair cap
     "set_ids_out_of_range", "probe_id_out_of_range", "candidate_pairs_over_cap",
+    "macro_walls_not_facing",
 ]
 
 
@@ -179,6 +180,18 @@ class BadInputs(unittest.TestCase):
                 work, scenario = self.special_file_case(name, make)
                 keep = os.listdir(work)
                 self.assert_refused(["run", scenario], work, "not a regular file", keep)
+
+    def test_stats_of_a_fifo_or_device_does_not_block(self):
+        work = os.path.join(ARGS.work, "stats_special")
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        fifo = os.path.join(work, "particles.csv")
+        os.mkfifo(fifo)
+        for target in (fifo, "/dev/zero"):
+            with self.subTest(file=target):
+                self.assert_refused(["stats", target], work,
+                                    "cannot open particle file '%s': not a regular file" % target,
+                                    ["particles.csv"])
 
     def test_particle_file_over_the_size_cap(self):
         # A sparse file of 64 GiB (no disk space used): more than 256 bytes for each of the 1e8
