@@ -18,7 +18,8 @@ set(DDEM_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=un
 add_library(ddem_readers STATIC ${PROJECT_SOURCE_DIR}/src/io/scenario.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/specimen.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/packing.cpp
-                                ${PROJECT_SOURCE_DIR}/src/specimen/specimen_io.cpp)
+                                ${PROJECT_SOURCE_DIR}/src/specimen/specimen_io.cpp
+                                ${PROJECT_SOURCE_DIR}/src/specimen/sets.cpp)
 target_include_directories(ddem_readers PUBLIC ${PROJECT_SOURCE_DIR}/include
                                         PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(ddem_readers PRIVATE -Wall -Wextra -Wpedantic
