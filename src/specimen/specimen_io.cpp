@@ -1,8 +1,6 @@
 // Specimen files (include/ddem/specimen/specimen_io.hpp): CSV writer, HDF5 reader and writer.
 #include "ddem/specimen/specimen_io.hpp"
 
-#include "ddem/specimen/specimen.hpp"
-
 #include <hdf5.h>
 
 #include <algorithm>
@@ -16,6 +14,7 @@
 #include <utility>
 
 #include "ddem/io/scenario.hpp"
+#include "ddem/specimen/specimen.hpp"
 
 namespace ddem {
 
@@ -214,12 +213,16 @@ bool is_hdf5_path(const std::string& path) {
 void write_particle_csv(const std::string& path, const SpecimenParticles& s) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw InputError("cannot write particle file '" + path + "': " + std::strerror(errno));
+  errno = 0;
   bool ok = std::fputs("x,y,z,radius\n", f) >= 0;
   for (std::size_t i = 0; ok && i < s.size(); ++i)
     ok =
         std::fprintf(f, "%.17g,%.17g,%.17g,%.17g\n", s.x[i].x, s.x[i].y, s.x[i].z, s.radius[i]) > 0;
-  if (std::fclose(f) != 0) ok = false;
-  if (!ok) throw InputError("cannot write particle file '" + path + "' (disk full?)");
+  int err = ok ? 0 : errno;
+  if (std::fclose(f) != 0 && ok) ok = false, err = errno;
+  if (!ok)  // a full disk, say: an output failure (exit 1), not bad input
+    throw OutputError("cannot write particle file '" + path +
+                      "': " + std::strerror(err != 0 ? err : EIO));
 }
 
 void write_specimen_hdf5(const std::string& path, const SpecimenParticles& s,

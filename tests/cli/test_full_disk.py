@@ -150,6 +150,14 @@ class FullDisk(unittest.TestCase):
         self.assertEqual(series_rows(os.path.join(work, "out", "series.csv")),
                          series_rows(os.path.join(self.reference, "out", "series.csv")))
 
+    def test_generated_specimen_on_a_full_disk(self):
+        # ddem generate: an output failure too (exit 1, not the 2 of bad input).
+        work = fresh("enospc_generate")
+        code, err = run_ddem(["generate", "scenario.yaml", "--out", "specimen.csv"], work,
+                             shim_env("specimen.csv"))
+        self.assert_one_output_error(code, err, "cannot write particle file 'specimen.csv'",
+                                     NO_SPACE)
+
     def test_file_size_limit(self):
         # ulimit -f of 24 kB: the snapshots (15 kB) and the checkpoint (20 kB) fit, the growing
         # XDMF index or bond log does not; whichever fails first ends the run.
