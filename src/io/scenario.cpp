@@ -365,6 +365,7 @@ struct Context {
   std::string file;
   fs::path base_dir;                                   // for relative specimen files
   std::map<std::string, std::string> override_source;  // key path -> "--set a.b.c"
+  mutable std::map<std::string, std::string> seen;     // key path -> where it was read
 
   std::string locate(const std::string& path, const YAML::Mark& mark) const {
     // The most specific override covering the path wins.
@@ -387,7 +388,9 @@ struct Entry;
 class Reader {
  public:
   Reader(const Context& ctx, YAML::Node node, std::string path, std::string where)
-      : ctx_(&ctx), node_(std::move(node)), path_(std::move(path)), where_(std::move(where)) {}
+      : ctx_(&ctx), node_(std::move(node)), path_(std::move(path)), where_(std::move(where)) {
+    if (node_.IsDefined() && !path_.empty()) ctx_->seen.emplace(path_, where_);
+  }
 
   const std::string& path() const { return path_; }
   const YAML::Node& node() const { return node_; }
@@ -1019,6 +1022,7 @@ const Fields<NeighborSpec>& neighbor_fields() {
   static const Fields<N> fields = {
       number("skin", &N::skin, kSkin, "fraction of the smallest radius"),
       number("strain_margin", &N::strain_margin, kNonNegative),
+      integer("max_pairs_per_particle", &N::max_pairs_per_particle, 1, 100000),
   };
   return fields;
 }
@@ -1517,6 +1521,22 @@ MonitorSpec read_monitor(const Reader& r, const std::vector<SetSpec>& sets) {
   return m;
 }
 
+/// The plate and the base must face each other along the macro axis, the plate on the particle
+/// side of the base (checked here, before any output, as the recorder needs it; same tolerance).
+void check_macro_walls(const Reader& r, const MacroSpec& m, const std::vector<WallSpec>& walls) {
+  const auto named = [&](const std::string& name) -> const WallSpec& {
+    return *std::find_if(walls.begin(), walls.end(),
+                         [&](const WallSpec& w) { return w.name == name; });
+  };
+  const WallSpec &plate = named(m.plate), &base = named(m.base);
+  if (std::abs(std::abs(base.normal[m.axis]) - 1) > 1e-9 || norm(plate.normal + base.normal) > 1e-9)
+    r.fail_message("the walls '" + plate.name + "' and '" + base.name +
+                   "' must face each other with normals along the macro axis");
+  if (!(dot(plate.point - base.point, base.normal) > 0))
+    r.fail_message("the plate '" + plate.name + "' is not on the particle side of '" + base.name +
+                   "'");
+}
+
 MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
   r.reject_unknown(macro_keys());
   MacroSpec m;
@@ -1533,6 +1553,7 @@ MacroSpec read_macro(const Reader& r, const std::vector<WallSpec>& walls) {
   m.base = wall_ref("base");
   if (m.base == m.plate) r["base"].fail("a wall other than the plate '" + m.plate + "'");
   m.axis = r.has("axis") ? r["axis"].axis() : m.axis;
+  check_macro_walls(r, m, walls);
   if (r.has("cylinder")) {
     const Reader c = r["cylinder"];
     if (!(c.node().IsScalar() && c.node().Scalar() == "auto")) {
@@ -1938,12 +1959,23 @@ Scenario parse_scenario_text(const std::string& yaml, const std::string& name,
     for (const auto& text : overrides) apply_override(root, text, ctx);
     read_scenario(Reader(ctx, root, "", ctx.locate("", root.Mark())), ctx, s);
     s.resolved_yaml = emit_resolved(s);
+    s.where = KeyLocations(name);
+    s.where.lines = std::move(ctx.seen);
   } catch (const YAML::Exception& e) {
     // Node access is not expected to throw after a successful load; if yaml-cpp does, it is
     // still bad input, not a crash.
     throw InputError(name + ": YAML error: " + e.msg);
   }
   return s;
+}
+
+std::string KeyLocations::operator()(const std::string& key) const {
+  for (std::string k = key; !k.empty();) {
+    if (const auto it = lines.find(k); it != lines.end()) return it->second;
+    const auto dot = k.rfind('.');
+    k = dot == std::string::npos ? std::string() : k.substr(0, dot);
+  }
+  return file;
 }
 
 std::string scenario_json_schema() {

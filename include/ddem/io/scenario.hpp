@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -19,6 +20,15 @@ namespace ddem {
 
 /// Bad input: a message naming the file, the line, the key and what was expected.
 class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An output that could not be written (a full disk, a file size limit, a vanished directory):
+/// a message naming the file and the system's reason. Writers throw it collectively, on every
+/// rank with the same message, having removed their temporary files; `ddem` prints it once and
+/// exits with status 1. What was written before stays whole (every file is replaced by rename).
+class OutputError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -278,6 +288,9 @@ struct TimeSpec {
 struct NeighborSpec {
   double skin = 0.2;            ///< Verlet skin as a fraction of the smallest radius, > 0
   double strain_margin = 0.02;  ///< DDEM strain headroom in the search distance, >= 0
+  /// The candidate list of a rank holds at most this many pairs per particle it stores
+  /// (owned and ghosts); more is bad input (exit 2), checked as the list grows.
+  int max_pairs_per_particle = 256;
 };
 
 struct OutputSpec {
@@ -344,8 +357,21 @@ struct MacroSpec {
   int every = 0;  ///< steps between rows; 0 -> the series cadence (output.series_every)
 };
 
+/// Where each key of a scenario was given: "file:line", or "--set key" for a key an override
+/// put in place. Messages of checks made after parsing (sets, probe, overlaps, time step,
+/// particle file) start with where(key), as the parser's own messages do.
+struct KeyLocations {
+  std::string file;                          ///< the scenario file (where keys not found are)
+  std::map<std::string, std::string> lines;  ///< key path ("sets.top.ids") -> location
+  KeyLocations() = default;
+  KeyLocations(std::string scenario_file) : file(std::move(scenario_file)) {}  // NOLINT
+  /// The location of `key`, else of its nearest parent key that has one, else `file`.
+  std::string operator()(const std::string& key) const;
+};
+
 struct Scenario {
-  std::string file;  ///< path the scenario was read from
+  std::string file;    ///< path the scenario was read from
+  KeyLocations where;  ///< where each key was given (for messages after parsing)
   std::string title;
   SpecimenSpec specimen;
   MaterialSpec material;
