@@ -7,8 +7,10 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
+#include "ddem/analysis/lattice_limit.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
 
@@ -33,6 +35,36 @@ const char* const kStabilityHelp =
     "exit status: 0 done, 1 failure, 2 bad input (arguments, scenario or files)\n";
 
 namespace {
+
+// The closed-form rho(B) of the infinite lattice of the specimen's type (docs/schemes.md), NaN
+// for a specimen that is not a lattice.
+double lattice_limit(const ddem::Scenario& sc, double rho) {
+  if (!sc.specimen.lattice) return std::nan("");
+  return ddem::lattice_spectral_radius(sc.specimen.lattice->type, sc.material.kn, sc.material.E_p,
+                                       sc.material.nu_p, rho);
+}
+
+void print_lattice_limit(const ddem::Scenario& sc, double rho, double radius) {
+  if (!sc.specimen.lattice) return;
+  const auto type = sc.specimen.lattice->type;
+  const double r = lattice_limit(sc, rho);
+  std::printf(
+      "  infinite %s lattice of the smallest radius: rho(B) = %s = %.6f (ratio %.4f), "
+      "stable for k_n / (E_p rho) < %.6f\n",
+      ddem::lattice_name(type).c_str(), ddem::lattice_limit_formula(type).c_str(), r, radius / r,
+      ddem::lattice_x_limit(type, sc.material.nu_p));
+}
+
+void write_csv(const std::string& path, const std::vector<double>& row) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write '" + path + "'");
+  std::fprintf(f,
+               "spectral_radius,lambda_min,lambda_max,b15,E_p,nu_p,kn,rho_min,E_p_min_stable,"
+               "kn_over_Ep_rho_max_stable,omega,relaxed_factor,lattice_limit\n");
+  for (std::size_t k = 0; k < row.size(); ++k) std::fprintf(f, "%s%.10g", k ? "," : "", row[k]);
+  std::fprintf(f, "\n");
+  std::fclose(f);
+}
 
 // `ddem stability`: the lagged scheme's iteration matrix at t = 0 (Eq. 38-41, Appendix B).
 int stability(const ddem::Scenario& sc, const Args& args) {
@@ -95,22 +127,16 @@ int stability(const ddem::Scenario& sc, const Args& args) {
       "  Eq. B15 (infinite simple-cubic lattice of the smallest radius): 3 k_n (1 + nu_p) / "
       "(pi E_p rho) = %.6f (ratio %.4f)\n",
       b15, radius / b15);
+  print_lattice_limit(sc, rho, radius);
   std::printf("  lagged scheme (Eq. 37) %s: Eq. 39 needs rho(B) < 1\n",
               radius < 1 ? "converges" : "DIVERGES");
   std::printf("  at nu_p = %.4g it converges for E_p > %.6g Pa, i.e. k_n / (E_p rho) < %.6f\n", nu,
               e_min, x_max);
   std::printf("  relaxation: lagged: {relaxation: %.4f} gives the convergence factor %.4f%s\n",
               omega, factor, factor < 1 ? "" : " (no relaxation in (0, 1] converges)");
-  if (!args.csv.empty()) {
-    std::FILE* f = std::fopen(args.csv.c_str(), "w");
-    if (!f) throw std::runtime_error("cannot write '" + args.csv + "'");
-    std::fprintf(f,
-                 "spectral_radius,lambda_min,lambda_max,b15,E_p,nu_p,kn,rho_min,E_p_min_stable,"
-                 "kn_over_Ep_rho_max_stable,omega,relaxed_factor\n");
-    std::fprintf(f, "%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n",
-                 radius, lo, hi, b15, E, nu, kn, rho, e_min, x_max, omega, factor);
-    std::fclose(f);
-  }
+  if (!args.csv.empty())
+    write_csv(args.csv, {radius, lo, hi, b15, E, nu, kn, rho, e_min, x_max, omega, factor,
+                         lattice_limit(sc, rho)});
   return 0;
 }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <vector>
 
+#include "ddem/analysis/lattice_limit.hpp"
 #include "ddem/parallel/collective.hpp"
 
 namespace ddem {
@@ -69,6 +70,32 @@ std::vector<Worst> fastest_particles(MPI_Comm comm, const ParticleStore& p, int 
   return all;
 }
 
+// The convergence criterion of the lagged scheme that applies to this specimen: the closed form
+// of an infinite lattice of its type, or `ddem stability`'s rho(B) for any other specimen.
+std::string lagged_criterion(const Scenario& sc, double rho_min) {
+  const MaterialSpec& m = sc.material;
+  const std::string file = sc.file.empty() ? "SCENARIO.yaml" : sc.file;
+  std::ostringstream msg;
+  msg << "the lagged DDEM scheme beyond its convergence limit (Eq. 39: the spectral radius "
+         "rho(B) of its iteration matrix must be below 1): ";
+  if (sc.specimen.lattice) {
+    const LatticeSpec& l = *sc.specimen.lattice;
+    const double r = lattice_spectral_radius(l.type, m.kn, m.E_p, m.nu_p, rho_min);
+    msg << "for an infinite " << lattice_name(l.type) << " lattice of radius " << rho_min
+        << " m, rho(B) = " << lattice_limit_formula(l.type) << " = " << r << ", stable for k_n / "
+        << "(E_p rho) < " << lattice_x_limit(l.type, m.nu_p) << " at nu_p = " << m.nu_p;
+    if (l.jitter > 0 || l.radius_variation > 0) msg << " (only a guide for a randomised lattice)";
+    msg << "; a finite specimen stays a little below it, walls add to it: `ddem stability " << file
+        << "` computes rho(B) of this one";
+  } else {
+    msg << "no closed form applies to a specimen that is not a lattice (Eq. B16 holds for a "
+           "simple cubic one only); `ddem stability "
+        << file << "` computes its rho(B)";
+  }
+  msg << "; lagged.relaxation or scheme: converged lift the limit";
+  return msg.str();
+}
+
 }  // namespace
 
 std::string instability_message(MPI_Comm comm, const ParticleStore& p, const InstabilityReport& r,
@@ -94,14 +121,7 @@ std::string instability_message(MPI_Comm comm, const ParticleStore& p, const Ins
   }
   msg << ". Likely causes: the time step (dt = " << r.dt << " s, critical estimate "
       << r.dt_critical << " s; lower time.safety or time.dt)";
-  if (r.lagged_deformable) {
-    const double c = 3.0 * sc.material.kn / (M_PI * sc.material.E_p * rho_min);
-    msg << ", or the lagged DDEM scheme beyond its convergence limit: 3 k_n (1 + nu_p) / (pi E_p "
-           "rho_min) = "
-        << c * (1.0 + sc.material.nu_p)
-        << " (Eq. B16 needs < 1 for a simple cubic packing; `ddem stability` computes the limit "
-           "of this specimen, lagged.relaxation or scheme: converged lift it)";
-  }
+  if (r.lagged_deformable) msg << ", or " << lagged_criterion(sc, rho_min);
   return msg.str();
 }
 

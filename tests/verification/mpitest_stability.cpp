@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <string>
 
+#include "ddem/analysis/lattice_limit.hpp"
 #include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
 #include "test_paths.hpp"
@@ -121,6 +123,114 @@ TEST(FrozenTopology, PlatesTouchingAtZeroOverlap) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_GE(r.final_state.solver_iterations, 1);
   EXPECT_GT(std::abs(r.final_state.wall_force.at(1).z), 0.0) << "the top plate pushes";
+}
+
+}  // namespace
+
+// Closed-form limits of infinite nearest-neighbour lattices (docs/schemes.md, "Closed-form
+// limits of infinite lattices"): rho(B) = c max over the uniform strain modes, c = 3 k_n / (pi
+// E_p rho). A finite lattice is a part of the infinite one with contacts missing at its surface,
+// so its rho(B) is below the closed form and approaches it as 1 / n^2 (n particles along an
+// edge); the extrapolation of n = 6 and n = 10 to n -> infinity meets the closed form.
+namespace {
+
+constexpr double kEc1 = 3 * kKn / (kPi * kRho);  // E_p that makes c = 1
+
+double lattice_radius(const std::string& type, double nu, int n) {
+  const std::string counts =
+      "[" + std::to_string(n) + ", " + std::to_string(n) + ", " + std::to_string(n) + "]";
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path("examples/stability/bcc_plates.yaml"),
+      {"walls=[]", "specimen.lattice.type=" + type, "specimen.lattice.counts=" + counts,
+       "material.E_p=" + exact(kEc1), "material.nu_p=" + exact(nu)});
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  const auto spec = sim.lagged_spectrum(6000);
+  EXPECT_TRUE(spec.converged) << type << ", nu_p = " << nu << ", n = " << n;
+  EXPECT_LT(spec.dominant, 0.0) << "the eigenvalues are negative";
+  return std::abs(spec.dominant);
+}
+
+struct LatticeCase {
+  const char* type;
+  ddem::LatticeType t;
+  double nu;
+};
+class LatticeLimit : public ::testing::TestWithParam<LatticeCase> {};
+
+TEST_P(LatticeLimit, FiniteLatticesApproachTheClosedForm) {
+  const auto [type, t, nu] = GetParam();
+  const double closed = ddem::lattice_spectral_radius(t, kKn, kEc1, nu, kRho);
+  ASSERT_NEAR(closed, ddem::lattice_radius_factor(t, nu), 1e-12) << "c = 1";
+  const double small = lattice_radius(type, nu, 6), large = lattice_radius(type, nu, 10);
+  EXPECT_LE(large, closed * (1 + 1e-5)) << "a finite lattice cannot exceed the infinite one";
+  EXPECT_LT(small, large) << "more particles, fewer missing contacts per particle";
+  EXPECT_NEAR(large, closed, 0.03 * closed) << "n = 10 within 3%";
+  const double extrapolated = (100 * large - 36 * small) / 64;  // error ~ 1 / n^2
+  EXPECT_NEAR(extrapolated, closed, 0.005 * closed) << "extrapolated to n -> infinity: 0.5%";
+}
+
+// Simple cubic (Eq. B15); body-centred cubic on both sides of nu_p = 1/8, where its volumetric
+// and shear modes cross and its stable range of k_n / (E_p rho) peaks; face-centred cubic on both
+// sides of nu_p = 1/5.
+INSTANTIATE_TEST_SUITE_P(
+    ClosedForm, LatticeLimit,
+    ::testing::Values(
+        LatticeCase{"simple_cubic", ddem::LatticeType::simple_cubic, 0.1},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.01},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.125},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.3},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.49},
+        LatticeCase{"face_centred_cubic", ddem::LatticeType::face_centred_cubic, 0.01},
+        LatticeCase{"face_centred_cubic", ddem::LatticeType::face_centred_cubic, 0.3}));
+
+// The closed form's shape: B15 for simple cubic; for BCC the limit of x = k_n / (E_p rho) peaks
+// at nu_p = 1/8 (x = pi / 3), and Eq. B16 promises more than the BCC lattice gives below
+// nu_p = 1/11 only.
+TEST(LatticeLimit, ShapeOfTheBodyCentredLimit) {
+  using ddem::LatticeType;
+  for (double nu : {0.01, 0.2, 0.33, 0.49})
+    EXPECT_NEAR(ddem::lattice_spectral_radius(LatticeType::simple_cubic, kKn, 2e11, nu, kRho),
+                b15(2e11, nu), 1e-12 * b15(2e11, nu));
+  const auto x_bcc = [](double nu) {
+    return ddem::lattice_x_limit(LatticeType::body_centred_cubic, nu);
+  };
+  EXPECT_NEAR(x_bcc(0.125), kPi / 3, 1e-12);
+  EXPECT_LT(x_bcc(0.12), x_bcc(0.125));
+  EXPECT_LT(x_bcc(0.13), x_bcc(0.125));
+  const auto x_b16 = [](double nu) { return kPi / 3 / (1 + nu); };
+  EXPECT_LT(x_bcc(1.0 / 11 - 1e-3), x_b16(1.0 / 11 - 1e-3)) << "B16 unconservative below 1/11";
+  EXPECT_GT(x_bcc(1.0 / 11 + 1e-3), x_b16(1.0 / 11 + 1e-3));
+}
+
+// The message of a diverging BCC run names the BCC criterion, not Eq. B16: at nu_p = 0.01 and
+// x = k_n / (E_p rho) = 0.9, Eq. B16 gives 0.868 (< 1, "stable") while the BCC lattice has
+// rho(B) = 1.12 (the 6 x 6 x 6 specimen 1.06): the lagged run diverges.
+TEST(InstabilityMessage, NamesTheCriterionOfTheLattice) {
+  const double nu = 0.01, E = kKn / (0.9 * kRho);
+  ASSERT_LT(b15(E, nu), 1.0);
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path("examples/stability/bcc_plates.yaml"),
+      {"specimen.lattice.counts=[6, 6, 6]", "material.E_p=" + exact(E),
+       "material.nu_p=" + exact(nu), "time.end=1.0e-3",
+       "walls=[{name: bottom_plate, point: [0, 0, -1.0e-3], normal: [0, 0, 1], kn: 1.0e7, "
+       "xi_n: 1.3}, {name: top_plate, point: [0, 0, " +
+           exact(5 * 4 * kRho / std::sqrt(3.0) + kRho) +
+           "], normal: [0, 0, -1], velocity: [0, 0, -0.05], kn: 1.0e7, xi_n: 1.3}]",
+       "output.directory=" + ddem::test::scratch_dir("bcc_unstable")});
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  for (int k = 0; k < 20000 && !sim.unstable(); ++k) sim.step();
+  ASSERT_TRUE(sim.unstable()) << "rho(B) > 1: the lagged run must diverge";
+  const std::string msg = sim.instability_message();
+  const double closed =
+      ddem::lattice_spectral_radius(ddem::LatticeType::body_centred_cubic, kKn, E, nu, kRho);
+  std::ostringstream number;
+  number << closed;
+  EXPECT_NE(msg.find("body-centred cubic"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3) = " + number.str()),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(msg.find("B16"), std::string::npos) << "Eq. B16 is no criterion for BCC: " << msg;
+  EXPECT_NE(msg.find("ddem stability"), std::string::npos) << msg;
 }
 
 }  // namespace
