@@ -41,9 +41,12 @@ Output, in DIR:
   stability_map.png   stable (o) / unstable (x) points in the (x, nu) plane, Eq. B16
                       nu = (pi/3)/x - 1, and the `ddem stability` prediction x_crit(nu)
   runs/nu<nu>_x<x>/   the ddem output of each run (snapshots off unless --set output.snapshot_every)
+                      and map_result.json (its arguments and classification, written last):
+                      a rerun with the same arguments reuses it, so an interrupted map resumes
 """
 import argparse
 import concurrent.futures
+import json
 import math
 import os
 import sys
@@ -287,11 +290,20 @@ def run_map(args):
             return None
         E_p = kn / (x * rho)
         run_dir = os.path.join(runs_dir, run_key(nu, x))
+        run_args = ddem_args(time_sets + [f"material.nu_p={fmt(nu, DIGITS)}",
+                                          f"material.E_p={fmt(E_p, DIGITS)}"], run_dir)
+        done = reuse_run(run_dir, run_args, args.speed_factor)
+        if done is not None:
+            with counter_lock:
+                counter["done"] += 1
+            say(f"  [{counter['done']}/{len(points)}] nu = {nu:<5g} x = {x:<8.4g}: "
+                f"{done['classification']} (reused {os.path.relpath(run_dir, out_dir)})")
+            return done
         series = os.path.join(run_dir, "series.csv")
-        if os.path.exists(series):
-            os.remove(series)  # a failed run must not leave an old result behind
-        proc, wall, cmd = runner.run(ddem_args(
-            time_sets + [f"material.nu_p={fmt(nu, DIGITS)}", f"material.E_p={fmt(E_p, DIGITS)}"], run_dir))
+        for stale in (series, os.path.join(run_dir, RESULT_FILE)):
+            if os.path.exists(stale):
+                os.remove(stale)  # a failed run must not leave an old result behind
+        proc, wall, cmd = runner.run(run_args)
         header, rows = read_series_rows(run_dir)
         cls, reason, final = classify(proc.returncode, header, rows, wall_speed,
                                       args.speed_factor)
@@ -299,6 +311,8 @@ def run_map(args):
                "classification": cls, "wall_seconds": wall, "reason": reason,
                "run_dir": os.path.relpath(run_dir, out_dir)}
         row.update(final)
+        if proc.returncode in (0, 3):
+            store_run(run_dir, run_args, args.speed_factor, row)
         with counter_lock:
             counter["done"] += 1
             k = counter["done"]
@@ -340,6 +354,31 @@ def run_map(args):
                            f"k_n = {kn:g} N/m, rho_ref = {rho:g} m, {steps} steps per run "
                            f"(t = {t_end:.3g} s)")
     say(f"wrote {png}")
+
+
+RESULT_FILE = "map_result.json"
+
+
+def reuse_run(run_dir, run_args, speed_factor):
+    """The row of a finished run in run_dir made with the same ddem arguments, or None.
+    Written last (atomically) by store_run, so a run interrupted half-way is never reused."""
+    path = os.path.join(run_dir, RESULT_FILE)
+    try:
+        with open(path) as f:
+            stored = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if stored.get("args") != run_args or stored.get("speed_factor") != speed_factor:
+        return None
+    return stored.get("row")
+
+
+def store_run(run_dir, run_args, speed_factor, row):
+    path = os.path.join(run_dir, RESULT_FILE)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump({"args": run_args, "speed_factor": speed_factor, "row": row}, f, indent=1)
+    os.replace(tmp, path)
 
 
 def predict(runner, scenario, user_sets, nus, x0, kn, rho, runs_dir, iterations=None,

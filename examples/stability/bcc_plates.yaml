@@ -12,11 +12,14 @@
 # x = k_n / (E_p rho) = 0.91 and unstable from 0.92 (runs to 2e-4 s), so E_p = 2e11 (x = 0.5)
 # is stable.
 #
-# With k_t = 0 the bonds are central nearest-neighbor springs. A strain with no volume change
-# costs no energy in that lattice (C11 = C12), so the specimen gives way between the plates: the
-# elastic energy stays small, and the specimen leaves the top plate after 25 us and the bottom
-# plate after 36 us, then keeps deforming by inertia. That does not affect the stability
-# classification.
+# With k_t = 0 the bonds are central nearest-neighbor springs: C11 = C12, so the Young's modulus
+# along z is zero and the specimen is a mechanism between frictionless plates. The plate's impulse
+# at first touch sets it moving; it leaves the top plate after 25 us and the bottom plate after
+# 36 us, then keeps deforming by inertia (docs/schemes.md, "The BCC specimen between plates").
+# That does not affect the stability limit (k_t does not enter rho(B)); with
+# --set material.kt_over_kn=0.05 the specimen stays between the plates and carries the load.
+# The closed-form limit of the infinite BCC lattice is
+#   k_n / (E_p rho) < (pi / 3) / max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3).
 #
 # Cost: dt is about 4.6e-8 s, so time.end = 2e-4 s is about 4400 steps (1386 particles).
 title: BCC specimen between rigid plates, lagged DDEM stability (Rojek et al. 2021, Section 6.2)

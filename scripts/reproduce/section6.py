@@ -1,0 +1,246 @@
+"""Paper Section 6 and Appendix B: stability of the lagged DDEM scheme (Figs. 28 and 30).
+
+For each specimen and Poisson's ratio nu_p three predictions of the stable range of
+x = k_n / (E_p rho):
+  - Eq. B16 of the paper, x < (pi / 3) / (1 + nu_p) (the infinite simple-cubic lattice);
+  - the closed form of the infinite lattice of the specimen's type (docs/schemes.md: simple cubic
+    is Eq. B16; body-centred cubic x < (pi / 3) / max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3));
+  - `ddem stability`'s rho(B) of the finite specimen itself (walls included): x < x0 / rho(B);
+and lagged runs on either side of the `ddem stability` limit (x = (1 -+ margin) x_stab),
+classified by scripts/stability_map.py, which reuses every finished run (map_result.json).
+
+--quick: small lattices. The extrapolation of `ddem stability` on 6^3 and 10^3 lattices to the
+infinite lattice against the closed form (0.5%), and stable / unstable runs at 0.97 and 1.03 times
+the predicted limit (short runs: a mode with rho(B) = 1.03 grows by 1e16 in about 1250 steps).
+Full mode: Fig. 28 (the 9 x 9 x 20 simple-cubic cuboid of Section 5.1, k_t = 0, six nu_p) and
+Fig. 30 (the 1386-particle BCC specimen between plates, to 1.2 ms, nu_p 0.01-0.49, with the
+paper's k_t = 0 and with k_t / k_n = 0.05, which keeps the specimen between the plates).
+"""
+import csv
+import math
+
+from .common import Check, file_hash, write_json
+
+NAME = "section6"
+TITLE = "Section 6, Appendix B: stability of the lagged scheme"
+ORDER = 60
+
+KN, RHO = 1.0e8, 1.0e-3
+NUS = [0.01, 0.1, 0.2, 0.3, 0.4, 0.49]
+SC = "examples/simple_cubic/deformable_E2.0e11.yaml"
+BCC = "examples/stability/bcc_plates.yaml"
+MARGIN = 0.03          # runs at (1 -+ MARGIN) x the `ddem stability` limit
+TOL_EXTRAPOLATED = 0.005
+EXTRA = 3             # further runs each way when the first two do not bracket the limit
+
+
+def factor(lattice, nu):
+    """rho(B) / c of the infinite lattice, c = 3 k_n / (pi E_p rho) (docs/schemes.md)."""
+    if lattice == "simple_cubic":
+        return max(1 + nu, 1 - 2 * nu)
+    if lattice == "body_centred_cubic":
+        return max(8 * (1 + nu) / 9, 4 * (1 - 2 * nu) / 3)
+    if lattice == "face_centred_cubic":
+        return max(1 + nu, 2 * (1 - 2 * nu))
+    raise ValueError(lattice)
+
+
+def x_closed(lattice, nu):
+    return math.pi / (3 * factor(lattice, nu))
+
+
+def x_b16(nu):
+    return math.pi / 3 / (1 + nu)
+
+
+def plates(layers_of_corners):
+    """The walls of bcc_plates.yaml for a BCC lattice with n corner layers (2 n - 1 layers)."""
+    top = (layers_of_corners - 1) * 4 * RHO / math.sqrt(3) + RHO
+    return ("walls=[{name: bottom_plate, point: [0, 0, -1.0e-3], normal: [0, 0, 1], kn: 1.0e7, "
+            "friction: 0.0, xi_n: 1.3}, {name: top_plate, point: [0, 0, " + fmt(top) + "], "
+            "normal: [0, 0, -1], velocity: [0, 0, -0.05], kn: 1.0e7, friction: 0.0, xi_n: 1.3}]")
+
+
+def fmt(v):
+    return f"{v:.10g}"
+
+
+def stability(ctx, key, scenario, sets):
+    """`ddem stability` at x0 = 1 (E_p = k_n / rho): rho(B), so that x_stab = 1 / rho(B)."""
+    csv_path = ctx.out / "stability" / f"{key}.csv"
+    sets = list(sets) + [f"material.E_p={fmt(KN / RHO)}", "scheme=lagged"]
+
+    def work():
+        csv_path.parent.mkdir(parents=True, exist_ok=True)
+        args = ["stability", ctx.repo / scenario, "--csv", csv_path, "--iterations", "6000"]
+        for s in sets:
+            args += ["--set", s]
+        ctx.run(ctx.ddem_cmd(*args), f"stability_{key}")
+        with open(csv_path) as f:
+            row = next(csv.DictReader(f))
+        return {k: float(v) for k, v in row.items()}
+
+    return ctx.cached(f"stability_{key}", {"scenario": file_hash(ctx.repo / scenario),
+                                           "sets": sets, "np": ctx.np}, work)
+
+
+def stability_map(ctx, key, scenario, nu, xs, sets, steps_limit=None):
+    """Runs at the given x through stability_map.py (resumable); {x: classification}."""
+    out = ctx.out / "maps" / key
+    args = [ctx.repo / scenario, "--out", out, "--nu", fmt(nu),
+            "--x", ",".join(fmt(x) for x in xs), "--no-predict", "--ddem", ctx.ddem,
+            "--ranks", ctx.np, "--jobs", ctx.jobs]
+    for s in sets:
+        args += ["--set", s]
+    if steps_limit:
+        args += ["--steps-limit", steps_limit]
+    ctx.script("stability_map.py", *args)
+    with open(out / "stability_map.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {float(r["x"]): r for r in rows}
+
+
+def lattice_checks(ctx, results):
+    """`ddem stability` on 6^3 and 10^3 lattices (no walls), extrapolated as 1/n^2, against the
+    closed form; and the finite lattice below the infinite one."""
+    checks = []
+    for lattice, nu in [("simple_cubic", 0.1), ("body_centred_cubic", 0.01),
+                        ("body_centred_cubic", 0.3)]:
+        radius = {}
+        for n in (6, 10):
+            sets = ["walls=[]", f"specimen.lattice.type={lattice}",
+                    f"specimen.lattice.counts=[{n}, {n}, {n}]", f"material.nu_p={fmt(nu)}",
+                    "material.kt_over_kn=0"]
+            radius[n] = stability(ctx, f"{lattice}_n{n}_nu{nu:g}", BCC, sets)["spectral_radius"]
+        # At x0 = 1, c = 3 x0 / pi.
+        closed = 3 / math.pi * factor(lattice, nu)
+        extrapolated = (100 * radius[10] - 36 * radius[6]) / 64
+        err = extrapolated / closed - 1
+        name = f"{lattice} nu_p={nu:g}: rho(B) of 6^3, 10^3 extrapolated vs closed form"
+        checks.append(Check(name, abs(err) <= TOL_EXTRAPOLATED,
+                            f"rho(B) 6^3 {radius[6]:.5f}, 10^3 {radius[10]:.5f}, extrapolated "
+                            f"{extrapolated:.5f} against {closed:.5f}: error {err:+.3%} "
+                            f"(tolerance {TOL_EXTRAPOLATED:.1%})"))
+        checks.append(Check(f"{lattice} nu_p={nu:g}: finite lattice below the infinite one",
+                            radius[10] <= closed * (1 + 1e-5) and radius[6] < radius[10],
+                            f"{radius[6]:.5f} < {radius[10]:.5f} <= {closed:.5f}"))
+        results["lattices"].append({"lattice": lattice, "nu_p": nu, "rho_n6": radius[6],
+                                    "rho_n10": radius[10], "extrapolated": extrapolated,
+                                    "closed_form": closed, "error": err, "x0": 1.0})
+    return checks
+
+
+def bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit):
+    """Runs at (1 -+ MARGIN) x_stab, then further out by MARGIN steps (at most EXTRA each way)
+    until a stable run lies below an unstable one. Returns ({x: classification}, the two first
+    classifications, (largest stable x below the smallest unstable one, that unstable x))."""
+    xs = [round(x_stab * (1 - MARGIN), 4), round(x_stab * (1 + MARGIN), 4)]
+    for _ in range(2 * EXTRA + 1):
+        runs = stability_map(ctx, f"{key}_nu{nu:g}", scenario, nu, sorted(xs), sets, steps_limit)
+        cls = {x: runs[x]["classification"] for x in xs}
+        stable = [x for x in xs if cls[x] == "stable"]
+        unstable = [x for x in xs if cls[x] == "unstable"]
+        low, high = min(xs), max(xs)
+        if cls[low] != "stable" and len(xs) < 2 + EXTRA:
+            xs.append(round(low * (1 - MARGIN), 4))
+        elif cls[high] != "unstable" and len(xs) < 2 + 2 * EXTRA:
+            xs.append(round(high * (1 + MARGIN), 4))
+        else:
+            break
+    first = [cls[xs[0]], cls[xs[1]]]
+    lo = max((x for x in stable if not unstable or x < min(unstable)), default=None)
+    hi = min(unstable) if unstable else None
+    return cls, first, (lo, hi), runs
+
+
+def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results):
+    """One stability curve: per nu the three predictions and the runs around x_stab."""
+    checks, rows = [], []
+    for nu in nus:
+        s = list(sets) + [f"material.nu_p={fmt(nu)}"]
+        pred = stability(ctx, f"{key}_nu{nu:g}", scenario, s)
+        x_stab = 1.0 / pred["spectral_radius"]
+        cls, first, (lo, hi), runs = bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit)
+        row = {"nu_p": nu, "x_b16": x_b16(nu), "x_closed": x_closed(lattice, nu),
+               "x_stab": x_stab, "runs": {fmt(x): c for x, c in sorted(cls.items())},
+               "measured": [lo, hi],
+               "final_time": max(float(r["final_time"] or 0) for r in runs.values())}
+        rows.append(row)
+        checks.append(Check(f"{key} nu_p={nu:g}: stable at {1 - MARGIN:g} x_stab, unstable at "
+                            f"{1 + MARGIN:g} x_stab", first == ["stable", "unstable"],
+                            f"x_stab = {x_stab:.4f} (closed form {row['x_closed']:.4f}, "
+                            f"B16 {row['x_b16']:.4f}); runs {row['runs']}; measured limit in "
+                            f"({lo}, {hi})"))
+        if lattice == "body_centred_cubic" and nu < 1 / 11:
+            below = [x for x, c in cls.items() if c == "unstable" and x < x_b16(nu)]
+            checks.append(Check(f"{key} nu_p={nu:g}: Eq. B16 is no criterion for BCC",
+                                bool(below), f"unstable runs at x = {below}, below Eq. B16's "
+                                             f"limit {x_b16(nu):.4f}"))
+    results["curves"][key] = {"lattice": lattice, "scenario": scenario, "sets": list(sets),
+                              "steps_limit": steps_limit, "rows": rows}
+    return checks
+
+
+def plot(ctx, key, title, data):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        ctx.log("matplotlib missing: no figure")
+        return
+    lattice = data["lattice"]
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    nu = [i / 200 for i in range(1, 100)]
+    ax.plot([x_b16(v) for v in nu], nu, "k--", label="Eq. B16 (simple cubic)")
+    if lattice != "simple_cubic":
+        ax.plot([x_closed(lattice, v) for v in nu], nu, "b-",
+                label="closed form, infinite BCC lattice")
+    rows = data["rows"]
+    ax.plot([r["x_stab"] for r in rows], [r["nu_p"] for r in rows], "g-s", ms=4,
+            label="`ddem stability` of the specimen")
+    for r in rows:
+        for x, c in r["runs"].items():
+            ax.plot(float(x), r["nu_p"], "o" if c == "stable" else "x",
+                    color="tab:blue" if c == "stable" else "tab:red", mfc="none")
+    ax.plot([], [], "o", color="tab:blue", mfc="none", label="lagged run stable")
+    ax.plot([], [], "x", color="tab:red", label="lagged run unstable")
+    ax.set_xlabel(r"$k_n/(E_p\rho)$")
+    ax.set_ylabel(r"$\nu_p$")
+    ax.set_ylim(0, 0.5)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    path = ctx.figures / f"section6_{key}.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    ctx.log(f"wrote {path}")
+
+
+def run(ctx):
+    results = {"lattices": [], "curves": {}}
+    checks = lattice_checks(ctx, results)
+    if ctx.quick:
+        plans = [("quick_bcc", "body_centred_cubic", BCC, [0.01, 0.3],
+                  ["specimen.lattice.counts=[6, 6, 6]", plates(6), "time.end=1.0e-3"], 6000,
+                  "BCC 6^3 between plates (quick)"),
+                 ("quick_sc", "simple_cubic", SC, [0.3],
+                  ["specimen.lattice.counts=[5, 5, 10]", "material.kt_over_kn=0"], 6000,
+                  "simple cubic 5 x 5 x 10 (quick)")]
+    else:
+        plans = [("fig28_sc", "simple_cubic", SC, NUS, ["material.kt_over_kn=0"], 30000,
+                  "Fig. 28: simple cubic 9 x 9 x 20, k_t = 0 (30,000 steps per run)"),
+                 ("fig28_sc_kt0.05", "simple_cubic", SC, [0.01], ["material.kt_over_kn=0.05"],
+                  30000, "Fig. 28 at nu_p = 0.01 with k_t/k_n = 0.05"),
+                 ("fig30_bcc_kt0.05", "body_centred_cubic", BCC, NUS,
+                  ["material.kt_over_kn=0.05", "time.end=1.2e-3"], None,
+                  "Fig. 30: BCC 1386 particles, k_t/k_n = 0.05, to 1.2 ms"),
+                 ("fig30_bcc_kt0", "body_centred_cubic", BCC, NUS,
+                  ["material.kt_over_kn=0", "time.end=1.2e-3"], None,
+                  "Fig. 30: BCC 1386 particles, k_t = 0 (paper), to 1.2 ms")]
+    for key, lattice, scenario, nus, sets, limit, title in plans:
+        checks += curve(ctx, key, lattice, scenario, nus, sets, limit, results)
+        plot(ctx, key, title, results["curves"][key])
+        write_json(ctx.out / "results.json", results)  # partial results survive
+    write_json(ctx.out / "results.json", results)
+    return checks
