@@ -65,10 +65,10 @@ def fmt(v):
     return f"{v:.10g}"
 
 
-def stability(ctx, key, scenario, sets):
+def stability(ctx, key, scenario, sets, kn=KN, rho=RHO):
     """`ddem stability` at x0 = 1 (E_p = k_n / rho): rho(B), so that x_stab = 1 / rho(B)."""
     csv_path = ctx.out / "stability" / f"{key}.csv"
-    sets = list(sets) + [f"material.E_p={fmt(KN / RHO)}", "scheme=lagged"]
+    sets = list(sets) + [f"material.E_p={fmt(kn / rho)}", "scheme=lagged"]
 
     def work():
         csv_path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,7 +84,7 @@ def stability(ctx, key, scenario, sets):
                                            "sets": sets, "np": ctx.np}, work)
 
 
-def stability_map(ctx, key, scenario, nu, xs, sets, steps_limit=None):
+def stability_map(ctx, key, scenario, nu, xs, sets, steps_limit=None, rho=None):
     """Runs at the given x through stability_map.py (resumable); {x: classification}."""
     out = ctx.out / "maps" / key
     args = [ctx.repo / scenario, "--out", out, "--nu", fmt(nu),
@@ -94,6 +94,8 @@ def stability_map(ctx, key, scenario, nu, xs, sets, steps_limit=None):
         args += ["--set", s]
     if steps_limit:
         args += ["--steps-limit", steps_limit]
+    if rho:
+        args += ["--rho", fmt(rho)]
     ctx.script("stability_map.py", *args)
     with open(out / "stability_map.csv") as f:
         rows = list(csv.DictReader(f))
@@ -130,13 +132,14 @@ def lattice_checks(ctx, results):
     return checks
 
 
-def bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit):
+def bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit, rho=None):
     """Runs at (1 -+ MARGIN) x_stab, then further out by MARGIN steps (at most EXTRA each way)
     until a stable run lies below an unstable one. Returns ({x: classification}, the two first
     classifications, (largest stable x below the smallest unstable one, that unstable x))."""
     xs = [round(x_stab * (1 - MARGIN), 4), round(x_stab * (1 + MARGIN), 4)]
     for _ in range(2 * EXTRA + 1):
-        runs = stability_map(ctx, f"{key}_nu{nu:g}", scenario, nu, sorted(xs), sets, steps_limit)
+        runs = stability_map(ctx, f"{key}_nu{nu:g}", scenario, nu, sorted(xs), sets, steps_limit,
+                             rho)
         cls = {x: runs[x]["classification"] for x in xs}
         stable = [x for x in xs if cls[x] == "stable"]
         unstable = [x for x in xs if cls[x] == "unstable"]
@@ -153,22 +156,26 @@ def bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit):
     return cls, first, (lo, hi), runs
 
 
-def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results):
-    """One stability curve: per nu the three predictions and the runs around x_stab."""
+def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, rho=RHO,
+          file_rho=None):
+    """One stability curve: per nu the three predictions and the runs around x_stab. lattice
+    None: a packing (no closed form); file_rho: its reference radius for stability_map.py."""
     checks, rows = [], []
     for nu in nus:
         s = list(sets) + [f"material.nu_p={fmt(nu)}"]
-        pred = stability(ctx, f"{key}_nu{nu:g}", scenario, s)
+        pred = stability(ctx, f"{key}_nu{nu:g}", scenario, s, kn, rho)
         x_stab = 1.0 / pred["spectral_radius"]
-        cls, first, (lo, hi), runs = bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit)
-        row = {"nu_p": nu, "x_b16": x_b16(nu), "x_closed": x_closed(lattice, nu),
+        cls, first, (lo, hi), runs = bracket(ctx, key, scenario, nu, x_stab, sets, steps_limit,
+                                             file_rho)
+        row = {"nu_p": nu, "x_b16": x_b16(nu),
+               "x_closed": x_closed(lattice, nu) if lattice else None,
                "x_stab": x_stab, "runs": {fmt(x): c for x, c in sorted(cls.items())},
                "measured": [lo, hi],
                "final_time": max(float(r["final_time"] or 0) for r in runs.values())}
         rows.append(row)
         checks.append(Check(f"{key} nu_p={nu:g}: stable at {1 - MARGIN:g} x_stab, unstable at "
                             f"{1 + MARGIN:g} x_stab", first == ["stable", "unstable"],
-                            f"x_stab = {x_stab:.4f} (closed form {row['x_closed']:.4f}, "
+                            f"x_stab = {x_stab:.4f} (closed form {row['x_closed']}, "
                             f"B16 {row['x_b16']:.4f}); runs {row['runs']}; measured limit in "
                             f"({lo}, {hi})"))
         if lattice == "body_centred_cubic" and nu < 1 / 11:
@@ -193,12 +200,12 @@ def plot(ctx, key, title, data):
     fig, ax = plt.subplots(figsize=(6, 4.5))
     nu = [i / 200 for i in range(1, 100)]
     ax.plot([x_b16(v) for v in nu], nu, "k--", label="Eq. B16 (simple cubic)")
-    if lattice != "simple_cubic":
+    if lattice not in ("simple_cubic", None):
         ax.plot([x_closed(lattice, v) for v in nu], nu, "b-",
                 label="closed form, infinite BCC lattice")
     rows = data["rows"]
     ax.plot([r["x_stab"] for r in rows], [r["nu_p"] for r in rows], "g-s", ms=4,
-            label="`ddem stability` of the specimen")
+            label="ddem stability of the specimen")
     for r in rows:
         for x, c in r["runs"].items():
             ax.plot(float(x), r["nu_p"], "o" if c == "stable" else "x",
@@ -217,6 +224,36 @@ def plot(ctx, key, title, data):
     ctx.log(f"wrote {path}")
 
 
+SPECIMEN1 = "examples/specimens/specimen1_packing.yaml"
+
+
+def section63(ctx, results):
+    """Section 6.3 on today's specimen 1 packing (porosity 0.30, not Table 2's 0.2462): k_t = 0,
+    runs to 4.05e-5 s (Fig. 31), x = k_n / (E_p rho_mean)."""
+    path = ctx.out / "specimen1.h5"
+
+    def generate():
+        ctx.run(ctx.ddem_cmd("generate", ctx.repo / SPECIMEN1, "--out", path, "--quiet", np=1),
+                "generate_specimen1")
+        with open(ctx.out / "generate_specimen1.log") as f:
+            text = f.read()
+        mean = float(text.split("Mean radius (mm)")[1].split()[0]) * 1e-3
+        return {"mean_radius": mean}
+
+    spec = ctx.cached("specimen1", {"scenario": file_hash(ctx.repo / SPECIMEN1)}, generate,
+                      binary_sensitive=False)
+    if not path.exists():
+        raise RuntimeError(f"{path} is missing: remove {ctx.out}/cache/specimen1.json")
+    rho = spec["mean_radius"]
+    sets = [f"specimen={{file: {path}}}", "material.kt_over_kn=0", "time.end=4.05e-5"]
+    checks = curve(ctx, "sec63_specimen1", None, SPECIMEN1, NUS, sets, None, results, kn=3.5e7,
+                   rho=rho, file_rho=rho)
+    results["curves"]["sec63_specimen1"]["mean_radius"] = rho
+    plot(ctx, "sec63_specimen1", "Section 6.3: specimen 1 (today's packing, porosity 0.30), "
+         "k_t = 0, to 4.05e-5 s", results["curves"]["sec63_specimen1"])
+    return checks
+
+
 def run(ctx):
     results = {"lattices": [], "curves": {}}
     checks = lattice_checks(ctx, results)
@@ -229,7 +266,7 @@ def run(ctx):
                   "simple cubic 5 x 5 x 10 (quick)")]
     else:
         plans = [("fig28_sc", "simple_cubic", SC, NUS, ["material.kt_over_kn=0"], 30000,
-                  "Fig. 28: simple cubic 9 x 9 x 20, k_t = 0 (30,000 steps per run)"),
+                  "Fig. 28: simple cubic 9 x 9 x 20, k_t = 0, to 1.2 ms"),
                  ("fig28_sc_kt0.05", "simple_cubic", SC, [0.01], ["material.kt_over_kn=0.05"],
                   30000, "Fig. 28 at nu_p = 0.01 with k_t/k_n = 0.05"),
                  ("fig30_bcc_kt0.05", "body_centred_cubic", BCC, NUS,
@@ -242,5 +279,8 @@ def run(ctx):
         checks += curve(ctx, key, lattice, scenario, nus, sets, limit, results)
         plot(ctx, key, title, results["curves"][key])
         write_json(ctx.out / "results.json", results)  # partial results survive
+    if not ctx.quick:
+        checks += section63(ctx, results)
+        write_json(ctx.out / "results.json", results)
     write_json(ctx.out / "results.json", results)
     return checks

@@ -38,7 +38,7 @@ double lattice_x_limit(LatticeType type, double nu) {
 std::string lattice_limit_formula(LatticeType type) {
   switch (type) {
     case LatticeType::simple_cubic:
-      return "3 k_n (1 + nu_p) / (pi E_p rho) (Eq. B15-B16)";
+      return "3 k_n (1 + nu_p) / (pi E_p rho) (Eq. B15 and Eq. B16)";
     case LatticeType::body_centred_cubic:
       return "3 k_n / (pi E_p rho) max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3)";
     case LatticeType::face_centred_cubic:
