@@ -173,6 +173,16 @@ def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, r
                "measured": [lo, hi],
                "final_time": max(float(r["final_time"] or 0) for r in runs.values())}
         rows.append(row)
+        if lattice is None:
+            # A packing's divergent mode sits at its smallest particles, which the loading must
+            # reach within the run (4.05e-5 s): the runs only bound the limit from one side.
+            below_ok = all(c == "stable" for x, c in cls.items() if x < x_stab)
+            checks.append(Check(f"{key} nu_p={nu:g}: ddem stability conservative, unstable "
+                                f"within {(1 + MARGIN) ** (EXTRA + 1) - 1:.0%} above",
+                                below_ok and hi is not None,
+                                f"x_stab = {x_stab:.4f}; runs {row['runs']}; measured limit in "
+                                f"({lo}, {hi})"))
+            continue
         checks.append(Check(f"{key} nu_p={nu:g}: stable at {1 - MARGIN:g} x_stab, unstable at "
                             f"{1 + MARGIN:g} x_stab", first == ["stable", "unstable"],
                             f"x_stab = {x_stab:.4f} (closed form {row['x_closed']}, "
@@ -229,7 +239,7 @@ SPECIMEN1 = "examples/specimens/specimen1_packing.yaml"
 
 def section63(ctx, results):
     """Section 6.3 on today's specimen 1 packing (porosity 0.30, not Table 2's 0.2462): k_t = 0,
-    runs to 4.05e-5 s (Fig. 31), x = k_n / (E_p rho_mean)."""
+    unbreakable bonds, runs to 4.05e-5 s (Fig. 31), x = k_n / (E_p rho_mean)."""
     path = ctx.out / "specimen1.h5"
 
     def generate():
@@ -245,7 +255,10 @@ def section63(ctx, results):
     if not path.exists():
         raise RuntimeError(f"{path} is missing: remove {ctx.out}/cache/specimen1.json")
     rho = spec["mean_radius"]
-    sets = [f"specimen={{file: {path}}}", "material.kt_over_kn=0", "time.end=4.05e-5"]
+    # Unbreakable bonds: with the example's 180 N a local divergence breaks the bonds of the
+    # particle it sits at and stops there, which the classification would call stable.
+    sets = [f"specimen={{file: {path}}}", "material.kt_over_kn=0", "time.end=4.05e-5",
+            "material.bond.normal_strength=.inf", "material.bond.shear_strength=.inf"]
     checks = curve(ctx, "sec63_specimen1", None, SPECIMEN1, NUS, sets, None, results, kn=3.5e7,
                    rho=rho, file_rho=rho)
     results["curves"]["sec63_specimen1"]["mean_radius"] = rho
