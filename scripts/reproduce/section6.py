@@ -172,6 +172,12 @@ def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, r
                "x_stab": x_stab, "runs": {fmt(x): c for x, c in sorted(cls.items())},
                "measured": [lo, hi],
                "final_time": max(float(r["final_time"] or 0) for r in runs.values())}
+        # Fig. 28: the paper says its limits coincide with Eq. B16; Fig. 30 and Section 6.3 give
+        # curves only (no numbers in the text).
+        row["paper"] = x_b16(nu) if key.startswith("fig28") else None
+        row["error"] = x_stab / row["paper"] - 1 if row["paper"] else None
+        row["command"] = ("scripts/reproduce_paper.py --only section6 (plan " + key + "; runs "
+                          "by scripts/stability_map.py under maps/" + f"{key}_nu{nu:g})")
         rows.append(row)
         if lattice is None:
             # A packing's divergent mode sits at its smallest particles, which the loading must
