@@ -189,9 +189,10 @@ def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, r
                                 f"x_stab = {x_stab:.4f}; runs {row['runs']}; measured limit in "
                                 f"({lo}, {hi})"))
             continue
+        closed = f"{row['x_closed']:.4f}" if row["x_closed"] else "none"
         checks.append(Check(f"{key} nu_p={nu:g}: stable at {1 - MARGIN:g} x_stab, unstable at "
                             f"{1 + MARGIN:g} x_stab", first == ["stable", "unstable"],
-                            f"x_stab = {x_stab:.4f} (closed form {row['x_closed']}, "
+                            f"x_stab = {x_stab:.4f} (closed form {closed}, "
                             f"B16 {row['x_b16']:.4f}); runs {row['runs']}; measured limit in "
                             f"({lo}, {hi})"))
         if lattice == "body_centred_cubic" and nu < 1 / 11:
