@@ -31,6 +31,16 @@ constexpr double kStageBalance = 0.05;  // ... or largest net force / mean conta
 constexpr double kFinalBalance = 0.01;
 constexpr std::int64_t kStageBudget = 3000;
 constexpr double kGrowthMin = 1e-4, kGrowthMax = 2e-2, kGrowthStart = 1e-2;
+// Jammed: a stage ended with a mean overlap of the overlapping pairs above this (relative to the
+// mean radius). From then on every stage grows by kGrowthMax: past jamming the packing is an
+// over-compressed solid whose energy minimum at s = 1 is what is wanted, and small steps only
+// spend stages of kStageBudget iterations that never reach the stage tolerances.
+constexpr double kJammedOverlap = 2e-3;
+// Gap closing (jammed packings only, after the radius exchanges), in the spirit of the
+// gap-minimising objective of Labra & Onate (2009): a pair whose gap g is below kGapClosingRange
+// times its mean radius rho_ij is pulled together with the force kGapClosingStrength g up to
+// g = kGapClosingPeak rho_ij, falling linearly to zero at the range (pair spring = 1).
+constexpr double kGapClosingRange = 0.3, kGapClosingPeak = 0.05, kGapClosingStrength = 3.0;
 
 // Radius exchanges after the final relaxation: pair list skin (mean radii; exchanges are between
 // listed pairs whose radii differ by less than it), the most rounds, the energy gain required.
@@ -107,6 +117,15 @@ class Relaxer {
   }
   double scale() const { return scale_; }
   double mean_radius() const { return mean_radius_; }
+
+  /// Short-range attraction of pairs with 0 < gap < range (rho_i + rho_j) s / 2 (0: none). The
+  /// pair-list skin grows by the largest range so that every attracting pair stays listed.
+  void set_attraction(double range) {
+    attraction_ = range;
+    skin_ = 0.3 * mean_radius_ + range * max_radius_;
+    rebuild_pairs();
+    set_scale(scale_);
+  }
   const std::vector<Vec3>& positions() const { return x_; }
   const std::vector<double>& radii() const { return radius_; }
 
@@ -214,9 +233,19 @@ class Relaxer {
       const std::uint32_t i = pair_i_[p], j = pair_j_[p];
       const Vec3 d = x_[j] - x_[i];
       const double reach = scale_ * (radius_[i] + radius_[j]);
+      const double range = 0.5 * attraction_ * reach;
       const double dist2 = norm2(d);
-      if (dist2 >= reach * reach) continue;
+      if (dist2 >= (reach + range) * (reach + range)) continue;
       const double dist = std::sqrt(dist2);
+      if (dist >= reach) {  // within the attraction range (only with attraction_ > 0)
+        const double gap = dist - reach;
+        const double peak = 0.5 * kGapClosingPeak * reach;
+        const double force = gap < peak ? gap : peak * (range - gap) / (range - peak);
+        const Vec3 pull = (kGapClosingStrength * force / dist) * d;
+        f_[i] += pull;
+        f_[j] -= pull;
+        continue;
+      }
       const double overlap = reach - dist;
       worst = std::max(worst, overlap / (scale_ * std::min(radius_[i], radius_[j])));
       overlap_sum += overlap;
@@ -301,7 +330,7 @@ class Relaxer {
     for (std::size_t i = 0; i < x_.size(); ++i)
       moved2 = std::max(moved2, norm2(x_[i] - x_built_[i]));
     const double growth = 2.0 * max_radius_ * std::max(0.0, scale_ - scale_built_);
-    return 2.0 * std::sqrt(moved2) + growth > skin_;
+    return 2.0 * std::sqrt(moved2) + growth > skin_ - attraction_ * scale_ * max_radius_;
   }
 
   void rebuild_pairs() {
@@ -323,7 +352,7 @@ class Relaxer {
   std::vector<double> radius_;
   std::vector<Vec3> x_, v_, f_, x_built_;
   std::vector<std::uint32_t> pair_i_, pair_j_;
-  double scale_ = 1, scale_built_ = 0;
+  double scale_ = 1, scale_built_ = 0, attraction_ = 0;
   double mean_radius_ = 0, max_radius_ = 0, skin_ = 0;
   double dt_ = kDtStart, alpha_ = kAlphaStart;
   int positive_steps_ = 0;
@@ -493,9 +522,10 @@ std::vector<Vec3> random_centres(const DomainSpec& domain, const std::vector<dou
 /// Growth stages up to s = 1, each relaxed until overlap-free or jammed, with the growth rate
 /// adapted to how long a stage took; the last fifth of the budget is kept for the final
 /// relaxation.
-void grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
+bool grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
   const std::int64_t growth_budget = spec.max_iterations - spec.max_iterations / 5;
   double growth = kGrowthStart;
+  bool jammed = false;
   while (relax.scale() < 1.0) {
     std::int64_t stage = 0;
     for (; stage < kStageBudget && ticker.iterations() < growth_budget; ++stage) {
@@ -506,22 +536,26 @@ void grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, doubl
     }
     if (ticker.iterations() >= growth_budget) {
       relax.set_scale(1.0);
-      break;
+      return true;  // the budget ran out: treat as jammed (compressed in one step)
     }
-    if (stage < 100)
+    jammed = jammed || relax.mean_overlap() > kJammedOverlap * rbar;
+    if (jammed)
+      growth = kGrowthMax;
+    else if (stage < 100)
       growth = std::min(growth * 1.5, kGrowthMax);
     else if (stage >= kStageBudget / 2)
       growth = std::max(growth * 0.5, kGrowthMin);
     relax.set_scale(std::min(1.0, relax.scale() * (1.0 + growth)));
   }
+  return jammed;
 }
 
-/// Relaxes at the final scale until balanced (true) or the iteration budget is spent (false).
-bool relax_fully(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
+/// Relaxes at the final scale until balanced (true) or `limit` iterations are reached (false).
+bool relax_fully(Relaxer& relax, ProgressTicker& ticker, std::int64_t limit, double rbar) {
   for (;;) {
     relax.compute_forces();
     if (relax.balanced(kFinalBalance, kFinalForce * rbar)) return true;
-    if (ticker.iterations() >= spec.max_iterations) return false;
+    if (ticker.iterations() >= limit) return false;
     relax.step();
     ticker.tick(relax);
   }
@@ -590,15 +624,22 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
   const double rbar = relax.mean_radius();
 
   PackingResult result;
-  grow(relax, ticker, spec, rbar);
-  result.converged = relax_fully(relax, ticker, spec, rbar);
+  const bool jammed = grow(relax, ticker, spec, rbar);
+  result.jammed = jammed;
+  result.converged = relax_fully(relax, ticker, spec.max_iterations, rbar);
   // Radius exchanges, each round followed by a full relaxation, until none lowers the energy.
   for (int round = 0; round < kExchangeRounds && ticker.iterations() < spec.max_iterations;
        ++round) {
     const std::int64_t exchanges = relax.exchange_radii();
     result.exchanges += exchanges;
     if (exchanges == 0) break;
-    result.converged = relax_fully(relax, ticker, spec, rbar);
+    result.converged = relax_fully(relax, ticker, spec.max_iterations, rbar);
+  }
+  if (jammed) {  // gap closing, with a budget of its own (a fifth of max_iterations)
+    relax.set_attraction(kGapClosingRange);
+    result.converged =
+        relax_fully(relax, ticker, ticker.iterations() + spec.max_iterations / 5, rbar);
+    result.gap_closing = true;
   }
   relax.project_inside();
 

@@ -32,7 +32,7 @@ const char* kScenario = R"(specimen:
   packing:
     cylinder: {diameter: 0.012, height: 0.01}
     radius: {distribution: lognormal, mean: 0.6e-3, cov: 0.25, min: 0.3e-3, max: 1.2e-3}
-    porosity: 0.38
+    porosity: 0.26
     seed: 12345
 material: {density: 2500, kn: 1.0e7, bond: {gap_tolerance: 0.05}}
 time: {end: 1.0e-6}
@@ -48,8 +48,11 @@ TEST(PackingMpi, EveryRankBuildsTheSameSpecimen) {
   std::vector<std::uint64_t> all(static_cast<std::size_t>(size));
   MPI_Allgather(&mine, 1, MPI_UINT64_T, all.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD);
   for (int r = 0; r < size; ++r) EXPECT_EQ(all[r], all[0]) << "rank " << r;
-  // The same fingerprint as a direct serial call (no dependence on the communicator at all).
-  EXPECT_EQ(fingerprint(ddem::generate_packing(*sc.specimen.packing).particles), mine);
+  // The same fingerprint as a direct serial call (no dependence on the communicator at all),
+  // through the dense path (porosity 0.26: jammed growth and gap closing).
+  const ddem::PackingResult direct = ddem::generate_packing(*sc.specimen.packing);
+  EXPECT_TRUE(direct.gap_closing);
+  EXPECT_EQ(fingerprint(direct.particles), mine);
 }
 
 // The solver bonds (gap <= tol (rho_i + rho_j) / 2 at t = 0) exactly the pairs the statistics

@@ -1,5 +1,6 @@
-// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block (specimen.packing) and
-// the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against closed forms.
+// Dense random packings (include/ddem/specimen/packing.hpp), their scenario block
+// (specimen.packing) and the specimen statistics (include/ddem/specimen/specimen_stats.hpp) against
+// closed forms.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -122,7 +123,8 @@ TEST(Packing, RadiusDistributionsMatchRequestedMoments) {
 // Tight truncation: every radius within [min, max]; the solid volume just reaches the target.
 TEST(Packing, RadiiWithinBoundsAndPorosityTarget) {
   PackingSpec p = small_box(11, 0.4);
-  p.radius = {RadiusDistribution::normal, 0.5e-3, 0.3e-3, 0.4e-3, 0.7e-3};  // most of the parent is cut away
+  p.radius = {RadiusDistribution::normal, 0.5e-3, 0.3e-3, 0.4e-3,
+              0.7e-3};  // most of the parent is cut away
   const PackingResult r = generate_packing(p);
   const auto& rad = r.particles.radius;
   EXPECT_GE(*std::min_element(rad.begin(), rad.end()), 0.4e-3);
@@ -162,13 +164,91 @@ TEST(Packing, LoosePackingHasNoOverlapsAndStaysInside) {
     ASSERT_LE(x.z + r, 16.5e-3) << i;
   }
   EXPECT_EQ(specimen_statistics(c.particles, cyl.domain, 0.0).outside, 0);
+  // Below jamming: neither the jammed growth nor the gap closing.
+  EXPECT_FALSE(b.jammed);
+  EXPECT_FALSE(b.gap_closing);
+  EXPECT_FALSE(c.jammed);
+}
+
+// ---- dense packings (Table 2 porosity)
+
+// Specimen 1's radius distribution scaled by 0.6 in a D = H = 12 mm cylinder (about 740
+// particles) at Table 2's porosity 0.246246.
+PackingSpec dense_small_specimen1() {
+  PackingSpec p = specimen1_cylinder(12e-3, 0.246246);
+  p.radius.mean *= 0.6;
+  p.radius.std_dev *= 0.6;
+  p.radius.min *= 0.6;
+  p.radius.max *= 0.6;
+  return p;
+}
+
+// Contacts per particle (gap <= tol (rho_i + rho_j) / 2), brute force.
+std::vector<int> contact_degrees(const SpecimenParticles& s, double tol) {
+  std::vector<int> degree(s.size(), 0);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t j = i + 1; j < s.size(); ++j) {
+      const double gap = norm(s.x[j] - s.x[i]) - s.radius[i] - s.radius[j];
+      if (gap <= tol * 0.5 * (s.radius[i] + s.radius[j])) ++degree[i], ++degree[j];
+    }
+  return degree;
+}
+
+// The dense path: porosity fixed by the draws (within the last sphere's volume below the
+// target), jammed growth and gap closing taken, every sphere inside, and the bulk (spheres whose
+// surface is at least 2 mean radii from every wall) at n_c >= 9.5 with contacts counted at a gap
+// of 5% of the pair's mean radius: the issue-15 target (measured 10.6; the whole small specimen
+// 9.24, its wall layer 8.6). The gap closing pulls pairs with gaps of 5-20% of their mean radius
+// together: fewer than 0.3 of them per particle remain (measured 0.10; 1.0 without the gap
+// closing). Mean overlap below 13% of the smaller radius (measured 11.7%).
+TEST(Packing, DenseSmallSpecimen1ReachesTable2PorosityAndCoordination) {
+  const PackingSpec p = dense_small_specimen1();
+  const PackingResult r = generate_packing(p);
+  EXPECT_TRUE(r.jammed);
+  EXPECT_TRUE(r.gap_closing);
+  EXPECT_TRUE(r.converged);
+  const auto st = specimen_statistics(r.particles, p.domain, 0.05);
+  const double last = 4.0 / 3.0 * kPi * std::pow(p.radius.max, 3) / domain_volume(p.domain);
+  EXPECT_LE(st.porosity, 0.246246);
+  EXPECT_GT(st.porosity, 0.246246 - last);
+  EXPECT_EQ(st.outside, 0);
+  EXPECT_LT(st.mean_overlap, 0.13);
+  const std::vector<int> degree = contact_degrees(r.particles, 0.05);
+  long long sum = 0;
+  EXPECT_EQ(std::accumulate(degree.begin(), degree.end(), sum), 2 * st.contacts);
+  const double clear = 2.0 * st.mean_radius;
+  double interior_sum = 0;
+  int interior = 0;
+  for (std::size_t i = 0; i < r.particles.size(); ++i) {
+    const Vec3 x = r.particles.x[i];
+    const double rho = r.particles.radius[i];
+    if (std::hypot(x.x, x.y) + rho <= 6e-3 - clear && x.z - rho >= clear &&
+        x.z + rho <= 12e-3 - clear) {
+      interior_sum += degree[i];
+      ++interior;
+    }
+  }
+  ASSERT_GT(interior, 100);
+  EXPECT_GE(interior_sum / interior, 9.5);
+  int open_pairs = 0;
+  const SpecimenParticles& s = r.particles;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t j = i + 1; j < s.size(); ++j) {
+      const double rel =
+          (norm(s.x[j] - s.x[i]) - s.radius[i] - s.radius[j]) / (0.5 * (s.radius[i] + s.radius[j]));
+      if (rel > 0.05 && rel < 0.2) ++open_pairs;
+    }
+  EXPECT_LT(static_cast<double>(open_pairs) / static_cast<double>(s.size()), 0.3);
+  // The dense path is deterministic too.
+  EXPECT_TRUE(bitwise_equal(generate_packing(p).particles, r.particles));
 }
 
 // A small specimen-1 cylinder (D = H = 20 mm, about 600 particles) at porosity 0.36: walls take a
-// larger share here than in the 50 mm specimen, so it is compressed past jamming. Stated
-// figures (measured: 0.155 max / 0.036 mean overlap, n_c 6.80 at 5%): n_c >= 6.5, max overlap
-// < 0.22 and mean overlap < 0.045 of the smaller radius, all spheres inside. The radius
-// exchanges keep the radii a permutation of the drawn ones.
+// larger share here than in the 50 mm specimen, so it is compressed past jamming and gets the
+// gap closing. Stated figures (measured: 0.253 max / 0.061 mean overlap, n_c 8.32 at 5%; before
+// the gap closing 0.155 / 0.036 and 6.80): n_c >= 8, max overlap < 0.3 and mean overlap < 0.07
+// of the smaller radius, all spheres inside. The radius exchanges keep the radii a permutation
+// of the drawn ones.
 TEST(Packing, SmallSpecimen1CylinderReachesStatedDensity) {
   const PackingSpec p = specimen1_cylinder(20e-3, 0.36);
   int calls = 0;
@@ -189,9 +269,10 @@ TEST(Packing, SmallSpecimen1CylinderReachesStatedDensity) {
   EXPECT_GT(st.particles, 500);
   EXPECT_LE(st.porosity, 0.36);
   EXPECT_GT(st.porosity, 0.355);
-  EXPECT_GE(st.coordination, 6.5);
-  EXPECT_LT(st.max_overlap, 0.22);
-  EXPECT_LT(st.mean_overlap, 0.045);
+  EXPECT_GE(st.coordination, 8.0);
+  EXPECT_LT(st.max_overlap, 0.3);
+  EXPECT_LT(st.mean_overlap, 0.07);
+  EXPECT_TRUE(r.gap_closing);
   EXPECT_EQ(st.outside, 0);
   EXPECT_GT(r.exchanges, 0);
   std::vector<double> drawn = draw_packing_radii(p), used = r.particles.radius;

@@ -68,6 +68,8 @@ struct PackingResult {
   double max_overlap = 0;      ///< largest pair overlap / smaller radius of the pair
   double mean_overlap = 0;     ///< mean over overlapping pairs of overlap / smaller radius
   std::int64_t exchanges = 0;  ///< radius exchanges made in step 5
+  bool jammed = false;         ///< the growth passed the jamming point (step 3)
+  bool gap_closing = false;    ///< step 6 ran (jammed packings)
 };
 
 /// Volume of the domain, m^3.
