@@ -4,7 +4,8 @@ analogues of Figures 21-24 and the similarity check of Figures 25-26.
 
   micro_macro_sweep.py --out DIR [--specimen LABEL=FILE ...] [--kt 0,0.1,0.2,0.3,0.5,0.7,1.0]
                        [--nu 0.05,0.15,0.25,0.35,0.45] [--x 0.448] [--family-x 0.1,0.448,1.0]
-                       [--family-nu 0.05,0.25,0.45] [--scales 1,0.1,0.01] [--np N] [--jobs J]
+                       [--family-nu 0.05,0.25,0.45] [--family-specimens LABEL,...]
+                       [--scales 1,0.1,0.01] [--np N] [--jobs J]
                        [--strain-end 5e-4] [--velocity 0.05] [--plate-stiffness 10]
                        [--relaxation auto|W] [--template FILE] [--set key=value ...]
 
@@ -21,7 +22,8 @@ Runs (one directory each, DIR/runs/LABEL/NAME), for every specimen:
   grid      k_t/k_n in --kt; rigid particles, and deformable particles with nu_p in --nu at
             k_n/(E_p rho) = --x (paper: 0.448), E_p = k_n / (x rho_mean) of the specimen.
   family    (Figures 23-24) k_t/k_n in --kt, nu_p in --family-nu, k_n/(E_p rho) in --family-x
-            (--family-x '' switches it off); the rigid runs of the grid are the SDEM reference.
+            (--family-x '' switches it off; --family-specimens LABEL,... restricts it to
+            those specimens); the rigid runs of the grid are the SDEM reference.
   similar   (Figures 25-26, first specimen only, --similarity-specimen to choose) k_t/k_n =
             --similarity-kt (0.1), nu_p = --similarity-nu (0.05), k_n/(E_p rho) = --x, with
             E_p, k_n (particles and plates) and the bond strengths scaled by each of --scales
@@ -248,6 +250,12 @@ def plan_runs(args, specs):
     sim_label = args.similarity_specimen or specs[0]["label"]
     if sim_label not in [s["label"] for s in specs]:
         fail(f"--similarity-specimen {sim_label}: no such specimen label")
+    fam_labels = None
+    if args.family_specimens:
+        fam_labels = [t for t in args.family_specimens.split(",") if t]
+        for label in fam_labels:
+            if label not in [s["label"] for s in specs]:
+                fail(f"--family-specimens {label}: no such specimen label")
     runs = {}
 
     def add(spec, group, kt, model, nu=None, x=None, scale=1.0):
@@ -263,7 +271,7 @@ def plan_runs(args, specs):
             add(spec, "grid", kt, "rigid")
             for nu in nus:
                 add(spec, "grid", kt, "ddem", nu, x0)
-            for nu in fam_nu:
+            for nu in (fam_nu if fam_labels is None or spec["label"] in fam_labels else []):
                 for x in fam_x:
                     add(spec, "family", kt, "ddem", nu, x)
         if spec["label"] == sim_label:
@@ -793,6 +801,9 @@ def main():
     p.add_argument("--family-x", default="0.1,0.448,1.0",
                    help="k_n/(E_p rho_mean) of the Fig. 23/24 family ('' for none)")
     p.add_argument("--family-nu", default="0.05,0.25,0.45", help="nu_p of the family panels")
+    p.add_argument("--family-specimens", default="",
+                   help="comma-separated labels that get the family (default: every specimen; "
+                        "the paper ran it on specimen 1 only)")
     p.add_argument("--scales", default="1,0.1,0.01",
                    help="similarity scales of E_p, k_n, strengths ('' for none)")
     p.add_argument("--similarity-specimen", help="label (default: the first specimen)")

@@ -1,0 +1,161 @@
+"""Paper Section 5.2, Figures 21-26: the micro-macro study on the full-size dense specimens.
+
+Full mode: the two Table 2 specimens (generated here as in the table2 section, at the paper's
+porosity, cached in ctx.out/specimens/), then scripts/micro_macro_sweep.py twice:
+  main        both specimens, k_t/k_n 0, 0.1, 0.2, 0.3, 0.5, 0.7, 1; rigid and nu_p 0.05, 0.15,
+              0.25, 0.35, 0.45 at k_n/(E_p rho) = 0.448 (E_p 7e10 for specimen 1, 9.47e10 for
+              specimen 2: Figs. 21-22), and the family k_n/(E_p rho) = 0.313 (E_p = 1e11) at
+              nu_p 0.05, 0.25, 0.45 on specimen 1 only, as in the paper (Figs. 23-24). Bonds
+              "very high" (the sweep's default strength): no bond breaks in the elastic range.
+  similarity  specimen 1, k_t/k_n 0.1, nu_p 0.05, E_p 70/7/0.7 GPa with k_n 35/3.5/0.35 MN/m and
+              the bond strength 180/18/1.8 N, as in the paper (Figs. 25-26).
+Each sweep is resumable (a finished run is never redone) and works in a directory named after
+the specimens' content, so a changed packing starts a fresh sweep instead of mixing runs.
+The failure runs of Figs. 14-18 are not part of this section yet.
+
+--quick: the sweep's two small built-in specimens (about 250 particles, D = H = 10 mm) on a small
+grid (k_t/k_n 0, 0.5; nu_p 0.05, 0.45; family k_n/(E_p rho) 1; scales 1, 0.1), with the paper's
+trends and the similarity as checks.
+"""
+import csv
+import hashlib
+
+from .common import Check, file_hash, write_json
+from . import table2
+
+NAME = "section52"
+TITLE = "Section 5.2, Figures 21-26: micro-macro relations on specimens 1 and 2"
+ORDER = 50
+
+PAPER_X, FAMILY_X = 0.448, 0.313  # k_n/(E_p rho): E_p 7e10 (9.47e10 for s2), 1e11 (s1)
+KT = "0,0.1,0.2,0.3,0.5,0.7,1.0"
+NU = "0.05,0.15,0.25,0.35,0.45"
+SIMILARITY_STRENGTH = 180.0  # N at scale 1 (Table 3); 18 and 1.8 N at the scales 0.1, 0.01
+
+
+def specimen_files(ctx):
+    """The two Table 2 specimens, generated once (keyed on the scenario and the packing code,
+    not on the binary: a rebuild that leaves the generator alone keeps them and the sweep)."""
+    files = {}
+    examples = ctx.repo / "examples" / "specimens"
+    for label, short in (("specimen1", "s1"), ("specimen2", "s2")):
+        scenario = examples / table2.SCENARIOS[label]
+        sets = [f"specimen.packing.porosity={table2.PAPER[label]['e']}"]
+        inputs = {"scenario": file_hash(scenario), "sets": sets,
+                  "packing_code": file_hash(ctx.repo / "src" / "specimen" / "packing.cpp")}
+        path = ctx.out / "specimens" / f"{label}.h5"
+
+        def work(label=label, scenario=scenario, sets=sets, path=path):
+            seconds = table2.generate(ctx, label, scenario, sets)
+            return {"seconds": seconds, "hash": file_hash(path)}
+
+        got = ctx.cached(f"specimen_{label}", inputs, work, binary_sensitive=False)
+        if not path.exists() or file_hash(path) != got["hash"]:
+            (ctx.out / "cache" / f"specimen_{label}.json").unlink()
+            got = ctx.cached(f"specimen_{label}", inputs, work, binary_sensitive=False)
+        files[short] = (path, got["hash"])
+    return files
+
+
+def read_rows(sweep_dir):
+    with open(sweep_dir / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def sweep_checks(tag, sweep_dir):
+    """The sweep's own verdicts as checks: every run ok, each trend line, the similarity."""
+    checks = []
+    rows = read_rows(sweep_dir)
+    bad = [f"{r['specimen']}/{r['name']} ({r['status']})" for r in rows if r["status"] != "ok"]
+    checks.append(Check(f"{tag}: every run finished cleanly (no instability, no broken bond, "
+                        "fit correlation >= 0.99, plate/base forces within 5%)", not bad,
+                        f"{len(rows) - len(bad)} of {len(rows)} ok" +
+                        (": not " + ", ".join(bad[:8]) if bad else "")))
+    for line in (sweep_dir / "summary.txt").read_text().splitlines():
+        s = line.strip()
+        if s.startswith("HOLDS") or s.startswith("DOES NOT HOLD"):
+            text = s[len("HOLDS"):] if s.startswith("HOLDS") else s[len("DOES NOT HOLD"):]
+            checks.append(Check(f"{tag}: trend {text.strip().split(':')[0]}",
+                                s.startswith("HOLDS"), text.strip()))
+        elif s.startswith("Similarity (Fig. 25-26)"):
+            checks.append(Check(f"{tag}: similarity of sigma_zz rho/k_n (Figs. 25-26)",
+                                "WITHIN" in s, s))
+    return checks, rows
+
+
+def summarise(rows):
+    """Per specimen and k_t/k_n: E_hat and nu rigid / per nu_p / Voigt (the Fig. 21-24 data)."""
+    out = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        spec = out.setdefault(r["specimen"], {})
+        kt = spec.setdefault(f"{float(r['kt_over_kn']):g}", {})
+        if r["model"] == "rigid":
+            key = "rigid"
+        else:
+            key = f"ddem nu_p={float(r['nu_p']):g} x={float(r['x_target']):g}" + \
+                  (f" scale={float(r['scale']):g}" if float(r["scale"]) != 1 else "")
+        kt[key] = {"E_hat": float(r["E_hat"]), "nu": float(r["nu"]), "E": float(r["E"])}
+        kt["voigt"] = {"E_hat": float(r["voigt_E_hat"]), "nu": float(r["voigt_nu"])}
+        spec["n_c"], spec["e"] = float(r["coordination"]), float(r["porosity"])
+    return out
+
+
+def run_sweep(ctx, tag, sweep_dir, args):
+    ctx.log(f"{tag}: scripts/micro_macro_sweep.py --out {sweep_dir} (resumes finished runs)")
+    proc = ctx.script("micro_macro_sweep.py", "--out", sweep_dir, "--np", ctx.np, "--jobs",
+                      ctx.jobs, *args, check=False)
+    if not (sweep_dir / "summary.txt").exists():
+        raise RuntimeError(f"micro_macro_sweep.py ({tag}) exit {proc.returncode} without a "
+                           f"summary; see {ctx.out / 'micro_macro_sweep.log'}")
+    checks, rows = sweep_checks(tag, sweep_dir)
+    return checks, rows
+
+
+def run(ctx):
+    results = {}
+    checks = []
+    if ctx.quick:
+        sweep_dir = ctx.out / "sweep_quick"
+        c, rows = run_sweep(ctx, "quick", sweep_dir,
+                            ["--kt", "0,0.5", "--nu", "0.05,0.45", "--family-x", "1.0",
+                             "--family-nu", "0.05,0.45", "--scales", "1,0.1"])
+        checks += c
+        results["quick"] = {"summary": summarise(rows),
+                            "command": "scripts/micro_macro_sweep.py --out DIR --kt 0,0.5 --nu "
+                                       "0.05,0.45 --family-x 1.0 --family-nu 0.05,0.45 "
+                                       "--scales 1,0.1"}
+        write_json(ctx.out / "results.json", results)
+        return checks
+    files = specimen_files(ctx)
+    tag_hash = hashlib.sha256("".join(h for _, h in files.values()).encode()).hexdigest()[:10]
+    spec_args = []
+    for short, (path, _) in files.items():
+        spec_args += ["--specimen", f"{short}={path}"]
+    main_dir = ctx.out / f"sweep-main-{tag_hash}"
+    main_args = spec_args + ["--kt", KT, "--nu", NU, "--x", str(PAPER_X),
+                             "--family-x", str(FAMILY_X), "--family-nu", "0.05,0.25,0.45",
+                             "--family-specimens", "s1", "--scales", ""]
+    c, rows = run_sweep(ctx, "main", main_dir, main_args)
+    checks += c
+    results["main"] = {"summary": summarise(rows), "dir": str(main_dir),
+                       "command": "scripts/micro_macro_sweep.py --out DIR " +
+                                  " ".join(main_args)}
+    sim_dir = ctx.out / f"sweep-similarity-{tag_hash}"
+    sim_args = ["--specimen", f"s1={files['s1'][0]}", "--kt", "0.1", "--nu", "",
+                "--family-x", "", "--scales", "1,0.1,0.01", "--bond-strength",
+                str(SIMILARITY_STRENGTH)]
+    c, rows = run_sweep(ctx, "similarity", sim_dir, sim_args)
+    checks += c
+    results["similarity"] = {"summary": summarise(rows), "dir": str(sim_dir),
+                             "command": "scripts/micro_macro_sweep.py --out DIR " +
+                                        " ".join(sim_args)}
+    # SDEM against Voigt per k_t/k_n (Figs. 21-22: "agree very well" in the paper).
+    for spec, per_kt in results["main"]["summary"].items():
+        for kt, v in per_kt.items():
+            if isinstance(v, dict) and "rigid" in v and v["voigt"]["E_hat"] > 0:
+                v["rigid_vs_voigt_E_hat"] = v["rigid"]["E_hat"] / v["voigt"]["E_hat"] - 1
+                v["rigid_minus_voigt_nu"] = v["rigid"]["nu"] - v["voigt"]["nu"]
+    write_json(ctx.out / "results.json", results)
+    return checks
