@@ -7,26 +7,26 @@
 # rank first (bitwise the same: the generator is serial and deterministic).
 #
 # The radii follow a normal distribution with the paper's mean radius 1.116637 mm and SD
-# 0.240521 mm, truncated to the paper's [0.39, 2.031] mm. The paper's Labra-Onate packing reached
-# porosity 0.246 and n_c 9.68 (11,118 particles). This frictionless compaction gives, at the
-# porosity 0.30 set here: 10,418 particles, n_c 8.23 at gap tolerance 0.05, overlaps of 4.6% of
-# the smaller radius on average (max 25%), in about 45 s. At porosity 0.36 (--set
-# specimen.packing.porosity=0.36) it gives 9,501 particles, n_c 6.99, mean overlap 0.8% (max 5.8%).
-# See README, "specimen.packing".
-#
+# 0.240521 mm, truncated to the paper's [0.39, 2.031] mm, at Table 2's porosity 0.246246 (the
+# paper's Labra-Onate packing: 11,118 particles, n_c 9.68). This compaction with gap closing
+# gives 11,243 particles, n_c 9.96 at gap tolerance 0.05 (of the pair's mean radius), overlaps of
+# 9.0% of the smaller radius on average (max 53%), in about 1.5 minutes (docs/validation.md,
+# "Table 2"). At porosity 0.30 (--set specimen.packing.porosity=0.30): 10,418 particles, n_c 9.43,
+# mean overlap 6.4%. See docs/scenario.md, "specimen.packing".
 # The rest follows Table 3 (E_p = 7e10 Pa, nu_p = 0.05, k_t/k_n = 0.1; plates at 0.5 m/s).
 # To run it on the generated file (relative specimen paths are relative to this file):
 #   mpirun -n 2 build/ddem run examples/specimens/specimen1_packing.yaml \
 #     --set "specimen={file: $PWD/specimen1.h5}" [--set material.deformable=false]
-# 1.3 ms is 141,230 steps: 140 s rigid and 181 s deformable on 2 ranks here (README, "Failure of
-# specimen 1 and wall times"). The rigid specimen peaks at 102.6 MPa at 1.06% plate strain; the
-# deformable one later (time.end=1.8e-3 to see its post-peak). Broken bonds: broken_bonds.xdmf.
+# Measured on the earlier porosity-0.30 packing (10,418 particles, n_c 8.23): 1.3 ms is 141,230
+# steps, 140 s rigid and 181 s deformable on 2 ranks here (README, "Failure of specimen 1 and
+# wall times"); the rigid specimen peaked at 102.6 MPa at 1.06% plate strain, the deformable one
+# later (time.end=1.8e-3 to see its post-peak). Broken bonds: broken_bonds.xdmf.
 title: Specimen 1 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
 specimen:
   packing:
     cylinder: {diameter: 0.05, height: 0.05}      # m; axis z, bottom at z = 0, centred at x = y = 0
     radius: {distribution: normal, mean: 1.116637e-3, std: 0.240521e-3, min: 0.39e-3, max: 2.031e-3}
-    porosity: 0.30
+    porosity: 0.246246                            # Table 2
     seed: 1
 material:
   density: 2780

@@ -5,10 +5,9 @@
 #   scripts/micro_macro_sweep.py --specimen s1=specimen1.h5 --specimen s2=specimen2.h5 --out ...
 # (or pass this file as --specimen s2=examples/specimens/specimen2_packing.yaml: the script
 # generates and caches it). Radii: normal with Table 2's mean 0.824765 mm and SD 0.143870 mm,
-# truncated to [0.363, 1.41568] mm, porosity 0.30 as for specimen 1 (the paper's 0.247 is not
-# reached by this frictionless compaction without large overlaps, see README "specimen.packing").
-# Not generated here yet: expect about 2.5 times specimen 1's particle count (about 25,000) and
-# generation time (about 2.5 ms of CPU per particle).
+# truncated to [0.363, 1.41568] mm, at Table 2's porosity 0.246694: 28,705 particles (paper
+# 28,811), n_c 10.17 at gap tolerance 0.05 (paper 10.24), mean overlap 8.4% of the smaller radius
+# (max 53%), about 12 minutes on the loaded 2-core VM (docs/validation.md, "Table 2").
 # The material and walls below are Table 3's specimen-2 column (E_p 1.1e11 Pa, nu_p 0.45,
 # k_t/k_n 0.2, plates at 0.5 m/s), for a direct run.
 title: Specimen 2 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)
@@ -16,7 +15,7 @@ specimen:
   packing:
     cylinder: {diameter: 0.05, height: 0.05}
     radius: {distribution: normal, mean: 0.824765e-3, std: 0.143870e-3, min: 0.363e-3, max: 1.41568e-3}
-    porosity: 0.30
+    porosity: 0.246694                            # Table 2
     seed: 2
 material:
   density: 2780

@@ -33,6 +33,18 @@ NU = "0.05,0.15,0.25,0.35,0.45"
 SIMILARITY_STRENGTH = 180.0  # N at scale 1 (Table 3); 18 and 1.8 N at the scales 0.1, 0.01
 
 
+def data_hash(path):
+    """sha256 of a particle file's positions and radii (not of its bytes: the HDF5 file carries
+    provenance with times, which differ between two generations of the same packing)."""
+    import h5py
+    import numpy as np
+    h = hashlib.sha256()
+    with h5py.File(path, "r") as f:
+        for name in ("position", "radius"):
+            h.update(np.ascontiguousarray(f[name][...], dtype="<f8").tobytes())
+    return h.hexdigest()[:16]
+
+
 def specimen_files(ctx):
     """The two Table 2 specimens, generated once (keyed on the scenario and the packing code,
     not on the binary: a rebuild that leaves the generator alone keeps them and the sweep)."""
@@ -47,10 +59,10 @@ def specimen_files(ctx):
 
         def work(label=label, scenario=scenario, sets=sets, path=path):
             seconds = table2.generate(ctx, label, scenario, sets)
-            return {"seconds": seconds, "hash": file_hash(path)}
+            return {"seconds": seconds, "hash": data_hash(path)}
 
         got = ctx.cached(f"specimen_{label}", inputs, work, binary_sensitive=False)
-        if not path.exists() or file_hash(path) != got["hash"]:
+        if not path.exists() or data_hash(path) != got["hash"]:
             (ctx.out / "cache" / f"specimen_{label}.json").unlink()
             got = ctx.cached(f"specimen_{label}", inputs, work, binary_sensitive=False)
         files[short] = (path, got["hash"])

@@ -22,6 +22,9 @@
 //     x0.5 after one of more than 1500) until s = 1. A stage is relaxed when the largest overlap
 //     is below 1e-4 of the smaller radius, or the largest net force is below 5% of the mean
 //     contact force or 1e-6 mean radius (a jammed equilibrium), or after 3000 iterations.
+//     Once a stage ends with a mean overlap above 0.2% of the mean radius the packing is jammed
+//     and every further stage grows by 2e-2: past jamming only the energy minimum at s = 1
+//     matters (small steps spent 3000-iteration stages that never met the stage tolerances).
 //  4. Final relaxation at s = 1 until the largest net force is below 1% of the mean contact
 //     force or 1e-5 mean radius (or until `max_iterations`; 4/5 of them at most go to step 3).
 //  5. Radius exchanges (swap moves): for every pair closer than 1.2 mean radii beyond touching
@@ -30,16 +33,23 @@
 //     by more than 0.1%; then a full relaxation as in step 4. Up to 40 rounds, until a round
 //     makes no exchange. The radii stay a permutation of the drawn ones (same distribution, same
 //     porosity); squeezed small spheres move to larger holes, which lowers the largest overlaps.
-//  6. Every sphere still protruding through a wall is moved inside along the wall normal
+//  6. Gap closing (jammed packings only): the pair potential gets a short-range attraction,
+//     force 3 g for a gap g up to 5% of the pair's mean radius rho_ij, then falling linearly to
+//     zero at g = 0.3 rho_ij, and the packing is relaxed as in step 4 (budget max_iterations/5).
+//     Near neighbours are pulled to within a few percent of touching, as the gap-minimising
+//     objective of Labra & Onate (Commun Numer Meth Engng 25, 837, 2009; the paper's Ref. 46)
+//     does; the porosity is unchanged, the overlaps grow somewhat. Specimen 1 at Table 2's
+//     porosity 0.246: n_c 9.96 at gap tolerance 5% (9.05 without this step), mean overlap 9.0%.
+//  7. Every sphere still protruding through a wall is moved inside along the wall normal
 //     (containment holds exactly in floating point), and the particles are ordered along a cell
 //     grid of edge 2 mean radii (z, then y, then x) for memory locality.
 //
 // The porosity is the knob: the lower it is, the further the packing is compressed past the
-// jamming point of frictionless spheres (porosity about 0.37 in the 50 mm cylinder with walls for
+// jamming point of frictionless spheres (porosity about 0.36 in the 50 mm cylinder with walls for
 // the paper's specimen-1 radii), so the higher the coordination and the larger the remaining
 // overlaps, which PackingResult and specimen_statistics report. Bonding with reference distance
-// = initial distance makes such a packing stress free. Figures for specimen 1: README, "Dense
-// random packings".
+// = initial distance makes such a packing stress free. Figures for specimens 1 and 2:
+// docs/scenario.md, "specimen.packing", and docs/validation.md, "Table 2".
 #include <cstdint>
 #include <functional>
 
