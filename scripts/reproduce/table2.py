@@ -194,6 +194,9 @@ def run(ctx):
         cmd = (f"build/ddem generate examples/specimens/{scenario.name} --out {label}.h5 "
                + " ".join(f"--set '{s}'" for s in sets)
                + f"; build/ddem stats {label}.h5 --cylinder {d} {h} --gap-tolerance T")
-        results["specimens"][label] = {"ddem": st, "paper": paper, "command": cmd}
+        errors = ({k: st[k] / paper[k] - 1 for k in paper if isinstance(st.get(k), (int, float))}
+                  if paper else {})
+        results["specimens"][label] = {"ddem": st, "paper": paper, "relative_error": errors,
+                                       "command": cmd}
     write_json(ctx.out / "results.json", results)
     return checks
