@@ -41,6 +41,10 @@ constexpr double kJammedOverlap = 2e-3;
 // times its mean radius rho_ij is pulled together with the force kGapClosingStrength g up to
 // g = kGapClosingPeak rho_ij, falling linearly to zero at the range (pair spring = 1).
 constexpr double kGapClosingRange = 0.3, kGapClosingPeak = 0.05, kGapClosingStrength = 3.0;
+constexpr double kOverlapCap = 0.35, kCapStiffness = 20.0;
+// Wall stiffness during the gap closing: the walls hold the pulled packing with small overlaps,
+// so that moving the spheres inside at the end (step 7) adds little to their pair overlaps.
+constexpr double kGapClosingWall = 40.0;
 
 // Radius exchanges after the final relaxation: pair list skin (mean radii; exchanges are between
 // listed pairs whose radii differ by less than it), the most rounds, the energy gain required.
@@ -250,8 +254,14 @@ class Relaxer {
       worst = std::max(worst, overlap / (scale_ * std::min(radius_[i], radius_[j])));
       overlap_sum += overlap;
       ++overlapping;
+      // During the gap closing overlaps beyond kOverlapCap of the smaller radius meet a spring
+      // kCapStiffness times stiffer, so that the pulled packing keeps its largest overlaps
+      // below the solver's specimen.max_overlap (0.5).
+      const double cap = kOverlapCap * scale_ * std::min(radius_[i], radius_[j]);
+      const double force =
+          attraction_ > 0 && overlap > cap ? overlap + kCapStiffness * (overlap - cap) : overlap;
       if (dist > 0) {
-        const Vec3 push = (overlap / dist) * d;
+        const Vec3 push = (force / dist) * d;
         f_[i] -= push;
         f_[j] += push;
       } else {  // coincident centres: push apart along x, deterministically
@@ -260,7 +270,8 @@ class Relaxer {
       }
     }
     for (std::size_t i = 0; i < n; ++i)
-      f_[i] += kWallStiffness * wall_push(x_[i], scale_ * radius_[i]);
+      f_[i] += (attraction_ > 0 ? kGapClosingWall : kWallStiffness) *
+               wall_push(x_[i], scale_ * radius_[i]);
     max_overlap_ = worst;
     mean_overlap_ = overlapping > 0 ? overlap_sum / static_cast<double>(overlapping) : 0.0;
     double fmax2 = 0;

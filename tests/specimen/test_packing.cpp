@@ -200,7 +200,7 @@ std::vector<int> contact_degrees(const SpecimenParticles& s, double tol) {
 // of 5% of the pair's mean radius: the issue-15 target (measured 10.6; the whole small specimen
 // 9.24, its wall layer 8.6). The gap closing pulls pairs with gaps of 5-20% of their mean radius
 // together: fewer than 0.3 of them per particle remain (measured 0.10; 1.0 without the gap
-// closing). Mean overlap below 13% of the smaller radius (measured 11.7%).
+// closing). Mean overlap below 13% of the smaller radius (measured 11.7%), largest below 45%.
 TEST(Packing, DenseSmallSpecimen1ReachesTable2PorosityAndCoordination) {
   const PackingSpec p = dense_small_specimen1();
   const PackingResult r = generate_packing(p);
@@ -213,6 +213,8 @@ TEST(Packing, DenseSmallSpecimen1ReachesTable2PorosityAndCoordination) {
   EXPECT_GT(st.porosity, 0.246246 - last);
   EXPECT_EQ(st.outside, 0);
   EXPECT_LT(st.mean_overlap, 0.13);
+  // Below the solver's default specimen.max_overlap 0.5 (the overlap cap of the gap closing).
+  EXPECT_LT(st.max_overlap, 0.45);
   const std::vector<int> degree = contact_degrees(r.particles, 0.05);
   long long sum = 0;
   EXPECT_EQ(std::accumulate(degree.begin(), degree.end(), sum), 2 * st.contacts);
