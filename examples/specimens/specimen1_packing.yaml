@@ -9,8 +9,8 @@
 # The radii follow a normal distribution with the paper's mean radius 1.116637 mm and SD
 # 0.240521 mm, truncated to the paper's [0.39, 2.031] mm, at Table 2's porosity 0.246246 (the
 # paper's Labra-Onate packing: 11,118 particles, n_c 9.68). This compaction with gap closing
-# gives 11,243 particles, n_c 9.96 at gap tolerance 0.05 (of the pair's mean radius), overlaps of
-# 9.0% of the smaller radius on average (max 53%), in about 1.5 minutes (docs/validation.md,
+# gives 11,243 particles, n_c 9.97 at gap tolerance 0.05 (of the pair's mean radius), overlaps of
+# 9.0% of the smaller radius on average (max 38%), in about 1.5 minutes (docs/validation.md,
 # "Table 2"). At porosity 0.30 (--set specimen.packing.porosity=0.30): 10,418 particles, n_c 9.43,
 # mean overlap 6.4%. See docs/scenario.md, "specimen.packing".
 # The rest follows Table 3 (E_p = 7e10 Pa, nu_p = 0.05, k_t/k_n = 0.1; plates at 0.5 m/s).

@@ -6,8 +6,8 @@
 # (or pass this file as --specimen s2=examples/specimens/specimen2_packing.yaml: the script
 # generates and caches it). Radii: normal with Table 2's mean 0.824765 mm and SD 0.143870 mm,
 # truncated to [0.363, 1.41568] mm, at Table 2's porosity 0.246694: 28,705 particles (paper
-# 28,811), n_c 10.17 at gap tolerance 0.05 (paper 10.24), mean overlap 8.4% of the smaller radius
-# (max 53%), about 12 minutes on the loaded 2-core VM (docs/validation.md, "Table 2").
+# 28,811), n_c 10.18 at gap tolerance 0.05 (paper 10.24), mean overlap 8.4% of the smaller radius
+# (max 38%), about 5 minutes on the loaded 2-core VM (docs/validation.md, "Table 2").
 # The material and walls below are Table 3's specimen-2 column (E_p 1.1e11 Pa, nu_p 0.45,
 # k_t/k_n 0.2, plates at 0.5 m/s), for a direct run.
 title: Specimen 2 packing, cylinder D = H = 50 mm (Rojek et al. 2021, Table 2)

@@ -38,8 +38,11 @@
 //     zero at g = 0.3 rho_ij, and the packing is relaxed as in step 4 (budget max_iterations/5).
 //     Near neighbours are pulled to within a few percent of touching, as the gap-minimising
 //     objective of Labra & Onate (Commun Numer Meth Engng 25, 837, 2009; the paper's Ref. 46)
-//     does; the porosity is unchanged, the overlaps grow somewhat. Specimen 1 at Table 2's
-//     porosity 0.246: n_c 9.96 at gap tolerance 5% (9.05 without this step), mean overlap 9.0%.
+//     does; the porosity is unchanged, the overlaps grow somewhat. Meanwhile overlaps beyond
+//     0.35 of the smaller radius meet a 20 times stiffer spring and the walls are 40 times the
+//     pair spring (not 4), so that step 7 adds little and the largest overlaps stay below the
+//     solver's specimen.max_overlap 0.5. Specimen 1 at Table 2's porosity 0.246: n_c 9.97 at
+//     gap tolerance 5% (9.05 without this step), mean overlap 9.0%, max 0.38.
 //  7. Every sphere still protruding through a wall is moved inside along the wall normal
 //     (containment holds exactly in floating point), and the particles are ordered along a cell
 //     grid of edge 2 mean radii (z, then y, then x) for memory locality.
