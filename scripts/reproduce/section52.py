@@ -87,8 +87,8 @@ def sweep_checks(tag, sweep_dir):
         s = line.strip()
         if s.startswith("HOLDS") or s.startswith("DOES NOT HOLD"):
             text = s[len("HOLDS"):] if s.startswith("HOLDS") else s[len("DOES NOT HOLD"):]
-            checks.append(Check(f"{tag}: trend {text.strip().split(':')[0]}",
-                                s.startswith("HOLDS"), text.strip()))
+            what, _, detail = text.strip().partition(": ")
+            checks.append(Check(f"{tag}: trend {what}", s.startswith("HOLDS"), detail))
         elif s.startswith("Similarity (Fig. 25-26)"):
             checks.append(Check(f"{tag}: similarity of sigma_zz rho/k_n (Figs. 25-26)",
                                 "WITHIN" in s, s))
