@@ -26,6 +26,11 @@ using ddem::InputError;
 
 /// A CSV table of numbers with a header line: column name -> values.
 std::map<std::string, std::vector<double>> read_csv(const std::string& path) {
+  // A FIFO or device in place of the run's CSV would block or never end: regular files only.
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw InputError(path + ": expected a regular file (a run's CSV output), got " +
+                     (fs::exists(path, ec) ? "a special file or a directory" : "nothing there"));
   std::ifstream in(path);
   if (!in) throw InputError("cannot open " + path);
   std::string line;
