@@ -11,6 +11,7 @@ size cap (refused from their size, before a byte is read).
 
 usage: test_bad_inputs.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
+import concurrent.futures
 import glob
 import os
 import resource
@@ -107,15 +108,22 @@ class BadInputs(unittest.TestCase):
         cases = self.cases()
         self.assertGreaterEqual(len(cases), len(REQUIRED))
         corpus_before = corpus_state()
-        for path in cases:
+
+        def attempt(path):
             name = os.path.splitext(os.path.basename(path))[0]
+            fragment, argv = read_case(path)
+            # Its own, empty working directory: a refused run writes nothing there.
+            work = os.path.join(ARGS.work, name)
+            shutil.rmtree(work, ignore_errors=True)
+            os.makedirs(work)
+            return (name, fragment, work) + run_ddem(argv, work)
+
+        # Three cases at a time: a refused run is mostly mpirun's start-up and shut-down, which
+        # wait more than they compute; the checks below go in corpus order.
+        with concurrent.futures.ThreadPoolExecutor(max_workers=3) as pool:
+            outcomes = list(pool.map(attempt, cases))
+        for name, fragment, work, code, err in outcomes:
             with self.subTest(case=name):
-                fragment, argv = read_case(path)
-                # Its own, empty working directory: a refused run writes nothing there.
-                work = os.path.join(ARGS.work, name)
-                shutil.rmtree(work, ignore_errors=True)
-                os.makedirs(work)
-                code, err = run_ddem(argv, work)
                 errors = [line for line in err.splitlines() if line.startswith("ddem: error:")]
                 self.assertEqual(code, 2, msg=err)
                 self.assertEqual(len(errors), 1, msg=err)
