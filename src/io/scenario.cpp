@@ -1133,7 +1133,8 @@ const Keys& packing_keys() {
                             {"porosity", number_schema(kPorosity)},
                             {"count", integer_schema(1, 20'000'000)},
                             {"seed", integer_schema(0, LLONG_MAX)},
-                            {"max_iterations", integer_schema(1000, 1'000'000'000)}};
+                            {"max_iterations", integer_schema(1000, 1'000'000'000)},
+                            {"gap_closing", jtype("boolean")}};
   return keys;
 }
 const Keys& specimen_keys() {
@@ -1290,6 +1291,7 @@ PackingSpec read_packing(const Reader& r) {
   if (r.has("count")) p.count = r["count"].integer(1, 20'000'000);
   if (r.has("seed")) p.seed = static_cast<std::uint64_t>(r["seed"].integer(0, LLONG_MAX));
   if (r.has("max_iterations")) p.max_iterations = r["max_iterations"].integer(1000, 1'000'000'000);
+  p.gap_closing = r.optional_bool("gap_closing", p.gap_closing);
   return p;
 }
 
@@ -1724,6 +1726,7 @@ void write_packing(Writer& w, const PackingSpec& p) {
     w.num("porosity", p.porosity);
   w.integer("seed", static_cast<long long>(p.seed));
   w.integer("max_iterations", p.max_iterations);
+  w.flag("gap_closing", p.gap_closing);
   w.end();
 }
 

@@ -646,7 +646,7 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
     if (exchanges == 0) break;
     result.converged = relax_fully(relax, ticker, spec.max_iterations, rbar);
   }
-  if (jammed) {  // gap closing, with a budget of its own (a fifth of max_iterations)
+  if (jammed && spec.gap_closing) {  // gap closing, its own budget (a fifth of max_iterations)
     relax.set_attraction(kGapClosingRange);
     result.converged =
         relax_fully(relax, ticker, ticker.iterations() + spec.max_iterations / 5, rbar);

@@ -243,6 +243,17 @@ TEST(Packing, DenseSmallSpecimen1ReachesTable2PorosityAndCoordination) {
   EXPECT_LT(static_cast<double>(open_pairs) / static_cast<double>(s.size()), 0.3);
   // The dense path is deterministic too.
   EXPECT_TRUE(bitwise_equal(generate_packing(p).particles, r.particles));
+
+  // specimen.packing.gap_closing: false stops at the frictionless energy minimum: no gap
+  // closing, fewer contacts at 5% and more near-gap pairs, the same radii and porosity.
+  PackingSpec plain = p;
+  plain.gap_closing = false;
+  const PackingResult q = generate_packing(plain);
+  EXPECT_TRUE(q.jammed);
+  EXPECT_FALSE(q.gap_closing);
+  const auto sq = specimen_statistics(q.particles, p.domain, 0.05);
+  EXPECT_NEAR(sq.porosity, st.porosity, 1e-12);  // the same radii, summed in another order
+  EXPECT_LT(sq.contacts, st.contacts);
 }
 
 // A small specimen-1 cylinder (D = H = 20 mm, about 600 particles) at porosity 0.36: walls take a

@@ -179,6 +179,9 @@ struct PackingSpec {
   std::uint64_t seed = 1;  ///< splitmix64 seed (YAML integer >= 0)
   /// Relaxation effort: the most relaxation iterations in all (integer >= 1000).
   std::int64_t max_iterations = 200000;
+  /// Jammed packings: pull near neighbours into contact after the radius exchanges (packing.hpp
+  /// step 6); false keeps the frictionless energy minimum (fewer contacts, smaller overlaps).
+  bool gap_closing = true;
 };
 
 struct SpecimenSpec {

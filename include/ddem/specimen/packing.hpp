@@ -33,7 +33,8 @@
 //     by more than 0.1%; then a full relaxation as in step 4. Up to 40 rounds, until a round
 //     makes no exchange. The radii stay a permutation of the drawn ones (same distribution, same
 //     porosity); squeezed small spheres move to larger holes, which lowers the largest overlaps.
-//  6. Gap closing (jammed packings only): the pair potential gets a short-range attraction,
+//  6. Gap closing (jammed packings only, unless specimen.packing.gap_closing is false): the
+//     pair potential gets a short-range attraction,
 //     force 3 g for a gap g up to 5% of the pair's mean radius rho_ij, then falling linearly to
 //     zero at g = 0.3 rho_ij, and the packing is relaxed as in step 4 (budget max_iterations/5).
 //     Near neighbours are pulled to within a few percent of touching, as the gap-minimising
