@@ -3,7 +3,7 @@
 #
 #   release   build/       Release build, the whole ctest suite
 #   asan      build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g1): the unit
-#                          and MPI tests but the `long` ones and the 4-rank runs, and cli_bad_inputs
+#                          tests and the 2- and 3-rank MPI runs but the `long` ones, and cli_bad_inputs
 #   valgrind  build/       valgrind memcheck on a few serial unit tests of the Release build
 #   fuzz      build-fuzz/  clang libFuzzer targets of the input readers: replay of the seed and
 #                          regression corpora, then a short bounded fuzzing run per target
@@ -78,9 +78,10 @@ stage_release() {
 }
 
 # The sanitizer stage runs what the sanitizers can find that the Release suite cannot: every
-# unit and MPI test at 1, 2 and 3 ranks (the 4-rank runs, two ranks per core, take minutes each
-# under the sanitizers and take the same code paths), and of the command-line tests only
-# cli_bad_inputs (the error paths of the ddem program, which no library test reaches). Left out:
+# unit test, the MPI tests at 2 and 3 ranks (the 1-rank runs take a subset of the 2-rank runs'
+# code paths, the ghost-free branches aside; the 4-rank runs, two ranks per core, take minutes
+# each under the sanitizers and nothing new), and of the command-line tests only cli_bad_inputs
+# (the error paths of the ddem program, which no library test reaches; at 1 rank there). Left out:
 # tests labelled `long`; the other command-line and script tests (`cli`, `install`, `viz`), which
 # drive the same library code as the MPI tests through Python and take most of the stage's time
 # under the sanitizers. Line tables only (-g1): enough for symbolised stack traces, and a
@@ -99,8 +100,8 @@ stage_asan() {
     return
   fi
   local status=0
-  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np4\$'"
-  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np4$') ||
+  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]\$'"
+  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]$') ||
     status=1
   echo "$prog: ctest --output-on-failure -R '^cli_bad_inputs\$'"
   (cd build-asan && ctest --output-on-failure -R '^cli_bad_inputs$') || status=1

@@ -119,7 +119,11 @@ add_test(NAME cli_bad_inputs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_bad_inputs.py
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
-set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}" TIMEOUT 600
+set(bad_inputs_env ${DDEM_TEST_ENV})
+if(DDEM_SANITIZE)
+  list(APPEND bad_inputs_env "DDEM_BAD_INPUT_RANKS=1")  # see test_bad_inputs.py
+endif()
+set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${bad_inputs_env}" TIMEOUT 600
                                                LABELS cli)
 
 # A full disk (ENOSPC from the LD_PRELOAD shim full_disk_shim.c, EFBIG from a file size limit) in

@@ -24,7 +24,10 @@ import unittest
 import cli_common
 
 ARGS = None
-RANKS = 2
+# Ranks of every ddem run: 2, so that "one message, not one per rank" is checked; the sanitizer
+# build sets 1 (DDEM_BAD_INPUT_RANKS): there the error paths' memory is what is checked, and each
+# sanitised rank costs seconds to start.
+RANKS = int(os.environ.get("DDEM_BAD_INPUT_RANKS", "2"))
 
 # The cases this corpus must hold (a missing file fails the test, so none is lost silently).
 REQUIRED = [
