@@ -30,6 +30,12 @@ void add_normal_block(double* block, double coef, const Vec3& n,
     for (int c = 0; c < 6; ++c) block[6 * c + r] += coef * ua[r] * m[c];
 }
 
+// q = n n in the strain order xx yy zz xy yz xz (tensor components).
+void set_outer(double* q, const Vec3& n) {
+  q[0] = n.x * n.x, q[1] = n.y * n.y, q[2] = n.z * n.z;
+  q[3] = n.x * n.y, q[4] = n.y * n.z, q[5] = n.x * n.z;
+}
+
 }  // namespace
 
 void Simulation::jacobian_pattern(BlockJacobian& J) {
@@ -119,31 +125,28 @@ void Simulation::prepare_jacobian_operator() {
     const bool own_i = i < p_.n_owned, own_j = j < p_.n_owned;
     if (!own_i && !own_j) continue;
     const Vec3 d = p_.x[j] - p_.x[i];
-    const Vec3 n = (1.0 / norm(d)) * d;
     const double ri = p_.radius[i], rj = p_.radius[j];
-    op.springs.push_back({i,
-                          j,
-                          ri,
-                          rj,
-                          own_i ? ri / sphere_volume(ri) * kn : 0.0,
-                          own_j ? rj / sphere_volume(rj) * kn : 0.0,
-                          {n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z}});
+    JacobianOperator::Spring sp{i,
+                                j,
+                                ri,
+                                rj,
+                                own_i ? ri / sphere_volume(ri) * kn : 0.0,
+                                own_j ? rj / sphere_volume(rj) * kn : 0.0,
+                                {}};
+    set_outer(sp.q, (1.0 / norm(d)) * d);
+    op.springs.push_back(sp);
   }
   op.wall_springs.clear();
   for (const WallState& w : walls_) {
     if (!w.spec.deformed_overlap) continue;
-    const Vec3 n = w.spec.normal;
+    JacobianOperator::Spring sp{0, 0, 0.0, 0.0, 0.0, 0.0, {}};
+    set_outer(sp.q, w.spec.normal);  // one normal per wall
     for (std::uint32_t i = 0; i < p_.n_owned; ++i)
       if (w.frozen[i]) {
-        const double r = p_.radius[i];
-        op.wall_springs.push_back(
-            {i,
-             i,
-             r,
-             0.0,
-             r / sphere_volume(r) * w.spec.kn,
-             0.0,
-             {n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z}});
+        sp.i = sp.j = i;
+        sp.rho_i = p_.radius[i];
+        sp.coef_i = sp.rho_i / sphere_volume(sp.rho_i) * w.spec.kn;
+        op.wall_springs.push_back(sp);
       }
   }
 }
