@@ -3,7 +3,7 @@
 
   converged_cost.py --out DIR [--ranks 1,2] [--cases c09,c3,lattice216k,plates]
                     [--jacobians assembled,contact_operator] [--steps N] [--petsc '...']
-                    [--ddem PATH]
+                    [--plates-specimen FILE] [--ddem PATH]
 
 For every case and rank count it runs the same scenario twice, `scheme=lagged` and
 `scheme=converged` once per --jacobians entry (converged.jacobian; default: the scenario's),
@@ -20,7 +20,8 @@ Cases:
                on the relaxation)
   lattice216k  examples/scaling/lattice_216k.yaml, 216,000 particles
   plates       examples/specimens/specimen1_packing.yaml: the Section 5.2 specimen 1 packing
-               (dense, bonded, porosity 0.3) compressed between two rigid plates
+               (dense, porosity 0.246, bonded) compressed between two rigid plates; with
+               --plates-specimen FILE on that file instead of a packing generated per run
 
 Per-step time = the sum of the phase times without output, divided by the steps. Writes
 DIR/converged_cost.csv and prints a Markdown table (the one in docs/schemes.md).
@@ -46,7 +47,7 @@ def young_for(c_times_1_plus_nu):
     return 3 * KN * (1 + NU) / (math.pi * RHO * c_times_1_plus_nu)
 
 
-def cases(steps):
+def cases(steps, specimen=None):
     """name -> (label, scenario, common overrides, lagged-only overrides)."""
     sc51 = os.path.join(ROOT, "examples/simple_cubic/deformable_E2.0e11.yaml")
     dt51 = 4.56e-8  # the auto time step of the Section 5.1 specimen, s
@@ -60,9 +61,11 @@ def cases(steps):
         "lattice216k": ("lattice 216k, 216,000 particles",
                         os.path.join(ROOT, "examples/scaling/lattice_216k.yaml"),
                         [f"time.end={(steps or 30) * dt51:.4e}"], []),
-        "plates": ("specimen 1 packing (10,418 particles) between plates",
+        "plates": ("specimen 1 dense packing (11,243 particles) between plates",
                    os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"),
-                   [f"time.end={(steps or 200) * 2.0e-8:.4e}"], []),  # dt about 2e-8 s
+                   [f"time.end={(steps or 200) * 2.0e-8:.4e}"]
+                   + ([f"specimen={{file: {os.path.abspath(specimen)}}}"] if specimen else []),
+                   []),  # dt about 2e-8 s
     }
 
 
@@ -149,8 +152,12 @@ def main():
     ap.add_argument("--jacobians", default="",
                     help="converged.jacobian values to compare (default: the scenario's)")
     ap.add_argument("--ddem", default=os.path.join(ROOT, "build", "ddem"))
+    ap.add_argument("--plates-specimen", default=None,
+                    help="the plates case on this particle file (from `ddem generate "
+                         "examples/specimens/specimen1_packing.yaml --out FILE`) instead of "
+                         "generating the packing in every run")
     args = ap.parse_args()
-    table = cases(args.steps)
+    table = cases(args.steps, args.plates_specimen)
     rows = []
     for name in args.cases.split(","):
         label, scenario, common, lagged_only = table[name]

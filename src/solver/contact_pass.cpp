@@ -122,13 +122,29 @@ void ContactPass::gather(ParticleStore& p, const ContactStore& c) const {
   }
 }
 
+void ContactPass::gather_stress(ParticleStore& p, const ContactStore& c) const {
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    Sym3 s;
+    const double rho = p.radius[i];
+    for (auto e = c.adj_offset[i]; e < c.adj_offset[i + 1]; ++e) {
+      const std::uint32_t k = c.adj_contact[e];
+      if (!c.active[k]) continue;
+      // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
+      s += law::stress_contribution(rho * normal_[k], c.force[k]);
+    }
+    p.stress[i] = (1.0 / sphere_volume(rho)) * s;
+  }
+}
+
 void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool deformable) {
   frozen_.assign(c.size(), 0);
+  normal_.resize(c.size());
   for (std::size_t k = 0; k < c.size(); ++k) {
     const auto i = c.a[k], j = c.b[k];
     const Vec3 d = p.x[j] - p.x[i];
     const double dist = norm(d);
     const Vec3 n = (1.0 / dist) * d;
+    normal_[k] = n;
     const double deform =
         deformable ? law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n) : 0.0;
     const double touch = law::touching_distance(c.state[k], p.radius[i], p.radius[j], c.d0[k]);

@@ -37,6 +37,8 @@ double EnergyMonitor::bound(const MaterialSpec& m, const InstabilitySpec& spec,
   // A factor above 1 absorbs the integration error, and a floor (one contact compressed by 1e-4
   // of the smallest radius) keeps a run that starts at rest from tripping on round-off.
   const double floor = 0.5 * m.kn * (1e-4 * rho_min) * (1e-4 * rho_min);
+  // energy_factor .inf switches the check off (inf times a zero budget would be NaN).
+  if (std::isinf(spec.energy_factor)) return std::numeric_limits<double>::infinity();
   return spec.energy_factor * std::max(0.0, energy_initial + energy_input) + floor;
 }
 

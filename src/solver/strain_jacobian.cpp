@@ -113,73 +113,98 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
 
 void Simulation::prepare_jacobian_operator() {
   // Per solve (positions and topology are frozen): the springs of the contact operator, each
-  // with q = n n (xx yy zz xy yz xz) and the two rows' coefficients (rho / V) k_n; wall springs
-  // go into their particle's diagonal term. jacobian_apply is then a loop over this list.
+  // with q = n n (xx yy zz xy yz xz), every owned particle's springs, and the wall springs.
+  // jacobian_apply is then two loops over these lists.
   const double kn = sc_.material.kn;
   const std::vector<std::uint8_t>& frozen = pass_.frozen();
+  const std::vector<Vec3>& normal = pass_.normals();  // of these positions (freeze_topology)
   JacobianOperator& op = jacobian_op_;
   op.springs.clear();
+  op.spring_of_contact.assign(contacts_.size(), -1);
   for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
     if (contacts_.state[k] != BondState::intact && !frozen[k]) continue;
     const std::uint32_t i = contacts_.a[k], j = contacts_.b[k];
-    const bool own_i = i < p_.n_owned, own_j = j < p_.n_owned;
-    if (!own_i && !own_j) continue;
-    const Vec3 d = p_.x[j] - p_.x[i];
-    const double ri = p_.radius[i], rj = p_.radius[j];
-    JacobianOperator::Spring sp{i,
-                                j,
-                                ri,
-                                rj,
-                                own_i ? ri / sphere_volume(ri) * kn : 0.0,
-                                own_j ? rj / sphere_volume(rj) * kn : 0.0,
-                                {}};
-    set_outer(sp.q, (1.0 / norm(d)) * d);
+    if (i >= p_.n_owned && j >= p_.n_owned) continue;
+    JacobianOperator::Spring sp{i, j, p_.radius[i], p_.radius[j], {}};
+    set_outer(sp.q, normal[k]);
+    op.spring_of_contact[k] = static_cast<std::int32_t>(op.springs.size());
     op.springs.push_back(sp);
   }
-  op.wall_springs.clear();
+  op.offset.assign(p_.n_owned + 1, 0);
+  op.of.clear();
+  op.coef.resize(p_.n_owned);
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e)
+      if (const std::int32_t sk = op.spring_of_contact[contacts_.adj_contact[e]]; sk >= 0)
+        op.of.push_back(static_cast<std::uint32_t>(sk));
+    op.offset[i + 1] = static_cast<std::uint32_t>(op.of.size());
+    op.coef[i] = p_.radius[i] / sphere_volume(p_.radius[i]) * kn;
+  }
+  op.s.resize(op.springs.size());
+  op.walls.clear();
   for (const WallState& w : walls_) {
     if (!w.spec.deformed_overlap) continue;
-    JacobianOperator::Spring sp{0, 0, 0.0, 0.0, 0.0, 0.0, {}};
+    JacobianOperator::WallSpring sp{0, 0.0, {}};
     set_outer(sp.q, w.spec.normal);  // one normal per wall
     for (std::uint32_t i = 0; i < p_.n_owned; ++i)
       if (w.frozen[i]) {
-        sp.i = sp.j = i;
-        sp.rho_i = p_.radius[i];
-        sp.coef_i = sp.rho_i / sphere_volume(sp.rho_i) * w.spec.kn;
-        op.wall_springs.push_back(sp);
+        const double rho = p_.radius[i];
+        sp.i = i;
+        sp.coef = rho * rho / sphere_volume(rho) * w.spec.kn;
+        op.walls.push_back(sp);
       }
   }
 }
 
 void Simulation::jacobian_apply(const double* v, double* out) {
-  // out = J v = v + sum over springs of (rho_a / V_a) k D:(n n) s for each owned end a, with
-  // s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never stored.
-  // D:(n n) = ((1 + nu) n n - nu I) / E_p for the isotropic particles (Eq. 25), tr(n n) = 1.
-  jacobian_v_.resize(6 * p_.size());
-  std::copy(v, v + 6 * p_.n_owned, jacobian_v_.begin());
-  halo_.refresh_blocks(p_, jacobian_v_, 6);
-  const double* w = jacobian_v_.data();
-  std::copy(v, v + 6 * p_.n_owned, out);
-  const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
-  auto add = [&](const JacobianOperator::Spring& sp, bool pair) {
-    const double* q = sp.q;
-    const double* vi = w + 6 * sp.i;
-    auto qv = [q](const double* x) {
-      return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
-             2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
-    };
-    const double s = sp.rho_i * qv(vi) + (pair ? sp.rho_j * qv(w + 6 * sp.j) : 0.0);
-    auto row = [&](double coef, std::uint32_t r) {
-      double* o = out + 6 * r;
-      const double ca = coef * s * a, cb = coef * s * b;
-      o[0] += ca * q[0] - cb, o[1] += ca * q[1] - cb, o[2] += ca * q[2] - cb;
-      o[3] += ca * q[3], o[4] += ca * q[4], o[5] += ca * q[5];
-    };
-    if (sp.coef_i != 0.0) row(sp.coef_i, sp.i);
-    if (sp.coef_j != 0.0) row(sp.coef_j, sp.j);
+  // out = J v = v + D:T_a, T_a = (rho_a / V_a) k_n sum over the springs of particle a of
+  // s (n n), s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never
+  // stored. D:T = ((1 + nu) T - nu tr(T) I) / E_p for the isotropic particles (Eq. 25). First
+  // s per spring, then each owned particle sums its springs (no scattered updates).
+  const std::size_t n_owned = p_.n_owned, n_all = p_.size();
+  const double* w = v;
+  if (n_all > n_owned) {  // ghost entries of v from their owners
+    jacobian_v_.resize(6 * n_all);
+    std::copy(v, v + 6 * n_owned, jacobian_v_.begin());
+    halo_.refresh_blocks(p_, jacobian_v_, 6);
+    w = jacobian_v_.data();
+  }
+  const JacobianOperator& op = jacobian_op_;
+  auto qv = [](const double* q, const double* x) {
+    return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
+           2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
   };
-  for (const auto& sp : jacobian_op_.springs) add(sp, true);
-  for (const auto& sp : jacobian_op_.wall_springs) add(sp, false);
+  double* __restrict s = jacobian_op_.s.data();
+  const std::size_t n_springs = op.springs.size();
+  for (std::size_t k = 0; k < n_springs; ++k) {
+    const JacobianOperator::Spring& sp = op.springs[k];
+    s[k] = sp.rho_i * qv(sp.q, w + 6 * sp.i) + sp.rho_j * qv(sp.q, w + 6 * sp.j);
+  }
+  const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
+  auto add_d = [a, b](double* __restrict o, const double t[6]) {
+    const double trace = b * (t[0] + t[1] + t[2]);
+    for (int m = 0; m < 3; ++m) o[m] += a * t[m] - trace;
+    for (int m = 3; m < 6; ++m) o[m] += a * t[m];
+  };
+  for (std::size_t r = 0; r < n_owned; ++r) {
+    double t[6] = {0, 0, 0, 0, 0, 0};
+    for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
+      const std::uint32_t k = op.of[e];
+      const double* q = op.springs[k].q;
+      const double sk = s[k];
+      for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
+    }
+    for (double& x : t) x *= op.coef[r];
+    double* o = out + 6 * r;
+    for (int m = 0; m < 6; ++m) o[m] = v[6 * r + m];
+    add_d(o, t);
+  }
+  for (const auto& sp : op.walls) {
+    double t[6];
+    const double c = sp.coef * qv(sp.q, w + 6 * sp.i);
+    for (int m = 0; m < 6; ++m) t[m] = c * sp.q[m];
+    add_d(out + 6 * sp.i, t);
+  }
 }
 
 void Simulation::guess_strains(std::vector<double>& eps) const {
@@ -197,8 +222,11 @@ void Simulation::guess_strains(std::vector<double>& eps) const {
   for (std::size_t k = 0; k < eps.size(); ++k) {
     if (order == 1)
       eps[k] = 2.0 * e0[k] - strain_history_[1][k];
-    else
+    else if (order == 2)
       eps[k] = 3.0 * e0[k] - 3.0 * strain_history_[1][k] + strain_history_[2][k];
+    else
+      eps[k] = 4.0 * e0[k] - 6.0 * strain_history_[1][k] + 4.0 * strain_history_[2][k] -
+               strain_history_[3][k];
   }
 }
 
@@ -212,8 +240,10 @@ void Simulation::remember_strains(const std::vector<double>& eps) {
   }
   const std::size_t keep =
       static_cast<std::size_t>(std::max(solver_->extrapolation_order(), 0)) + 1;
-  strain_history_.insert(strain_history_.begin(), eps);
-  if (strain_history_.size() > keep) strain_history_.resize(keep);
+  if (strain_history_.size() < keep) strain_history_.emplace_back();
+  // The oldest buffer becomes the newest: no allocation once the history is full.
+  std::rotate(strain_history_.rbegin(), strain_history_.rbegin() + 1, strain_history_.rend());
+  strain_history_.front() = eps;
 }
 
 }  // namespace ddem

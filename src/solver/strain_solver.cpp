@@ -3,6 +3,7 @@
 #include <petscsnes.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -55,6 +56,15 @@ struct StrainSolver::Impl {
   bool assembled = false;  // a matrix is assembled: the Jacobian, or its block diagonal (shell)
   bool shell = false;      // contact_operator: the Krylov operator is `op`, applied by apply_fn
   SNES snes = nullptr;
+  // The affine shortcut (docs/schemes.md): where the frozen map is affine, one Newton step with
+  // the linear solve converged to the nonlinear target is the solution, so SNESKSPONLY solves
+  // it with one residual evaluation; `snes` (Newton) does the rest.
+  SNES linear = nullptr;
+  bool linear_allowed = false;  // option -affine_ksponly, and no SNES type chosen by the user
+  bool linear_failed = false;   // a check found the map not affine after all: Newton from now on
+  int verify_every = 50;        // option -affine_verify_every: check F(x1) every K such solves
+  int linear_solves = 0;        // since the last pattern change
+  double linear_target = 0;
   Mat jacobian = nullptr;
   Mat op = nullptr;
   const Operator* apply_fn = nullptr;
@@ -117,7 +127,7 @@ struct StrainSolver::Impl {
   }
 
   // Assembles the matrix and sets the preconditioner up, timing both.
-  void assemble() {
+  void assemble(SNES active) {
     if (solves_since_assembly < jacobian_lag && !last_needed_more) {
       ++solves_since_assembly;
       return;
@@ -131,10 +141,10 @@ struct StrainSolver::Impl {
     const double t1 = MPI_Wtime();
     assembly_seconds += t1 - t0;
     Mat A = nullptr, P = nullptr;
-    check(SNESGetJacobian(snes, &A, &P, nullptr, nullptr), "SNESGetJacobian");
+    check(SNESGetJacobian(active, &A, &P, nullptr, nullptr), "SNESGetJacobian");
     if (P != jacobian) return;  // -snes_mf: nothing assembled is used
     KSP ksp;
-    check(SNESGetKSP(snes, &ksp), "SNESGetKSP");
+    check(SNESGetKSP(active, &ksp), "SNESGetKSP");
     check(KSPSetOperators(ksp, A, P), "KSPSetOperators");
     check(setup_pc(ksp), "KSPSetUp");
     pc_setup_seconds += MPI_Wtime() - t1;
@@ -203,6 +213,28 @@ struct StrainSolver::Impl {
     return SNESConvergedDefault(s, it, xnorm, step, fnorm, reason, nullptr);
   }
 
+  // The linear path's KSP test: the nonlinear target itself, on the true residual (right
+  // preconditioning), computed at the first iteration from ||F(x0)|| = ||b||.
+  static PetscErrorCode linear_converged(KSP ksp, PetscInt it, PetscReal rnorm,
+                                         KSPConvergedReason* reason, void* ctx) {
+    auto* self = static_cast<Impl*>(ctx);
+    if (it == 0) {
+      PetscCall(self->set_target(self->linear, rnorm));
+      self->linear_target = self->target;
+    }
+    PetscInt maxit = 0;
+    PetscCall(KSPGetTolerances(ksp, nullptr, nullptr, nullptr, &maxit));
+    if (std::isnan(rnorm) || std::isinf(rnorm))
+      *reason = KSP_DIVERGED_NANORINF;
+    else if (rnorm <= self->target)
+      *reason = KSP_CONVERGED_ATOL;
+    else if (it >= maxit)
+      *reason = KSP_DIVERGED_ITS;
+    else
+      *reason = KSP_CONVERGED_ITERATING;
+    return 0;
+  }
+
   PetscErrorCode set_target(SNES s, PetscReal fnorm0) {
     PetscReal atol = 0, rtol = 0, stol = 0;
     PetscInt maxit = 0, maxf = 0;
@@ -222,12 +254,74 @@ struct StrainSolver::Impl {
     target = std::max(atol, rtol * ref);
     PetscBool ew = PETSC_FALSE;
     PetscCall(SNESKSPGetUseEW(s, &ew));
-    if (ew && fnorm0 > 0) {
+    if (ew && fnorm0 > 0 && s == snes) {
       const PetscReal rtol0 = std::clamp(0.5 * target / fnorm0, 1e-12, 0.5);
       PetscCall(SNESKSPSetParametersEW(s, PETSC_DEFAULT, rtol0, PETSC_DEFAULT, PETSC_DEFAULT,
                                        PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
     }
     return 0;
+  }
+
+  // One linear solve to the nonlinear target (the map is affine, so its residual is F(x1)),
+  // with F(x1) checked now and then and first on every new contact set. Returns true when the
+  // check finds the map not affine after all: Newton must finish the step (and does every later
+  // one); reload_reference restores the previous strains that set_target overwrote.
+  template <class Reload>
+  bool solve_affine(StrainSolver::Result& res, const Reload& reload_reference) {
+    check(SNESSolve(linear, nullptr, x), "SNESSolve");
+    SNESConvergedReason reason;
+    check(SNESGetConvergedReason(linear, &reason), "SNESGetConvergedReason");
+    KSP ksp;
+    check(SNESGetKSP(linear, &ksp), "SNESGetKSP");
+    PetscInt lits = 0;
+    check(KSPGetIterationNumber(ksp, &lits), "KSPGetIterationNumber");
+    PetscReal rnorm = 0;
+    check(KSPGetResidualNorm(ksp, &rnorm), "KSPGetResidualNorm");
+    res.iterations = 1;
+    res.linear_iterations = static_cast<int>(lits);
+    res.residual_norm = static_cast<double>(rnorm);
+    res.converged = reason > 0;
+    if (res.converged) {
+      res.reason = "CONVERGED_AFFINE_KSPONLY";
+    } else {
+      KSPConvergedReason kr;
+      check(KSPGetConvergedReason(ksp, &kr), "KSPGetConvergedReason");
+      res.reason = std::string(SNESConvergedReasons[reason]) + " (affine step, KSP " +
+                   KSPConvergedReasons[kr] + " after " + std::to_string(lits) + " iterations)";
+    }
+    last_needed_more = false;
+    if (!res.converged || verify_every == 0 || linear_solves++ % verify_every != 0) return false;
+    Vec f = nullptr;
+    check(SNESGetFunction(linear, &f, nullptr, nullptr), "SNESGetFunction");
+    check(SNESComputeFunction(linear, x, f), "SNESComputeFunction");
+    PetscReal fnorm = 0;
+    check(VecNorm(f, NORM_2, &fnorm), "VecNorm");
+    res.residual_norm = static_cast<double>(fnorm);
+    if (fnorm <= 2.0 * linear_target) return false;
+    linear_failed = true;  // a law the caller's affine test does not know of
+    if (have_reference) reload_reference();
+    assemble(snes);
+    return true;
+  }
+
+  // Newton (or the SNES the user chose) from x; adds to what an affine attempt counted.
+  void solve_newton(StrainSolver::Result& res) {
+    check(SNESSolve(snes, nullptr, x), "SNESSolve");
+    SNESConvergedReason reason;
+    check(SNESGetConvergedReason(snes, &reason), "SNESGetConvergedReason");
+    res.converged = reason > 0;
+    res.reason = SNESConvergedReasons[reason];
+    PetscInt its = 0, lits = 0;
+    check(SNESGetIterationNumber(snes, &its), "SNESGetIterationNumber");
+    check(SNESGetLinearSolveIterations(snes, &lits), "SNESGetLinearSolveIterations");
+    res.iterations += static_cast<int>(its);
+    last_needed_more = its > 1;
+    res.linear_iterations += static_cast<int>(lits);
+    PetscReal fnorm = 0;
+    Vec f = nullptr;
+    check(SNESGetFunction(snes, &f, nullptr, nullptr), "SNESGetFunction");
+    check(VecNorm(f, NORM_2, &fnorm), "VecNorm");
+    res.residual_norm = static_cast<double>(fnorm);
   }
 
   void destroy() {
@@ -238,6 +332,7 @@ struct StrainSolver::Impl {
     if (x) VecDestroy(&x);
     if (r) VecDestroy(&r);
     if (snes) SNESDestroy(&snes);
+    if (linear) SNESDestroy(&linear);
   }
 
   void create_matrix() {
@@ -307,6 +402,33 @@ struct StrainSolver::Impl {
     }
     check(SNESSetTolerances(snes, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
     check(SNESSetFromOptions(snes), "SNESSetFromOptions");
+    if (assembled && linear_allowed) create_linear();
+  }
+
+  // The same operator, preconditioner and options as `snes`, type SNESKSPONLY, and the linear
+  // solve converged to the nonlinear target.
+  void create_linear() {
+    check(SNESCreate(comm, &linear), "SNESCreate");
+    check(SNESSetOptionsPrefix(linear, prefix.c_str()), "SNESSetOptionsPrefix");
+    check(SNESSetFunction(linear, r, &Impl::form_function, this), "SNESSetFunction");
+    check(SNESSetType(linear, SNESKSPONLY), "SNESSetType");
+    check(SNESSetJacobian(linear, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
+          "SNESSetJacobian");
+    KSP ksp;
+    PC pc;
+    check(SNESGetKSP(linear, &ksp), "SNESGetKSP");
+    check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
+    check(KSPGetPC(ksp, &pc), "KSPGetPC");
+    check(PCSetType(pc, PCPBJACOBI), "PCSetType");
+    check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
+    // A linear solve that needs more is failing (-ddem_ksp_max_it overrides).
+    check(KSPSetTolerances(ksp, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000),
+          "KSPSetTolerances");
+    check(SNESSetTolerances(linear, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
+    check(SNESSetFromOptions(linear), "SNESSetFromOptions");
+    check(SNESKSPSetUseEW(linear, PETSC_FALSE), "SNESKSPSetUseEW");
+    check(KSPSetConvergenceTest(ksp, &Impl::linear_converged, this, nullptr),
+          "KSPSetConvergenceTest");
   }
 
   // (Re)creates the SNES, vectors and matrix when the local size or the pattern changes
@@ -316,6 +438,7 @@ struct StrainSolver::Impl {
       (*jacobian_fn)(blocks, false);
       if (n_local == n && snes && blocks.pattern == pattern) return;
       solves_since_assembly = 1 << 30;
+      linear_solves = 0;  // check the shortcut again on the new contact set
       pattern = blocks.pattern;
     } else if (n_local == n && snes) {
       return;
@@ -340,21 +463,42 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode)
   impl_->assembled = assembled;
   impl_->shell = mode == JacobianMode::contact_operator;
   impl_->blocks.diagonal_only = impl_->shell;
-  PetscInt order = assembled ? 2 : 0;
+  PetscInt order = assembled ? 3 : 0;
   PetscBool set = PETSC_FALSE;
   check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-extrapolation", &order, &set),
         "PetscOptionsGetInt");
-  if (order < 0 || order > 2)
+  if (order < 0 || order > 3)
     throw InputError("PETSc option -" + impl_->prefix + "extrapolation " + std::to_string(order) +
-                     ": expected 0 (previous strains), 1 (linear) or 2 (quadratic)");
+                     ": expected 0 (previous strains), 1 (linear), 2 (quadratic) or 3 (cubic)");
   impl_->extrapolation = static_cast<int>(order);
-  PetscInt lag = 10;
+  // The contact operator is always current; only its preconditioner (the block diagonal) lags.
+  PetscInt lag = impl_->shell ? 50 : 10;
   check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-jacobian_lag", &lag, &set),
         "PetscOptionsGetInt");
   if (lag < 1)
     throw InputError("PETSc option -" + impl_->prefix + "jacobian_lag " + std::to_string(lag) +
                      ": expected a whole number >= 1 (solves an assembled Jacobian is kept for)");
   impl_->jacobian_lag = static_cast<int>(lag);
+  PetscBool shortcut = PETSC_TRUE;
+  check(PetscOptionsGetBool(nullptr, impl_->prefix.c_str(), "-affine_ksponly", &shortcut, &set),
+        "PetscOptionsGetBool");
+  PetscInt every = 50;
+  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-affine_verify_every", &every, &set),
+        "PetscOptionsGetInt");
+  if (every < 0)
+    throw InputError("PETSc option -" + impl_->prefix + "affine_verify_every " +
+                     std::to_string(every) +
+                     ": expected a whole number >= 0 (affine solves between two checks of the "
+                     "nonlinear residual; 0: never checked)");
+  impl_->verify_every = static_cast<int>(every);
+  // A SNES type or a matrix-free Jacobian chosen by the user is always honoured.
+  bool user_method = false;
+  for (const char* name : {"-snes_type", "-snes_mf", "-snes_mf_operator"}) {
+    PetscBool given = PETSC_FALSE;
+    check(PetscOptionsHasName(nullptr, impl_->prefix.c_str(), name, &given), "PetscOptionsHasName");
+    user_method = user_method || given;
+  }
+  impl_->linear_allowed = assembled && shortcut && !user_method;
 }
 
 StrainSolver::~StrainSolver() {
@@ -364,7 +508,7 @@ StrainSolver::~StrainSolver() {
 
 StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
                                          const Jacobian& jacobian, const double* previous,
-                                         const Operator& apply) {
+                                         const Operator& apply, bool affine) {
   const double t0 = MPI_Wtime();
   Impl& s = *impl_;
   if (s.assembled && !jacobian)
@@ -379,39 +523,26 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   const double ts = MPI_Wtime();
   s.setup(n);  // the pattern tells whether to recreate the matrix
   s.assembly_seconds += MPI_Wtime() - ts;
-  if (s.assembled) s.assemble();
+  const bool linear = affine && s.linear && !s.linear_failed;
+  if (s.assembled) s.assemble(linear ? s.linear : s.snes);
   PetscScalar* xa = nullptr;
-  check(VecGetArray(s.x, &xa), "VecGetArray");
-  for (std::size_t k = 0; k < n; ++k) xa[k] = eps[k];
-  check(VecRestoreArray(s.x, &xa), "VecRestoreArray");
+  auto load = [&](Vec v, const double* from) {
+    check(VecGetArray(v, &xa), "VecGetArray");
+    std::copy(from, from + n, xa);
+    check(VecRestoreArray(v, &xa), "VecRestoreArray");
+  };
+  load(s.x, eps);
   s.have_reference = previous != nullptr && s.reference != nullptr;
-  if (s.have_reference) {
-    check(VecGetArray(s.reference, &xa), "VecGetArray");
-    for (std::size_t k = 0; k < n; ++k) xa[k] = previous[k];
-    check(VecRestoreArray(s.reference, &xa), "VecRestoreArray");
-  }
-  check(SNESSolve(s.snes, nullptr, s.x), "SNESSolve");
+  if (s.have_reference) load(s.reference, previous);
 
   Result res;
-  SNESConvergedReason reason;
-  check(SNESGetConvergedReason(s.snes, &reason), "SNESGetConvergedReason");
-  res.converged = reason > 0;
-  res.reason = SNESConvergedReasons[reason];
-  PetscInt its = 0, lits = 0;
-  check(SNESGetIterationNumber(s.snes, &its), "SNESGetIterationNumber");
-  check(SNESGetLinearSolveIterations(s.snes, &lits), "SNESGetLinearSolveIterations");
-  res.iterations = static_cast<int>(its);
-  s.last_needed_more = its > 1;
-  res.linear_iterations = static_cast<int>(lits);
+  bool newton = !linear;
+  if (linear) newton = s.solve_affine(res, [&] { load(s.reference, previous); });
+  if (newton) s.solve_newton(res);
   res.function_evals = s.evals;
-  PetscReal fnorm = 0;
-  Vec f = nullptr;
-  check(SNESGetFunction(s.snes, &f, nullptr, nullptr), "SNESGetFunction");
-  check(VecNorm(f, NORM_2, &fnorm), "VecNorm");
-  res.residual_norm = static_cast<double>(fnorm);
   const PetscScalar* sol = nullptr;
   check(VecGetArrayRead(s.x, &sol), "VecGetArrayRead");
-  for (std::size_t k = 0; k < n; ++k) eps[k] = sol[k];
+  std::copy(sol, sol + n, eps);
   check(VecRestoreArrayRead(s.x, &sol), "VecRestoreArrayRead");
   s.residual = nullptr;
   s.jacobian_fn = nullptr;

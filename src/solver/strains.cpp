@@ -53,7 +53,7 @@ void Simulation::strain_residual(const double* eps, double* r) {
   set_strains(eps);
   BondBreakLog no_breaks;  // trials never break bonds
   pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);
-  pass_.gather(p_, contacts_);
+  pass_.gather_stress(p_, contacts_);  // the residual needs the stress only
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
@@ -81,9 +81,10 @@ void Simulation::solve_strains() {
   // of the previous step (or extrapolated from the last steps' solutions). Topology and bond
   // states stay frozen until the commit pass.
   freeze_topology();
-  std::vector<double> eps;
+  std::vector<double>& eps = solve_eps_;  // kept between steps: no allocation per step
   strains_to_vector(p_, eps);
-  const std::vector<double> previous = eps;
+  std::vector<double>& previous = solve_previous_;
+  previous = eps;
   guess_strains(eps);
   StrainSolver::Jacobian jacobian;
   if (sc_.converged_jacobian == ConvergedJacobian::contact_operator) prepare_jacobian_operator();
@@ -91,7 +92,8 @@ void Simulation::solve_strains() {
     jacobian = [this](BlockJacobian& J, bool values) { strain_jacobian(J, values); };
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
-      jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); });
+      jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); },
+      frozen_map_is_affine());
   last_solve_ = res;
   solver_iterations_total_ += res.iterations;
   solver_evals_total_ += res.function_evals;
@@ -113,6 +115,21 @@ void Simulation::solve_strains() {
   }
   remember_strains(eps);
   set_strains(eps.data());  // the converged strains, for the commit pass
+}
+
+bool Simulation::frozen_map_is_affine() const {
+  // Bonded springs are affine in the strains (normal force k_n delta_c - c_n v_rn, delta_c
+  // affine, Eq. 29-31; tangential parts independent of them). A touching unbonded pair or a
+  // touching wall with the deformed overlap is frictional: its normal force is clamped at zero
+  // and its Coulomb cap mu f_n follows the strains, so the map is only piecewise affine.
+  int nonaffine = 0;
+  const std::vector<std::uint8_t>& frozen = pass_.frozen();
+  for (std::size_t k = 0; k < contacts_.size() && !nonaffine; ++k)
+    nonaffine = frozen[k] && contacts_.state[k] != BondState::intact;
+  for (const WallState& w : walls_)
+    if (w.spec.deformed_overlap && sc_.material.deformable)
+      for (std::size_t i = 0; i < p_.n_owned && !nonaffine; ++i) nonaffine = w.frozen[i];
+  return global_max(comm_, static_cast<double>(nonaffine)) == 0.0;
 }
 
 Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance,

@@ -50,11 +50,12 @@ void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, boo
       }
       Vec3& spring = Commit ? w.spring[p.gid[i]] : trial;
       const law::ContactForce f = law::frictional_contact(prm, kin, spring);
+      p.stress[i] += (1.0 / sphere_volume(rho)) * law::stress_contribution(arm, f.force_i);
+      w.force_on_wall -= f.force_i;
+      if constexpr (!Commit) continue;  // a trial (converged scheme) needs the stress only
       p.force[i] += f.force_i;
       p.torque[i] += cross(arm, f.force_i);
-      p.stress[i] += (1.0 / sphere_volume(rho)) * law::stress_contribution(arm, f.force_i);
       ++p.n_contacts[i];
-      w.force_on_wall -= f.force_i;
     }
   }
 }

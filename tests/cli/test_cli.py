@@ -195,14 +195,23 @@ class Cli(unittest.TestCase):
         with open(os.path.join(self.dir, "out", "series.csv")) as f:
             rows = list(csv.DictReader(f))
         self.assertGreater(max(float(r["solver_function_evals"]) for r in rows), 0)
-        # A solve that cannot converge stops the run with SNES's reason and advice.
+        # A solve that cannot converge stops the run with SNES's reason and advice: Newton
+        # (the affine shortcut off) stops at its iteration limit...
+        unreachable = ["-ddem_snes_atol", "1e-300", "-ddem_snes_rtol", "1e-300",
+                       "-ddem_snes_stol", "0"]
         code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet",
-                              "--overwrite", "--", "-ddem_snes_max_it", "1", "-ddem_snes_atol",
-                              "1e-300", "-ddem_snes_rtol", "1e-300", "-ddem_snes_stol", "0"],
-                             np=2)
+                              "--overwrite", "--", "-ddem_affine_ksponly", "false",
+                              "-ddem_snes_max_it", "1"] + unreachable, np=2)
         self.assertEqual(code, 3, msg=err)
         self.assertIn("nonlinear solve failed", err)
         self.assertIn("DIVERGED_MAX_IT", err)
+        self.assertEqual(err.count("ddem: error:"), 1)
+        # ...and the affine step's linear solve at its own (-ddem_ksp_max_it).
+        code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet",
+                              "--overwrite", "--", "-ddem_ksp_max_it", "5"] + unreachable, np=2)
+        self.assertEqual(code, 3, msg=err)
+        self.assertIn("DIVERGED_LINEAR_SOLVE (affine step, KSP DIVERGED_ITS after 5 iterations)",
+                      err)
         self.assertEqual(err.count("ddem: error:"), 1)
 
     def test_bad_override(self):

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -49,8 +50,10 @@ struct Options {
 class ExactJacobian : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(ExactJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
-  // Beyond the lagged limit, so that the map is far from the identity.
-  const Options opts{{"-ddem_snes_ksp_ew", "false"},
+  // Beyond the lagged limit, so that the map is far from the identity. Newton itself (not the
+  // affine shortcut, tested below).
+  const Options opts{{"-ddem_affine_ksponly", "false"},
+                     {"-ddem_snes_ksp_ew", "false"},
                      {"-ddem_ksp_rtol", "1e-13"},
                      {"-ddem_jacobian_lag", "1"},
                      {"-ddem_snes_rtol", "1e-14"}};
@@ -73,6 +76,44 @@ TEST_P(ExactJacobian, OneNewtonStepReachesRoundOffWhereTheMapIsAffine) {
 
 INSTANTIATE_TEST_SUITE_P(Converged, ExactJacobian,
                          ::testing::Values("assembled", "contact_operator"));
+
+// Where every spring is an intact bond the map is affine: one linear solve to the nonlinear
+// target (SNESKSPONLY) replaces Newton, one residual evaluation per step instead of two, with the
+// same answer. The check of F(x1) every 50 such solves (and on each new contact set) finds the
+// true residual within the target, so Newton never takes over.
+TEST_P(ExactJacobian, TheAffineShortcutNeedsOneEvaluationPerStepAndAgreesWithNewton) {
+  struct Outcome {
+    ddem::Diagnostics d;
+    std::int64_t evals;
+    int steps;
+    double max_residual;
+  };
+  auto run = [](const char* jacobian, const char* shortcut) {
+    const Options opts{{"-ddem_affine_ksponly", shortcut}};
+    ddem::Simulation sim(MPI_COMM_WORLD, column(jacobian, 3.0));
+    int steps = 0;
+    double max_residual = 0;
+    while (sim.time() < sim.scenario().time.end && !sim.unstable()) {
+      sim.step();
+      ++steps;
+      max_residual = std::max(max_residual, sim.last_solve().residual_norm);
+    }
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    return Outcome{sim.diagnostics(), sim.solver_function_evals_total(), steps, max_residual};
+  };
+  const Outcome newton = run(GetParam(), "false");
+  const Outcome shortcut = run(GetParam(), "true");
+  ASSERT_GT(shortcut.steps, 100);
+  EXPECT_EQ(shortcut.steps, newton.steps);
+  // One evaluation per step, plus the checks (every 50 solves and after each rebuild).
+  EXPECT_LE(shortcut.evals, shortcut.steps + shortcut.steps / 50 + 10) << shortcut.evals;
+  EXPECT_GE(newton.evals, 2 * newton.steps - 1);
+  // The target of both: ||F|| <= 1e-10 ||F(eps_prev)||, strains of order 1e-6.
+  EXPECT_LT(shortcut.max_residual, 1e-13);
+  EXPECT_GT(newton.d.shortening, 0.0);
+  EXPECT_NEAR(shortcut.d.shortening, newton.d.shortening, 1e-9 * newton.d.shortening);
+  EXPECT_NEAR(shortcut.d.probe_u.x, newton.d.probe_u.x, 1e-9 * std::abs(newton.d.probe_u.x));
+}
 
 // The contact operator against the assembled Jacobian where everything happens: a plate that
 // deforms the particles it touches (wall springs in the operator), friction, bonds that break,

@@ -50,9 +50,17 @@ class ContactPass {
   /// torque, average stress (Eq. 22) and the count of active contacts. Overwrites them.
   void gather(ParticleStore& p, const ContactStore& c) const;
 
+  /// As gather, the average stress only (the converged scheme's trial evaluations need no
+  /// force or torque). Overwrites stress of the owned particles.
+  void gather_stress(ParticleStore& p, const ContactStore& c) const;
+
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
+  /// Also writes the pair normals (those compute() writes at the same positions).
   void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
+
+  /// Unit normal of each pair, from a to b, at the positions of the last compute() or freeze().
+  const std::vector<Vec3>& normals() const { return normal_; }
 
   /// Per contact, after freeze(): whether an unbonded pair may carry force in trial evaluations.
   const std::vector<std::uint8_t>& frozen() const { return frozen_; }

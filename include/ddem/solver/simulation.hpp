@@ -259,6 +259,8 @@ class Simulation {
   void update_strains();
   void solve_strains();
   void freeze_topology();  // which pairs may carry force during trial evaluations
+  // Whether the residual is affine in the strains at the frozen topology, on every rank.
+  bool frozen_map_is_affine() const;
   void strain_residual(const double* eps, double* r);
   void set_strains(const double* eps);
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
@@ -317,14 +319,27 @@ class Simulation {
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
+  std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
+  // The contact operator of one solve (prepare_jacobian_operator): the springs of the frozen set,
+  // each owned particle's springs (CSR), and the touching walls with the deformed overlap.
   struct JacobianOperator {
     struct Spring {
-      std::uint32_t i, j;     // local indices (a wall spring: j unused)
-      double rho_i, rho_j;    // radii, m
-      double coef_i, coef_j;  // (rho / V) k of each owned end, 0 for a ghost end
-      double q[6];            // n n: xx yy zz xy yz xz
+      std::uint32_t i, j;   // local indices
+      double rho_i, rho_j;  // radii, m
+      double q[6];          // n n: xx yy zz xy yz xz
     };
-    std::vector<Spring> springs, wall_springs;
+    struct WallSpring {
+      std::uint32_t i;  // owned particle
+      double coef;      // rho_i^2 k_w / V_i, N/m^2
+      double q[6];      // n n of the wall's normal
+    };
+    std::vector<Spring> springs;
+    std::vector<std::uint32_t> offset;  // n_owned + 1 entries into `of`
+    std::vector<std::uint32_t> of;      // spring indices of each owned particle
+    std::vector<double> coef;           // (rho / V) k_n of each owned particle, N/m^3
+    std::vector<double> s;              // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
+    std::vector<WallSpring> walls;
+    std::vector<std::int32_t> spring_of_contact;  // scratch: contact -> spring (-1: none)
   } jacobian_op_;
   std::vector<std::int64_t> history_gid_;  // owned gids the history is of
   PhaseTimes times_;

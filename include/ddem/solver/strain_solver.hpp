@@ -82,18 +82,26 @@ class StrainSolver {
   /// `previous` has, with F(previous) from the Jacobian. Throws InputError if a PETSc option
   /// selects a solver that cannot work with the assembled Jacobian (naming the option).
   /// contact_operator: `apply` applies the Jacobian (required).
+  /// affine (the same on every rank): the caller knows the residual to be affine in eps (bonded
+  /// springs only). The assembled and contact-operator variants then solve with SNESKSPONLY,
+  /// one residual evaluation and the linear solve converged to the nonlinear target (its true
+  /// residual, right preconditioning, is F at the solution), unless the user chose a SNES type or
+  /// -<prefix>affine_ksponly false. F(x1) is checked every -<prefix>affine_verify_every such
+  /// solves (default 50, 0: never) and first on each new pattern; should it miss the target,
+  /// Newton finishes the step and all later ones.
   Result solve(std::size_t n, double* eps, const Residual& residual, const Jacobian& jacobian = {},
-               const double* previous = nullptr, const Operator& apply = {});
+               const double* previous = nullptr, const Operator& apply = {}, bool affine = false);
 
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
   bool assembled() const;
   /// Order of the initial guess's extrapolation from the last converged strains (0: the previous
-  /// step's strains, 1: linear, 2: quadratic), option -<prefix>extrapolation N; default 2 for
-  /// the assembled variant, 0 for the matrix-free one.
+  /// step's strains, 1: linear, 2: quadratic, 3: cubic), option -<prefix>extrapolation N; default
+  /// 3 for the assembled and contact-operator variants, 0 for the matrix-free one.
   int extrapolation_order() const;
   /// The assembled Jacobian is kept for up to K solves (option -<prefix>jacobian_lag K, default
-  /// 10; 1 assembles at every solve): positions change little per step, and the convergence test
+  /// 10, 50 for the contact operator, where only the preconditioner lags; 1 assembles at every
+  /// solve): positions change little per step, and the convergence test
   /// is on the true residual, so a slightly old Jacobian costs at most an extra iteration. It is
   /// assembled afresh after a rebuild of the contact list and after a solve that needed more
   /// than one Newton iteration.

@@ -29,7 +29,7 @@ double wall_overlap(const WallState& w, const ParticleStore& p, std::size_t i, b
 ///   Reads: owned x, v, w, radius, mass, strain; the springs.
 ///   Writes: owned force, torque, stress, n_contacts (added to); force_on_wall.
 /// Commit = false (a trial of the converged scheme): only the frozen contacts act, on copies of
-/// their springs; nothing else changes.
+/// their springs, and only stress and force_on_wall are written.
 template <bool Commit>
 void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, bool deformable);
 
