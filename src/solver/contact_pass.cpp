@@ -1,10 +1,12 @@
 #include "ddem/solver/contact_pass.hpp"
 
 #include "ddem/laws/deformation.hpp"
+#include "ddem/solver/start_checks.hpp"
 
 namespace ddem {
 
 void ContactPass::configure(const MaterialSpec& m) {
+  material_ = m;
   kn_ = m.kn;
   kt_ = m.kn * m.kt_over_kn;
   mu_ = m.friction;
@@ -15,8 +17,7 @@ void ContactPass::configure(const MaterialSpec& m) {
 
 law::ContactParams ContactPass::pair_params(const ParticleStore& p, std::size_t i,
                                             std::size_t j) const {
-  return {kn_, kt_, xi_n_ * law::critical_damping(p.mass[i], p.mass[j], kn_),
-          kt_ > 0 ? xi_t_ * law::critical_damping(p.mass[i], p.mass[j], kt_) : 0.0, mu_};
+  return pair_contact_params(material_, p.mass[i], p.mass[j]);
 }
 
 void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {

@@ -6,6 +6,7 @@
 #include "ddem/laws/timestep.hpp"
 #include "ddem/parallel/collective.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "ddem/solver/start_checks.hpp"
 
 namespace ddem {
 
@@ -108,22 +109,8 @@ double Simulation::estimate_critical_dt() {
     count[i] =
         static_cast<double>(contacts_.adj_offset[i + 1] - contacts_.adj_offset[i] + walls_.size());
   halo_.refresh_values(p_, count);
-  std::vector<int> nc(count.begin(), count.end());
-  CriticalStepBound bound;
-  for (std::size_t k = 0; k < contacts_.size(); ++k) {
-    const auto i = contacts_.a[k], j = contacts_.b[k];
-    const law::ContactParams prm = pass_.pair_params(p_, i, j);
-    bound.add_pair(prm.kn, prm.kt, prm.cn, prm.ct, p_.mass[i], std::max(nc[i], 1), p_.mass[j],
-                   std::max(nc[j], 1));
-  }
-  for (const auto& w : walls_)
-    for (std::size_t i = 0; i < p_.n_owned; ++i) {
-      const double m = p_.mass[i];
-      const WallSpec& ws = w.spec;
-      bound.add_wall(ws.kn, ws.kt, ws.xi_n * law::critical_damping_wall(m, ws.kn),
-                     ws.kt > 0 ? ws.xi_t * law::critical_damping_wall(m, ws.kt) : 0.0, m,
-                     std::max(nc[i], 1));
-    }
+  const std::vector<int> nc(count.begin(), count.end());
+  CriticalStepBound bound = critical_step_bound(p_, contacts_.a, contacts_.b, nc, sc_);
   double extremes[2] = {bound.lambda_max(), bound.beta_max()};
   global_max_in_place(comm_, extremes, 2);
   bound.merge(extremes[0], extremes[1]);

@@ -13,6 +13,7 @@
 #include "ddem/parallel/exchange.hpp"
 #include "ddem/parallel/migration.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "ddem/solver/start_checks.hpp"
 #include "ddem/specimen/sets.hpp"
 #include "ddem/specimen/specimen.hpp"
 
@@ -280,48 +281,17 @@ void Simulation::start() {
 
 void Simulation::choose_time_step() {
   dt_critical_ = estimate_critical_dt();
-  if (!std::isfinite(dt_critical_) && sc_.time.dt == 0.0)
-    throw InputError(sc_.where("time.dt") +
-                     ": key 'time.dt': expected a number, got auto, but there is no "
-                     "contact or wall spring at t = 0 to estimate a time step from");
-  if (sc_.time.dt == 0.0) {
-    dt_ = sc_.time.safety * dt_critical_;
-    return;
-  }
-  dt_ = sc_.time.dt;
-  if (dt_ > dt_critical_ && !sc_.time.force_dt) {
-    std::ostringstream msg;
-    msg << sc_.where("time.dt") << ": key 'time.dt': expected at most the critical time step "
-        << dt_critical_ << " s (central differences with contact damping, docs/physics.md), got "
-        << dt_ << " s; set time.force_dt: true to run anyway";
-    throw InputError(msg.str());
-  }
+  dt_ = run_time_step(sc_, dt_critical_);  // start_checks.hpp, the fuzzer's check too
 }
 
 void Simulation::check_initial_overlaps() const {
   // The worst pair over all ranks (each pair judged by the owner of its `a` end).
-  double worst_local = -1.0;
-  std::int64_t ids[2] = {-1, -1};
-  for (std::size_t k = 0; k < contacts_.size(); ++k) {
-    const auto i = contacts_.a[k], j = contacts_.b[k];
-    if (i >= p_.n_owned) continue;
-    const double overlap = (p_.radius[i] + p_.radius[j] - norm(p_.x[j] - p_.x[i])) /
-                           std::min(p_.radius[i], p_.radius[j]);
-    if (overlap > worst_local) {
-      worst_local = overlap;
-      ids[0] = p_.gid[i];
-      ids[1] = p_.gid[j];
-    }
-  }
-  const RankedValue worst = global_maxloc(comm_, worst_local);
-  if (!(worst.value > sc_.specimen.max_overlap)) return;
-  broadcast(comm_, ids, 2, worst.rank);
-  std::ostringstream msg;
-  msg << sc_.where("specimen.max_overlap") << ": key 'specimen.max_overlap': particles " << ids[0]
-      << " and " << ids[1] << " overlap by " << worst.value
-      << " of the smaller radius at t = 0, expected at most " << sc_.specimen.max_overlap
-      << " (duplicated particles, or radii and positions in different units?)";
-  throw InputError(msg.str());
+  WorstOverlap worst = worst_initial_overlap(p_, contacts_.a, contacts_.b);
+  const RankedValue global = global_maxloc(comm_, worst.value);
+  if (!(global.value > sc_.specimen.max_overlap)) return;
+  std::int64_t ids[2] = {worst.gid_a, worst.gid_b};
+  broadcast(comm_, ids, 2, global.rank);
+  check_initial_overlap(sc_, {global.value, ids[0], ids[1]});
 }
 
 TravellingHistories Simulation::restart_histories(const CheckpointData& ck) const {

@@ -1,7 +1,8 @@
 # libFuzzer targets for the input readers (configure with -DDDEM_FUZZ=ON, CC=clang CXX=clang++).
 # Only the reader sources are compiled (the specimen builder reaches the packing generator and
-# the HDF5 specimen reader), so no MPI C++ code or PETSc is built with clang; HDF5 and its MPI C
-# library are linked as C libraries.
+# the HDF5 specimen reader), plus what the run-start checks need (particle store, neighbor
+# search, solver/start_checks.cpp), so no MPI C++ code or PETSc is built with clang; HDF5 and its
+# MPI C library are linked as C libraries.
 #
 # Each target is also a CTest test that replays its seed corpus and the saved regressions once
 # (no mutation), so a fixed finding stays fixed.
@@ -19,7 +20,10 @@ add_library(ddem_readers STATIC ${PROJECT_SOURCE_DIR}/src/io/scenario.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/specimen.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/packing.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/specimen_io.cpp
-                                ${PROJECT_SOURCE_DIR}/src/specimen/sets.cpp)
+                                ${PROJECT_SOURCE_DIR}/src/specimen/sets.cpp
+                                ${PROJECT_SOURCE_DIR}/src/core/particles.cpp
+                                ${PROJECT_SOURCE_DIR}/src/neighbor/neighbor.cpp
+                                ${PROJECT_SOURCE_DIR}/src/solver/start_checks.cpp)
 target_include_directories(ddem_readers PUBLIC ${PROJECT_SOURCE_DIR}/include
                                         PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(ddem_readers PRIVATE -Wall -Wextra -Wpedantic

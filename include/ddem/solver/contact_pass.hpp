@@ -69,6 +69,7 @@ class ContactPass {
   law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
 
  private:
+  MaterialSpec material_;
   double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
   law::BondStrength strength_;
   std::vector<Vec3> normal_;          // unit normal per contact, current step
