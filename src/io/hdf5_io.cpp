@@ -205,9 +205,18 @@ void ParallelWriter::string_attribute_on(hid_t loc, const char* name, const std:
   check_all(H5Awrite(attr.get(), type.get(), padded.data()), "write " + what);
 }
 
+std::string ParallelWriter::named() const {
+  // A file written under a temporary name (x.tmp, renamed once complete) is named as the file
+  // it was to become: the .tmp is removed by the caller after a failure.
+  const std::string suffix = ".tmp";
+  const bool tmp = path_.size() > suffix.size() && path_.ends_with(suffix);
+  return label_ + " '" + (tmp ? path_.substr(0, path_.size() - suffix.size()) : path_) + "'" +
+         (tmp ? " (its temporary copy removed)" : "");
+}
+
 void ParallelWriter::fail(const std::string& what) const {
   const std::string detail = take_error();
-  throw std::runtime_error(label_ + " '" + path_ + "': failed to " + what +
+  throw std::runtime_error(named() + ": failed to " + what +
                            (detail.empty() ? "" : " (" + detail + ")"));
 }
 
@@ -252,7 +261,7 @@ void ParallelWriter::check_all(herr_t status, const std::string& what) {
   std::string message;
   if (status < 0) {
     const std::string detail = take_error(), reason = write_errno_text(err);
-    message = label_ + " '" + path_ + "': failed to " + what +
+    message = named() + ": failed to " + what +
               (reason.empty() ? "" : ": " + reason) + (detail.empty() ? "" : " (" + detail + ")");
   }
   // One reduction when all went well; the lowest failing rank's message otherwise.

@@ -130,6 +130,8 @@ class ParallelWriter {
   void enable_checksums() { checksums_ = true; }
 
  private:
+  /// "label 'file'" for messages; a .tmp file is named as the file it was to become.
+  std::string named() const;
   [[noreturn]] void fail(const std::string& what) const;
   Handle check(hid_t id, Handle::Closer closer, const std::string& what) const;
   void check(herr_t status, const std::string& what) const;

@@ -51,12 +51,13 @@ NO_SPACE = "No space left on device"
 ENOSPC_CASES = [
     ("series", "out/series.csv", 0, "cannot write 'out/series.csv'"),
     ("snapshot", "out/snapshots/snap_000000010.h5.tmp", 0,
-     "HDF5 snapshot 'out/snapshots/snap_000000010.h5.tmp': failed to write"),
+     "HDF5 snapshot 'out/snapshots/snap_000000010.h5' (its temporary copy removed): failed "
+     "to write"),
     ("xdmf", "out/particles.xdmf.tmp", 1, "cannot write XDMF index 'out/particles.xdmf'"),
     ("broken_bonds", "out/broken_bonds.h5.tmp", 1,
-     "broken-bond file 'out/broken_bonds.h5.tmp': failed to write"),
+     "broken-bond file 'out/broken_bonds.h5' (its temporary copy removed): failed to write"),
     ("checkpoint", "out/checkpoint.h5.tmp", 1,
-     "checkpoint 'out/checkpoint.h5.tmp': failed to write"),
+     "checkpoint 'out/checkpoint.h5' (its temporary copy removed): failed to write"),
     ("summary", "out/summary.txt.tmp", 0, "cannot write summary 'out/summary.txt'"),
     ("resolved_scenario", "out/scenario.resolved.yaml.tmp", 0,
      "cannot write resolved scenario 'out/scenario.resolved.yaml'"),
