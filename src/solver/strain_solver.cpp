@@ -35,6 +35,42 @@ std::string offending_option(const std::string& prefix) {
   return "the PETSc options";
 }
 
+// Runs a PETSc call that reads the options with PETSc's errors returned instead of printed and
+// fatal: a value of the wrong type ("-ddem_jacobian_lag abc") is bad input, exit 2 with one
+// message. The options are the same on every rank, so every rank throws.
+template <class Call>
+void read_options(const std::string& what, const Call& call) {
+  PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
+  const PetscErrorCode ierr = call();
+  PetscPopErrorHandler();
+  if (ierr == 0) return;
+  const char* text = nullptr;
+  PetscErrorMessage(ierr, &text, nullptr);
+  char* given = nullptr;
+  PetscOptionsGetAll(nullptr, &given);
+  std::string options = given ? given : "";
+  PetscFree(given);
+  if (options.size() > 300) options = options.substr(0, 300) + " ...";
+  throw InputError(what + ": " + (text ? text : "invalid value") +
+                   " (a PETSc option after -- has a value of the wrong type or out of range; "
+                   "given: " +
+                   options + "; -help lists the options and their types)");
+}
+
+PetscInt int_option(const std::string& prefix, const char* name, PetscInt fallback) {
+  PetscInt value = fallback;
+  read_options("PETSc option -" + prefix + std::string(name + 1),
+               [&] { return PetscOptionsGetInt(nullptr, prefix.c_str(), name, &value, nullptr); });
+  return value;
+}
+
+bool bool_option(const std::string& prefix, const char* name, bool fallback) {
+  PetscBool value = fallback ? PETSC_TRUE : PETSC_FALSE;
+  read_options("PETSc option -" + prefix + std::string(name + 1),
+               [&] { return PetscOptionsGetBool(nullptr, prefix.c_str(), name, &value, nullptr); });
+  return value == PETSC_TRUE;
+}
+
 // PETSc log event of the Jacobian assembly (shown by -log_view beside PCSetUp, KSPSolve,
 // SNESFunctionEval).
 PetscLogEvent assembly_event() {
@@ -359,6 +395,35 @@ struct StrainSolver::Impl {
     check(MatSetOption(jacobian, MAT_ROW_ORIENTED, PETSC_FALSE), "MatSetOption");
   }
 
+  // Before any output: the options are applied once to a throwaway SNES of the same prefix and
+  // kind, so that a value of the wrong type, or a preconditioner known to need another matrix
+  // type, is refused at set-up (exit 2, nothing written) rather than at the first solve.
+  void check_options() {
+    SNES probe = nullptr;
+    check(SNESCreate(comm, &probe), "SNESCreate");
+    try {
+      KSP ksp;
+      PC pc;
+      check(SNESSetOptionsPrefix(probe, prefix.c_str()), "SNESSetOptionsPrefix");
+      check(SNESSetType(probe, SNESNEWTONLS), "SNESSetType");
+      check(SNESGetKSP(probe, &ksp), "SNESGetKSP");
+      check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
+      check(KSPGetPC(ksp, &pc), "KSPGetPC");
+      check(PCSetType(pc, assembled ? PCPBJACOBI : PCNONE), "PCSetType");
+      read_options("the PETSc options of the converged scheme",
+                   [&] { return SNESSetFromOptions(probe); });
+      PCType type = nullptr;
+      check(PCGetType(pc, &type), "PCGetType");
+      if (assembled)
+        for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
+          if (type && std::strcmp(type, aij_only) == 0) throw unusable_preconditioner();
+    } catch (...) {
+      SNESDestroy(&probe);
+      throw;
+    }
+    SNESDestroy(&probe);
+  }
+
   void create_snes() {
     check(SNESCreate(comm, &snes), "SNESCreate");
     check(SNESSetOptionsPrefix(snes, prefix.c_str()), "SNESSetOptionsPrefix");
@@ -401,7 +466,8 @@ struct StrainSolver::Impl {
       check(PCSetType(pc, PCNONE), "PCSetType");
     }
     check(SNESSetTolerances(snes, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
-    check(SNESSetFromOptions(snes), "SNESSetFromOptions");
+    read_options("the PETSc options of the converged scheme",
+                 [&] { return SNESSetFromOptions(snes); });
     if (assembled && linear_allowed) create_linear();
   }
 
@@ -425,7 +491,8 @@ struct StrainSolver::Impl {
     check(KSPSetTolerances(ksp, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000),
           "KSPSetTolerances");
     check(SNESSetTolerances(linear, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
-    check(SNESSetFromOptions(linear), "SNESSetFromOptions");
+    read_options("the PETSc options of the converged scheme",
+                 [&] { return SNESSetFromOptions(linear); });
     check(SNESKSPSetUseEW(linear, PETSC_FALSE), "SNESKSPSetUseEW");
     check(KSPSetConvergenceTest(ksp, &Impl::linear_converged, this, nullptr),
           "KSPSetConvergenceTest");
@@ -463,28 +530,20 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode)
   impl_->assembled = assembled;
   impl_->shell = mode == JacobianMode::contact_operator;
   impl_->blocks.diagonal_only = impl_->shell;
-  PetscInt order = assembled ? 3 : 0;
-  PetscBool set = PETSC_FALSE;
-  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-extrapolation", &order, &set),
-        "PetscOptionsGetInt");
+  const std::string& pre = impl_->prefix;
+  const PetscInt order = int_option(pre, "-extrapolation", assembled ? 3 : 0);
   if (order < 0 || order > 3)
     throw InputError("PETSc option -" + impl_->prefix + "extrapolation " + std::to_string(order) +
                      ": expected 0 (previous strains), 1 (linear), 2 (quadratic) or 3 (cubic)");
   impl_->extrapolation = static_cast<int>(order);
   // The contact operator is always current; only its preconditioner (the block diagonal) lags.
-  PetscInt lag = impl_->shell ? 50 : 10;
-  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-jacobian_lag", &lag, &set),
-        "PetscOptionsGetInt");
+  const PetscInt lag = int_option(pre, "-jacobian_lag", impl_->shell ? 50 : 10);
   if (lag < 1)
     throw InputError("PETSc option -" + impl_->prefix + "jacobian_lag " + std::to_string(lag) +
                      ": expected a whole number >= 1 (solves an assembled Jacobian is kept for)");
   impl_->jacobian_lag = static_cast<int>(lag);
-  PetscBool shortcut = PETSC_TRUE;
-  check(PetscOptionsGetBool(nullptr, impl_->prefix.c_str(), "-affine_ksponly", &shortcut, &set),
-        "PetscOptionsGetBool");
-  PetscInt every = 50;
-  check(PetscOptionsGetInt(nullptr, impl_->prefix.c_str(), "-affine_verify_every", &every, &set),
-        "PetscOptionsGetInt");
+  const bool shortcut = bool_option(pre, "-affine_ksponly", true);
+  const PetscInt every = int_option(pre, "-affine_verify_every", 50);
   if (every < 0)
     throw InputError("PETSc option -" + impl_->prefix + "affine_verify_every " +
                      std::to_string(every) +
@@ -499,6 +558,7 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode)
     user_method = user_method || given;
   }
   impl_->linear_allowed = assembled && shortcut && !user_method;
+  impl_->check_options();
 }
 
 StrainSolver::~StrainSolver() {

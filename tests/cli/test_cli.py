@@ -188,6 +188,18 @@ class Cli(unittest.TestCase):
         self.assert_input_error(["run", path, "--set", "scheme=converged",
                                  "--set", "material.deformable=false"],
                                 "key 'scheme'", "nothing to converge")
+        # PETSc option values of the wrong type or range are bad input: exit 2, one message
+        # naming the option, refused before anything is written.
+        for option, value, fragment in [
+                ("-ddem_jacobian_lag", "abc", "PETSc option -ddem_jacobian_lag"),
+                ("-ddem_affine_ksponly", "maybe", "PETSc option -ddem_affine_ksponly"),
+                ("-ddem_snes_rtol", "abc", "given: -ddem_snes_rtol abc"),
+                ("-ddem_pc_type", "gamg", "PETSc option -ddem_pc_type gamg")]:
+            out_dir = os.path.join(self.dir, "refused_" + option.lstrip("-"))
+            self.assert_input_error(["run", path, "--set", "scheme=converged", "--set",
+                                     f"output.directory={out_dir}", "--", option, value],
+                                    fragment)
+            self.assertFalse(os.path.exists(out_dir), option)
         # PETSc options under the ddem_ prefix reach the solver; its statistics reach the series.
         code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet", "--",
                               "-ddem_snes_type", "anderson"], np=2)
