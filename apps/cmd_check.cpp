@@ -34,7 +34,8 @@ const char* const kCheckHelp =
     "                   PETSc, HDF5 and the neighbor list come on top\n"
     "  wall time        particles x steps x the cost per particle-step / P: the single-rank\n"
     "                   benchmark of docs/performance.md (0.16 us rigid, 0.21 us deformable),\n"
-    "                   the converged scheme 14 times the lagged one (docs/schemes.md);\n"
+    "                   the converged scheme 5 times the lagged one (3.5-8 measured,\n"
+    "                   docs/schemes.md, Cost);\n"
     "                   output and imperfect scaling come on top\n"
     "\n"
     "options:\n"
@@ -51,7 +52,7 @@ namespace {
 
 /// Cost per particle-step on one rank, s (docs/performance.md: medians of the 2026-12-14
 /// ddem_bench runs; docs/schemes.md: a converged step costs 13 to 15 lagged ones).
-constexpr double kCostRigid = 0.16e-6, kCostDeformable = 0.21e-6, kConvergedFactor = 14.0;
+constexpr double kCostRigid = 0.16e-6, kCostDeformable = 0.21e-6, kConvergedFactor = 5.0;
 
 struct CheckOptions {
   int ranks = 0;    // 0: the ranks at hand
