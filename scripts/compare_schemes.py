@@ -20,15 +20,20 @@ Writes:
   DIR/compare_summary.txt   the summary table also printed on the terminal: final time, steps,
                     final shortening, probe u_x and load with their relative difference
                     (lagged - converged) / |converged|, total wall time, time per step, mean
-                    solver iterations and function evaluations per step
+                    solver iterations and function evaluations per step; for runs with a
+                    `macro` section also E and nu (Bagi, `ddem analyze`), the peak plate
+                    stress and its plate strain, the bonds broken at the peak and at the end
+                    (macro.csv) and the tensile share of the failures (broken_bonds.h5)
 
 An unstable run (exit status 3) is reported and plotted up to where it stopped; the relative
 differences are then taken at the last time both runs reached.
 """
 import argparse
+import json
 import math
 import os
 import shlex
+import subprocess
 import sys
 
 import ddem
@@ -252,7 +257,7 @@ def run_schemes(args):
             if "warning" in l:
                 note(f"{scheme}: {l.strip()}")
         runs[scheme] = run
-    report(runs, out_dir, os.path.basename(scenario), args.petsc)
+    report(runs, out_dir, os.path.basename(scenario), args.petsc, args.ddem)
 
 
 def replot(args):
@@ -262,7 +267,7 @@ def replot(args):
     runs = {s: SchemeRun(s, os.path.join(out_dir, s)) for s in SCHEMES}
     if not any(r.ok for r in runs.values()):
         fail(f"no series.csv in '{out_dir}/lagged' or '{out_dir}/converged'")
-    report(runs, out_dir, os.path.basename(out_dir), "")
+    report(runs, out_dir, os.path.basename(out_dir), "", args.ddem)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -286,7 +291,46 @@ def at_time(run, name, t):
     return v[k] if k is not None else float("nan")
 
 
-def report(runs, out_dir, name, petsc):
+def macro_of(run, ddem_program):
+    """Compression results of a run with a `macro` section, None without macro.csv: E and nu
+    (Bagi, over the linear range) from `ddem analyze --json`; the peak plate stress, its plate
+    strain and the bonds broken then and at the end from macro.csv; the share of tensile
+    failures from broken_bonds.h5. Values it cannot get are NaN."""
+    macro = os.path.join(run.dir, "macro.csv")
+    if not os.path.exists(macro):
+        return None
+    nan = float("nan")
+    out = {"E": nan, "nu": nan, "peak_stress": nan, "peak_strain": nan, "peak_time": nan,
+           "broken_at_peak": nan, "broken_end": nan, "tensile": nan}
+    js = os.path.join(run.dir, "analyze.json")
+    proc = subprocess.run([ddem_program, "analyze", run.dir, "--json", js],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if proc.returncode == 0:
+        with open(js) as f:
+            a = json.load(f)
+        out.update(E=a.get("E", nan), nu=a.get("nu", nan))
+    else:
+        note(f"ddem analyze {run.dir}: {first_error(proc.stderr) or 'failed'}")
+    rows = ddem.read_macro(macro)
+    if len(rows.names) and "stress_plate" in rows.names and len(rows["time"]):
+        k = max(range(len(rows["time"])), key=lambda i: rows["stress_plate"][i])
+        out["peak_time"] = float(rows["time"][k])
+        out["peak_stress"] = float(rows["stress_plate"][k])
+        out["peak_strain"] = float(rows["strain_plate"][k])
+        out["broken_at_peak"] = float(rows["bonds_broken"][k])
+        out["broken_end"] = float(rows["bonds_broken"][-1])
+    bb = os.path.join(run.dir, "broken_bonds.h5")
+    if os.path.exists(bb):
+        try:
+            log = ddem.read_broken_bonds(bb)
+            if len(log):
+                out["tensile"] = float(sum(1 for m in log.mode if m == 1)) / len(log)
+        except (Failure, OSError, ImportError) as e:
+            note(f"{bb}: {e}")
+    return out
+
+
+def report(runs, out_dir, name, petsc, ddem_program=DEFAULT_DDEM):
     lag, con = runs["lagged"], runs["converged"]
     both = lag.ok and con.ok
     t_cmp = min(lag.final("time"), con.final("time")) if both else float("nan")
@@ -316,6 +360,15 @@ def report(runs, out_dir, name, petsc):
         kl = max(i for i, t in enumerate(tl) if t <= t_cmp * (1 + 1e-12))
         kc = max(i for i, t in enumerate(tc) if t <= t_cmp * (1 + 1e-12))
         rows.append((lab + " (N)" + where, g(la[kl]), g(ca[kc]), pct(rel(la[kl], ca[kc]))))
+    lm, cm = (macro_of(lag, ddem_program), macro_of(con, ddem_program)) if both else (None, None)
+    if lm and cm:
+        for key, label, f in (("E", "E, Bagi (Pa)", "{:.6e}"), ("nu", "nu, Bagi", "{:.6f}"),
+                              ("peak_stress", "peak plate stress (Pa)", "{:.6e}"),
+                              ("peak_strain", "plate strain at the peak", "{:.6e}"),
+                              ("broken_at_peak", "bonds broken at the peak", "{:.0f}"),
+                              ("broken_end", "bonds broken at the end", "{:.0f}"),
+                              ("tensile", "tensile share of the failures", "{:.4f}")):
+            rows.append((label, g(lm[key], f), g(cm[key], f), pct(rel(lm[key], cm[key]))))
     lw, cw = lag.total_wall(), con.total_wall()
     lps, cps = lag.seconds_per_step() * 1e6, con.seconds_per_step() * 1e6
     rows.append(("time loop wall time (s)" + ("" if same_end else " *"), g(lw, "{:.2f}"),

@@ -296,6 +296,37 @@ class Package(unittest.TestCase):
         self.assertEqual(marks["shortening"], ddem.Reference(1.9e-3, 1.2e-3, "paper"))
         self.assertEqual(marks["probe_ux"].value, 0.0)
 
+    def test_compare_schemes_reports_the_compression(self):
+        # --replot of two plate runs (here runs a and b stand for the lagged and the converged
+        # one): the compression rows come from their macro.csv and broken_bonds.h5.
+        cmp_dir = os.path.join(ARGS.work, "compare")
+        shutil.rmtree(cmp_dir, ignore_errors=True)
+        os.makedirs(cmp_dir)
+        os.symlink(self.a, os.path.join(cmp_dir, "lagged"))
+        os.symlink(self.b, os.path.join(cmp_dir, "converged"))
+        p = subprocess.run(["/usr/bin/python3", os.path.join(ARGS.source, "scripts",
+                                                             "compare_schemes.py"),
+                            "--replot", cmp_dir, "--ddem", ARGS.ddem],
+                           capture_output=True, text=True, env=cli_common.mpirun_env(),
+                           timeout=300)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        with open(os.path.join(cmp_dir, "compare_summary.txt")) as f:
+            cells = [re.split(r"\s{2,}", line.strip()) for line in f if line.startswith("  ")]
+        rows = {c[0]: c[1:] for c in cells if len(c) >= 3}
+        for label, run_dir in (("lagged", self.a), ("converged", self.b)):
+            col = 0 if label == "lagged" else 1
+            macro = ddem.read_macro(os.path.join(run_dir, "macro.csv"))
+            self.assertEqual(float(rows["bonds broken at the end"][col]),
+                             macro["bonds_broken"][-1], label)
+            peak = max(macro["stress_plate"])
+            self.assertAlmostEqual(float(rows["peak plate stress (Pa)"][col]) / peak, 1.0,
+                                   places=5, msg=label)
+            log = ddem.read_broken_bonds(os.path.join(run_dir, "broken_bonds.h5"))
+            if len(log):
+                tensile = sum(1 for m in log.mode if m == 1) / len(log)
+                self.assertAlmostEqual(float(rows["tensile share of the failures"][col]),
+                                       tensile, places=4, msg=label)
+
     def test_plot_series(self):
         sys.path.insert(0, os.path.join(ARGS.source, "scripts"))
         import plot_series
