@@ -241,36 +241,42 @@ def plot(ctx, key, title, data):
     ctx.log(f"wrote {path}")
 
 
-SPECIMEN1 = "examples/specimens/specimen1_packing.yaml"
+SPECIMENS = [("specimen1", "examples/specimens/specimen1_packing.yaml"),
+             ("specimen2", "examples/specimens/specimen2_packing.yaml")]
 
 
 def section63(ctx, results):
-    """Section 6.3 on today's specimen 1 packing (porosity 0.30, not Table 2's 0.2462): k_t = 0,
-    unbreakable bonds, runs to 4.05e-5 s (Fig. 31), x = k_n / (E_p rho_mean)."""
-    path = ctx.out / "specimen1.h5"
+    """Section 6.3 on the Table 2 packings of specimens 1 and 2 (generated once each, the
+    scenario's porosity): k_t = 0, unbreakable bonds, runs to 4.05e-5 s (Fig. 31),
+    x = k_n / (E_p rho_mean)."""
+    checks = []
+    for name, scenario in SPECIMENS:
+        path = ctx.out / f"{name}.h5"
 
-    def generate():
-        ctx.run(ctx.ddem_cmd("generate", ctx.repo / SPECIMEN1, "--out", path, "--quiet", np=1),
-                "generate_specimen1")
-        with open(ctx.out / "generate_specimen1.log") as f:
-            text = f.read()
-        mean = float(text.split("Mean radius (mm)")[1].split()[0]) * 1e-3
-        return {"mean_radius": mean}
+        def generate(scenario=scenario, path=path, name=name):
+            ctx.run(ctx.ddem_cmd("generate", ctx.repo / scenario, "--out", path, "--quiet",
+                                 np=1), f"generate_{name}")
+            with open(ctx.out / f"generate_{name}.log") as f:
+                text = f.read()
+            mean = float(text.split("Mean radius (mm)")[1].split()[0]) * 1e-3
+            return {"mean_radius": mean}
 
-    spec = ctx.cached("specimen1", {"scenario": file_hash(ctx.repo / SPECIMEN1)}, generate,
-                      binary_sensitive=False)
-    if not path.exists():
-        raise RuntimeError(f"{path} is missing: remove {ctx.out}/cache/specimen1.json")
-    rho = spec["mean_radius"]
-    # Unbreakable bonds: with the example's 180 N a local divergence breaks the bonds of the
-    # particle it sits at and stops there, which the classification would call stable.
-    sets = [f"specimen={{file: {path}}}", "material.kt_over_kn=0", "time.end=4.05e-5",
-            "material.bond.normal_strength=.inf", "material.bond.shear_strength=.inf"]
-    checks = curve(ctx, "sec63_specimen1", None, SPECIMEN1, NUS, sets, None, results, kn=3.5e7,
-                   rho=rho, file_rho=rho)
-    results["curves"]["sec63_specimen1"]["mean_radius"] = rho
-    plot(ctx, "sec63_specimen1", "Section 6.3: specimen 1 (today's packing, porosity 0.30), "
-         "k_t = 0, to 4.05e-5 s", results["curves"]["sec63_specimen1"])
+        spec = ctx.cached(name, {"scenario": file_hash(ctx.repo / scenario)}, generate,
+                          binary_sensitive=False)
+        if not path.exists():
+            raise RuntimeError(f"{path} is missing: remove {ctx.out}/cache/{name}.json")
+        rho = spec["mean_radius"]
+        # Unbreakable bonds: with the examples' strengths a local divergence breaks the bonds of
+        # the particle it sits at and stops there, which the classification would call stable.
+        sets = [f"specimen={{file: {path}}}", "material.kt_over_kn=0", "time.end=4.05e-5",
+                "material.bond.normal_strength=.inf", "material.bond.shear_strength=.inf"]
+        key = f"sec63_{name}"
+        checks += curve(ctx, key, None, scenario, NUS, sets, None, results, kn=3.5e7, rho=rho,
+                        file_rho=rho)
+        results["curves"][key]["mean_radius"] = rho
+        plot(ctx, key, f"Section 6.3: {name.replace('specimen', 'specimen ')} (Table 2 "
+             "packing), k_t = 0, to 4.05e-5 s", results["curves"][key])
+        write_json(ctx.out / "results.json", results)  # partial results survive
     return checks
 
 
