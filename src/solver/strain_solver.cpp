@@ -517,11 +517,21 @@ struct StrainSolver::Impl {
 };
 
 StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode) : impl_(new Impl) {
+  // A refused option throws from here, where no destructor runs: the Impl goes with it.
+  try {
+    configure(comm, std::move(prefix), mode);
+  } catch (...) {
+    impl_->destroy();
+    delete impl_;
+    throw;
+  }
+}
+
+void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mode) {
   const bool assembled = mode != JacobianMode::matrix_free;
   PetscBool initialised = PETSC_FALSE;
   PetscInitialized(&initialised);
   if (!initialised) {
-    delete impl_;
     throw std::runtime_error(
         "the converged scheme needs PETSc: the program must call PetscInitialize first");
   }

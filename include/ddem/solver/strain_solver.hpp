@@ -107,6 +107,7 @@ class StrainSolver {
   /// than one Newton iteration.
 
  private:
+  void configure(MPI_Comm comm, std::string prefix, JacobianMode mode);
   struct Impl;
   Impl* impl_;
 };
