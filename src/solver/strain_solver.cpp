@@ -206,14 +206,36 @@ struct StrainSolver::Impl {
   // that cannot work with the block matrix is bad input, named in the message. Those known to
   // need an AIJ matrix are refused before their set-up is tried (a failed GAMG set-up leaks
   // its coarsener in PETSc 3.18); the options are the same on every rank, so every rank throws.
+  // Preconditioners that need an AIJ matrix (the converged scheme assembles MATBAIJ).
+  static bool needs_aij_matrix(PCType type) {
+    for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
+      if (type && std::strcmp(type, aij_only) == 0) return true;
+    return false;
+  }
+
+  // The defaults every SNES of this solver starts from, before the options: GMRES; for the
+  // assembled variants point-block Jacobi with right preconditioning (the Krylov residual is
+  // then the true linear one, which is the next nonlinear residual where the map is affine),
+  // else no preconditioner; rtol 1e-10, atol 1e-14, 50 iterations.
+  void set_defaults(SNES s) {
+    KSP ksp;
+    PC pc;
+    check(SNESSetOptionsPrefix(s, prefix.c_str()), "SNESSetOptionsPrefix");
+    check(SNESGetKSP(s, &ksp), "SNESGetKSP");
+    check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
+    check(KSPGetPC(ksp, &pc), "KSPGetPC");
+    check(PCSetType(pc, assembled ? PCPBJACOBI : PCNONE), "PCSetType");
+    if (assembled) check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
+    check(SNESSetTolerances(s, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
+  }
+
   PetscErrorCode setup_pc(KSP ksp) {
     if (pc_checked) return KSPSetUp(ksp);
     PC pc = nullptr;
     PetscCall(KSPGetPC(ksp, &pc));
     PCType type = nullptr;
     PetscCall(PCGetType(pc, &type));
-    for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
-      if (type && std::strcmp(type, aij_only) == 0) throw unusable_preconditioner();
+    if (needs_aij_matrix(type)) throw unusable_preconditioner();
     PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, nullptr));
     const PetscErrorCode ierr = KSPSetUp(ksp);
     PetscCall(PetscPopErrorHandler());
@@ -402,21 +424,17 @@ struct StrainSolver::Impl {
     SNES probe = nullptr;
     check(SNESCreate(comm, &probe), "SNESCreate");
     try {
-      KSP ksp;
-      PC pc;
-      check(SNESSetOptionsPrefix(probe, prefix.c_str()), "SNESSetOptionsPrefix");
       check(SNESSetType(probe, SNESNEWTONLS), "SNESSetType");
-      check(SNESGetKSP(probe, &ksp), "SNESGetKSP");
-      check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
-      check(KSPGetPC(ksp, &pc), "KSPGetPC");
-      check(PCSetType(pc, assembled ? PCPBJACOBI : PCNONE), "PCSetType");
+      set_defaults(probe);
       read_options("the PETSc options of the converged scheme",
                    [&] { return SNESSetFromOptions(probe); });
+      KSP ksp;
+      PC pc;
       PCType type = nullptr;
+      check(SNESGetKSP(probe, &ksp), "SNESGetKSP");
+      check(KSPGetPC(ksp, &pc), "KSPGetPC");
       check(PCGetType(pc, &type), "PCGetType");
-      if (assembled)
-        for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
-          if (type && std::strcmp(type, aij_only) == 0) throw unusable_preconditioner();
+      if (assembled && needs_aij_matrix(type)) throw unusable_preconditioner();
     } catch (...) {
       SNESDestroy(&probe);
       throw;
@@ -426,17 +444,12 @@ struct StrainSolver::Impl {
 
   void create_snes() {
     check(SNESCreate(comm, &snes), "SNESCreate");
-    check(SNESSetOptionsPrefix(snes, prefix.c_str()), "SNESSetOptionsPrefix");
     check(VecCreateMPI(comm, static_cast<PetscInt>(n), PETSC_DETERMINE, &x), "VecCreateMPI");
     check(VecSetBlockSize(x, 6), "VecSetBlockSize");
     check(VecDuplicate(x, &r), "VecDuplicate");
     check(SNESSetFunction(snes, r, &Impl::form_function, this), "SNESSetFunction");
     check(SNESSetType(snes, SNESNEWTONLS), "SNESSetType");
-    KSP ksp;
-    PC pc;
-    check(SNESGetKSP(snes, &ksp), "SNESGetKSP");
-    check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
-    check(KSPGetPC(ksp, &pc), "KSPGetPC");
+    set_defaults(snes);
     if (assembled) {
       create_matrix();
       if (shell) {
@@ -449,10 +462,6 @@ struct StrainSolver::Impl {
       }
       check(SNESSetJacobian(snes, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
             "SNESSetJacobian");
-      check(PCSetType(pc, PCPBJACOBI), "PCSetType");
-      // Right preconditioning: the Krylov residual is the true linear one, which is the next
-      // nonlinear residual where the map is affine.
-      check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
       check(VecDuplicate(x, &reference), "VecDuplicate");
       check(VecDuplicate(x, &work), "VecDuplicate");
       check(SNESSetConvergenceTest(snes, &Impl::converged_test, this, nullptr),
@@ -463,9 +472,7 @@ struct StrainSolver::Impl {
       check(MatCreateSNESMF(snes, &jacobian), "MatCreateSNESMF");
       check(SNESSetJacobian(snes, jacobian, jacobian, MatMFFDComputeJacobian, nullptr),
             "SNESSetJacobian");
-      check(PCSetType(pc, PCNONE), "PCSetType");
     }
-    check(SNESSetTolerances(snes, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
     read_options("the PETSc options of the converged scheme",
                  [&] { return SNESSetFromOptions(snes); });
     if (assembled && linear_allowed) create_linear();
@@ -475,22 +482,16 @@ struct StrainSolver::Impl {
   // solve converged to the nonlinear target.
   void create_linear() {
     check(SNESCreate(comm, &linear), "SNESCreate");
-    check(SNESSetOptionsPrefix(linear, prefix.c_str()), "SNESSetOptionsPrefix");
     check(SNESSetFunction(linear, r, &Impl::form_function, this), "SNESSetFunction");
     check(SNESSetType(linear, SNESKSPONLY), "SNESSetType");
     check(SNESSetJacobian(linear, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
           "SNESSetJacobian");
+    set_defaults(linear);
     KSP ksp;
-    PC pc;
     check(SNESGetKSP(linear, &ksp), "SNESGetKSP");
-    check(KSPSetType(ksp, KSPGMRES), "KSPSetType");
-    check(KSPGetPC(ksp, &pc), "KSPGetPC");
-    check(PCSetType(pc, PCPBJACOBI), "PCSetType");
-    check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
     // A linear solve that needs more is failing (-ddem_ksp_max_it overrides).
     check(KSPSetTolerances(ksp, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000),
           "KSPSetTolerances");
-    check(SNESSetTolerances(linear, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
     read_options("the PETSc options of the converged scheme",
                  [&] { return SNESSetFromOptions(linear); });
     check(SNESKSPSetUseEW(linear, PETSC_FALSE), "SNESKSPSetUseEW");
