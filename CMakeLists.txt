@@ -45,6 +45,11 @@ find_package(Qhull REQUIRED)
 # ---- warnings and sanitizers ----
 add_library(ddem_warnings INTERFACE)
 target_compile_options(ddem_warnings INTERFACE -Wall -Wextra -Wpedantic)
+# ddem never reads errno after a math call nor the floating-point exception flags. Without these
+# flags every std::sqrt carries a branch to the library (for errno on a negative argument) and a
+# loop that selects a divisor or a square root is not vectorised (it might raise a flag the
+# scalar code would not). Results are unchanged: no rounding is altered.
+target_compile_options(ddem_warnings INTERFACE -fno-math-errno -fno-trapping-math)
 if(DDEM_SANITIZE)
   # No recovery: undefined behaviour aborts the test instead of printing and passing. GCC leaves
   # float-cast-overflow out of "undefined"; clang has it in.

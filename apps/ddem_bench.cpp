@@ -68,7 +68,7 @@ long rss_kib() {
 }
 
 struct Figures {
-  double step_us, contact_us, ddem_us, neighbor_us;
+  double step_us, contact_us, strain_us, neighbor_us;
 };
 
 struct BenchCase {
@@ -84,8 +84,8 @@ void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::Pha
                 double rss_growth, int ranks) {
   const std::pair<const char*, double> phases[] = {
       {"integrate", d.integrate}, {"halo", d.halo},   {"neighbor", d.neighbor},
-      {"contact", d.contact},     {"wall", d.wall},   {"gather", d.gather},
-      {"strain", d.strain},       {"loads", d.loads}, {"solve", d.solve}};
+      {"contact", d.contact}, {"wall", d.wall},   {"strain", d.strain},
+      {"loads", d.loads},     {"solve", d.solve}};
   std::printf(
       "BENCH {\"lattice\": \"%s\", \"mode\": \"%s\", \"ranks\": %d, \"particles\": %lld, "
       "\"steps\": %d, \"contacts_per_particle\": %.4f, \"step_us\": %.6g, "
@@ -101,8 +101,8 @@ void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::Pha
 
 ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
   return {a.integrate - b.integrate, a.halo - b.halo,   a.neighbor - b.neighbor,
-          a.contact - b.contact,     a.wall - b.wall,   a.gather - b.gather,
-          a.strain - b.strain,       a.loads - b.loads, a.solve - b.solve};
+          a.contact - b.contact,     a.wall - b.wall,   a.strain - b.strain,
+          a.loads - b.loads,         a.solve - b.solve};
 }
 
 Figures measure(const BenchCase& c, int rank, int ranks) {
@@ -120,7 +120,7 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
   const ddem::PhaseTimes d = minus(sim.times(), before);
   const double ps = static_cast<double>(c.steps) * sim.global_particle_count();
   // Per particle-step of the job: wall time x ranks / (particles x steps) is the core time.
-  const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, (d.gather + d.strain) / ps * 1e6,
+  const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, d.strain / ps * 1e6,
                   d.neighbor / ps * 1e6};
   double contacts = static_cast<double>(sim.contacts().size());
   MPI_Allreduce(MPI_IN_PLACE, &contacts, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
@@ -130,16 +130,15 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
     // count over the particles (owned + ghosts) is what the arrays hold.
     const double contacts_per_particle = sim.contacts().size() / n;
     const double bytes = ddem::ParticleStore::bytes_per_particle() +
-                         contacts_per_particle * ddem::ContactStore::bytes_per_contact() +
-                         contacts_per_particle * sizeof(ddem::Vec3);  // per-contact normal
+                         contacts_per_particle * ddem::ContactStore::bytes_per_contact();
     const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;
     std::printf(
-        "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact %.4f us  "
-        "stress+strain %.4f us  neighbor %.4f us  (per particle-step)  memory %.0f B/particle "
+        "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact+sums %.4f us  "
+        "strain %.4f us  neighbor %.4f us  (per particle-step)  memory %.0f B/particle "
         "(arrays), RSS growth %.0f B/particle\n",
         c.deformable ? "deformable" : "rigid", c.lattice_name,
         static_cast<long long>(sim.global_particle_count()), contacts_per_particle, f.step_us,
-        f.contact_us, f.ddem_us, f.neighbor_us, bytes, rss_growth);
+        f.contact_us, f.strain_us, f.neighbor_us, bytes, rss_growth);
     print_json(c, sim, d, f.step_us, ps, contacts / sim.global_particle_count(), bytes, rss_growth,
                ranks);
     std::fflush(stdout);

@@ -8,8 +8,8 @@ import numpy as np
 from .common import MissingOutput, fail
 
 # Phase columns of timings.csv (seconds, maximum over ranks), in the order ddem writes them.
-TIMING_PHASES = ["integrate", "halo", "neighbor", "contact", "wall", "gather", "strain", "loads",
-                 "solve", "output"]
+TIMING_PHASES = ["integrate", "halo", "neighbor", "contact", "wall", "strain", "loads", "solve",
+                 "output"]
 # Phases a run may lack: `solve` (the converged scheme's strain solve) came later; read as 0.
 OPTIONAL_PHASES = ["solve"]
 TIMING_COLUMNS = ["ranks", "particles", "steps", "loop_seconds"] + [
@@ -141,6 +141,10 @@ def read_timings(path):
         out[name] = int(round(out[name]))
     for name in OPTIONAL_PHASES:
         out.setdefault(name, 0.0)
+    # Runs before December 2026 timed the per-particle sums apart ("gather"); they are now part
+    # of the contact loop, so an old file's gather counts as contact time.
+    if "gather" in out:
+        out["contact"] += out.pop("gather")
     return out
 
 

@@ -160,6 +160,7 @@ void VerletTracker::record(const ParticleStore& p, double skin, double strain_ma
   x_build_ = p.x;
   half_skin2_ = 0.25 * skin * skin;
   strain_margin_ = strain_margin;
+  strain_margin2_ = strain_margin * strain_margin;
 }
 
 bool VerletTracker::stale(const ParticleStore& p) const {
@@ -167,7 +168,7 @@ bool VerletTracker::stale(const ParticleStore& p) const {
   if (x_build_.size() < p.n_owned) return true;
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (norm2(p.x[i] - x_build_[i]) > half_skin2_) return true;
-    if (frobenius(p.strain[i]) > strain_margin_) return true;
+    if (ddot(p.strain[i], p.strain[i]) > strain_margin2_) return true;  // |eps| > margin
   }
   return false;
 }

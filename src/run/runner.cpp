@@ -293,9 +293,9 @@ ResourceUse resource_use(MPI_Comm comm, double setup_seconds) {
 /// phases (start, time loop, end) are the methods; every rank holds one and calls them in the
 /// same order, since most of them are collective.
 // The step's phases (PhaseTimes, which never nest), the converged scheme's solve, then output.
-constexpr int kPhases = 10;
-const char* const kPhaseNames[kPhases] = {"integrate", "halo",   "neighbor", "contact", "wall",
-                                          "gather",    "strain", "loads",    "solve",   "output"};
+constexpr int kPhases = 9;
+const char* const kPhaseNames[kPhases] = {"integrate", "halo",  "neighbor", "contact", "wall",
+                                          "strain",    "loads", "solve",    "output"};
 
 class ScenarioRun {
  public:
@@ -668,8 +668,8 @@ std::string ScenarioRun::timings_text(const double (&maxt)[kPhases], std::int64_
 /// on the terminal.
 void ScenarioRun::write_summary() {
   const PhaseTimes& pt = sim_.times();
-  double local[kPhases] = {pt.integrate, pt.halo,   pt.neighbor, pt.contact, pt.wall,
-                           pt.gather,    pt.strain, pt.loads,    pt.solve,   output_seconds_};
+  double local[kPhases] = {pt.integrate, pt.halo,  pt.neighbor, pt.contact, pt.wall,
+                           pt.strain,    pt.loads, pt.solve,    output_seconds_};
   double maxt[kPhases];
   MPI_Reduce(local, maxt, kPhases, MPI_DOUBLE, MPI_MAX, 0, comm_);
   const double loop_seconds = MPI_Wtime() - loop_start_;

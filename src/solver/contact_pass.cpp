@@ -1,5 +1,7 @@
 #include "ddem/solver/contact_pass.hpp"
 
+#include <algorithm>
+
 #include "ddem/laws/deformation.hpp"
 #include "ddem/solver/start_checks.hpp"
 
@@ -21,7 +23,6 @@ law::ContactParams ContactPass::pair_params(const ParticleStore& p, std::size_t 
 }
 
 void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {
-  normal_.assign(c.size(), Vec3{});
   cn_.resize(c.size());
   ct_.resize(c.size());
   for (std::size_t k = 0; k < c.size(); ++k) {
@@ -31,65 +32,150 @@ void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {
   }
 }
 
-template <bool Deformable, bool Commit>
-void ContactPass::compute(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                          BondBreakLog& log) {
-  const double kn = kn_, kt = kt_, mu = mu_;
-  for (std::size_t k = 0; k < c.size(); ++k) {
-    const std::uint32_t i = c.a[k], j = c.b[k];
-    const Vec3 d = p.x[j] - p.x[i];
-    const double dist = norm(d);
-    const Vec3 n = (1.0 / dist) * d;
-    normal_[k] = n;
-    const double ri = p.radius[i], rj = p.radius[j];
-    double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
-    if constexpr (Deformable)
-      deform = law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n);
-    // Deformed overlap from touching (for broken bonds: from d0 if shorter).
-    const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
-    const double delta_free = touch - dist + deform;
-    const bool bonded = c.state[k] == BondState::intact;
-    // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
-    const bool frozen_touching = !Commit && !bonded && frozen_[k];
-    if (!Commit && !bonded && !frozen_touching) {
-      c.active[k] = 0;
-      c.delta_c[k] = delta_free;
-      continue;
+namespace {
+
+// Per-particle sums of the pass: zeroed for owned and ghost entries (ghost entries of these
+// [owned] fields are unspecified, and accumulating into them costs less than a branch).
+void clear_sums(ParticleStore& p, bool commit) {
+  const std::size_t n = p.size();
+  std::fill_n(p.stress.begin(), n, Sym3{});
+  if (!commit) return;
+  std::fill_n(p.force.begin(), n, Vec3{});
+  std::fill_n(p.torque.begin(), n, Vec3{});
+  std::fill_n(p.n_contacts.begin(), n, 0);
+}
+
+// Geometry of a block of pairs, one array per component so that the loop vectorises: centre
+// distance, unit normal and the previous spring turned into the new contact plane (Eq. 13).
+struct PairBlock {
+  static constexpr std::size_t size = 128;
+  alignas(64) double dist[size], nx[size], ny[size], nz[size], sx[size], sy[size], sz[size];
+
+  void fill(const ParticleStore& p, const ContactStore& c, std::size_t k0, std::size_t count) {
+    const std::uint32_t* a = c.a.data();
+    const std::uint32_t* b = c.b.data();
+    const Vec3* x = p.x.data();
+    const Vec3* f_te = c.f_te.data();
+    for (std::size_t q = 0; q < count; ++q) {
+      const std::size_t k = k0 + q;
+      const Vec3 d = x[b[k]] - x[a[k]];
+      const double r = norm(d);
+      const Vec3 n = (1.0 / r) * d;
+      const Vec3 s = law::rotate_to_contact_plane(f_te[k], n);
+      dist[q] = r;
+      nx[q] = n.x, ny[q] = n.y, nz[q] = n.z;
+      sx[q] = s.x, sy[q] = s.y, sz[q] = s.z;
     }
-    if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
-      c.active[k] = 0;
-      if constexpr (Commit) c.f_te[k] = {};
-      c.delta_c[k] = delta_free;
-      continue;
-    }
-    const Vec3 s_i = ri * n, s_j = -rj * n;
-    law::ContactKinematics kin;
-    kin.n = n;
-    kin.delta_c = bonded ? c.d0[k] - dist + deform : delta_free;
-    kin.delta_c_free = delta_free;
-    kin.v_rel = (p.v[j] + cross(p.w[j], s_j)) - (p.v[i] + cross(p.w[i], s_i));
-    kin.dt = clock.dt;
-    kin.frozen_in_contact = frozen_touching;
-    const law::ContactParams prm{kn, kt, cn_[k], ct_[k], mu};
-    Vec3 trial_spring = c.f_te[k];
-    Vec3& spring = Commit ? c.f_te[k] : trial_spring;
-    const law::ContactForce f =
-        bonded ? law::bonded_contact(prm, Commit ? strength_ : law::BondStrength{}, kin, spring)
-               : law::frictional_contact(prm, kin, spring);
-    if (Commit && f.broke) {
-      c.state[k] = BondState::broken;
-      if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
-        ++log.count;
-        ++p.n_broken[i];
-        log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k], p.x[i] + ri * n, n,
-                               f.failure_fn, f.failure_ft, f.failure});
-      }
-      if (j < p.n_owned) ++p.n_broken[j];
-    }
-    c.force[k] = f.force_i;
-    c.active[k] = f.active ? 1 : 0;
-    c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
   }
+  Vec3 normal(std::size_t q) const { return {nx[q], ny[q], nz[q]}; }
+  Vec3 spring(std::size_t q) const { return {sx[q], sy[q], sz[q]}; }
+};
+
+// One active pair's terms added to both of its particles (Eq. 4, 5, 22); s_i, s_j are the arms
+// from each centre to the contact point. A trial needs the stress only.
+template <bool Commit>
+inline void add_to_both(ParticleStore& p, std::uint32_t i, std::uint32_t j, const Vec3& s_i,
+                        const Vec3& s_j, const Vec3& fi) {
+  if constexpr (Commit) {
+    const Vec3 fj = -fi;
+    p.force[i] += fi;
+    p.force[j] += fj;
+    p.torque[i] += cross(s_i, fi);
+    p.torque[j] += cross(s_j, fj);
+    p.stress[i] += law::stress_contribution(s_i, fi);
+    p.stress[j] += law::stress_contribution(s_j, fj);
+    ++p.n_contacts[i];
+    ++p.n_contacts[j];
+  } else {
+    // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
+    p.stress[i] += law::stress_contribution(s_i, fi);
+    p.stress[j] += law::stress_contribution(-s_j, fi);
+  }
+}
+
+// Eq. 22: the summed arm (x) force over the sphere's volume.
+void finish_stress(ParticleStore& p) {
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    p.stress[i] = (1.0 / sphere_volume(p.radius[i])) * p.stress[i];
+}
+
+}  // namespace
+
+// Contacts are taken in blocks: a first loop does each pair's geometry and turns its spring into
+// the new contact plane (Eq. 13), a second applies the laws and adds the sums. The first loop's
+// square roots and divisions are independent from one pair to the next, so the processor
+// overlaps them; in one long loop body each pair waited for its own. Flattened: the laws are
+// inlined, and the parts of their results this pass does not use are never computed.
+template <bool Deformable, bool Commit>
+[[gnu::flatten]] void ContactPass::compute(ParticleStore& p, ContactStore& c,
+                                           const PassClock& clock, BondBreakLog& log) {
+  PairBlock blk;
+  const double kn = kn_, kt = kt_, mu = mu_;
+  clear_sums(p, Commit);
+  for (std::size_t k0 = 0; k0 < c.size(); k0 += PairBlock::size) {
+    const std::size_t count = std::min(PairBlock::size, c.size() - k0);
+    blk.fill(p, c, k0, count);
+    for (std::size_t q = 0; q < count; ++q) {
+      const std::size_t k = k0 + q;
+      const std::uint32_t i = c.a[k], j = c.b[k];
+      const double dist = blk.dist[q];
+      const Vec3 n = blk.normal(q);
+      const double ri = p.radius[i], rj = p.radius[j];
+      double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
+      if constexpr (Deformable)
+        deform = law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n);
+      // Deformed overlap from touching (for broken bonds: from d0 if shorter).
+      const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
+      const double delta_free = touch - dist + deform;
+      const bool bonded = c.state[k] == BondState::intact;
+      // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
+      const bool frozen_touching = !Commit && !bonded && frozen_[k];
+      if (!Commit && !bonded && !frozen_touching) {
+        c.active[k] = 0;
+        c.delta_c[k] = delta_free;
+        continue;
+      }
+      if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
+        c.active[k] = 0;
+        if constexpr (Commit) c.f_te[k] = {};
+        c.delta_c[k] = delta_free;
+        continue;
+      }
+      const Vec3 s_i = ri * n, s_j = -rj * n;
+      law::ContactKinematics kin;
+      kin.n = n;
+      kin.delta_c = bonded ? c.d0[k] - dist + deform : delta_free;
+      kin.delta_c_free = delta_free;
+      kin.v_rel = (p.v[j] + cross(p.w[j], s_j)) - (p.v[i] + cross(p.w[i], s_i));
+      kin.dt = clock.dt;
+      kin.frozen_in_contact = frozen_touching;
+      const law::ContactParams prm{kn, kt, cn_[k], ct_[k], mu};
+      Vec3 spring = blk.spring(q);  // rotated; the committed pass stores it back below
+      const law::ContactForce f =
+          bonded ? law::bonded_contact_rotated(prm, Commit ? strength_ : law::BondStrength{}, kin,
+                                               spring)
+                 : law::frictional_contact_rotated(prm, kin, spring);
+      if constexpr (Commit) c.f_te[k] = spring;
+      if (Commit && f.broke) {
+        c.state[k] = BondState::broken;
+        if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
+          ++log.count;
+          ++p.n_broken[i];
+          log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k],
+                                 p.x[i] + ri * n, n, f.failure_fn, f.failure_ft, f.failure});
+        }
+        if (j < p.n_owned) ++p.n_broken[j];
+      }
+      c.force[k] = f.force_i;
+      c.active[k] = f.active ? 1 : 0;
+      c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
+      // Both ends at once. The store is sorted by (gid_a, gid_b), so each particle receives its
+      // terms in increasing partner gid: the same order, hence the same bits, on any
+      // decomposition.
+      if (f.active) add_to_both<Commit>(p, i, j, s_i, s_j, f.force_i);
+    }
+  }
+  finish_stress(p);
 }
 
 template void ContactPass::compute<true, true>(ParticleStore&, ContactStore&, const PassClock&,
@@ -98,44 +184,6 @@ template void ContactPass::compute<false, true>(ParticleStore&, ContactStore&, c
                                                 BondBreakLog&);
 template void ContactPass::compute<true, false>(ParticleStore&, ContactStore&, const PassClock&,
                                                 BondBreakLog&);
-
-void ContactPass::gather(ParticleStore& p, const ContactStore& c) const {
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    Vec3 f, t;
-    Sym3 s;
-    std::int32_t n_active = 0;
-    const double rho = p.radius[i];
-    for (auto e = c.adj_offset[i]; e < c.adj_offset[i + 1]; ++e) {
-      const std::uint32_t k = c.adj_contact[e];
-      if (!c.active[k]) continue;
-      const bool is_a = c.adj_is_a[e];
-      const Vec3 fk = is_a ? c.force[k] : -c.force[k];
-      const Vec3 arm = (is_a ? rho : -rho) * normal_[k];
-      f += fk;
-      t += cross(arm, fk);
-      s += law::stress_contribution(arm, fk);
-      ++n_active;
-    }
-    p.force[i] = f;
-    p.torque[i] = t;
-    p.stress[i] = (1.0 / sphere_volume(rho)) * s;
-    p.n_contacts[i] = n_active;
-  }
-}
-
-void ContactPass::gather_stress(ParticleStore& p, const ContactStore& c) const {
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    Sym3 s;
-    const double rho = p.radius[i];
-    for (auto e = c.adj_offset[i]; e < c.adj_offset[i + 1]; ++e) {
-      const std::uint32_t k = c.adj_contact[e];
-      if (!c.active[k]) continue;
-      // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
-      s += law::stress_contribution(rho * normal_[k], c.force[k]);
-    }
-    p.stress[i] = (1.0 / sphere_volume(rho)) * s;
-  }
-}
 
 void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool deformable) {
   frozen_.assign(c.size(), 0);

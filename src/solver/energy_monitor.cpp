@@ -15,14 +15,6 @@ void StepFlags::reduce(MPI_Comm comm) {
   global_sum_in_place(comm, &list_stale, sizeof(StepFlags) / sizeof(double));
 }
 
-double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double h) {
-  const std::uint8_t fix = p.fix[i];
-  const Vec3 f{(fix & fix_x) ? 0.0 : p.force[i].x, (fix & fix_y) ? 0.0 : p.force[i].y,
-               (fix & fix_z) ? 0.0 : p.force[i].z};
-  return 0.5 * (p.mass[i] * norm2(p.v[i]) + p.inertia[i] * norm2(p.w[i]) -
-                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / p.inertia[i]));
-}
-
 StepFlags EnergyMonitor::local_flags(double dt, double rho_min, const InstabilitySpec& spec) const {
   StepFlags f;
   const double motion_limit = spec.max_step_motion * rho_min;

@@ -52,11 +52,8 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.contact);
-    contact_forces();  // Eq. 8-21, deformed overlap Eq. 29-31 with the lagged strains (Eq. 37)
-  }
-  {
-    ScopedTimer t(times_.gather);
-    pass_.gather(p_, contacts_);  // Eq. 4, 5 and the particle stress Eq. 22
+    contact_forces();  // Eq. 8-21, deformed overlap Eq. 29-31 with the lagged strains (Eq. 37);
+                       // in the same loop each particle's Eq. 4, 5 and stress Eq. 22
   }
   {
     ScopedTimer t(times_.wall);
@@ -83,7 +80,6 @@ void Simulation::step() {
 
 void Simulation::compute_forces() {
   contact_forces();
-  pass_.gather(p_, contacts_);
   wall_pass();
   update_strains();
   if (sc_.material.deformable) halo_.refresh_strain(p_);

@@ -52,8 +52,7 @@ void Simulation::set_strains(const double* eps) {
 void Simulation::strain_residual(const double* eps, double* r) {
   set_strains(eps);
   BondBreakLog no_breaks;  // trials never break bonds
-  pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);
-  pass_.gather_stress(p_, contacts_);  // the residual needs the stress only
+  pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);

@@ -73,14 +73,15 @@ struct ContactForce {
 
 /// Rotates the tangential spring force of the previous step into the current contact plane
 /// (Eq. 13): the normal component is removed and the magnitude restored, which is the rotation
-/// taking the old plane to the new one to first order in the (small) per-step rotation.
+/// taking the old plane to the new one to first order in the (small) per-step rotation. A zero
+/// spring, or one along n, gives zero. Written without branches (the denominator is chosen, not
+/// branched on) so that a loop over many contacts vectorises.
 inline Vec3 rotate_to_contact_plane(const Vec3& f_old, const Vec3& n) {
   const double mag2 = norm2(f_old);
-  if (mag2 == 0.0) return {};
-  Vec3 f = f_old - dot(f_old, n) * n;
+  const Vec3 f = f_old - dot(f_old, n) * n;
   const double new2 = norm2(f);
-  if (new2 == 0.0) return {};
-  return std::sqrt(mag2 / new2) * f;
+  const double scale = new2 > 0.0 ? std::sqrt(mag2 / (new2 > 0.0 ? new2 : 1.0)) : 0.0;
+  return scale * f;
 }
 
 /// Tangential part of the relative velocity.
@@ -128,10 +129,12 @@ inline ContactForce frictional_from_trial(const ContactParams& p, const ContactK
 /// force reaches phi_n or the tangential force magnitude reaches phi_t (Eq. 20-21, total forces
 /// of Eq. 9-10); a bond that breaks is evaluated as a frictional contact in the same step.
 /// `f_te` is the tangential spring force on i carried between steps (in/out).
-inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s,
-                                   const ContactKinematics& k, Vec3& f_te) {
+/// bonded_contact_rotated: the same with the spring already rotated into the current plane
+/// (rotate_to_contact_plane), for kernels that rotate many springs in a separate loop.
+inline ContactForce bonded_contact_rotated(const ContactParams& p, const BondStrength& s,
+                                           const ContactKinematics& k, Vec3& f_te) {
   const Vec3 v_rt = tangential_part(k.v_rel, k.n);
-  f_te = rotate_to_contact_plane(f_te, k.n) + (p.kt * k.dt) * v_rt;
+  f_te = f_te + (p.kt * k.dt) * v_rt;
 
   ContactForce out;
   out.active = true;
@@ -155,6 +158,12 @@ inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s
   return out;
 }
 
+inline ContactForce bonded_contact(const ContactParams& p, const BondStrength& s,
+                                   const ContactKinematics& k, Vec3& f_te) {
+  f_te = rotate_to_contact_plane(f_te, k.n);
+  return bonded_contact_rotated(p, s, k, f_te);
+}
+
 /// Centre distance at which a pair starts to touch, m: rho_i + rho_j, or for a broken bond its
 /// reference distance d0 if shorter. A bond made between overlapping spheres (a compacted
 /// packing) leaves a pair that touches at d0 once it breaks: the initial overlap was the
@@ -167,16 +176,27 @@ inline double touching_distance(BondState state, double rho_i, double rho_j, dou
 /// compression only; viscous normal part not clipped (this keeps the linear spring-dashpot
 /// restitution e = exp(-pi xi / sqrt(1 - xi^2)) exact); tangential spring capped by Coulomb
 /// friction |f_t| <= mu max(f_n, 0), with tangential damping off while sliding. The spring is
-/// reset when the contact opens.
+/// reset when the contact opens. frictional_contact_rotated: the same with the spring already
+/// rotated into the current plane (rotate_to_contact_plane).
+inline ContactForce frictional_contact_rotated(const ContactParams& p, const ContactKinematics& k,
+                                               Vec3& f_te) {
+  if (k.delta_c <= 0.0 && !k.frozen_in_contact) {
+    f_te = {};
+    return {};
+  }
+  const Vec3 v_rt = tangential_part(k.v_rel, k.n);
+  f_te = f_te + (p.kt * k.dt) * v_rt;
+  return detail::frictional_from_trial(p, k, v_rt, f_te);
+}
+
 inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k,
                                        Vec3& f_te) {
   if (k.delta_c <= 0.0 && !k.frozen_in_contact) {
     f_te = {};
     return {};
   }
-  const Vec3 v_rt = tangential_part(k.v_rel, k.n);
-  f_te = rotate_to_contact_plane(f_te, k.n) + (p.kt * k.dt) * v_rt;
-  return detail::frictional_from_trial(p, k, v_rt, f_te);
+  f_te = rotate_to_contact_plane(f_te, k.n);
+  return frictional_contact_rotated(p, k, f_te);
 }
 
 /// Elastic energy stored in a contact: 0.5 k_n delta_c^2 + 0.5 |f_te|^2 / k_t, J.

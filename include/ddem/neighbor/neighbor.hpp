@@ -45,6 +45,7 @@ class VerletTracker {
   std::vector<Vec3> x_build_;
   double half_skin2_ = 0;
   double strain_margin_ = 0;
+  double strain_margin2_ = 0;  // its square: the per-step test needs no square root
 };
 
 }  // namespace ddem

@@ -1,6 +1,6 @@
 #pragma once
 // The particle-particle force pass (kernel layer): loops over the contact store and calls the
-// contact laws (Eq. 8-21) with the deformed overlap (Eq. 29-31), then sums each owned
+// contact laws (Eq. 8-21) with the deformed overlap (Eq. 29-31), and in the same loop sums each
 // particle's resultants (Eq. 4, 5) and average stress (Eq. 22). Owns the per-contact scratch of
 // the current step.
 #include <cstdint>
@@ -36,30 +36,27 @@ class ContactPass {
   /// (Eq. 19, they depend only on the masses). Reads mass of owned and ghost particles.
   void prepare(const ParticleStore& p, const ContactStore& c);
 
-  /// The contact laws over every stored pair.
+  /// The contact laws over every stored pair, and each particle's sums in the same loop.
   ///   Reads: x, v, w, radius, deformation (Deformable) of owned and ghost particles; pair
   ///          topology, state, d0, f_te.
-  ///   Writes: c.force, c.delta_c, c.active, the pair normals; Commit also f_te, state (bond
-  ///           breakage, Eq. 20-21), n_broken of the owned ends and `log`.
-  /// Commit = false: a trial evaluation of the converged scheme. Topology and bond states are
-  /// frozen (freeze()), tangential springs are advanced on copies.
+  ///   Writes: c.force, c.delta_c, c.active; the average stress (Eq. 22) of every owned
+  ///           particle; Commit also its force, torque (Eq. 4, 5) and count of active contacts,
+  ///           f_te, state (bond breakage, Eq. 20-21), n_broken of the owned ends and `log`.
+  ///           The sums overwrite the previous ones; ghost entries are left unspecified.
+  /// Each contact adds to both of its particles as it is computed. The store is sorted by
+  /// (gid_a, gid_b), so a particle receives its terms in increasing partner gid whatever the
+  /// decomposition: the sums have the same bits on any number of ranks.
+  /// Commit = false: a trial evaluation of the converged scheme (stress only). Topology and bond
+  /// states are frozen (freeze()), tangential springs are advanced on copies.
   template <bool Deformable, bool Commit>
   void compute(ParticleStore& p, ContactStore& c, const PassClock& clock, BondBreakLog& log);
-
-  /// Per owned particle, in the order of its adjacency (decomposition independent): force,
-  /// torque, average stress (Eq. 22) and the count of active contacts. Overwrites them.
-  void gather(ParticleStore& p, const ContactStore& c) const;
-
-  /// As gather, the average stress only (the converged scheme's trial evaluations need no
-  /// force or torque). Overwrites stress of the owned particles.
-  void gather_stress(ParticleStore& p, const ContactStore& c) const;
 
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
   /// Also writes the pair normals (those compute() writes at the same positions).
   void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
 
-  /// Unit normal of each pair, from a to b, at the positions of the last compute() or freeze().
+  /// Unit normal of each pair, from a to b, at the positions of the last freeze().
   const std::vector<Vec3>& normals() const { return normal_; }
 
   /// Per contact, after freeze(): whether an unbonded pair may carry force in trial evaluations.
@@ -72,7 +69,7 @@ class ContactPass {
   MaterialSpec material_;
   double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
   law::BondStrength strength_;
-  std::vector<Vec3> normal_;          // unit normal per contact, current step
+  std::vector<Vec3> normal_;          // unit normal per contact, at the last freeze()
   std::vector<double> cn_, ct_;       // damping coefficients per contact, N s/m
   std::vector<std::uint8_t> frozen_;  // per contact: may carry force in trial evaluations
 };

@@ -33,7 +33,14 @@ static_assert(sizeof(StepFlags) == 6 * sizeof(double));
 /// = KE^0 - h^2 |F^0|^2 / (2 m) + the trapezoidal work of the forces over the drifts. The last
 /// half kick's share is paid by the next drift, so it is left out (else a run starting from
 /// rest under a load would seem to create energy in its first step).
-double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double half_dt);
+/// Inline: the second half kick calls it for every particle.
+inline double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double h) {
+  const std::uint8_t fix = p.fix[i];
+  const Vec3 f{(fix & fix_x) ? 0.0 : p.force[i].x, (fix & fix_y) ? 0.0 : p.force[i].y,
+               (fix & fix_z) ? 0.0 : p.force[i].z};
+  return 0.5 * (p.mass[i] * norm2(p.v[i]) + p.inertia[i] * norm2(p.w[i]) -
+                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / p.inertia[i]));
+}
 
 class EnergyMonitor {
  public:

@@ -42,14 +42,14 @@ struct PhaseTimes {
   double halo = 0;       ///< ghost refreshes (motion after the drift, strains after the update)
   double neighbor = 0;   ///< the step's reduction and stability test, ghost build, cell lists,
                          ///< contact merge, repartitioning
-  double contact = 0;    ///< particle-particle contact laws
+  double contact = 0;    ///< particle-particle contact laws and, in the same loop, the
+                         ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
   double wall = 0;       ///< particle-wall contacts
-  double gather = 0;     ///< per-particle sums of forces, moments and stresses (Eq. 4, 5, 22)
   double strain = 0;     ///< DDEM strains (Eq. 24-26), without their ghost refresh
   double loads = 0;      ///< external loads and non-viscous damping
   double solve = 0;      ///< converged scheme: the nonlinear strain solve (its passes included)
   double total() const {
-    return integrate + halo + neighbor + contact + wall + gather + strain + loads + solve;
+    return integrate + halo + neighbor + contact + wall + strain + loads + solve;
   }
 };
 

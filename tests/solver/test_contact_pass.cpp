@@ -1,0 +1,213 @@
+// Contact pass (include/ddem/solver/contact_pass.hpp): each pair adds its terms to both of its
+// particles as the loop goes. Checked against an independent sum per particle in increasing
+// partner gid (the decomposition-independent order), bit for bit, on a random cloud with ghosts,
+// intact, broken and never-bonded pairs, open and touching ones; and each pair's force against
+// the law called directly (the pass rotates the springs in a separate loop).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "ddem/core/contacts.hpp"
+#include "ddem/laws/deformation.hpp"
+#include "ddem/neighbor/neighbor.hpp"
+#include "ddem/solver/contact_pass.hpp"
+#include "ddem/solver/start_checks.hpp"
+
+namespace ddem {
+namespace {
+
+bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof(Vec3)) == 0; }
+bool same_bits(const Sym3& a, const Sym3& b) { return std::memcmp(&a, &b, sizeof(Sym3)) == 0; }
+
+MaterialSpec material() {
+  MaterialSpec m;
+  m.density = 2500;
+  m.kn = 1e6;
+  m.kt_over_kn = 0.3;
+  m.xi_n = 0.2;
+  m.xi_t = 0.1;
+  m.friction = 0.5;
+  m.deformable = true;
+  m.E_p = 1e9;
+  m.nu_p = 0.25;
+  return m;
+}
+
+// A random cloud: gids shuffled against the local order, the last fifth ghosts, random motion,
+// strains and springs; bonds by a gap rule, a third of them broken.
+struct Cloud {
+  ParticleStore p;
+  ContactStore c;
+
+  explicit Cloud(unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const int n = 600;
+    std::vector<std::int64_t> gids(n);
+    std::iota(gids.begin(), gids.end(), 100);
+    std::shuffle(gids.begin(), gids.end(), rng);
+    for (int k = 0; k < n; ++k) {
+      const Vec3 x{0.02 * u(rng), 0.02 * u(rng), 0.02 * u(rng)};
+      p.push_back(gids[static_cast<std::size_t>(k)], x, 1e-3 * (1.2 + 0.3 * u(rng)), 2500.0);
+    }
+    p.n_owned = n - n / 5;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.v[i] = {0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)};
+      p.w[i] = {10 * u(rng), 10 * u(rng), 10 * u(rng)};
+      const Sym3 eps{1e-3 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng),
+                     1e-3 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng)};
+      p.deformation[i] = law::deformation_of(p.radius[i], eps);
+    }
+    c.rebuild(p, find_candidate_pairs_brute_force(p, 0.0, 0.5e-3));
+    c.create_bonds(p, 0.1, false);
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      if (c.state[k] == BondState::intact && k % 3 == 0) c.state[k] = BondState::broken;
+      c.f_te[k] = {1e-2 * u(rng), 1e-2 * u(rng), 1e-2 * u(rng)};
+    }
+  }
+};
+
+TEST(ContactPass, CloudHasEveryKindOfPair) {
+  Cloud cl(1);
+  int intact = 0, broken = 0, none = 0;
+  for (auto s : cl.c.state) (s == BondState::intact ? intact : s == BondState::broken ? broken : none)++;
+  EXPECT_GT(intact, 50);
+  EXPECT_GT(broken, 20);
+  EXPECT_GT(none, 50);
+}
+
+// Per owned particle: its pairs in increasing partner gid, summed the way Eq. 4, 5, 22 read.
+struct Sums {
+  Vec3 force, torque;
+  Sym3 stress;
+  int count = 0;
+};
+
+Sums reference_sums(const ParticleStore& p, const ContactStore& c, std::size_t i, bool commit) {
+  std::vector<std::size_t> mine;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    if (c.a[k] == i || c.b[k] == i) mine.push_back(k);
+  const auto partner = [&](std::size_t k) { return c.a[k] == i ? c.gid_b[k] : c.gid_a[k]; };
+  std::sort(mine.begin(), mine.end(),
+            [&](std::size_t l, std::size_t r) { return partner(l) < partner(r); });
+  Sums s;
+  for (std::size_t k : mine) {
+    if (!c.active[k]) continue;
+    const Vec3 d = p.x[c.b[k]] - p.x[c.a[k]];
+    const Vec3 n = (1.0 / norm(d)) * d;
+    const bool is_a = c.a[k] == i;
+    const Vec3 f = is_a ? c.force[k] : -c.force[k];
+    const Vec3 arm = (is_a ? p.radius[i] : -p.radius[i]) * n;
+    s.force += f;
+    s.torque += cross(arm, f);
+    // A trial sums arm (x) force of the `a` side for both ends (the same product).
+    s.stress += commit ? sym_outer(arm, f) : sym_outer(p.radius[i] * n, c.force[k]);
+    ++s.count;
+  }
+  s.stress = (1.0 / sphere_volume(p.radius[i])) * s.stress;
+  return s;
+}
+
+template <bool Deformable>
+void expect_sums_in_partner_order(unsigned seed) {
+  Cloud cl(seed);
+  ContactPass pass;
+  MaterialSpec m = material();
+  m.deformable = Deformable;
+  pass.configure(m);
+  pass.prepare(cl.p, cl.c);
+  BondBreakLog log;
+  pass.compute<Deformable, true>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  int active = 0;
+  for (auto a : cl.c.active) active += a;
+  ASSERT_GT(active, 100);
+  for (std::size_t i = 0; i < cl.p.n_owned; ++i) {
+    const Sums s = reference_sums(cl.p, cl.c, i, true);
+    ASSERT_TRUE(same_bits(cl.p.force[i], s.force)) << "particle " << i;
+    ASSERT_TRUE(same_bits(cl.p.torque[i], s.torque)) << "particle " << i;
+    ASSERT_TRUE(same_bits(cl.p.stress[i], s.stress)) << "particle " << i;
+    ASSERT_EQ(cl.p.n_contacts[i], s.count) << "particle " << i;
+  }
+}
+
+TEST(ContactPass, RigidSumsEqualThePartnerOrderSumBitForBit) {
+  expect_sums_in_partner_order<false>(2);
+}
+
+TEST(ContactPass, DeformableSumsEqualThePartnerOrderSumBitForBit) {
+  expect_sums_in_partner_order<true>(3);
+}
+
+TEST(ContactPass, ASecondPassOverwritesTheSums) {
+  Cloud cl(4);
+  ContactPass pass;
+  pass.configure(material());
+  pass.prepare(cl.p, cl.c);
+  BondBreakLog log;
+  const ContactStore before = cl.c;
+  pass.compute<true, true>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  const std::vector<Vec3> first = cl.p.force;
+  cl.c = before;
+  pass.compute<true, true>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  for (std::size_t i = 0; i < cl.p.n_owned; ++i) ASSERT_TRUE(same_bits(cl.p.force[i], first[i]));
+}
+
+TEST(ContactPass, TrialStressEqualsThePartnerOrderSumBitForBit) {
+  Cloud cl(5);
+  ContactPass pass;
+  pass.configure(material());
+  pass.prepare(cl.p, cl.c);
+  pass.freeze(cl.p, cl.c, true);
+  const std::vector<Vec3> springs = cl.c.f_te;
+  BondBreakLog log;
+  pass.compute<true, false>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  EXPECT_EQ(cl.c.f_te, springs);  // a trial advances copies of the springs
+  for (std::size_t i = 0; i < cl.p.n_owned; ++i)
+    ASSERT_TRUE(same_bits(cl.p.stress[i], reference_sums(cl.p, cl.c, i, false).stress))
+        << "particle " << i;
+}
+
+// Each pair's force and new spring against the law called on its own (which rotates the spring
+// itself): rotating the springs in a separate loop changes no bit.
+TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
+  Cloud cl(6);
+  const MaterialSpec m = material();
+  ContactPass pass;
+  pass.configure(m);
+  pass.prepare(cl.p, cl.c);
+  const ContactStore before = cl.c;
+  BondBreakLog log;
+  const double dt = 1e-6;
+  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  int checked = 0;
+  for (std::size_t k = 0; k < cl.c.size(); ++k) {
+    if (!cl.c.active[k]) continue;
+    const auto i = cl.c.a[k], j = cl.c.b[k];
+    const Vec3 d = cl.p.x[j] - cl.p.x[i];
+    const Vec3 n = (1.0 / norm(d)) * d;
+    const Vec3 s_i = cl.p.radius[i] * n, s_j = -cl.p.radius[j] * n;
+    law::ContactKinematics kin;
+    kin.n = n;
+    kin.delta_c = cl.c.delta_c[k];
+    kin.delta_c_free = cl.c.delta_c[k];
+    kin.v_rel = (cl.p.v[j] + cross(cl.p.w[j], s_j)) - (cl.p.v[i] + cross(cl.p.w[i], s_i));
+    kin.dt = dt;
+    law::ContactParams prm = pair_contact_params(m, cl.p.mass[i], cl.p.mass[j]);
+    Vec3 spring = before.f_te[k];
+    const law::ContactForce f = before.state[k] == BondState::intact
+                                    ? law::bonded_contact(prm, law::BondStrength{}, kin, spring)
+                                    : law::frictional_contact(prm, kin, spring);
+    ASSERT_TRUE(same_bits(f.force_i, cl.c.force[k])) << "pair " << k;
+    ASSERT_TRUE(same_bits(spring, cl.c.f_te[k])) << "pair " << k;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+}
+
+}  // namespace
+}  // namespace ddem
