@@ -37,8 +37,8 @@ macro: {plate: plate, base: base, axis: z, cylinder: auto, every: 20}
 time: {end: 1.0e-4}
 output: {directory: unused, snapshot_every: 50, progress: false}
 """
-SCRIPTS = ["compare_schemes.py", "micro_macro_sweep.py", "plot_series.py", "read_snapshot.py",
-           "stability_map.py", "strong_scaling.py", "weak_scaling.py"]
+SCRIPTS = ["compare_schemes.py", "micro_macro_sweep.py", "plot_failure.py", "plot_series.py",
+           "read_snapshot.py", "stability_map.py", "strong_scaling.py", "weak_scaling.py"]
 
 
 def run_ddem(out_dir, end, ranks, extra=()):
@@ -260,6 +260,41 @@ class Package(unittest.TestCase):
             self.assertEqual(p.returncode, code, p.stderr)
             self.assertIn(message, p.stderr)
             self.assertNotIn("Traceback", p.stderr)
+
+    def test_plot_failure(self):
+        import h5py
+        import numpy as np
+        sys.path.insert(0, os.path.join(ARGS.source, "scripts"))
+        import plot_failure
+        b = self.run_a.broken_bonds
+        with h5py.File(os.path.join(self.a, "broken_bonds.h5"), "r") as f:
+            y, t = f["point"][:, 1], f["time"][...]
+        yc, slab, until = float(np.median(y)), 1.0e-3, float(np.median(t))
+        expect = [k for k in range(len(y)) if abs(y[k] - yc) <= 0.5 * slab and t[k] <= until]
+        self.assertGreater(len(expect), 0)
+        self.assertLess(len(expect), len(y))
+        self.assertEqual(plot_failure.select(b, yc, slab, until).tolist(), expect)
+        script = os.path.join(ARGS.source, "scripts", "plot_failure.py")
+        out = os.path.join(ARGS.work, "failure.png")
+        if os.path.exists(out):
+            os.remove(out)
+        p = subprocess.run(["/usr/bin/python3", script, self.a, self.b, "--label", "a, 2 ranks",
+                            "--label", "b",
+                            "--time", f"{until},1", "--out", out],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertGreater(os.path.getsize(out), 1000)
+        for bad, message in ((["--time", "1,2,3"], "--time: expected 1 or 2 values"),
+                             (["--label", "a"], "--label: expected 2 labels"),
+                             (["--slab", "-1"], "--slab: expected a positive thickness")):
+            p = subprocess.run(["/usr/bin/python3", script, self.a, self.b, "--out", out] + bad,
+                               capture_output=True, text=True, timeout=120)
+            self.assertNotEqual(p.returncode, 0, bad)
+            self.assertIn(message, p.stderr, bad)
+        p = subprocess.run(["/usr/bin/python3", script, ARGS.work, "--out", out],
+                           capture_output=True, text=True, timeout=120)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("no broken_bonds.h5", p.stderr)
 
     def test_scripts_use_the_package(self):
         scripts = os.path.join(ARGS.source, "scripts")
