@@ -428,6 +428,20 @@ def unit(values, base):
     return choices[-1] if big > 0 else choices[1]
 
 
+def plate_curve(run):
+    """(time, step, plate displacement m, plate force N) from the run's macro.csv (a plate
+    compression), or None."""
+    path = os.path.join(run.dir, "macro.csv")
+    if not run.ok or not os.path.exists(path):
+        return None
+    rows = ddem.read_macro(path)
+    if "force_plate" not in rows.names or not len(rows["height"]):
+        return None
+    h0 = float(rows["height"][0])
+    return (list(rows["time"]), list(rows["step"]), [h0 - float(h) for h in rows["height"]],
+            list(rows["force_plate"]))
+
+
 def plot(runs, path, name):
     try:
         import matplotlib
@@ -449,17 +463,26 @@ def plot(runs, path, name):
     def label(run):
         return run.scheme + ("" if run.exit_code == 0 else f" ({run.state()})")
 
-    # 1. load vs shortening
+    # 1. load vs shortening; for a plate compression (macro.csv) force vs plate displacement
+    plates = {s: plate_curve(r) for s, r in runs.items()}
+    shortening = any(any(r.col("shortening") or []) for r in runs.values() if r.ok)
     ylabel = None
     for run in runs.values():
+        curve = plates[run.scheme]
+        if curve and not shortening:
+            ax[0].plot([1e3 * d for d in curve[2]], curve[3], label=label(run),
+                       **style[run.scheme])
+            ylabel = "force on the plate (N, macro.csv)"
+            continue
         lab, load = run.load()
         sh = run.col("shortening")
         if load and sh:
             ax[0].plot([sf * s for s in sh], load, label=label(run), **style[run.scheme])
             ylabel = ylabel or lab
-    ax[0].set_xlabel(f"shortening ({su})")
+    plate_axes = not shortening and any(plates.values())
+    ax[0].set_xlabel("plate displacement (mm)" if plate_axes else f"shortening ({su})")
     ax[0].set_ylabel(ylabel or "load (N)")
-    ax[0].set_title("load vs shortening")
+    ax[0].set_title("force vs plate displacement" if plate_axes else "load vs shortening")
 
     # 2. probe u_x vs time
     for run in runs.values():
@@ -543,6 +566,16 @@ def plot(runs, path, name):
             if len(pts) > 1:
                 ax[5].plot([p[0] for p in pts], [100 * p[1] for p in pts], color=c, lw=1.4,
                            label=nm)
+                plotted = True
+        pl, pc = plates["lagged"], plates["converged"]
+        if pl and pc:
+            scale = max((abs(x) for x in pc[3]), default=0.0)
+            fc = dict(zip(pc[1], pc[3]))
+            pts = [(tf * t, (f - fc[s]) / scale) for t, s, f in zip(pl[0], pl[1], pl[3])
+                   if s in fc] if scale > 0 else []
+            if len(pts) > 1:
+                ax[5].plot([q[0] for q in pts], [100 * q[1] for q in pts], color="tab:green",
+                           lw=1.4, label="plate force (macro.csv)")
                 plotted = True
     if plotted:
         ax[5].axhline(0, color="0.5", lw=0.8)
