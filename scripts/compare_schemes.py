@@ -94,6 +94,7 @@ class SchemeRun:
         self.wall = wall
         self.message = message
         output = ddem.Run(run_dir)
+        self.output = output
         self.series = series_columns(output)
         self.timings = optional(lambda: output.timings)
         self.walls = walls_of(output)
@@ -106,6 +107,11 @@ class SchemeRun:
     @property
     def ok(self):
         return self.series is not None
+
+    @property
+    def macro(self):
+        """macro.csv (read once, by ddem.Run), or None for a run without a `macro` section."""
+        return self.output.macro
 
     def col(self, name):
         if not self.ok or name not in self.series:
@@ -296,8 +302,8 @@ def macro_of(run, ddem_program):
     (Bagi, over the linear range) from `ddem analyze --json`; the peak plate stress, its plate
     strain and the bonds broken then and at the end from macro.csv; the share of tensile
     failures from broken_bonds.h5. Values it cannot get are NaN."""
-    macro = os.path.join(run.dir, "macro.csv")
-    if not os.path.exists(macro):
+    rows = run.macro
+    if rows is None:
         return None
     nan = float("nan")
     out = {"E": nan, "nu": nan, "peak_stress": nan, "peak_strain": nan, "peak_time": nan,
@@ -311,7 +317,6 @@ def macro_of(run, ddem_program):
         out.update(E=a.get("E", nan), nu=a.get("nu", nan))
     else:
         note(f"ddem analyze {run.dir}: {first_error(proc.stderr) or 'failed'}")
-    rows = ddem.read_macro(macro)
     if len(rows.names) and "stress_plate" in rows.names and len(rows["time"]):
         k = max(range(len(rows["time"])), key=lambda i: rows["stress_plate"][i])
         out["peak_time"] = float(rows["time"][k])
@@ -431,11 +436,8 @@ def unit(values, base):
 def plate_curve(run):
     """(time, step, plate displacement m, plate force N) from the run's macro.csv (a plate
     compression), or None."""
-    path = os.path.join(run.dir, "macro.csv")
-    if not run.ok or not os.path.exists(path):
-        return None
-    rows = ddem.read_macro(path)
-    if "force_plate" not in rows.names or not len(rows["height"]):
+    rows = run.macro if run.ok else None
+    if rows is None or "force_plate" not in rows.names or not len(rows["height"]):
         return None
     h0 = float(rows["height"][0])
     return (list(rows["time"]), list(rows["step"]), [h0 - float(h) for h in rows["height"]],

@@ -202,10 +202,6 @@ struct StrainSolver::Impl {
     return 0;
   }
 
-  // The first set-up runs with PETSc's errors returned rather than printed: a preconditioner
-  // that cannot work with the block matrix is bad input, named in the message. Those known to
-  // need an AIJ matrix are refused before their set-up is tried (a failed GAMG set-up leaks
-  // its coarsener in PETSc 3.18); the options are the same on every rank, so every rank throws.
   // Preconditioners that need an AIJ matrix (the converged scheme assembles MATBAIJ).
   static bool needs_aij_matrix(PCType type) {
     for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
@@ -229,6 +225,10 @@ struct StrainSolver::Impl {
     check(SNESSetTolerances(s, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
   }
 
+  // The first set-up runs with PETSc's errors returned rather than printed: a preconditioner
+  // that cannot work with the block matrix is bad input, named in the message. Those known to
+  // need an AIJ matrix are refused before their set-up is tried (a failed GAMG set-up leaks
+  // its coarsener in PETSc 3.18); the options are the same on every rank, so every rank throws.
   PetscErrorCode setup_pc(KSP ksp) {
     if (pc_checked) return KSPSetUp(ksp);
     PC pc = nullptr;

@@ -191,11 +191,7 @@ inline ContactForce frictional_contact_rotated(const ContactParams& p, const Con
 
 inline ContactForce frictional_contact(const ContactParams& p, const ContactKinematics& k,
                                        Vec3& f_te) {
-  if (k.delta_c <= 0.0 && !k.frozen_in_contact) {
-    f_te = {};
-    return {};
-  }
-  f_te = rotate_to_contact_plane(f_te, k.n);
+  f_te = rotate_to_contact_plane(f_te, k.n);  // reset below if the contact is open
   return frictional_contact_rotated(p, k, f_te);
 }
 

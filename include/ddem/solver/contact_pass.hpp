@@ -53,7 +53,7 @@ class ContactPass {
 
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
-  /// Also writes the pair normals (those compute() writes at the same positions).
+  /// Also writes the pair normals (normals()), which the converged scheme's Jacobian reads.
   void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
 
   /// Unit normal of each pair, from a to b, at the positions of the last freeze().
