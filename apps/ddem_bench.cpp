@@ -83,9 +83,9 @@ void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::Pha
                 double step_us, double ps, double contacts_per_particle, double bytes,
                 double rss_growth, int ranks) {
   const std::pair<const char*, double> phases[] = {
-      {"integrate", d.integrate}, {"halo", d.halo},   {"neighbor", d.neighbor},
-      {"contact", d.contact}, {"wall", d.wall},   {"strain", d.strain},
-      {"loads", d.loads},     {"solve", d.solve}};
+      {"integrate", d.integrate}, {"halo", d.halo},  {"neighbor", d.neighbor},
+      {"contact", d.contact},     {"wall", d.wall},  {"strain", d.strain},
+      {"loads", d.loads},         {"solve", d.solve}};
   std::printf(
       "BENCH {\"lattice\": \"%s\", \"mode\": \"%s\", \"ranks\": %d, \"particles\": %lld, "
       "\"steps\": %d, \"contacts_per_particle\": %.4f, \"step_us\": %.6g, "
@@ -100,8 +100,8 @@ void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::Pha
 }
 
 ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
-  return {a.integrate - b.integrate, a.halo - b.halo,   a.neighbor - b.neighbor,
-          a.contact - b.contact,     a.wall - b.wall,   a.strain - b.strain,
+  return {a.integrate - b.integrate, a.halo - b.halo,  a.neighbor - b.neighbor,
+          a.contact - b.contact,     a.wall - b.wall,  a.strain - b.strain,
           a.loads - b.loads,         a.solve - b.solve};
 }
 

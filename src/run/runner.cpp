@@ -668,7 +668,7 @@ std::string ScenarioRun::timings_text(const double (&maxt)[kPhases], std::int64_
 /// on the terminal.
 void ScenarioRun::write_summary() {
   const PhaseTimes& pt = sim_.times();
-  double local[kPhases] = {pt.integrate, pt.halo,  pt.neighbor, pt.contact, pt.wall,
+  double local[kPhases] = {pt.integrate, pt.halo,  pt.neighbor, pt.contact,     pt.wall,
                            pt.strain,    pt.loads, pt.solve,    output_seconds_};
   double maxt[kPhases];
   MPI_Reduce(local, maxt, kPhases, MPI_DOUBLE, MPI_MAX, 0, comm_);

@@ -161,8 +161,8 @@ template <bool Deformable, bool Commit>
         if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
           ++log.count;
           ++p.n_broken[i];
-          log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k],
-                                 p.x[i] + ri * n, n, f.failure_fn, f.failure_ft, f.failure});
+          log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k], p.x[i] + ri * n, n,
+                                 f.failure_fn, f.failure_ft, f.failure});
         }
         if (j < p.n_owned) ++p.n_broken[j];
       }

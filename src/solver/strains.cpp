@@ -51,7 +51,7 @@ void Simulation::set_strains(const double* eps) {
 
 void Simulation::strain_residual(const double* eps, double* r) {
   set_strains(eps);
-  BondBreakLog no_breaks;  // trials never break bonds
+  BondBreakLog no_breaks;                                         // trials never break bonds
   pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {

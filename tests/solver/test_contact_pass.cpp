@@ -75,7 +75,8 @@ struct Cloud {
 TEST(ContactPass, CloudHasEveryKindOfPair) {
   Cloud cl(1);
   int intact = 0, broken = 0, none = 0;
-  for (auto s : cl.c.state) (s == BondState::intact ? intact : s == BondState::broken ? broken : none)++;
+  for (auto s : cl.c.state)
+    (s == BondState::intact ? intact : s == BondState::broken ? broken : none)++;
   EXPECT_GT(intact, 50);
   EXPECT_GT(broken, 20);
   EXPECT_GT(none, 50);
