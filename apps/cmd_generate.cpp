@@ -1,5 +1,6 @@
 // `ddem generate` (build the scenario's specimen, print its statistics, Table 2, and write it)
-// and `ddem stats` (statistics of a particle file). Serial: rank 0 computes, the others wait.
+// and `ddem stats` (statistics of a particle file). A packing is generated on all ranks of the
+// job together; the statistics and the file are rank 0's (the others wait).
 #include <mpi.h>
 
 #include <chrono>
@@ -11,7 +12,10 @@
 
 #include "commands.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exchange.hpp"
 #include "ddem/specimen/packing.hpp"
+#include "ddem/specimen/specimen.hpp"
 #include "ddem/specimen/specimen_io.hpp"
 #include "ddem/specimen/specimen_stats.hpp"
 
@@ -23,8 +27,9 @@ const char* const kGenerateHelp =
     "\n"
     "Build the scenario's specimen (lattice, packing or file), print its statistics (Table 2)\n"
     "and write it as CSV or HDF5 (by extension: .h5/.hdf5 is HDF5), for use as specimen.file.\n"
-    "Porosity refers to the packing's cylinder or box, or to the spheres' bounding box. Runs on\n"
-    "rank 0 only.\n"
+    "Porosity refers to the packing's cylinder or box, or to the spheres' bounding box. A\n"
+    "packing is generated on all ranks of the job (mpirun -n P ddem generate ...), with the same\n"
+    "result on any P; rank 0 computes the statistics and writes the file.\n"
     "\n"
     "options:\n"
     "  --out FILE               the particle file to write, FILE.csv or FILE.h5 (required)\n"
@@ -141,12 +146,15 @@ void print_statistics(const std::string& what, const ddem::SpecimenStatistics& s
   if (!domain_note.empty()) std::printf("  (%s)\n", domain_note.c_str());
 }
 
-int generate_specimen(const SpecimenArgs& a) {
-  check_writable_file("--out", a.out);  // before the work
-  ddem::Scenario sc = ddem::parse_scenario(a.input, a.overrides);
-  if (a.max_particles > 0) sc.specimen.max_particles = a.max_particles;
+/// Collective: the scenario's specimen, whole on rank 0 (empty elsewhere). A packing is
+/// generated on all ranks (generate_packing_slice) and its slices gathered; anything else is
+/// built by rank 0 alone.
+ddem::SpecimenParticles build_on_ranks(const ddem::Scenario& sc, bool quiet, int rank) {
+  if (!sc.specimen.packing)
+    return rank == 0 ? ddem::build_specimen(sc.specimen) : ddem::SpecimenParticles{};
+  ddem::check_particle_limit(sc.specimen);
   ddem::PackingProgressCallback progress;
-  if (!a.quiet)
+  if (!quiet && rank == 0)
     progress = [](const ddem::PackingProgress& p) {
       std::printf(
           "  packing: %lld particles, iteration %lld, radius scale %.5f, max overlap "
@@ -155,26 +163,85 @@ int generate_specimen(const SpecimenArgs& a) {
           p.max_overlap, p.seconds, p.done ? " (done)" : "");
       std::fflush(stdout);
     };
-  const auto started = std::chrono::steady_clock::now();
-  const ddem::SpecimenParticles s = ddem::build_specimen(sc.specimen, progress);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const ddem::PackingSliceResult r =
+      ddem::generate_packing_slice(MPI_COMM_WORLD, *sc.specimen.packing, progress);
+  ddem::SpecimenParticles s;
+  s.x = ddem::gather_to_root(MPI_COMM_WORLD, r.particles.x);  // ids in rank order: ascending
+  s.radius = ddem::gather_to_root(MPI_COMM_WORLD, r.particles.radius);
+  return s;
+}
+
+/// work()'s exit code, or 2 (bad input) or 1 (failure) with the message printed.
+template <class Work>
+int exit_code_of(Work work) {
+  try {
+    return work();
+  } catch (const ddem::InputError& e) {
+    print_error(e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    print_error(e.what());
+    return 1;
+  }
+}
+
+/// Rank 0: the statistics of the specimen `s` built in `seconds`, then the file.
+int report_and_write(const SpecimenArgs& a, const ddem::Scenario& sc,
+                     const ddem::SpecimenParticles& s, double seconds) {
   const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : sc.material.bond.gap_tolerance;
   const ddem::DomainSpec domain =
       sc.specimen.packing ? sc.specimen.packing->domain : ddem::bounding_box_of_spheres(s);
   const auto st = ddem::specimen_statistics(s, domain, tol);
-  char took[32];
-  std::snprintf(took, sizeof took, " (%.1f s)", seconds);
+  char took[64];
+  std::snprintf(took, sizeof took, " (%.1f s on %d rank%s)", seconds, ddem::size_of(MPI_COMM_WORLD),
+                ddem::size_of(MPI_COMM_WORLD) > 1 ? "s" : "");
   print_statistics(
       "ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + took, st,
       std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
           (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
                                 : "gap tolerance from material.bond.gap_tolerance"));
-  // generate runs on rank 0 alone: its provenance is rank 0's.
+  // The file is rank 0's: so is its provenance.
   const ddem::Provenance provenance = ddem::make_provenance(MPI_COMM_SELF, a.argv, a.overrides);
   ddem::write_specimen_file(a.out, s, &provenance);
   std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
   return 0;
+}
+
+/// `ddem generate` on every rank: the input is checked by all (one message, from the lowest
+/// rank that found a fault), the specimen built together, the rest done by rank 0.
+int generate_command(int argc, char** argv, int rank) {
+  SpecimenArgs a;
+  ddem::Scenario sc;
+  std::string error;
+  try {
+    a = parse_specimen_args(argc, argv);
+    if (rank == 0) check_writable_file("--out", a.out);  // before the work
+    sc = ddem::parse_scenario(a.input, a.overrides);
+    if (a.max_particles > 0) sc.specimen.max_particles = a.max_particles;
+  } catch (const ddem::InputError& e) {
+    error = e.what();
+  }
+  error = ddem::first_error(MPI_COMM_WORLD, error);
+  if (!error.empty()) {
+    if (rank == 0) print_error(error);
+    return finish_on_rank0(2);
+  }
+  int code = 0;
+  const auto started = std::chrono::steady_clock::now();
+  ddem::SpecimenParticles s;
+  try {  // the same input on every rank: an InputError is thrown by all of them alike
+    s = build_on_ranks(sc, a.quiet, rank);
+  } catch (const ddem::InputError& e) {
+    if (rank == 0) print_error(e.what());
+    return finish_on_rank0(2);
+  } catch (const std::exception& e) {
+    print_error(e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (rank == 0) code = exit_code_of([&] { return report_and_write(a, sc, s, seconds); });
+  return finish_on_rank0(code);
 }
 
 int specimen_file_statistics(const SpecimenArgs& a) {
@@ -194,23 +261,13 @@ int specimen_file_statistics(const SpecimenArgs& a) {
 
 }  // namespace
 
-// Everything on rank 0, one message and exit code 2 for bad input; every rank returns the same
-// code.
+// generate: on every rank (generate_command). stats: everything on rank 0, one message and
+// exit code 2 for bad input. Every rank returns the same code.
 int specimen_command(int argc, char** argv, int rank) {
+  if (std::string(argv[1]) == "generate") return generate_command(argc, argv, rank);
   int code = 0;
-  if (rank == 0) {
-    try {
-      const SpecimenArgs a = parse_specimen_args(argc, argv);
-      code =
-          std::string(argv[1]) == "generate" ? generate_specimen(a) : specimen_file_statistics(a);
-    } catch (const ddem::InputError& e) {
-      print_error(e.what());
-      code = 2;
-    } catch (const std::exception& e) {
-      print_error(e.what());
-      code = 1;
-    }
-  }
+  if (rank == 0)
+    code = exit_code_of([&] { return specimen_file_statistics(parse_specimen_args(argc, argv)); });
   return finish_on_rank0(code);
 }
 

@@ -19,7 +19,8 @@
 namespace ddem::cli {
 
 const char* const kPartitionHelp =
-    "usage: ddem partition SCENARIO.yaml --ranks P [--set path.to.key=value ...]\n"
+    "usage: ddem partition SCENARIO.yaml --ranks P [--cell-particles K]\n"
+    "                      [--set path.to.key=value ...]\n"
     "\n"
     "Plan a run on P ranks without running it: build the specimen, partition it as a P-rank\n"
     "run would (cells along a space-filling curve, then METIS on the cell graph) and print the\n"
@@ -29,6 +30,9 @@ const char* const kPartitionHelp =
     "\n"
     "options:\n"
     "  --ranks P                the rank count to plan for, an integer >= 1\n"
+    "  --cell-particles K       about K particles per cell of the graph METIS partitions,\n"
+    "                           1 to 1000000 (default 256, what a run uses; 1 is a\n"
+    "                           particle-level graph, to compare the partition quality)\n"
     "  --set path.to.key=value  override any scenario key (YAML value syntax), repeatable\n"
     "  --help, -h               this help\n"
     "\n"
@@ -40,6 +44,7 @@ struct PartitionArgs {
   std::string scenario;
   std::vector<std::string> overrides;
   int ranks = 0;
+  std::int64_t cell_particles = 256;
 };
 
 PartitionArgs parse_partition_args(int argc, char** argv) {
@@ -53,6 +58,14 @@ PartitionArgs parse_partition_args(int argc, char** argv) {
       if (value.empty() || *end != '\0' || n < 1 || n > 100000000)
         throw InputError("--ranks: expected an integer in [1, 100000000], got '" + value + "'");
       a.ranks = static_cast<int>(n);
+    } else if (arg == "--cell-particles" && k + 1 < argc) {
+      const std::string value = argv[++k];
+      char* end = nullptr;
+      const long n = std::strtol(value.c_str(), &end, 10);
+      if (value.empty() || *end != '\0' || n < 1 || n > 1000000)
+        throw InputError("--cell-particles: expected an integer in [1, 1000000], got '" + value +
+                         "'");
+      a.cell_particles = n;
     } else if (arg == "--set" && k + 1 < argc) {
       a.overrides.push_back(argv[++k]);
     } else if (!arg.empty() && arg[0] != '-' && a.scenario.empty()) {
@@ -123,7 +136,7 @@ int partition_command(int argc, char** argv, int rank) {
         (sc.material.deformable ? packed_bytes(static_cast<SyncMask>(GhostSync::strain)) : 0));
     const PartitionPlan plan =
         plan_partition(MPI_COMM_WORLD, p, slice.n_global, a.ranks, margin, skin,
-                       search_distance(rho[0], rho[0], margin, skin), per_ghost);
+                       search_distance(rho[0], rho[0], margin, skin), per_ghost, a.cell_particles);
     int size = 1;
     MPI_Comm_size(MPI_COMM_WORLD, &size);
     if (rank == 0) print_plan(plan, slice.n_global, size, sc.material.deformable, per_ghost);

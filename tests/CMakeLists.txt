@@ -80,8 +80,9 @@ foreach(src IN LISTS DDEM_MPI_TESTS)
   if(name MATCHES "^mpitest_(simple_cubic|converged)$")
     set(labels long)
   endif()
-  # The decomposition-invariance tests also run at 3 ranks (an odd split).
-  if(name MATCHES "rank_invariance|migration")
+  # The decomposition-invariance tests also run at 3 ranks (an odd split), the parallel
+  # packing among them.
+  if(name MATCHES "rank_invariance|migration|mpitest_packing")
     ddem_add_test(${name} ${src} RANKS 1 2 3 4 LABELS ${labels})
   else()
     ddem_add_test(${name} ${src} RANKS 1 2 4 LABELS ${labels})
@@ -225,6 +226,15 @@ add_test(NAME scripts_bench_peers
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bench_peers)
 set_tests_properties(scripts_bench_peers PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 300 LABELS cli)
+
+# scripts/bench_packing.py --quick: a 5,000-particle packing on 1 and 2 ranks, bitwise the same;
+# its tables and exit statuses. About 10 s.
+add_test(NAME scripts_bench_packing
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_bench_packing.py
+                 --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
+                 --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bench_packing)
+set_tests_properties(scripts_bench_packing PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
+                     TIMEOUT 300 PROCESSORS 2 LABELS cli)
 
 # `cmake --install` of this build tree into a scratch prefix; the installed files; and the
 # consumer project tests/install/consumer built against the prefix through

@@ -115,3 +115,15 @@ class Context:
 def file_hash(path):
     """sha256 of a file's bytes (to key cached results on the scenario text)."""
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()[:16]
+
+
+PACKING_SOURCES = ("packing.cpp", "packing_relaxer.cpp", "packing_relaxer.hpp")
+
+
+def packing_code_hash(repo):
+    """sha256 of the packing generator's sources (src/specimen/packing*): a packing cached
+    under an older generator is generated again."""
+    h = hashlib.sha256()
+    for name in PACKING_SOURCES:
+        h.update(pathlib.Path(repo, "src", "specimen", name).read_bytes())
+    return h.hexdigest()[:16]

@@ -20,7 +20,7 @@ trends and the similarity as checks.
 import csv
 import hashlib
 
-from .common import Check, file_hash, write_json
+from .common import Check, file_hash, packing_code_hash, write_json
 from . import table2
 
 NAME = "section52"
@@ -54,7 +54,7 @@ def specimen_files(ctx):
         scenario = examples / table2.SCENARIOS[label]
         sets = [f"specimen.packing.porosity={table2.PAPER[label]['e']}"]
         inputs = {"scenario": file_hash(scenario), "sets": sets,
-                  "packing_code": file_hash(ctx.repo / "src" / "specimen" / "packing.cpp")}
+                  "packing_code": packing_code_hash(ctx.repo)}
         path = ctx.out / "specimens" / f"{label}.h5"
 
         def work(label=label, scenario=scenario, sets=sets, path=path):

@@ -19,7 +19,7 @@ paper's k_t = 0 and with k_t / k_n = 0.05, which keeps the specimen between the 
 import csv
 import math
 
-from .common import Check, file_hash, write_json
+from .common import Check, file_hash, packing_code_hash, write_json
 
 NAME = "section6"
 TITLE = "Section 6, Appendix B: stability of the lagged scheme"
@@ -254,14 +254,15 @@ def section63(ctx, results):
         path = ctx.out / f"{name}.h5"
 
         def generate(scenario=scenario, path=path, name=name):
-            ctx.run(ctx.ddem_cmd("generate", ctx.repo / scenario, "--out", path, "--quiet",
-                                 np=1), f"generate_{name}")
+            ctx.run(ctx.ddem_cmd("generate", ctx.repo / scenario, "--out", path, "--quiet"),
+                    f"generate_{name}")
             with open(ctx.out / f"generate_{name}.log") as f:
                 text = f.read()
             mean = float(text.split("Mean radius (mm)")[1].split()[0]) * 1e-3
             return {"mean_radius": mean}
 
-        spec = ctx.cached(name, {"scenario": file_hash(ctx.repo / scenario)}, generate,
+        spec = ctx.cached(name, {"scenario": file_hash(ctx.repo / scenario),
+                                 "packing_code": packing_code_hash(ctx.repo)}, generate,
                           binary_sensitive=False)
         if not path.exists():
             raise RuntimeError(f"{path} is missing: remove {ctx.out}/cache/{name}.json")

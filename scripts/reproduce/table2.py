@@ -15,7 +15,7 @@ import math
 import re
 import time
 
-from .common import Check, check_close, file_hash, write_json
+from .common import Check, check_close, file_hash, packing_code_hash, write_json
 
 NAME = "table2"
 TITLE = "Section 5.2, Table 2: dense specimens 1 and 2"
@@ -38,15 +38,14 @@ QUICK = dict(diameter=0.012, height=0.012, mean=0.6 * 1.116637e-3, std=0.6 * 0.2
 
 
 def generate(ctx, label, scenario, sets):
-    """ddem generate into ctx.out/specimens/<label>.h5 (serial: the generator runs on rank 0
-    and is rank-count independent). Returns the wall time, s."""
+    """ddem generate into ctx.out/specimens/<label>.h5, on the --np ranks (a packing has the
+    same bits on any rank count). Returns the wall time, s."""
     spec_dir = ctx.out / "specimens"
     spec_dir.mkdir(exist_ok=True)
     path = spec_dir / f"{label}.h5"
     if path.exists():
         path.unlink()  # a file of an earlier, different generation (the cache said so)
-    cmd = [str(ctx.ddem), "generate", str(scenario), "--out", str(path), "--gap-tolerance",
-           str(TARGET_TOL)]
+    cmd = ctx.ddem_cmd("generate", scenario, "--out", path, "--gap-tolerance", TARGET_TOL)
     for s in sets:
         cmd += ["--set", s]
     t0 = time.monotonic()
@@ -129,7 +128,8 @@ def ddem_stats_nc(ctx, label, path, d, h):
 
 
 def one_specimen(ctx, label, scenario, sets, d, h, paper):
-    inputs = {"scenario": file_hash(scenario), "sets": sets}
+    inputs = {"scenario": file_hash(scenario), "sets": sets,
+              "packing_code": packing_code_hash(ctx.repo)}
 
     def work():
         seconds = generate(ctx, label, scenario, sets)

@@ -284,10 +284,11 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
 }
 
 PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_global, int parts,
-                             double margin, double skin, double range, double bytes_per_ghost) {
+                             double margin, double skin, double range, double bytes_per_ghost,
+                             std::int64_t particles_per_cell) {
   PartitionPlan plan;
   plan.parts = parts;
-  const CellGrid grid = make_cell_grid(comm, p, n_global, parts);
+  const CellGrid grid = make_cell_grid(comm, p, n_global, parts, particles_per_cell);
   migrate_particles(comm, p, curve_destinations(comm, p, grid));
   Halo halo(comm);
   halo.build(p, range);

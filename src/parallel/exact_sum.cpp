@@ -9,8 +9,6 @@ namespace ddem {
 
 namespace {
 
-constexpr int kFractionBits = 96;  // bits of each term kept below its bound
-
 // MPI_Op: element-wise sum of ExactSumInteger values sent as 16-byte blocks.
 void add_integers(void* in, void* inout, int* len, MPI_Datatype*) {
   for (int i = 0; i < *len; ++i) {
@@ -24,25 +22,26 @@ void add_integers(void* in, void* inout, int* len, MPI_Datatype*) {
 
 }  // namespace
 
-ExactSum::ExactSum(std::size_t n, double bound) : totals_(n, 0) {
-  static_assert(sizeof(ExactSumInteger) == 16);
-  if (!(bound >= 0) || !std::isfinite(bound))
-    throw std::invalid_argument("ExactSum: the bound must be finite and >= 0, got " +
-                                std::to_string(bound));
-  if (bound > 0) std::frexp(bound, &exponent_);  // bound = m 2^e, m in [0.5, 1): bound < 2^e
-}
+ExactSum::ExactSum(std::size_t n, double bound) : ExactSum(std::vector<double>(n, bound)) {}
 
-void ExactSum::add(std::size_t k, double term) {
-  // |term| <= bound < 2^e, so |scaled| < 2^96: representable, and the rounding to an integer
-  // is the only inexact operation (none at all once |scaled| >= 2^53).
-  const double scaled = std::nearbyint(std::ldexp(term, kFractionBits - exponent_));
-  totals_[k] += static_cast<ExactSumInteger>(scaled);
+ExactSum::ExactSum(const std::vector<double>& bounds)
+    : exponent_(bounds.size(), 0), scale_(bounds.size(), 0.0), totals_(bounds.size(), 0) {
+  static_assert(sizeof(ExactSumInteger) == 16);
+  for (std::size_t k = 0; k < bounds.size(); ++k) {
+    const double bound = bounds[k];
+    if (!(bound >= 0) || !std::isfinite(bound))
+      throw std::invalid_argument("ExactSum: the bound must be finite and >= 0, got " +
+                                  std::to_string(bound));
+    if (bound > 0) std::frexp(bound, &exponent_[k]);  // bound = m 2^e, m in [0.5, 1): < 2^e
+    const int shift = kFractionBits - exponent_[k];
+    if (shift > -1022 && shift < 1024) scale_[k] = std::ldexp(1.0, shift);
+  }
 }
 
 std::vector<double> ExactSum::to_double(const std::vector<ExactSumInteger>& totals) const {
   std::vector<double> out(totals.size());
   for (std::size_t k = 0; k < totals.size(); ++k)
-    out[k] = std::ldexp(static_cast<double>(totals[k]), exponent_ - kFractionBits);
+    out[k] = std::ldexp(static_cast<double>(totals[k]), exponent_[k] - kFractionBits);
   return out;
 }
 

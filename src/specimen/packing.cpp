@@ -12,7 +12,10 @@
 #include <vector>
 
 #include "ddem/core/random.hpp"
-#include "neighbor/cell_grid.hpp"
+#include "ddem/parallel/collective.hpp"
+#include "ddem/parallel/exchange.hpp"
+#include "ddem/parallel/global_sort.hpp"
+#include "specimen/packing_relaxer.hpp"
 
 namespace ddem {
 
@@ -20,7 +23,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kStartSolidFraction = 0.2;
-constexpr double kWallStiffness = 4.0;  // relative to the pair spring
 constexpr std::int64_t kMaxParticles = 20'000'000;
 
 // Relaxation tolerances, relative to the mean radius (forces are overlaps times stiffness 1).
@@ -36,26 +38,11 @@ constexpr double kGrowthMin = 1e-4, kGrowthMax = 2e-2, kGrowthStart = 1e-2;
 // over-compressed solid whose energy minimum at s = 1 is what is wanted, and small steps only
 // spend stages of kStageBudget iterations that never reach the stage tolerances.
 constexpr double kJammedOverlap = 2e-3;
-// Gap closing (jammed packings only, after the radius exchanges), in the spirit of the
-// gap-minimising objective of Labra & Onate (2009): a pair whose gap g is below kGapClosingRange
-// times its mean radius rho_ij is pulled together with the force kGapClosingStrength g up to
-// g = kGapClosingPeak rho_ij, falling linearly to zero at the range (pair spring = 1).
-constexpr double kGapClosingRange = 0.3, kGapClosingPeak = 0.05, kGapClosingStrength = 3.0;
-constexpr double kOverlapCap = 0.35, kCapStiffness = 20.0;
-// Wall stiffness during the gap closing: the walls hold the pulled packing with small overlaps,
-// so that moving the spheres inside at the end (step 7) adds little to their pair overlaps.
-constexpr double kGapClosingWall = 40.0;
-
-// Radius exchanges after the final relaxation: pair list skin (mean radii; exchanges are between
-// listed pairs whose radii differ by less than it), the most rounds, the energy gain required.
-constexpr double kExchangeSkin = 1.2;
+// Gap closing (jammed packings only, after the radius exchanges): the attraction range, in
+// units of a pair's mean radius (packing_relaxer.cpp has the force law).
+constexpr double kGapClosingRange = 0.3;
+// Radius exchange rounds after the final relaxation, at most.
 constexpr int kExchangeRounds = 40;
-constexpr double kExchangeGain = 0.999;
-
-// FIRE parameters (Bitzek et al. 2006), time in units of sqrt(mass / pair stiffness).
-constexpr double kDtStart = 0.05, kDtMax = 0.25;
-constexpr int kFireDelay = 5;
-constexpr double kFireGrow = 1.1, kFireShrink = 0.5, kAlphaStart = 0.1, kAlphaDecay = 0.99;
 
 std::string fmt(double v) {
   char buf[32];
@@ -97,277 +84,6 @@ class RadiusSampler {
  private:
   const RadiusDistributionSpec& d_;
   double log_mu_ = 0, log_sigma_ = 0;
-};
-
-// Frictionless soft-sphere relaxation inside the walls.
-class Relaxer {
- public:
-  Relaxer(const DomainSpec& domain, std::vector<double> radius, std::vector<Vec3> x)
-      : domain_(domain), radius_(std::move(radius)), x_(std::move(x)) {
-    const std::size_t n = x_.size();
-    v_.assign(n, Vec3{});
-    f_.assign(n, Vec3{});
-    mean_radius_ = std::accumulate(radius_.begin(), radius_.end(), 0.0) / static_cast<double>(n);
-    max_radius_ = *std::max_element(radius_.begin(), radius_.end());
-    skin_ = 0.3 * mean_radius_;
-  }
-
-  void set_scale(double s) {
-    scale_ = s;
-    v_.assign(v_.size(), Vec3{});
-    dt_ = kDtStart;
-    alpha_ = kAlphaStart;
-    positive_steps_ = 0;
-  }
-  double scale() const { return scale_; }
-  double mean_radius() const { return mean_radius_; }
-
-  /// Short-range attraction of pairs with 0 < gap < range (rho_i + rho_j) s / 2 (0: none). The
-  /// pair-list skin grows by the largest range so that every attracting pair stays listed.
-  void set_attraction(double range) {
-    attraction_ = range;
-    skin_ = 0.3 * mean_radius_ + range * max_radius_;
-    rebuild_pairs();
-    set_scale(scale_);
-  }
-  const std::vector<Vec3>& positions() const { return x_; }
-  const std::vector<double>& radii() const { return radius_; }
-
-  /// One pass of radius exchanges at the current positions: for every listed pair (in list
-  /// order) whose radii differ by less than the skin, and neither of which was exchanged in this
-  /// pass, the radii are exchanged if that lowers the overlap energy of the two spheres. The
-  /// radii stay a permutation of the drawn ones. Returns the number of exchanges.
-  std::int64_t exchange_radii() {
-    const double saved_skin = skin_;
-    skin_ = kExchangeSkin * mean_radius_;
-    rebuild_pairs();  // positions = list positions: the list is complete for changes < skin
-    const std::size_t n = x_.size();
-    std::vector<std::uint32_t> start(n + 1, 0), adjacent(2 * pair_i_.size());
-    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
-      ++start[pair_i_[p] + 1];
-      ++start[pair_j_[p] + 1];
-    }
-    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
-      adjacent[fill[pair_i_[p]]++] = pair_j_[p];
-      adjacent[fill[pair_j_[p]]++] = pair_i_[p];
-    }
-    // Overlap energy of sphere a with radius ra, its partner b taken with radius rb.
-    const auto energy = [&](std::uint32_t a, double ra, std::uint32_t b, double rb) {
-      double e = 0;
-      for (std::uint32_t k = start[a]; k < start[a + 1]; ++k) {
-        const std::uint32_t q = adjacent[k];
-        const double reach = scale_ * (ra + (q == b ? rb : radius_[q]));
-        const double d2 = norm2(x_[q] - x_[a]);
-        if (d2 >= reach * reach) continue;
-        const double overlap = reach - std::sqrt(d2);
-        e += 0.5 * overlap * overlap;
-      }
-      return e + 0.5 * kWallStiffness * norm2(wall_push(x_[a], scale_ * ra));
-    };
-    std::vector<char> exchanged(n, 0);
-    std::int64_t count = 0;
-    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
-      const std::uint32_t i = pair_i_[p], j = pair_j_[p];
-      const double ri = radius_[i], rj = radius_[j];
-      if (exchanged[i] || exchanged[j] || ri == rj || scale_ * std::abs(ri - rj) >= skin_) continue;
-      const double before = energy(i, ri, j, rj) + energy(j, rj, i, ri);
-      if (before == 0) continue;
-      const double after = energy(i, rj, j, ri) + energy(j, ri, i, rj);
-      if (after < kExchangeGain * before) {
-        radius_[i] = rj;
-        radius_[j] = ri;
-        exchanged[i] = exchanged[j] = 1;
-        ++count;
-      }
-    }
-    skin_ = saved_skin;
-    rebuild_pairs();
-    v_.assign(v_.size(), Vec3{});
-    dt_ = kDtStart;
-    alpha_ = kAlphaStart;
-    positive_steps_ = 0;
-    return count;
-  }
-  double max_force() const { return max_force_; }
-  double max_overlap() const { return max_overlap_; }
-  /// Mean overlap of the overlapping pairs at the last force computation, m.
-  double mean_overlap() const { return mean_overlap_; }
-  /// Equilibrium to `relative` of the contact forces, or to `absolute` (m).
-  bool balanced(double relative, double absolute) const {
-    return max_force_ < std::max(relative * mean_overlap_, absolute);
-  }
-
-  /// Computes forces at the current positions (max_force, max_overlap), then one FIRE step.
-  void step() {
-    compute_forces();
-    double power = 0, v2 = 0, f2 = 0;
-    for (std::size_t i = 0; i < x_.size(); ++i) power += dot(f_[i], v_[i]);
-    if (power > 0) {
-      if (++positive_steps_ > kFireDelay) {
-        dt_ = std::min(dt_ * kFireGrow, kDtMax);
-        alpha_ *= kAlphaDecay;
-      }
-    } else {
-      positive_steps_ = 0;
-      dt_ *= kFireShrink;
-      alpha_ = kAlphaStart;
-      v_.assign(v_.size(), Vec3{});
-    }
-    for (std::size_t i = 0; i < x_.size(); ++i) {
-      v_[i] += dt_ * f_[i];
-      v2 += norm2(v_[i]);
-      f2 += norm2(f_[i]);
-    }
-    const double mix = f2 > 0 ? alpha_ * std::sqrt(v2 / f2) : 0.0;
-    for (std::size_t i = 0; i < x_.size(); ++i) {
-      v_[i] = (1.0 - alpha_) * v_[i] + mix * f_[i];
-      x_[i] += dt_ * v_[i];
-    }
-  }
-
-  void compute_forces() {
-    if (needs_rebuild()) rebuild_pairs();
-    const std::size_t n = x_.size();
-    for (auto& f : f_) f = Vec3{};
-    double worst = 0, overlap_sum = 0;
-    std::size_t overlapping = 0;
-    for (std::size_t p = 0; p < pair_i_.size(); ++p) {
-      const std::uint32_t i = pair_i_[p], j = pair_j_[p];
-      const Vec3 d = x_[j] - x_[i];
-      const double reach = scale_ * (radius_[i] + radius_[j]);
-      const double range = 0.5 * attraction_ * reach;
-      const double dist2 = norm2(d);
-      if (dist2 >= (reach + range) * (reach + range)) continue;
-      const double dist = std::sqrt(dist2);
-      if (dist >= reach) {  // within the attraction range (only with attraction_ > 0)
-        const double gap = dist - reach;
-        const double peak = 0.5 * kGapClosingPeak * reach;
-        const double force = gap < peak ? gap : peak * (range - gap) / (range - peak);
-        const Vec3 pull = (kGapClosingStrength * force / dist) * d;
-        f_[i] += pull;
-        f_[j] -= pull;
-        continue;
-      }
-      const double overlap = reach - dist;
-      worst = std::max(worst, overlap / (scale_ * std::min(radius_[i], radius_[j])));
-      overlap_sum += overlap;
-      ++overlapping;
-      // During the gap closing overlaps beyond kOverlapCap of the smaller radius meet a spring
-      // kCapStiffness times stiffer, so that the pulled packing keeps its largest overlaps
-      // below the solver's specimen.max_overlap (0.5).
-      const double cap = kOverlapCap * scale_ * std::min(radius_[i], radius_[j]);
-      const double force =
-          attraction_ > 0 && overlap > cap ? overlap + kCapStiffness * (overlap - cap) : overlap;
-      if (dist > 0) {
-        const Vec3 push = (force / dist) * d;
-        f_[i] -= push;
-        f_[j] += push;
-      } else {  // coincident centres: push apart along x, deterministically
-        f_[i].x -= overlap;
-        f_[j].x += overlap;
-      }
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      f_[i] += (attraction_ > 0 ? kGapClosingWall : kWallStiffness) *
-               wall_push(x_[i], scale_ * radius_[i]);
-    max_overlap_ = worst;
-    mean_overlap_ = overlapping > 0 ? overlap_sum / static_cast<double>(overlapping) : 0.0;
-    double fmax2 = 0;
-    for (const auto& f : f_) fmax2 = std::max(fmax2, norm2(f));
-    max_force_ = std::sqrt(fmax2);
-  }
-
-  /// Moves every sphere that protrudes through a wall back inside (along the wall normal).
-  void project_inside() {
-    for (std::size_t i = 0; i < x_.size(); ++i) x_[i] = inside(x_[i], radius_[i] * scale_);
-  }
-
- private:
-  // Overlap vector of a sphere with the walls (towards the inside), m.
-  Vec3 wall_push(const Vec3& x, double r) const {
-    Vec3 push{};
-    if (domain_.shape == DomainSpec::Shape::cylinder) {
-      const double dx = x.x - domain_.base.x, dy = x.y - domain_.base.y;
-      const double rxy = std::sqrt(dx * dx + dy * dy);
-      const double radial = rxy + r - 0.5 * domain_.diameter;
-      if (radial > 0 && rxy > 0) {
-        push.x -= radial * dx / rxy;
-        push.y -= radial * dy / rxy;
-      }
-      const double z = x.z - domain_.base.z;
-      if (z < r) push.z += r - z;
-      if (z + r > domain_.height) push.z -= z + r - domain_.height;
-    } else {
-      for (int k = 0; k < 3; ++k) {
-        if (x[k] - r < domain_.min[k]) push[k] += domain_.min[k] - (x[k] - r);
-        if (x[k] + r > domain_.max[k]) push[k] -= x[k] + r - domain_.max[k];
-      }
-    }
-    return push;
-  }
-
-  // `x` moved the least so that the sphere of radius r lies inside, with the same floating-point
-  // tests specimen_statistics uses: sqrt(dx^2 + dy^2) + r <= D / 2, z - r >= bottom, z + r <= top
-  // (box: x_k - r >= min_k, x_k + r <= max_k).
-  Vec3 inside(Vec3 x, double r) const {
-    const auto into = [r](double& c, double lo, double hi) {
-      c = std::clamp(c, lo + r, hi - r);
-      while (c - r < lo) c = std::nextafter(c, kInf);
-      while (c + r > hi) c = std::nextafter(c, -kInf);
-    };
-    if (domain_.shape == DomainSpec::Shape::cylinder) {
-      const double limit = 0.5 * domain_.diameter - r;
-      double dx = x.x - domain_.base.x, dy = x.y - domain_.base.y;
-      for (double shrink = 1.0; std::sqrt(dx * dx + dy * dy) + r > 0.5 * domain_.diameter;
-           shrink *= 1.0 - 0x1.0p-40) {
-        const double factor = shrink * limit / std::sqrt(dx * dx + dy * dy);
-        x.x = domain_.base.x + dx * factor;
-        x.y = domain_.base.y + dy * factor;
-        dx = x.x - domain_.base.x;
-        dy = x.y - domain_.base.y;
-      }
-      into(x.z, domain_.base.z, domain_.base.z + domain_.height);
-    } else {
-      for (int k = 0; k < 3; ++k) into(x[k], domain_.min[k], domain_.max[k]);
-    }
-    return x;
-  }
-
-  bool needs_rebuild() const {
-    if (pair_i_.empty() && x_built_.empty()) return true;
-    double moved2 = 0;
-    for (std::size_t i = 0; i < x_.size(); ++i)
-      moved2 = std::max(moved2, norm2(x_[i] - x_built_[i]));
-    const double growth = 2.0 * max_radius_ * std::max(0.0, scale_ - scale_built_);
-    return 2.0 * std::sqrt(moved2) + growth > skin_ - attraction_ * scale_ * max_radius_;
-  }
-
-  void rebuild_pairs() {
-    x_built_ = x_;
-    scale_built_ = scale_;
-    pair_i_.clear();
-    pair_j_.clear();
-    const detail::CellGrid grid(x_, 2.0 * scale_ * max_radius_ + skin_);
-    grid.for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
-      const double reach = scale_ * (radius_[i] + radius_[j]) + skin_;
-      if (norm2(x_[j] - x_[i]) < reach * reach) {
-        pair_i_.push_back(i);
-        pair_j_.push_back(j);
-      }
-    });
-  }
-
-  const DomainSpec& domain_;
-  std::vector<double> radius_;
-  std::vector<Vec3> x_, v_, f_, x_built_;
-  std::vector<std::uint32_t> pair_i_, pair_j_;
-  double scale_ = 1, scale_built_ = 0, attraction_ = 0;
-  double mean_radius_ = 0, max_radius_ = 0, skin_ = 0;
-  double dt_ = kDtStart, alpha_ = kAlphaStart;
-  int positive_steps_ = 0;
-  double max_force_ = 0, max_overlap_ = 0, mean_overlap_ = 0;
 };
 
 // Uniform point in the domain with the sphere of radius r inside.
@@ -435,24 +151,31 @@ void validate_packing(const PackingSpec& spec) {
 
 namespace {
 
-std::vector<double> draw_radii(const PackingSpec& spec, SplitMix64& rng) {
+// Calls visit(r) for every radius of step 1, in draw order.
+template <class Visit>
+void for_each_radius(const PackingSpec& spec, SplitMix64& rng, Visit&& visit) {
   const RadiusSampler sampler(spec.radius);
-  std::vector<double> radii;
   if (spec.count > 0) {
-    radii.reserve(static_cast<std::size_t>(spec.count));
-    for (std::int64_t i = 0; i < spec.count; ++i) radii.push_back(sampler.draw(rng));
-    return radii;
+    for (std::int64_t i = 0; i < spec.count; ++i) visit(sampler.draw(rng));
+    return;
   }
   const double target = (1.0 - spec.porosity) * domain_volume(spec.domain);
   double solid = 0;
-  while (solid < target) {
-    if (static_cast<std::int64_t>(radii.size()) >= kMaxParticles)
+  for (std::int64_t n = 0; solid < target; ++n) {
+    if (n >= kMaxParticles)
       throw InputError("specimen.packing.porosity: reaching porosity " + fmt(spec.porosity) +
                        " needs more than " + std::to_string(kMaxParticles) +
                        " particles; expected a smaller domain or larger radii");
-    radii.push_back(sampler.draw(rng));
-    solid += sphere_volume(radii.back());
+    const double r = sampler.draw(rng);
+    solid += sphere_volume(r);
+    visit(r);
   }
+}
+
+std::vector<double> draw_radii(const PackingSpec& spec, SplitMix64& rng) {
+  std::vector<double> radii;
+  if (spec.count > 0) radii.reserve(static_cast<std::size_t>(spec.count));
+  for_each_radius(spec, rng, [&](double r) { radii.push_back(r); });
   return radii;
 }
 
@@ -478,11 +201,11 @@ class ProgressTicker {
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - started_).count(); }
   std::int64_t iterations() const { return iterations_; }
 
-  void report(const Relaxer& relax, bool done) const {
+  void report(const detail::PackingRelaxer& relax, bool done) const {
     if (!progress_) return;
     PackingProgress p;
     p.iteration = iterations_;
-    p.particles = static_cast<std::int64_t>(relax.radii().size());
+    p.particles = relax.n_global();
     p.scale = relax.scale();
     p.max_overlap = relax.max_overlap();
     p.seconds = elapsed();
@@ -490,7 +213,7 @@ class ProgressTicker {
     progress_(p);
   }
 
-  void tick(const Relaxer& relax) {
+  void tick(const detail::PackingRelaxer& relax) {
     ++iterations_;
     if (progress_ && iterations_ % 64 == 0) {
       const double now = elapsed();
@@ -509,31 +232,62 @@ class ProgressTicker {
   double last_report_ = 0;
 };
 
-/// The radius scale to start from: spheres shrunk to a dilute solid fraction, so that random
-/// centres barely overlap and the growth starts from a gas rather than a jam.
-double start_scale_for(const PackingSpec& spec, const std::vector<double>& radius) {
-  double solid = 0;
-  for (double r : radius) solid += sphere_volume(r);
-  const double solid_fraction = solid / domain_volume(spec.domain);
-  return std::min(1.0, std::cbrt(kStartSolidFraction / solid_fraction));
-}
+/// This rank's particles of the dilute start (steps 1-2) and the sums over all of them. Every
+/// rank runs the whole random stream (O(N) time, O(N / P) memory) and keeps the ids of its
+/// block [N r / P, N (r + 1) / P): the draws are those of the serial stream, so the start is
+/// the same whatever the rank count.
+struct PackingStart {
+  ParticleStore owned;
+  std::int64_t n = 0;
+  double mean_radius = 0, max_radius = 0, start_scale = 1;
+};
 
-/// Random centres inside the domain for the shrunk radii, drawn in particle order after the
-/// radii, so that the RNG sequence stays that of the seed.
-std::vector<Vec3> random_centres(const DomainSpec& domain, const std::vector<double>& radius,
-                                 double start_scale, SplitMix64& rng) {
-  const std::size_t n = radius.size();
-  std::vector<Vec3> x;
-  x.reserve(n);
-  for (std::size_t i = 0; i < n; ++i)
-    x.push_back(random_centre(domain, start_scale * radius[i], rng));
-  return x;
+PackingStart draw_start(MPI_Comm comm, const PackingSpec& spec) {
+  PackingStart s;
+  double radius_sum = 0, solid = 0;
+  {  // first pass: the count and the sums, in draw order
+    SplitMix64 rng(spec.seed);
+    for_each_radius(spec, rng, [&](double r) {
+      ++s.n;
+      radius_sum += r;
+      solid += sphere_volume(r);
+      s.max_radius = std::max(s.max_radius, r);
+    });
+  }
+  s.mean_radius = radius_sum / static_cast<double>(s.n);
+  s.start_scale =
+      std::min(1.0, std::cbrt(kStartSolidFraction / (solid / domain_volume(spec.domain))));
+  const IdBlocks blocks{s.n, size_of(comm)};
+  const int rank = rank_of(comm);
+  const std::int64_t begin = blocks.begin(rank), end = blocks.end(rank);
+  ParticleStore& p = s.owned;
+  p.resize(static_cast<std::size_t>(end - begin));
+  p.n_owned = p.size();
+  SplitMix64 rng(spec.seed);
+  std::int64_t id = 0;
+  for_each_radius(spec, rng, [&](double r) {
+    if (id >= begin && id < end) {
+      p.gid[static_cast<std::size_t>(id - begin)] = id;
+      p.radius[static_cast<std::size_t>(id - begin)] = r;
+    }
+    ++id;
+  });
+  // The centres follow the radii in the stream; a centre takes the same draws whatever its
+  // radius, so the ids of other blocks are skipped by drawing them for radius 0.
+  for (id = 0; id < s.n; ++id) {
+    const bool mine = id >= begin && id < end;
+    const std::size_t k = mine ? static_cast<std::size_t>(id - begin) : 0;
+    const Vec3 x = random_centre(spec.domain, mine ? s.start_scale * p.radius[k] : 0.0, rng);
+    if (mine) p.x[k] = x;
+  }
+  return s;
 }
 
 /// Growth stages up to s = 1, each relaxed until overlap-free or jammed, with the growth rate
 /// adapted to how long a stage took; the last fifth of the budget is kept for the final
 /// relaxation.
-bool grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, double rbar) {
+bool grow(detail::PackingRelaxer& relax, ProgressTicker& ticker, const PackingSpec& spec,
+          double rbar) {
   const std::int64_t growth_budget = spec.max_iterations - spec.max_iterations / 5;
   double growth = kGrowthStart;
   bool jammed = false;
@@ -562,79 +316,77 @@ bool grow(Relaxer& relax, ProgressTicker& ticker, const PackingSpec& spec, doubl
 }
 
 /// Relaxes at the final scale until balanced (true) or `limit` iterations are reached (false).
-bool relax_fully(Relaxer& relax, ProgressTicker& ticker, std::int64_t limit, double rbar) {
+bool relax_fully(detail::PackingRelaxer& relax, ProgressTicker& ticker, std::int64_t limit,
+                 double rbar) {
   for (;;) {
     relax.compute_forces();
     if (relax.balanced(kFinalBalance, kFinalForce * rbar)) return true;
     if (ticker.iterations() >= limit) return false;
-    relax.step();
+    relax.step();  // from the forces just computed
     ticker.tick(relax);
   }
 }
 
-/// The particles ordered along a cell grid of edge 2 rbar: z, then y, then x (ties: draw
-/// order), so that neighbours in space are near in index and decomposition is cheap.
-SpecimenParticles grid_ordered(const Relaxer& relax, double rbar) {
-  const std::vector<Vec3>& pos = relax.positions();
-  const std::size_t n = pos.size();
-  Vec3 lo = pos[0];
-  for (const Vec3& p : pos)
-    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]);
-  std::vector<std::array<long long, 3>> key(n);
-  for (std::size_t i = 0; i < n; ++i)
+/// Collective, step 7's order: the particles numbered along a cell grid of edge 2 rbar over the
+/// global bounding box (z, then y, then x; ties: draw order), so that neighbours in space are
+/// near in id, and handed to the ranks of the id blocks.
+SpecimenSlice grid_ordered(MPI_Comm comm, const ParticleStore& p, std::int64_t n, double rbar,
+                           std::int64_t& peak) {
+  double lo[3] = {kInf, kInf, kInf};
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p.x[i][k]);
+  for (double& v : lo) v = -v;
+  global_max_in_place(comm, lo, 3);
+  struct Item {
+    std::int64_t key[4];  // cell z, y, x, then the draw-order id
+    Vec3 x;
+    double radius;
+  };
+  std::vector<Item> items(p.n_owned);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    Item& it = items[i];
     for (int k = 0; k < 3; ++k)
-      key[i][k] = static_cast<long long>(std::floor((pos[i][k] - lo[k]) / (2.0 * rbar)));
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    if (key[a][2] != key[b][2]) return key[a][2] < key[b][2];
-    if (key[a][1] != key[b][1]) return key[a][1] < key[b][1];
-    return key[a][0] < key[b][0];
+      it.key[2 - k] = static_cast<std::int64_t>(std::floor((p.x[i][k] + lo[k]) / (2.0 * rbar)));
+    it.key[3] = p.gid[i];
+    it.x = p.x[i];
+    it.radius = p.radius[i];
+  }
+  const std::int64_t first = sort_globally(comm, items, [](const Item& a, const Item& b) {
+    return std::lexicographical_compare(a.key, a.key + 4, b.key, b.key + 4);
   });
-  SpecimenParticles s;
-  s.x.reserve(n);
-  s.radius.reserve(n);
-  for (std::size_t i : order) {
-    s.x.push_back(pos[i]);
-    s.radius.push_back(relax.radii()[i]);
+  peak = std::max(peak, static_cast<std::int64_t>(items.size()));
+  const IdBlocks blocks{n, size_of(comm)};
+  std::vector<int> dest(items.size());
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    items[i].key[3] = first + static_cast<std::int64_t>(i);  // the new id
+    dest[i] = blocks.rank_of(items[i].key[3]);
+  }
+  const std::vector<Item> mine = exchange(comm, items, dest);  // ascending new id
+  SpecimenSlice s;
+  s.n_global = n;
+  for (const Item& it : mine) {
+    s.id.push_back(it.key[3]);
+    s.x.push_back(it.x);
+    s.radius.push_back(it.radius);
   }
   return s;
 }
 
-/// The final overlaps of the ordered particles (largest and mean, relative to the smaller
-/// radius), measured on the result itself so that they describe what the caller gets.
-void measure_overlaps(PackingResult& result, double rmax) {
-  const SpecimenParticles& s = result.particles;
-  double worst = 0, sum = 0;
-  std::int64_t overlapping = 0;
-  detail::CellGrid(s.x, 2.0 * rmax).for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
-    const double reach = s.radius[i] + s.radius[j];
-    const double d2 = norm2(s.x[j] - s.x[i]);
-    if (d2 >= reach * reach) return;
-    const double ratio = (reach - std::sqrt(d2)) / std::min(s.radius[i], s.radius[j]);
-    worst = std::max(worst, ratio);
-    sum += ratio;
-    ++overlapping;
-  });
-  result.max_overlap = worst;
-  result.mean_overlap = overlapping > 0 ? sum / static_cast<double>(overlapping) : 0.0;
-}
-
 }  // namespace
 
-PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCallback& progress,
-                               double progress_interval) {
+PackingSliceResult generate_packing_slice(MPI_Comm comm, const PackingSpec& spec,
+                                          const PackingProgressCallback& progress,
+                                          double progress_interval) {
   validate_packing(spec);
   ProgressTicker ticker(progress, progress_interval);
+  PackingStart start = draw_start(comm, spec);
+  const double rbar = start.mean_radius;
+  PackingSliceResult result;
+  result.peak_local_particles = static_cast<std::int64_t>(start.owned.size());
+  detail::PackingRelaxer relax(comm, spec.domain, std::move(start.owned), start.n, rbar,
+                               start.max_radius);
+  relax.set_scale(start.start_scale);
 
-  SplitMix64 rng(spec.seed);
-  const std::vector<double> radius = draw_radii(spec, rng);
-  const double start_scale = start_scale_for(spec, radius);
-  Relaxer relax(spec.domain, radius, random_centres(spec.domain, radius, start_scale, rng));
-  relax.set_scale(start_scale);
-  const double rbar = relax.mean_radius();
-
-  PackingResult result;
   const bool jammed = grow(relax, ticker, spec, rbar);
   result.jammed = jammed;
   result.converged = relax_fully(relax, ticker, spec.max_iterations, rbar);
@@ -653,12 +405,25 @@ PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCal
     result.gap_closing = true;
   }
   relax.project_inside();
-
-  result.particles = grid_ordered(relax, rbar);
-  measure_overlaps(result, *std::max_element(radius.begin(), radius.end()));
+  relax.measure_overlaps(result.max_overlap, result.mean_overlap);
+  result.peak_local_particles =
+      std::max(result.peak_local_particles, static_cast<std::int64_t>(relax.peak_stored()));
+  result.particles =
+      grid_ordered(comm, relax.particles(), start.n, rbar, result.peak_local_particles);
   result.iterations = ticker.iterations();
   result.seconds = ticker.elapsed();
   ticker.report(relax, true);
+  return result;
+}
+
+PackingResult generate_packing(const PackingSpec& spec, const PackingProgressCallback& progress,
+                               double progress_interval) {
+  PackingSliceResult slice =
+      generate_packing_slice(MPI_COMM_SELF, spec, progress, progress_interval);
+  PackingResult result;
+  static_cast<PackingOutcome&>(result) = slice;
+  result.particles.x = std::move(slice.particles.x);
+  result.particles.radius = std::move(slice.particles.radius);
   return result;
 }
 

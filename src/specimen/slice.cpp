@@ -170,15 +170,8 @@ SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec) {
     check_slice_extent(comm, slice, spec.file);
     return slice;
   }
-  const SpecimenParticles all = build_specimen(spec);
-  SpecimenSlice slice;
-  slice.n_global = static_cast<std::int64_t>(all.size());
-  const std::int64_t begin = slice.n_global * rank / size, end = slice.n_global * (rank + 1) / size;
-  for (std::int64_t id = begin; id < end; ++id) {
-    slice.id.push_back(id);
-    slice.x.push_back(all.x[static_cast<std::size_t>(id)]);
-    slice.radius.push_back(all.radius[static_cast<std::size_t>(id)]);
-  }
+  // A packing is generated on all ranks, each holding its share: O(N / P) per rank.
+  SpecimenSlice slice = generate_packing_slice(comm, *spec.packing).particles;
   return slice;
 }
 

@@ -99,8 +99,19 @@ class Cli(unittest.TestCase):
                 self.assertAlmostEqual(float(m.group(2)), 360.0)
                 self.assertEqual(int(re.search(r"edge cut (\d+) pairs", plan).group(1)), cut)
                 self.assertIn("halo per step", plan)
+        # --cell-particles 1: a particle-level graph, for comparison (a run's 256 per cell give
+        # this lattice 64 cells per part, about 5.6 particles each): the same particles, another
+        # partition.
+        code, fine, err = run(["partition", path, "--ranks", "3", "--cell-particles", "1"] +
+                              bigger, np=2)
+        self.assertEqual(code, 0, msg=err)
+        self.assertAlmostEqual(
+            float(re.search(r"owned per rank:  min \d+  mean (\S+)", fine).group(1)), 360.0)
+        self.assertNotEqual(fine.split("owned per rank")[1], plan.split("owned per rank")[1])
         self.assert_input_error(["partition", path], "partition needs --ranks P")
         self.assert_input_error(["partition", path, "--ranks", "0"], "--ranks: expected an integer")
+        self.assert_input_error(["partition", path, "--ranks", "2", "--cell-particles", "0"],
+                                "--cell-particles: expected an integer in [1, 1000000]")
 
     def test_command_help(self):
         # Each command's usage and options on stdout, exit 0, on any rank count (rank 0 prints).
@@ -110,7 +121,7 @@ class Cli(unittest.TestCase):
             "generate": ["--out", "--set", "--gap-tolerance", "--quiet"],
             "stats": ["--gap-tolerance", "--cylinder", "--box", "--bounding-cylinder"],
             "analyze": ["--range", "--strain", "--json"],
-            "partition": ["--ranks", "--set"],
+            "partition": ["--ranks", "--cell-particles", "--set"],
         }
         for command, names in options.items():
             for args, np in (([command, "--help"], 2), ([command, "-h"], 1),
@@ -338,6 +349,14 @@ class Cli(unittest.TestCase):
         self.assertEqual(code, 0, msg=err)
         with open(csv_path) as f:
             self.assertEqual(len(f.read().splitlines()), n + 1)
+        self.assertIn("on 2 ranks)", out)
+        # The packing generated on 3 ranks is the one of 1 rank, digit for digit (%.17g).
+        csv3 = os.path.join(self.dir, "p3.csv")
+        code, out4, err = run(["generate", path, "--out", csv3, "--quiet"], np=3)
+        self.assertEqual(code, 0, msg=err)
+        self.assertIn("on 3 ranks)", out4)
+        rows = lambda p: [l for l in open(p).read().splitlines() if not l.startswith("#")]
+        self.assertEqual(rows(csv3), rows(csv_path))
         # Errors: one message, exit code 2.
         self.assert_input_error(["stats", os.path.join(self.dir, "nope.h5")],
                                 "cannot open particle file", "nope.h5")

@@ -72,8 +72,10 @@ struct PartitionPlan {
 /// same METIS result), computed on the ranks of comm. Pre: p holds this rank's owned particles
 /// (any distribution, no ghosts); on return it holds them spread along the cell curve. `margin`
 /// and `skin` are the candidate-pair search's, `range` the ghost range; `bytes_per_ghost` what
-/// one step's refreshes send per ghost.
+/// one step's refreshes send per ghost; `particles_per_cell` that of make_cell_grid (1: about a
+/// particle per cell, a particle-level graph for comparison).
 PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_global, int parts,
-                             double margin, double skin, double range, double bytes_per_ghost);
+                             double margin, double skin, double range, double bytes_per_ghost,
+                             std::int64_t particles_per_cell = 256);
 
 }  // namespace ddem

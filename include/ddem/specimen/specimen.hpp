@@ -48,8 +48,8 @@ SpecimenSlice generate_lattice_slice(const LatticeSpec& spec, std::int64_t begin
 /// (each rank its block's rows); a CSV file is checked by rank 0 in a streaming pass, then sent
 /// in chunks to the ranks of the rows' id blocks (never held whole). Bad files throw
 /// InputError on every rank with the serial reader's message (the first bad line or row in
-/// file order, whichever rank found it). Packings are still built whole on every rank, then
-/// cut.
+/// file order, whichever rank found it). A packing is generated on all ranks together
+/// (generate_packing_slice), each holding its share.
 SpecimenSlice build_specimen_slice(MPI_Comm comm, const SpecimenSpec& spec);
 
 /// Particles in the lattice (without generating it).
