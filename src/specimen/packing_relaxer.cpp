@@ -173,8 +173,9 @@ void PackingRelaxer::set_attraction(double range) {
   set_scale(scale_);
 }
 
-// Collective: migrates the owned particles along the cell curve, builds the ghost layer of
-// width `range` and lists the pairs within cutoff() (with ghost-ghost pairs if asked).
+// Collective: redistributes the owned particles if they have moved far enough, builds the
+// ghost layer of width `range` and lists the pairs within cutoff() (with ghost-ghost pairs if
+// asked).
 void PackingRelaxer::rebuild(double range, bool ghost_pairs) {
   p_.truncate_to_owned();
   // The owners change only once some particle has moved a cutoff since they last did (x0 is

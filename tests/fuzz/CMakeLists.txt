@@ -1,8 +1,9 @@
 # libFuzzer targets for the input readers (configure with -DDDEM_FUZZ=ON, CC=clang CXX=clang++).
-# Only the reader sources are compiled (the specimen builder reaches the packing generator and
-# the HDF5 specimen reader), plus what the run-start checks need (particle store, neighbor
-# search, solver/start_checks.cpp), so no MPI C++ code or PETSc is built with clang; HDF5 and its
-# MPI C library are linked as C libraries.
+# Only the reader sources are compiled (the specimen builder reaches the packing generator,
+# which runs on the parallel infrastructure's halo, migration, cell partition and exact sums,
+# and the HDF5 specimen reader), plus what the run-start checks need (particle store, neighbor
+# search, solver/start_checks.cpp), so no PETSc is built with clang; MPI, HDF5 and METIS are
+# linked as C libraries.
 #
 # Each target is also a CTest test that replays its seed corpus and the saved regressions once
 # (no mutation), so a fixed finding stays fixed.
@@ -13,12 +14,20 @@ find_package(yaml-cpp REQUIRED)
 find_package(MPI REQUIRED COMPONENTS C)
 set(HDF5_PREFER_PARALLEL TRUE)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(METIS REQUIRED)
 
 set(DDEM_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
                     -fno-omit-frame-pointer)
 add_library(ddem_readers STATIC ${PROJECT_SOURCE_DIR}/src/io/scenario.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/specimen.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/packing.cpp
+                                ${PROJECT_SOURCE_DIR}/src/specimen/packing_relaxer.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/cell_partition.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/exact_sum.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/exchange.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/halo.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/messages.cpp
+                                ${PROJECT_SOURCE_DIR}/src/parallel/migration.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/specimen_io.cpp
                                 ${PROJECT_SOURCE_DIR}/src/specimen/sets.cpp
                                 ${PROJECT_SOURCE_DIR}/src/core/particles.cpp
@@ -29,7 +38,7 @@ target_include_directories(ddem_readers PUBLIC ${PROJECT_SOURCE_DIR}/include
 target_compile_options(ddem_readers PRIVATE -Wall -Wextra -Wpedantic
                        -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                        -fno-omit-frame-pointer)
-target_link_libraries(ddem_readers PUBLIC yaml-cpp HDF5::HDF5 MPI::MPI_C)
+target_link_libraries(ddem_readers PUBLIC yaml-cpp HDF5::HDF5 MPI::MPI_C METIS::METIS)
 
 set(DDEM_FUZZ_ENV "ASAN_OPTIONS=detect_leaks=1" "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
 foreach(target fuzz_scenario fuzz_particle_csv)
