@@ -100,9 +100,11 @@ stage_asan() {
     return
   fi
   local status=0
-  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]\$'"
-  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]$') ||
-    status=1
+  # The packing's 3-rank bits are the Release stage's to check; its 2-rank run covers the
+  # same code under the sanitizers (50 s saved).
+  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]\$|^mpitest_packing_np3\$'"
+  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' \
+    -E '_np[14]$|^mpitest_packing_np3$') || status=1
   echo "$prog: ctest --output-on-failure -R '^cli_bad_inputs\$'"
   (cd build-asan && ctest --output-on-failure -R '^cli_bad_inputs$') || status=1
   return $status
