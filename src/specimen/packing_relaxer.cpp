@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "ddem/parallel/cell_partition.hpp"
 #include "ddem/parallel/collective.hpp"
