@@ -224,9 +224,74 @@ std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const
   return dest;
 }
 
-std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
+void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                  int parts, Halo& halo, std::vector<double>& part, int rounds) {
+  // Partners per part of every owned particle: (part, count) lists, a few entries each.
+  std::vector<std::vector<std::pair<int, int>>> counts(p.n_owned);
+  const auto bump = [&](std::size_t i, int q) {
+    for (auto& c : counts[i])
+      if (c.first == q) {
+        ++c.second;
+        return;
+      }
+    counts[i].push_back({q, 1});
+  };
+  for (int round = 0; round < rounds; ++round) {
+    for (auto& c : counts) c.clear();
+    for (const CandidatePair& pr : pairs) {
+      if (pr.a < p.n_owned) bump(pr.a, static_cast<int>(part[pr.b]));
+      if (pr.b < p.n_owned) bump(pr.b, static_cast<int>(part[pr.a]));
+    }
+    std::vector<std::int64_t> size(static_cast<std::size_t>(parts), 0);
+    for (std::size_t i = 0; i < p.n_owned; ++i) ++size[static_cast<std::size_t>(part[i])];
+    global_sum_in_place(comm, size.data(), size.size());
+    double total = 0, largest = 0;
+    for (std::int64_t v : size) {
+      total += static_cast<double>(v);
+      largest = std::max(largest, static_cast<double>(v));
+    }
+    const double mean = total / parts;
+    std::vector<int> move(p.n_owned, -1);
+    std::vector<std::int64_t> after = size;
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      if ((p.gid[i] + round) % 2 != 0) continue;
+      const int own = static_cast<int>(part[i]);
+      int home = 0;
+      for (const auto& c : counts[i])
+        if (c.first == own) home = c.second;
+      int best = own, most = home;
+      for (const auto& c : counts[i])
+        if (c.first != own &&
+            (c.second > most || (c.second == most && best != own && c.first < best))) {
+          best = c.first;
+          most = c.second;
+        }
+      if (best == own || most <= home || static_cast<double>(size[best]) > mean) continue;
+      move[i] = best;
+      --after[static_cast<std::size_t>(own)];
+      ++after[static_cast<std::size_t>(best)];
+    }
+    // after holds this rank's moves on top of the global sizes: sum the changes.
+    std::vector<std::int64_t> change(static_cast<std::size_t>(parts));
+    for (int q = 0; q < parts; ++q) change[q] = after[q] - size[q];
+    global_sum_in_place(comm, change.data(), change.size());
+    double worst = 0;
+    std::int64_t moved = 0;
+    for (int q = 0; q < parts; ++q) {
+      worst = std::max(worst, static_cast<double>(size[q] + change[q]));
+      moved += std::abs(change[q]);
+    }
+    if (moved == 0 || worst > std::max(1.05 * mean, largest)) break;
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      if (move[i] >= 0) part[i] = move[i];
+    halo.refresh_values(p, part);
+  }
+}
+
+std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
                                          const std::vector<CandidatePair>& pairs,
-                                         const CellGrid& grid, int parts, PartitionReport* report) {
+                                         const CellGrid& grid, int parts, PartitionReport* report,
+                                         Halo* halo) {
   // This rank's share of the coarse graph.
   std::vector<CellVertex> vertices;
   std::vector<std::int64_t> cell(p.size());
@@ -269,6 +334,22 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
     const auto it = std::lower_bound(cells.begin(), cells.end(), cell[i]);
     dest[i] = part[static_cast<std::size_t>(it - cells.begin())];
   }
+  if (halo != nullptr && parts > 1) {
+    std::vector<double> local(p.size(), 0.0);
+    for (std::size_t i = 0; i < p.n_owned; ++i) local[i] = dest[i];
+    halo->refresh_values(p, local);
+    refine_parts(comm, p, pairs, parts, *halo, local);
+    for (std::size_t i = 0; i < p.n_owned; ++i) dest[i] = static_cast<int>(local[i]);
+    // The report at the particle level: cut pairs (once, where a is owned), owned and work.
+    std::fill(summary.begin(), summary.end(), 0);
+    for (const CandidatePair& pr : pairs)
+      if (pr.a < p.n_owned && local[pr.a] != local[pr.b]) ++summary[0];
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      ++summary[1 + static_cast<std::size_t>(dest[i])];
+      summary[1 + parts + static_cast<std::size_t>(dest[i])] += 1 + pairs_of[i];
+    }
+    global_sum_in_place(comm, summary.data(), summary.size());
+  }
   if (report) {
     report->edge_cut = summary[0];
     report->owned_per_rank.assign(summary.begin() + 1, summary.begin() + 1 + parts);
@@ -294,7 +375,8 @@ PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_glo
   halo.build(p, range);
   const std::vector<CandidatePair> pairs = find_candidate_pairs(p, margin, skin);
   PartitionReport report;
-  const std::vector<int> dest = cell_graph_destinations(comm, p, pairs, grid, parts, &report);
+  const std::vector<int> dest =
+      cell_graph_destinations(comm, p, pairs, grid, parts, &report, &halo);
   // The part of every local particle, ghosts included (from their owners).
   std::vector<double> part(p.size(), 0.0);
   for (std::size_t i = 0; i < p.n_owned; ++i) part[i] = dest[i];

@@ -42,12 +42,12 @@ bool Rebalancer::worth_repartitioning(MPI_Comm comm, const PartitionSpec& spec,
   return imbalance > spec.imbalance_threshold && imbalance > 1.05 * imbalance_after_partition_;
 }
 
-std::vector<int> Rebalancer::destinations(MPI_Comm comm, const ParticleStore& p,
-                                          const ContactStore& c, std::int64_t n_global) {
+std::vector<int> Rebalancer::destinations(MPI_Comm comm, ParticleStore& p, const ContactStore& c,
+                                          std::int64_t n_global, Halo& halo) {
   std::vector<CandidatePair> pairs(c.size());
   for (std::size_t k = 0; k < c.size(); ++k) pairs[k] = {c.a[k], c.b[k]};
   const CellGrid grid = make_cell_grid(comm, p, n_global);
-  return cell_graph_destinations(comm, p, pairs, grid, size_of(comm), &current_);
+  return cell_graph_destinations(comm, p, pairs, grid, size_of(comm), &current_, &halo);
 }
 
 }  // namespace ddem

@@ -216,7 +216,7 @@ double Simulation::load_imbalance() const {
 }
 
 void Simulation::repartition() {
-  migrate_to(rebalancer_.destinations(comm_, p_, contacts_, n_global_));
+  migrate_to(rebalancer_.destinations(comm_, p_, contacts_, n_global_, halo_));
   rebalancer_.mark_partitioned();
 }
 

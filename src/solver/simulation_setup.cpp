@@ -201,7 +201,7 @@ void Simulation::distribute() {
   const std::vector<CandidatePair> pairs = candidate_pairs(margin);
   trace("curve cells with ghosts", pairs.size());
   const std::vector<int> dest =
-      cell_graph_destinations(comm_, p_, pairs, grid, size_, &rebalancer_.current());
+      cell_graph_destinations(comm_, p_, pairs, grid, size_, &rebalancer_.current(), &halo_);
   p_.truncate_to_owned();
   migrate_particles(comm_, p_, dest);
   trace("cell-graph partition");

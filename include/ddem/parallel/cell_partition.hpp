@@ -17,6 +17,7 @@
 #include "ddem/core/candidate_pair.hpp"
 #include "ddem/core/particles.hpp"
 #include "ddem/core/vec3.hpp"
+#include "ddem/parallel/halo.hpp"
 #include "ddem/parallel/partition.hpp"
 
 namespace ddem {
@@ -48,13 +49,26 @@ std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const
 /// Collective, stage 2: the destination rank of every owned particle (per local index) from a
 /// METIS k-way partition into `parts` parts of the cell graph. `pairs` are this rank's
 /// candidate pairs (local indices; ghosts allowed, each pair counted where its `a` end is
-/// owned). Fills `report` with the edge cut (pairs between cells of different parts) and the
-/// owned counts and imbalance per part. Deterministic: the graph is assembled on rank 0 in cell
-/// order, whatever rank contributed what.
-std::vector<int> cell_graph_destinations(MPI_Comm comm, const ParticleStore& p,
+/// owned). With `halo` (the one that built p's ghosts) the parts are then refined at the
+/// particle level (refine_parts). Fills `report` with the edge cut (pairs between particles of
+/// different parts) and the owned counts and imbalance per part. Deterministic: the graph is
+/// assembled on rank 0 in cell order, whatever rank contributed what, and the refinement
+/// depends on gids, pairs and global counts only.
+std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
                                          const std::vector<CandidatePair>& pairs,
                                          const CellGrid& grid, int parts,
-                                         PartitionReport* report = nullptr);
+                                         PartitionReport* report = nullptr, Halo* halo = nullptr);
+
+/// Collective: the boundaries of a partition smoothed at the particle level, in rounds of
+/// label propagation. `part` holds the part of every local particle (ghosts: their owners').
+/// In round r an owned particle whose gid has the parity of r moves to the part holding
+/// strictly more of its pair partners than its own does (ties: the lowest such part), if that
+/// part is not above the mean size; parity keeps neighbours from swapping. Stops after
+/// `rounds` or when a round would leave a part above 1.05 times the mean and above today's
+/// largest. The coarse partition's cell-face boundaries cost 10-20% more ghosts than a
+/// particle-level partition; this takes most of that back on packings.
+void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                  int parts, Halo& halo, std::vector<double>& part, int rounds = 8);
 
 /// A partition into `parts` parts planned on any number of ranks (ddem partition): per part the
 /// owned particles and the ghosts it needs (particles of other parts with a candidate pair to

@@ -11,6 +11,7 @@
 #include "ddem/core/contacts.hpp"
 #include "ddem/core/particles.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/parallel/halo.hpp"
 #include "ddem/parallel/partition.hpp"
 
 namespace ddem {
@@ -36,9 +37,10 @@ class Rebalancer {
   /// Collective: the destination rank of every owned particle (per local index) from a METIS
   /// k-way partition of the cell graph of the current pairs (parallel/cell_partition.hpp):
   /// vertices are cells of a grid over the current positions (weight: particles plus the pairs
-  /// they head), edges the pairs between cells. Fills current() with the edge cut and balance.
-  std::vector<int> destinations(MPI_Comm comm, const ParticleStore& p, const ContactStore& c,
-                                std::int64_t n_global);
+  /// they head), edges the pairs between cells, refined at the particle level through `halo`
+  /// (the one of p's ghosts). Fills current() with the edge cut and balance.
+  std::vector<int> destinations(MPI_Comm comm, ParticleStore& p, const ContactStore& c,
+                                std::int64_t n_global, Halo& halo);
 
   /// After report() of a fresh partition: its imbalance becomes the reference for
   /// worth_repartitioning.
