@@ -271,17 +271,17 @@ void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePa
       --after[static_cast<std::size_t>(own)];
       ++after[static_cast<std::size_t>(best)];
     }
-    // after holds this rank's moves on top of the global sizes: sum the changes.
-    std::vector<std::int64_t> change(static_cast<std::size_t>(parts));
+    // after holds this rank's moves on top of the global sizes: sum the changes per part and
+    // the moves (moves both ways may leave every size as it was).
+    std::vector<std::int64_t> change(static_cast<std::size_t>(parts) + 1, 0);
     for (int q = 0; q < parts; ++q) change[q] = after[q] - size[q];
+    for (int m : move) change[static_cast<std::size_t>(parts)] += m >= 0 ? 1 : 0;
     global_sum_in_place(comm, change.data(), change.size());
     double worst = 0;
-    std::int64_t moved = 0;
-    for (int q = 0; q < parts; ++q) {
+    for (int q = 0; q < parts; ++q)
       worst = std::max(worst, static_cast<double>(size[q] + change[q]));
-      moved += std::abs(change[q]);
-    }
-    if (moved == 0 || worst > std::max(1.05 * mean, largest)) break;
+    if (change[static_cast<std::size_t>(parts)] == 0 || worst > std::max(1.05 * mean, largest))
+      break;
     for (std::size_t i = 0; i < p.n_owned; ++i)
       if (move[i] >= 0) part[i] = move[i];
     halo.refresh_values(p, part);

@@ -11,6 +11,7 @@
 
 #include "ddem/io/scenario.hpp"
 #include "ddem/parallel/cell_partition.hpp"
+#include "ddem/parallel/collective.hpp"
 #include "ddem/solver/simulation.hpp"
 #include "mpi_support.hpp"
 #include "test_scenarios.hpp"
@@ -105,6 +106,78 @@ TEST(CellPartition, LatticeSpreadBalancedAndCutCounted) {
   // The set-up graph is built from the candidate pairs at t = 0, the contacts from the same
   // pairs plus the bonds: the same set here (a bonded lattice inside the search distance).
   EXPECT_EQ(report.edge_cut, split_all / 2);
+}
+
+}  // namespace
+}  // namespace ddem
+
+namespace ddem {
+namespace {
+
+// A 20 x 4 x 4 unit lattice cut at x = 9.5, with the boundary made jagged: the layer x = 9
+// sends its particles with y + z even to part 1, the layer x = 10 those with y + z odd to part
+// 0. Each such particle then has more partners across than at home; refine_parts must put them
+// back (fewer cut pairs, sizes within 5% of the mean) and give the same parts whichever ranks
+// compute it, one or all.
+struct Labelled {
+  std::int64_t gid;
+  std::int64_t part;
+  bool operator==(const Labelled&) const = default;
+};
+
+std::vector<Labelled> refined_parts(MPI_Comm comm, std::int64_t& cut_before,
+                                    std::int64_t& cut_after) {
+  const int rank = rank_of(comm), size = size_of(comm);
+  const std::int64_t n = 20 * 4 * 4;
+  ParticleStore p;
+  for (std::int64_t id = n * rank / size; id < n * (rank + 1) / size; ++id)
+    p.push_back(id, Vec3{double(id / 16), double(id / 4 % 4), double(id % 4)}, 0.5, 1000.0);
+  p.n_owned = p.size();
+  Halo halo(comm);
+  halo.build(p, 1.5);
+  std::vector<CandidatePair> pairs;
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t j = i + 1; j < p.size(); ++j)
+      if ((i < p.n_owned || j < p.n_owned) && norm2(p.x[j] - p.x[i]) < 1.01)
+        pairs.push_back({i, j});
+  std::vector<double> part(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int x = int(p.x[i].x), parity = int(p.x[i].y + p.x[i].z) % 2;
+    part[i] = x < 10 ? (x == 9 && parity == 0 ? 1 : 0) : (x == 10 && parity == 1 ? 0 : 1);
+  }
+  const auto cut = [&] {
+    std::int64_t c = 0;
+    for (const CandidatePair& q : pairs) {  // once: by the owner of the lower gid
+      const std::uint32_t low = p.gid[q.a] < p.gid[q.b] ? q.a : q.b;
+      if (low < p.n_owned && part[q.a] != part[q.b]) ++c;
+    }
+    global_sum_in_place(comm, &c, 1);
+    return c;
+  };
+  cut_before = cut();
+  refine_parts(comm, p, pairs, 2, halo, part);
+  cut_after = cut();
+  std::vector<Labelled> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i) mine.push_back({p.gid[i], std::int64_t(part[i])});
+  auto all = gather_on_root(mine, comm);
+  std::sort(all.begin(), all.end(),
+            [](const Labelled& l, const Labelled& r) { return l.gid < r.gid; });
+  return all;
+}
+
+TEST(CellPartition, RefinementSmoothsAJaggedBoundaryOnAnyRankCount) {
+  std::int64_t before = 0, after = 0, before1 = 0, after1 = 0;
+  const auto all = refined_parts(MPI_COMM_WORLD, before, after);
+  const auto one = refined_parts(MPI_COMM_SELF, before1, after1);
+  if (rank_of() != 0) return;
+  EXPECT_EQ(before, before1);
+  EXPECT_EQ(before, 16 + 4 * 8 + 16);  // the jagged cut: 64 pairs
+  EXPECT_LT(after, before);
+  EXPECT_EQ(after, 16);  // back to the plane x = 9.5
+  EXPECT_EQ(all, one);
+  int in_zero = 0;
+  for (const Labelled& l : all) in_zero += l.part == 0 ? 1 : 0;
+  EXPECT_EQ(in_zero, 160);
 }
 
 }  // namespace
