@@ -252,7 +252,9 @@ void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePa
     }
     const double mean = total / parts;
     std::vector<int> move(p.n_owned, -1);
-    std::vector<std::int64_t> after = size;
+    // This rank's change of every part's size, then (last entry) its number of moves: moves
+    // both ways may leave every size as it was.
+    std::vector<std::int64_t> change(static_cast<std::size_t>(parts) + 1, 0);
     for (std::size_t i = 0; i < p.n_owned; ++i) {
       if ((p.gid[i] + round) % 2 != 0) continue;
       const int own = static_cast<int>(part[i]);
@@ -268,14 +270,10 @@ void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePa
         }
       if (best == own || most <= home || static_cast<double>(size[best]) > mean) continue;
       move[i] = best;
-      --after[static_cast<std::size_t>(own)];
-      ++after[static_cast<std::size_t>(best)];
+      --change[static_cast<std::size_t>(own)];
+      ++change[static_cast<std::size_t>(best)];
+      ++change[static_cast<std::size_t>(parts)];
     }
-    // after holds this rank's moves on top of the global sizes: sum the changes per part and
-    // the moves (moves both ways may leave every size as it was).
-    std::vector<std::int64_t> change(static_cast<std::size_t>(parts) + 1, 0);
-    for (int q = 0; q < parts; ++q) change[q] = after[q] - size[q];
-    for (int m : move) change[static_cast<std::size_t>(parts)] += m >= 0 ? 1 : 0;
     global_sum_in_place(comm, change.data(), change.size());
     double worst = 0;
     for (int q = 0; q < parts; ++q)

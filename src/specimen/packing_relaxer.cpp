@@ -350,10 +350,12 @@ void PackingRelaxer::compute_forces() {
   max_force_ = std::sqrt(maxima[0]);
   max_overlap_ = maxima[1];
   max_speed_ = std::sqrt(maxima[2]);
-  dt_if_positive_ = positive_steps_ + 1 > kFireDelay ? std::min(dt_ * kFireGrow, kDtMax) : dt_;
+  // The dt step() takes if the power is positive (the same update as there).
+  const double dt_if_positive =
+      positive_steps_ + 1 > kFireDelay ? std::min(dt_ * kFireGrow, kDtMax) : dt_;
   // Bounds (2x for the roundings): the largest per-particle overlap sum; |F . v| <= |F| |v|;
   // |v + dt F| <= |v| + dt |F|.
-  const double speed = max_speed_ + dt_if_positive_ * max_force_;
+  const double speed = max_speed_ + dt_if_positive * max_force_;
   ExactSum sums(std::vector<double>{maxima[3], ExactSum::kIntegerBound,
                                     2.0 * max_force_ * max_speed_, 2.0 * speed * speed,
                                     2.0 * maxima[0]});
@@ -363,7 +365,7 @@ void PackingRelaxer::compute_forces() {
     sums.add(0, overlap_sum_[i]);
     overlapping += overlap_count_[i];
     sums.add(2, dot(f, p_.v[i]));
-    sums.add(3, norm2(p_.v[i] + dt_if_positive_ * f));
+    sums.add(3, norm2(p_.v[i] + dt_if_positive * f));
     sums.add(4, norm2(f));
   }
   sums.add(1, static_cast<double>(overlapping));
@@ -383,7 +385,7 @@ void PackingRelaxer::step() {
       dt_ = std::min(dt_ * kFireGrow, kDtMax);
       alpha_ *= kAlphaDecay;
     }
-    v2 = speed2_if_positive_;  // dt_ is dt_if_positive_
+    v2 = speed2_if_positive_;  // summed with this dt_ by compute_forces
   } else {
     positive_steps_ = 0;
     dt_ *= kFireShrink;

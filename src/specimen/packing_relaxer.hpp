@@ -2,8 +2,9 @@
 // Internal (not installed): the frictionless soft-sphere relaxation of the packing generator
 // (ddem/specimen/packing.hpp, steps 3-7), distributed over the ranks of a communicator on the
 // solver's own infrastructure: the particles live in a ParticleStore (owned first, ghosts
-// after), are spread along a space-filling curve of cells and moved by migrate_particles at
-// every pair-list rebuild, and see their neighbours on other ranks through a Halo.
+// after), are spread along a space-filling curve of cells by migrate_particles (at a pair-list
+// rebuild once one has moved a cutoff since the last spread), and see their neighbours on
+// other ranks through a Halo rebuilt with every pair list.
 //
 // Why the result does not depend on the rank count (bit for bit):
 //  - every pair is computed from its lower-gid end, so both ranks holding it get the same bits;
@@ -125,8 +126,8 @@ class PackingRelaxer {
   std::vector<Neighbour> neighbours_;        // per particle, ascending partner gid
   // FIRE state (the same on every rank).
   double dt_ = 0, alpha_ = 0, power_ = 0, max_speed_ = 0;
-  double dt_if_positive_ = 0;      // the next dt if the power is positive
-  double speed2_if_positive_ = 0;  // sum |v + dt_if_positive_ F|^2 over all particles
+  double speed2_if_positive_ = 0;  // sum |v + dt F|^2 over all particles, dt that of a
+                                   // positive power
   double force2_ = 0;              // sum |F|^2 over all particles
   int positive_steps_ = 0;
   double max_force_ = 0, max_overlap_ = 0, mean_overlap_ = 0;
