@@ -1,6 +1,8 @@
 // `ddem generate` (build the scenario's specimen, print its statistics, Table 2, and write it)
-// and `ddem stats` (statistics of a particle file). A packing is generated on all ranks of the
-// job together; the statistics and the file are rank 0's (the others wait).
+// and `ddem stats` (statistics of a particle file). Both run on all ranks of the job, each
+// holding its share of the specimen: it is built (or read) by slices, the statistics are
+// reductions over them, and the file is written by all ranks (HDF5) or through rank 0 one
+// slice at a time (CSV). No rank ever holds the whole specimen.
 #include <mpi.h>
 
 #include <chrono>
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "ddem/io/output.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/parallel/collective.hpp"
 #include "ddem/parallel/exchange.hpp"
@@ -28,8 +31,8 @@ const char* const kGenerateHelp =
     "Build the scenario's specimen (lattice, packing or file), print its statistics (Table 2)\n"
     "and write it as CSV or HDF5 (by extension: .h5/.hdf5 is HDF5), for use as specimen.file.\n"
     "Porosity refers to the packing's cylinder or box, or to the spheres' bounding box. A\n"
-    "packing is generated on all ranks of the job (mpirun -n P ddem generate ...), with the same\n"
-    "result on any P; rank 0 computes the statistics and writes the file.\n"
+    "specimen is built on all ranks of the job (mpirun -n P ddem generate ...), each holding its\n"
+    "share, with the same particles and the same statistics on any P.\n"
     "\n"
     "options:\n"
     "  --out FILE               the particle file to write, FILE.csv or FILE.h5 (required)\n"
@@ -47,7 +50,8 @@ const char* const kStatsHelp =
     "                  [--cylinder D H | --box X0 Y0 Z0 X1 Y1 Z1 | --bounding-cylinder]\n"
     "\n"
     "Statistics of a particle file (Table 2). Porosity refers to the given domain, by default\n"
-    "the spheres' bounding box. Runs on rank 0 only.\n"
+    "the spheres' bounding box. Runs on all ranks of the job, each reading its share of the\n"
+    "file; the same figures on any number of ranks.\n"
     "\n"
     "options:\n"
     "  --gap-tolerance T        contacts: gap <= T (rho_i + rho_j) / 2, T >= 0 (default 0.05)\n"
@@ -146,12 +150,10 @@ void print_statistics(const std::string& what, const ddem::SpecimenStatistics& s
   if (!domain_note.empty()) std::printf("  (%s)\n", domain_note.c_str());
 }
 
-/// Collective: the scenario's specimen, whole on rank 0 (empty elsewhere). A packing is
-/// generated on all ranks (generate_packing_slice) and its slices gathered; anything else is
-/// built by rank 0 alone.
-ddem::SpecimenParticles build_on_ranks(const ddem::Scenario& sc, bool quiet, int rank) {
-  if (!sc.specimen.packing)
-    return rank == 0 ? ddem::build_specimen(sc.specimen) : ddem::SpecimenParticles{};
+/// Collective: this rank's share of the scenario's specimen (build_specimen_slice, as `ddem
+/// run` builds it), with packing progress lines from rank 0.
+ddem::SpecimenSlice build_on_ranks(const ddem::Scenario& sc, bool quiet, int rank) {
+  if (!sc.specimen.packing) return ddem::build_specimen_slice(MPI_COMM_WORLD, sc.specimen);
   ddem::check_particle_limit(sc.specimen);
   ddem::PackingProgressCallback progress;
   if (!quiet && rank == 0)
@@ -163,52 +165,66 @@ ddem::SpecimenParticles build_on_ranks(const ddem::Scenario& sc, bool quiet, int
           p.max_overlap, p.seconds, p.done ? " (done)" : "");
       std::fflush(stdout);
     };
-  const ddem::PackingSliceResult r =
-      ddem::generate_packing_slice(MPI_COMM_WORLD, *sc.specimen.packing, progress);
-  ddem::SpecimenParticles s;
-  s.x = ddem::gather_to_root(MPI_COMM_WORLD, r.particles.x);  // ids in rank order: ascending
-  s.radius = ddem::gather_to_root(MPI_COMM_WORLD, r.particles.radius);
-  return s;
+  return ddem::generate_packing_slice(MPI_COMM_WORLD, *sc.specimen.packing, progress).particles;
 }
 
-/// work()'s exit code, or 2 (bad input) or 1 (failure) with the message printed.
-template <class Work>
-int exit_code_of(Work work) {
-  try {
-    return work();
-  } catch (const ddem::InputError& e) {
-    print_error(e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    print_error(e.what());
-    return 1;
-  }
-}
-
-/// Rank 0: the statistics of the specimen `s` built in `seconds`, then the file.
-int report_and_write(const SpecimenArgs& a, const ddem::Scenario& sc,
-                     const ddem::SpecimenParticles& s, double seconds) {
+/// Collective: the statistics of the specimen built in `seconds` (printed by rank 0), then
+/// the file, written by all ranks.
+int report_and_write(const SpecimenArgs& a, const ddem::Scenario& sc, const ddem::SpecimenSlice& s,
+                     double seconds, int rank) {
   const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : sc.material.bond.gap_tolerance;
-  const ddem::DomainSpec domain =
-      sc.specimen.packing ? sc.specimen.packing->domain : ddem::bounding_box_of_spheres(s);
-  const auto st = ddem::specimen_statistics(s, domain, tol);
-  char took[64];
-  std::snprintf(took, sizeof took, " (%.1f s on %d rank%s)", seconds, ddem::size_of(MPI_COMM_WORLD),
-                ddem::size_of(MPI_COMM_WORLD) > 1 ? "s" : "");
-  print_statistics(
-      "ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + took, st,
-      std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
-          (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
-                                : "gap tolerance from material.bond.gap_tolerance"));
-  // The file is rank 0's: so is its provenance.
-  const ddem::Provenance provenance = ddem::make_provenance(MPI_COMM_SELF, a.argv, a.overrides);
-  ddem::write_specimen_file(a.out, s, &provenance);
-  std::printf("wrote %zu particles to %s\n", s.size(), a.out.c_str());
+  const ddem::DomainSpec domain = sc.specimen.packing
+                                      ? sc.specimen.packing->domain
+                                      : ddem::bounding_box_of_spheres(MPI_COMM_WORLD, s);
+  const auto st = ddem::specimen_statistics(MPI_COMM_WORLD, s, domain, tol);
+  const int ranks = ddem::size_of(MPI_COMM_WORLD);
+  if (rank == 0) {
+    char took[64];
+    std::snprintf(took, sizeof took, " (%.1f s on %d rank%s)", seconds, ranks,
+                  ranks > 1 ? "s" : "");
+    print_statistics(
+        "ddem generate: " + (sc.title.empty() ? sc.file : sc.title) + took, st,
+        std::string(sc.specimen.packing ? "" : "porosity in the spheres' bounding box; ") +
+            (a.gap_tolerance >= 0 ? "gap tolerance from --gap-tolerance"
+                                  : "gap tolerance from material.bond.gap_tolerance"));
+    std::fflush(stdout);
+  }
+  const ddem::Provenance provenance = ddem::make_provenance(MPI_COMM_WORLD, a.argv, a.overrides);
+  ddem::write_specimen_file(MPI_COMM_WORLD, a.out, s, &provenance);
+  if (rank == 0)
+    std::printf("wrote %lld particles to %s\n", static_cast<long long>(st.particles),
+                a.out.c_str());
   return 0;
 }
 
+/// Collective: work()'s exit code, the same on every rank. Bad input (thrown by every rank
+/// alike) is printed by rank 0; an output failure (OutputError, thrown by every rank together)
+/// as well, ending the job with MPI_Abort if HDF5 was left holding the file open (it would wait
+/// in MPI_Finalize forever); any other failure by the rank that met it, then MPI_Abort.
+template <class Work>
+int collective_exit_code(int rank, Work work) {
+  try {
+    return work();
+  } catch (const ddem::InputError& e) {
+    if (rank == 0) print_error(e.what());
+    return 2;
+  } catch (const ddem::OutputError& e) {
+    if (rank == 0) print_error(e.what());
+    std::fflush(stderr);
+    int left_open = ddem::hdf5_file_left_open() ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &left_open, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    if (left_open) MPI_Abort(MPI_COMM_WORLD, 1);
+    return 1;
+  } catch (const std::exception& e) {
+    print_error(e.what());
+    std::fflush(stderr);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  return 1;
+}
+
 /// `ddem generate` on every rank: the input is checked by all (one message, from the lowest
-/// rank that found a fault), the specimen built together, the rest done by rank 0.
+/// rank that found a fault), then the specimen built, described and written together.
 int generate_command(int argc, char** argv, int rank) {
   SpecimenArgs a;
   ddem::Scenario sc;
@@ -226,49 +242,46 @@ int generate_command(int argc, char** argv, int rank) {
     if (rank == 0) print_error(error);
     return finish_on_rank0(2);
   }
-  int code = 0;
   const auto started = std::chrono::steady_clock::now();
-  ddem::SpecimenParticles s;
-  try {  // the same input on every rank: an InputError is thrown by all of them alike
-    s = build_on_ranks(sc, a.quiet, rank);
-  } catch (const ddem::InputError& e) {
-    if (rank == 0) print_error(e.what());
-    return finish_on_rank0(2);
-  } catch (const std::exception& e) {
-    print_error(e.what());
-    MPI_Abort(MPI_COMM_WORLD, 1);
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  if (rank == 0) code = exit_code_of([&] { return report_and_write(a, sc, s, seconds); });
-  return finish_on_rank0(code);
+  const int code = collective_exit_code(rank, [&] {
+    // The same input on every rank: an InputError is thrown by all of them alike.
+    const ddem::SpecimenSlice s = build_on_ranks(sc, a.quiet, rank);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    return report_and_write(a, sc, s, seconds, rank);
+  });
+  MPI_Finalize();
+  return code;
 }
 
-int specimen_file_statistics(const SpecimenArgs& a) {
-  const ddem::SpecimenParticles s = ddem::read_specimen_file(a.input);
-  ddem::check_particle_extent(s, a.input);
+/// Collective: `ddem stats`, each rank reading its share of the file.
+int specimen_file_statistics(const SpecimenArgs& a, int rank) {
+  ddem::SpecimenSpec spec;  // the default particle limit, as for any specimen file
+  spec.file = a.input;
+  const ddem::SpecimenSlice s = ddem::build_specimen_slice(MPI_COMM_WORLD, spec);
   const double tol = a.gap_tolerance >= 0 ? a.gap_tolerance : 0.05;
-  const ddem::DomainSpec domain = a.domain              ? *a.domain
-                                  : a.bounding_cylinder ? ddem::bounding_cylinder_of_spheres(s)
-                                                        : ddem::bounding_box_of_spheres(s);
-  const auto st = ddem::specimen_statistics(s, domain, tol);
-  print_statistics("ddem stats: " + a.input, st,
-                   a.domain              ? "porosity in the given domain"
-                   : a.bounding_cylinder ? "porosity in the spheres' bounding cylinder"
-                                         : "porosity in the spheres' bounding box");
+  const ddem::DomainSpec domain = a.domain ? *a.domain
+                                  : a.bounding_cylinder
+                                      ? ddem::bounding_cylinder_of_spheres(MPI_COMM_WORLD, s)
+                                      : ddem::bounding_box_of_spheres(MPI_COMM_WORLD, s);
+  const auto st = ddem::specimen_statistics(MPI_COMM_WORLD, s, domain, tol);
+  if (rank == 0)
+    print_statistics("ddem stats: " + a.input, st,
+                     a.domain              ? "porosity in the given domain"
+                     : a.bounding_cylinder ? "porosity in the spheres' bounding cylinder"
+                                           : "porosity in the spheres' bounding box");
   return 0;
 }
 
 }  // namespace
 
-// generate: on every rank (generate_command). stats: everything on rank 0, one message and
-// exit code 2 for bad input. Every rank returns the same code.
+// Both on every rank; every rank returns the same code.
 int specimen_command(int argc, char** argv, int rank) {
   if (std::string(argv[1]) == "generate") return generate_command(argc, argv, rank);
-  int code = 0;
-  if (rank == 0)
-    code = exit_code_of([&] { return specimen_file_statistics(parse_specimen_args(argc, argv)); });
-  return finish_on_rank0(code);
+  const int code = collective_exit_code(
+      rank, [&] { return specimen_file_statistics(parse_specimen_args(argc, argv), rank); });
+  MPI_Finalize();
+  return code;
 }
 
 }  // namespace ddem::cli

@@ -466,6 +466,7 @@ void write_checkpoint(MPI_Comm comm, const std::string& path, const CheckpointDa
     write_wall_springs(f, d.wall_springs);
     if (provenance) f.provenance(*provenance);
     f.close();
+    f.verify_read_back();  // before it may replace the previous checkpoint
   } catch (const std::exception& e) {
     error = e.what();  // the same on every rank: the calls above are collective
   }

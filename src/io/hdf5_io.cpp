@@ -136,8 +136,64 @@ std::int64_t ParallelWriter::dataset(const char* name, hid_t file_type, hid_t me
     MPI_Allreduce(MPI_IN_PLACE, &sum, 1, MPI_UINT64_T, MPI_BXOR, comm_);
     sum = finish_checksum(sum, static_cast<std::uint64_t>(n_global));
     scalar_attribute_on(dset.get(), "checksum", H5T_STD_U64LE, H5T_NATIVE_UINT64, &sum, what);
+    written_.push_back({name, mem_type, cols});
   }
   return offset;
+}
+
+void ParallelWriter::verify_read_back() {
+  int size = 1;
+  MPI_Comm_size(comm_, &size);
+  const Part part{static_cast<std::size_t>(rank_), static_cast<std::size_t>(size)};
+  std::vector<std::uint64_t> sums(written_.size(), 0), stored(written_.size(), 0),
+      total(written_.size(), 0);
+  std::string error;
+  try {
+    const QuietErrors quiet;
+    const Reader in(path_);
+    for (std::size_t d = 0; d < written_.size(); ++d) {
+      const Written& w = written_[d];
+      Rows rows;
+      const auto sum_of = [&](const auto& values) {
+        sums[d] = rows_checksum(rows.begin, values.data(), rows.size(), w.cols * sizeof(values[0]));
+      };
+      if (H5Tequal(w.mem_type, H5T_NATIVE_DOUBLE) > 0)
+        sum_of(in.doubles(w.name.c_str(), w.cols, part, rows));
+      else if (H5Tequal(w.mem_type, H5T_NATIVE_INT64) > 0)
+        sum_of(in.int64s(w.name.c_str(), w.cols, part, rows));
+      else if (H5Tequal(w.mem_type, H5T_NATIVE_INT32) > 0)
+        sum_of(in.int32s(w.name.c_str(), w.cols, part, rows));
+      else if (H5Tequal(w.mem_type, H5T_NATIVE_UINT8) > 0 ||
+               H5Tequal(w.mem_type, H5T_NATIVE_UCHAR) > 0)
+        sum_of(in.uint8s(w.name.c_str(), w.cols, part, rows));
+      else
+        throw std::runtime_error("dataset '" + w.name + "': no read-back for its element type");
+      stored[d] = in.checksum_of(w.name.c_str());
+      total[d] = rows.total;
+    }
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  // The lowest failing rank's message, on every rank.
+  int failed = error.empty() ? size : rank_;
+  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MIN, comm_);
+  if (failed < size) {
+    int length = static_cast<int>(error.size());
+    MPI_Bcast(&length, 1, MPI_INT, failed, comm_);
+    error.resize(static_cast<std::size_t>(length));
+    MPI_Bcast(error.data(), length, MPI_CHAR, failed, comm_);
+  } else {
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), static_cast<int>(sums.size()), MPI_UINT64_T, MPI_BXOR,
+                  comm_);
+    for (std::size_t d = 0; d < written_.size() && error.empty(); ++d)
+      if (finish_checksum(sums[d], total[d]) != stored[d])
+        error = "dataset '" + written_[d].name + "' reads back differently";
+  }
+  if (error.empty()) return;
+  throw OutputError(named() +
+                    ": written without an error reported, but it does not read back "
+                    "as written (" +
+                    error + "): a write failed unnoticed, a full disk say");
 }
 
 void ParallelWriter::scalar_attribute(const char* name, hid_t file_type, hid_t mem_type,
@@ -261,8 +317,8 @@ void ParallelWriter::check_all(herr_t status, const std::string& what) {
   std::string message;
   if (status < 0) {
     const std::string detail = take_error(), reason = write_errno_text(err);
-    message = named() + ": failed to " + what +
-              (reason.empty() ? "" : ": " + reason) + (detail.empty() ? "" : " (" + detail + ")");
+    message = named() + ": failed to " + what + (reason.empty() ? "" : ": " + reason) +
+              (detail.empty() ? "" : " (" + detail + ")");
   }
   // One reduction when all went well; the lowest failing rank's message otherwise.
   if (std::string first = first_error(comm_, message); !first.empty()) {

@@ -128,6 +128,12 @@ class ParallelWriter {
   /// From now on every dataset gets a uint64 attribute `checksum` (rows_checksum over all
   /// ranks' rows, finish_checksum), the value of its elements in memory type.
   void enable_checksums() { checksums_ = true; }
+  /// Collective, after close(): the file read back (each rank an even share of every dataset
+  /// written with a checksum) must give the checksums stored. Some MPI-IO layers lose a failed
+  /// write: Open MPI 4.1's OMPIO, on 3 or more ranks and a full disk, reports success and
+  /// leaves datasets missing. A file that does not read back as written throws OutputError on
+  /// every rank, naming the file and the first dataset that differs (the caller removes it).
+  void verify_read_back();
 
  private:
   /// "label 'file'" for messages; a .tmp file is named as the file it was to become.
@@ -143,9 +149,15 @@ class ParallelWriter {
   void scalar_attribute_on(hid_t loc, const char* name, hid_t file_type, hid_t mem_type,
                            const void* value, const std::string& owner);
 
+  struct Written {
+    std::string name;
+    hid_t mem_type;
+    std::size_t cols;
+  };
   MPI_Comm comm_;
   int rank_ = 0;
   bool checksums_ = false;
+  std::vector<Written> written_;  // datasets with a checksum, for verify_read_back
   std::string path_, label_;
   Handle file_, dxpl_, dcpl_, lcpl_;
 };

@@ -99,6 +99,7 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
 
   h5::QuietErrors quiet;
   h5::ParallelWriter file(comm, tmp_path.string(), "HDF5 snapshot");
+  file.enable_checksums();  // for verify_read_back
   const auto put = [&](const char* name, hid_t file_type, hid_t mem_type, std::size_t cols,
                        const void* data, const char* components = nullptr) {
     file.dataset(name, file_type, mem_type, cols, n, data, components);
@@ -126,6 +127,7 @@ void write_snapshot_file(MPI_Comm comm, const fs::path& tmp_path, const Particle
   file.scalar_attribute("n_particles", H5T_STD_I64LE, H5T_NATIVE_INT64, &rows.n_global);
   if (provenance) file.provenance(*provenance);
   file.close();
+  file.verify_read_back();
 }
 
 }  // namespace

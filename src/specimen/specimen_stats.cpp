@@ -4,10 +4,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 
-#include "neighbor/cell_grid.hpp"
+#include "ddem/core/particles.hpp"
+#include "ddem/parallel/exact_sum.hpp"
+#include "ddem/parallel/halo.hpp"
 #include "ddem/specimen/packing.hpp"
+#include "neighbor/cell_grid.hpp"
 
 namespace ddem {
 
@@ -28,22 +32,48 @@ bool inside(const DomainSpec& d, const Vec3& x, double r) {
 
 }  // namespace
 
-DomainSpec bounding_box_of_spheres(const SpecimenParticles& s) {
-  if (s.size() == 0) throw InputError("specimen statistics: expected at least one particle");
-  DomainSpec d;
-  d.shape = DomainSpec::Shape::box;
-  d.min = s.x[0] - Vec3{s.radius[0], s.radius[0], s.radius[0]};
-  d.max = s.x[0] + Vec3{s.radius[0], s.radius[0], s.radius[0]};
+namespace {
+
+// A serial particle list as a slice of one process (ids by position).
+SpecimenSlice whole(const SpecimenParticles& s) {
+  SpecimenSlice slice;
+  slice.x = s.x;
+  slice.radius = s.radius;
+  slice.id.resize(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) slice.id[i] = static_cast<std::int64_t>(i);
+  slice.n_global = static_cast<std::int64_t>(s.size());
+  return slice;
+}
+
+std::int64_t global_count(MPI_Comm comm, const SpecimenSlice& slice) {
+  std::int64_t n = static_cast<std::int64_t>(slice.size());
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, comm);
+  if (n == 0) throw InputError("specimen statistics: expected at least one particle");
+  return n;
+}
+
+}  // namespace
+
+DomainSpec bounding_box_of_spheres(MPI_Comm comm, const SpecimenSlice& s) {
+  global_count(comm, s);
+  // Minima as maxima of negatives: one reduction for the six bounds.
+  double bounds[6];
+  for (int k = 0; k < 6; ++k) bounds[k] = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < s.size(); ++i)
     for (int k = 0; k < 3; ++k) {
-      d.min[k] = std::min(d.min[k], s.x[i][k] - s.radius[i]);
-      d.max[k] = std::max(d.max[k], s.x[i][k] + s.radius[i]);
+      bounds[k] = std::max(bounds[k], -(s.x[i][k] - s.radius[i]));
+      bounds[3 + k] = std::max(bounds[3 + k], s.x[i][k] + s.radius[i]);
     }
+  MPI_Allreduce(MPI_IN_PLACE, bounds, 6, MPI_DOUBLE, MPI_MAX, comm);
+  DomainSpec d;
+  d.shape = DomainSpec::Shape::box;
+  d.min = {-bounds[0], -bounds[1], -bounds[2]};
+  d.max = {bounds[3], bounds[4], bounds[5]};
   return d;
 }
 
-DomainSpec bounding_cylinder_of_spheres(const SpecimenParticles& s) {
-  const DomainSpec box = bounding_box_of_spheres(s);
+DomainSpec bounding_cylinder_of_spheres(MPI_Comm comm, const SpecimenSlice& s) {
+  const DomainSpec box = bounding_box_of_spheres(comm, s);
   DomainSpec d;
   d.shape = DomainSpec::Shape::cylinder;
   d.base = {0.5 * (box.min.x + box.max.x), 0.5 * (box.min.y + box.max.y), box.min.z};
@@ -53,63 +83,119 @@ DomainSpec bounding_cylinder_of_spheres(const SpecimenParticles& s) {
     const double dx = s.x[i].x - d.base.x, dy = s.x[i].y - d.base.y;
     reach = std::max(reach, std::sqrt(dx * dx + dy * dy) + s.radius[i]);
   }
+  MPI_Allreduce(MPI_IN_PLACE, &reach, 1, MPI_DOUBLE, MPI_MAX, comm);
   d.diameter = 2.0 * reach;
   return d;
 }
 
-SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainSpec& domain,
-                                       double gap_tolerance) {
-  if (s.size() == 0) throw InputError("specimen statistics: expected at least one particle");
+DomainSpec bounding_box_of_spheres(const SpecimenParticles& s) {
+  return bounding_box_of_spheres(MPI_COMM_SELF, whole(s));
+}
+
+DomainSpec bounding_cylinder_of_spheres(const SpecimenParticles& s) {
+  return bounding_cylinder_of_spheres(MPI_COMM_SELF, whole(s));
+}
+
+namespace {
+
+// The radius distribution and the solid volume (exact sums).
+void radius_statistics(MPI_Comm comm, const SpecimenSlice& s, SpecimenStatistics& st) {
+  double extremes[2] = {-std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};  // -min, max
+  for (double r : s.radius) {
+    extremes[0] = std::max(extremes[0], -r);
+    extremes[1] = std::max(extremes[1], r);
+  }
+  MPI_Allreduce(MPI_IN_PLACE, extremes, 2, MPI_DOUBLE, MPI_MAX, comm);
+  st.min_radius = -extremes[0];
+  st.max_radius = extremes[1];
+  const double r_max = st.max_radius;
+  ExactSum sums(std::vector<double>{r_max, 4.0 / 3.0 * kPi * r_max * r_max * r_max});
+  for (double r : s.radius) {
+    sums.add(0, r);
+    sums.add(1, 4.0 / 3.0 * kPi * r * r * r);
+  }
+  const std::vector<double> total = sums.global(comm);
+  const double n = static_cast<double>(st.particles);
+  st.mean_radius = total[0] / n;
+  st.solid_volume = total[1];
+  ExactSum squares(1, r_max * r_max);  // |r - mean| <= r_max
+  for (double r : s.radius) squares.add(0, (r - st.mean_radius) * (r - st.mean_radius));
+  st.std_dev = std::sqrt(squares.global(comm)[0] / n);
+  st.cov = st.std_dev / st.mean_radius;
+  st.radius_ratio = st.max_radius / st.min_radius;
+}
+
+// Contacts and overlaps. Pairs across ranks: ghosts within the largest counted distance, every
+// pair counted by the rank owning its lower id. Every counted pair is closer than
+// (rho_i + rho_j)(1 + tol / 2) <= 2 rho_max (1 + tol / 2).
+void pair_statistics(MPI_Comm comm, const SpecimenSlice& s, SpecimenStatistics& st) {
+  const double edge = 2.0 * st.max_radius * (1.0 + 0.5 * st.gap_tolerance);
+  ParticleStore p;
+  p.resize(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) p.set_at_rest(i, s.id[i], s.x[i], s.radius[i], 1.0);
+  p.n_owned = s.size();
+  Halo halo(comm);
+  halo.build(p, edge);
+  // Bounds: an overlap ratio is below (rho_i + rho_j) / min(rho_i, rho_j) <= 2 rho_max / rho_min,
+  // a lens below the smaller sphere (twice that for the round-off).
+  const double r_max = st.max_radius;
+  ExactSum sums(std::vector<double>{ExactSum::kIntegerBound, ExactSum::kIntegerBound,
+                                    2.0 * r_max / st.min_radius,
+                                    8.0 / 3.0 * kPi * r_max * r_max * r_max});
+  double max_overlap = 0;
+  detail::CellGrid(p.x, edge).for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
+    if ((p.gid[i] < p.gid[j] ? i : j) >= p.n_owned) return;  // the other rank counts it
+    const double ri = p.radius[i], rj = p.radius[j];
+    const double gap = norm(p.x[j] - p.x[i]) - ri - rj;
+    if (gap > st.gap_tolerance * 0.5 * (ri + rj)) return;
+    sums.add(0, 1.0);
+    if (gap >= 0) return;
+    const double ratio = -gap / std::min(ri, rj);
+    sums.add(1, 1.0);
+    sums.add(2, ratio);
+    max_overlap = std::max(max_overlap, ratio);
+    // The lens common to two spheres at distance d (sum of its two caps).
+    const double d = ri + rj + gap, h = -gap;
+    sums.add(3, kPi * h * h * (d * d + 2 * d * (ri + rj) - 3 * (ri - rj) * (ri - rj)) / (12 * d));
+  });
+  const std::vector<double> total = sums.global(comm);
+  MPI_Allreduce(MPI_IN_PLACE, &max_overlap, 1, MPI_DOUBLE, MPI_MAX, comm);
+  st.contacts = static_cast<std::int64_t>(total[0]);
+  st.overlapping = static_cast<std::int64_t>(total[1]);
+  st.max_overlap = max_overlap;
+  st.lens_volume = total[3];
+  st.coordination = 2.0 * static_cast<double>(st.contacts) / static_cast<double>(st.particles);
+  st.mean_overlap = st.overlapping > 0 ? total[2] / static_cast<double>(st.overlapping) : 0.0;
+}
+
+}  // namespace
+
+// Every sum is exact (ExactSum): the same bits on any number of ranks and any distribution.
+SpecimenStatistics specimen_statistics(MPI_Comm comm, const SpecimenSlice& s,
+                                       const DomainSpec& domain, double gap_tolerance) {
   if (!(gap_tolerance >= 0 && std::isfinite(gap_tolerance)))
     throw InputError("specimen statistics: gap tolerance: expected a number >= 0, got " +
                      std::to_string(gap_tolerance));
   SpecimenStatistics st;
-  const std::size_t n = s.size();
-  st.particles = static_cast<std::int64_t>(n);
+  st.particles = global_count(comm, s);
   st.gap_tolerance = gap_tolerance;
-  st.min_radius = st.max_radius = s.radius[0];
-  double sum = 0;
-  for (double r : s.radius) {
-    sum += r;
-    st.min_radius = std::min(st.min_radius, r);
-    st.max_radius = std::max(st.max_radius, r);
-    st.solid_volume += 4.0 / 3.0 * kPi * r * r * r;
-  }
-  st.mean_radius = sum / static_cast<double>(n);
-  double squares = 0;
-  for (double r : s.radius) squares += (r - st.mean_radius) * (r - st.mean_radius);
-  st.std_dev = std::sqrt(squares / static_cast<double>(n));
-  st.cov = st.std_dev / st.mean_radius;
-  st.radius_ratio = st.max_radius / st.min_radius;
-
-  // Every counted pair is closer than (rho_i + rho_j)(1 + tol / 2) <= 2 rho_max (1 + tol / 2).
-  const double edge = 2.0 * st.max_radius * (1.0 + 0.5 * gap_tolerance);
-  double overlap_sum = 0;
-  detail::CellGrid(s.x, edge).for_each_candidate_pair([&](std::uint32_t i, std::uint32_t j) {
-    const double ri = s.radius[i], rj = s.radius[j];
-    const double gap = norm(s.x[j] - s.x[i]) - ri - rj;
-    if (gap > gap_tolerance * 0.5 * (ri + rj)) return;
-    ++st.contacts;
-    if (gap < 0) {
-      const double ratio = -gap / std::min(ri, rj);
-      ++st.overlapping;
-      overlap_sum += ratio;
-      st.max_overlap = std::max(st.max_overlap, ratio);
-      // The lens common to two spheres at distance d (sum of its two caps).
-      const double d = ri + rj + gap, h = -gap;
-      st.lens_volume +=
-          kPi * h * h * (d * d + 2 * d * (ri + rj) - 3 * (ri - rj) * (ri - rj)) / (12 * d);
-    }
-  });
-  st.coordination = 2.0 * static_cast<double>(st.contacts) / static_cast<double>(n);
-  st.mean_overlap = st.overlapping > 0 ? overlap_sum / static_cast<double>(st.overlapping) : 0.0;
-
+  radius_statistics(comm, s, st);
+  pair_statistics(comm, s, st);
   st.domain = domain;
   st.domain_volume = domain_volume(domain);
   st.porosity = 1.0 - st.solid_volume / st.domain_volume;
   st.porosity_overlaps_once = 1.0 - (st.solid_volume - st.lens_volume) / st.domain_volume;
-  for (std::size_t i = 0; i < n; ++i) st.outside += inside(domain, s.x[i], s.radius[i]) ? 0 : 1;
+  std::int64_t outside = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) outside += inside(domain, s.x[i], s.radius[i]) ? 0 : 1;
+  MPI_Allreduce(MPI_IN_PLACE, &outside, 1, MPI_INT64_T, MPI_SUM, comm);
+  st.outside = outside;
   return st;
+}
+
+SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainSpec& domain,
+                                       double gap_tolerance) {
+  return specimen_statistics(MPI_COMM_SELF, whole(s), domain, gap_tolerance);
 }
 
 std::string format_statistics(const SpecimenStatistics& st) {

@@ -357,6 +357,21 @@ class Cli(unittest.TestCase):
         self.assertIn("on 3 ranks)", out4)
         rows = lambda p: [l for l in open(p).read().splitlines() if not l.startswith("#")]
         self.assertEqual(rows(csv3), rows(csv_path))
+        # The statistics are reductions over the slices with exact sums: every figure is the
+        # same on 1 and 3 ranks (the table after the title line, which names the rank count),
+        # for `generate` and for `stats` reading the file by slices.
+        table = lambda text: text.split("\n", 1)[1].rsplit("wrote", 1)[0]
+        self.assertEqual(table(out4), table(out3))
+        stats_out = []
+        for np in (1, 3):
+            code, out5, err = run(["stats", h5, "--bounding-cylinder", "--gap-tolerance", "0.2"],
+                                  np=np)
+            self.assertEqual(code, 0, msg=err)
+            self.assertEqual(out5.count("ddem stats:"), 1)
+            stats_out.append(out5)
+        self.assertEqual(stats_out[0], stats_out[1])
+        self.assertIn("Number of particles, N_p                %d" % n, stats_out[0])
+        self.assertFalse([f for f in os.listdir(self.dir) if f.endswith(".tmp")])
         # Errors: one message, exit code 2.
         self.assert_input_error(["stats", os.path.join(self.dir, "nope.h5")],
                                 "cannot open particle file", "nope.h5")

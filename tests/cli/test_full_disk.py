@@ -152,12 +152,18 @@ class FullDisk(unittest.TestCase):
                          series_rows(os.path.join(self.reference, "out", "series.csv")))
 
     def test_generated_specimen_on_a_full_disk(self):
-        # ddem generate: an output failure too (exit 1, not the 2 of bad input).
-        work = fresh("enospc_generate")
-        code, err = run_ddem(["generate", "scenario.yaml", "--out", "specimen.csv"], work,
-                             shim_env("specimen.csv"))
-        self.assert_one_output_error(code, err, "cannot write particle file 'specimen.csv'",
-                                     NO_SPACE)
+        # ddem generate: an output failure too (exit 1, not the 2 of bad input), in either
+        # format; the file is written as FILE.tmp and renamed once whole, so nothing is left.
+        cases = [("specimen.csv", "cannot write particle file 'specimen.csv'"),
+                 ("specimen.h5", "particle file 'specimen.h5' (its temporary copy removed): "
+                                 "failed to write")]
+        for name, fragment in cases:
+            with self.subTest(file=name):
+                work = fresh("enospc_generate_" + name.replace(".", "_"))
+                code, err = run_ddem(["generate", "scenario.yaml", "--out", name], work,
+                                     shim_env(name + ".tmp"))
+                self.assert_one_output_error(code, err, fragment, NO_SPACE)
+                self.assertEqual(sorted(os.listdir(work)), ["scenario.yaml"])
 
     def test_file_size_limit(self):
         # ulimit -f of 24 kB: the snapshots (15 kB) and the checkpoint (20 kB) fit, the growing

@@ -1,6 +1,9 @@
 #pragma once
 // Specimen files: CSV (x,y,z,radius) and HDF5 (datasets `position`, `radius`, optional `bonds`).
-// Serial; call from one rank to write, from any number of ranks to read.
+// The whole-specimen functions are serial (call from one rank to write, from any number of
+// ranks to read); write_specimen_file(comm, ...) writes a distributed specimen in parallel.
+#include <mpi.h>
+
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -73,6 +76,14 @@ std::string particle_extent_error(const std::vector<Vec3>& x, const std::vector<
 /// write_specimen_hdf5 (with `provenance`) for .h5 / .hdf5 paths, write_particle_csv otherwise.
 void write_specimen_file(const std::string& path, const SpecimenParticles& s,
                          const Provenance* provenance = nullptr);
+
+/// Collective over comm: writes a specimen spread over the ranks, the slices stacked in rank
+/// order, in the format write_specimen_file gives a whole one. HDF5: one parallel write, each
+/// rank its rows (hyperslabs). CSV: rank 0 writes, receiving the other ranks' rows one rank at a
+/// time (no rank holds more than its own slice and one other's text). A failure (a full disk,
+/// say) throws OutputError on every rank with the same message.
+void write_specimen_file(MPI_Comm comm, const std::string& path, const SpecimenSlice& s,
+                         const Provenance* provenance);
 
 /// Reads `x,y,z,radius[,id]` rows (m). A first line that does not parse as numbers is a header;
 /// blank lines and lines starting with '#' are skipped. If ids are given they must be a

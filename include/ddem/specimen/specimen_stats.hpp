@@ -1,6 +1,8 @@
 #pragma once
 // Specimen statistics in the form of the paper's Table 2 (Rojek et al. 2021): radius
 // distribution, contacts, coordination number and porosity of any particle list.
+#include <mpi.h>
+
 #include <cstdint>
 #include <string>
 
@@ -36,16 +38,28 @@ struct SpecimenStatistics {
   std::int64_t outside = 0;  ///< spheres not entirely inside the domain
 };
 
-/// The statistics of `s` (at least one particle) with porosity relative to `domain`.
+/// Collective over comm: the statistics of a specimen spread over the ranks, `s` this rank's
+/// share (any distribution, ids unique; at least one particle in all), with porosity relative
+/// to `domain`. No rank holds more than its share plus the ghosts within 2 rho_max (1 + tol/2);
+/// every sum is exact, so the values are the same, bit for bit, on any number of ranks and any
+/// distribution of the particles.
+SpecimenStatistics specimen_statistics(MPI_Comm comm, const SpecimenSlice& s,
+                                       const DomainSpec& domain, double gap_tolerance);
+
+/// The same for a whole particle list on one process (ids by position).
 SpecimenStatistics specimen_statistics(const SpecimenParticles& s, const DomainSpec& domain,
                                        double gap_tolerance);
 
 /// The smallest box containing every sphere: [min(x - rho), max(x + rho)] per axis.
 DomainSpec bounding_box_of_spheres(const SpecimenParticles& s);
+/// Collective: the same for a specimen spread over the ranks of comm.
+DomainSpec bounding_box_of_spheres(MPI_Comm comm, const SpecimenSlice& s);
 
 /// A cylinder around the spheres, axis z through the x-y centre of bounding_box_of_spheres:
 /// diameter 2 max(sqrt(dx^2 + dy^2) + rho), bottom at min(z - rho), top at max(z + rho).
 DomainSpec bounding_cylinder_of_spheres(const SpecimenParticles& s);
+/// Collective: the same for a specimen spread over the ranks of comm.
+DomainSpec bounding_cylinder_of_spheres(MPI_Comm comm, const SpecimenSlice& s);
 
 /// A table like the paper's Table 2 (lengths in mm), one "name  value" line per row.
 std::string format_statistics(const SpecimenStatistics& st);
