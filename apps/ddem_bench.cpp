@@ -1,9 +1,11 @@
 // Benchmark: time per particle-step of the whole step and of each phase, for rigid and
-// deformable particles on a bonded lattice (simple cubic or face-centred cubic), and memory per
-// particle. Prints figures; asserts nothing about speed.
+// deformable particles on a bonded lattice (simple cubic or face-centred cubic) or a bonded
+// particle file (a dense packing from `ddem generate`), and memory per particle. Prints figures;
+// asserts nothing about speed.
 //   ddem_bench [--n EDGE] [--steps S] [--mode both|rigid|deformable] [--warmup W]
-//              [--lattice sc|fcc]
-//   (default EDGE 47 -> 103,823 particles, S 200, both, W 15 EDGE, sc)
+//              [--lattice sc|fcc | --specimen FILE.{h5,csv}]
+//   (default EDGE 47 -> 103,823 particles, S 200, both, W 15 EDGE or 300 for a file, sc; a file
+//   is bonded where the gap is at most 5% of the pair's mean radius, Table 2's rule)
 // Besides the human-readable line, every measurement prints one machine-readable line
 //   BENCH {"lattice": ..., "mode": ..., "ranks": ..., "step_us": ..., "phase_us": {...}, ...}
 // (JSON after the tag; times in microseconds per particle-step, wall time of the slowest rank
@@ -22,14 +24,21 @@
 
 namespace {
 
-ddem::Scenario lattice_scenario(int edge, bool deformable, ddem::LatticeType type) {
+// The lattice of `edge`^3 cells, or the particle file `specimen` when it is not empty.
+ddem::Scenario bench_scenario(int edge, bool deformable, ddem::LatticeType type,
+                              const std::string& specimen) {
   ddem::Scenario sc;
   sc.file = "<benchmark>";
-  ddem::LatticeSpec lat;
-  lat.type = type;
-  lat.counts = {edge, edge, edge};
-  lat.radius = 1e-3;
-  sc.specimen.lattice = lat;
+  if (specimen.empty()) {
+    ddem::LatticeSpec lat;
+    lat.type = type;
+    lat.counts = {edge, edge, edge};
+    lat.radius = 1e-3;
+    sc.specimen.lattice = lat;
+  } else {
+    sc.specimen.file = specimen;
+    sc.material.bond.gap_tolerance = 0.05;
+  }
   sc.material.density = 9899;
   sc.material.kn = 1e8;
   sc.material.kt_over_kn = 0.1;
@@ -75,7 +84,8 @@ struct BenchCase {
   int edge, steps, warmup;
   bool deformable;
   ddem::LatticeType lattice;
-  const char* lattice_name;
+  const char* lattice_name;  ///< "sc", "fcc" or "packing" (a file)
+  std::string specimen;      ///< the particle file, or empty for a lattice
 };
 
 // The machine-readable line: every phase per particle-step (rank 0's timers).
@@ -107,7 +117,8 @@ ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
 
 Figures measure(const BenchCase& c, int rank, int ranks) {
   const long rss0 = rss_kib();
-  ddem::Simulation sim(MPI_COMM_WORLD, lattice_scenario(c.edge, c.deformable, c.lattice));
+  ddem::Simulation sim(MPI_COMM_WORLD,
+                       bench_scenario(c.edge, c.deformable, c.lattice, c.specimen));
   // Warm-up long enough for the loading wave from the top to cross the specimen, so that every
   // contact carries force, velocity and (DDEM) strain when the timing starts.
   for (int s = 0; s < c.warmup; ++s) sim.step();
@@ -154,7 +165,7 @@ int main(int argc, char** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   int edge = 47, steps = 200, warmup = -1;
-  std::string mode = "both", lattice = "sc";
+  std::string mode = "both", lattice = "sc", specimen;
   bool ok = true;
   for (int k = 1; k < argc && ok; ++k) {
     if (!std::strcmp(argv[k], "--n") && k + 1 < argc)
@@ -167,6 +178,8 @@ int main(int argc, char** argv) {
       warmup = std::atoi(argv[++k]);
     else if (!std::strcmp(argv[k], "--lattice") && k + 1 < argc)
       lattice = argv[++k];
+    else if (!std::strcmp(argv[k], "--specimen") && k + 1 < argc)
+      specimen = argv[++k];
     else
       ok = false;
   }
@@ -177,26 +190,34 @@ int main(int argc, char** argv) {
     if (rank == 0)
       std::fprintf(stderr,
                    "usage: ddem_bench [--n EDGE >= 2] [--steps S >= 1] "
-                   "[--mode both|rigid|deformable] [--warmup W] [--lattice sc|fcc]\n");
+                   "[--mode both|rigid|deformable] [--warmup W] "
+                   "[--lattice sc|fcc | --specimen FILE.{h5,csv}]\n");
     MPI_Finalize();
     return 2;
   }
-  if (warmup < 0) warmup = 15 * edge;  // ~ two wave transits of the lattice height
+  // ~ two wave transits of the lattice height; a file's specimen is not known before it is read.
+  if (warmup < 0) warmup = specimen.empty() ? 15 * edge : 300;
   const auto type =
       lattice == "fcc" ? ddem::LatticeType::face_centred_cubic : ddem::LatticeType::simple_cubic;
-  BenchCase c{edge, steps, warmup, false, type, lattice.c_str()};
-  if (mode != "both") {
-    c.deformable = mode == "deformable";
-    measure(c, rank, ranks);
-    MPI_Finalize();
-    return 0;
+  BenchCase c{edge, steps, warmup, false, type, specimen.empty() ? lattice.c_str() : "packing",
+              specimen};
+  int code = 0;
+  try {  // a missing or bad particle file: the same InputError on every rank
+    if (mode != "both") {
+      c.deformable = mode == "deformable";
+      measure(c, rank, ranks);
+    } else {
+      const Figures rigid = measure(c, rank, ranks);
+      c.deformable = true;
+      const Figures deform = measure(c, rank, ranks);
+      if (rank == 0)
+        std::printf("DDEM overhead over rigid particles (whole step, same run): %+.1f%%\n",
+                    100.0 * (deform.step_us / rigid.step_us - 1.0));
+    }
+  } catch (const ddem::InputError& e) {
+    if (rank == 0) std::fprintf(stderr, "ddem_bench: error: %s\n", e.what());
+    code = 2;
   }
-  const Figures rigid = measure(c, rank, ranks);
-  c.deformable = true;
-  const Figures deform = measure(c, rank, ranks);
-  if (rank == 0)
-    std::printf("DDEM overhead over rigid particles (whole step, same run): %+.1f%%\n",
-                100.0 * (deform.step_us / rigid.step_us - 1.0));
   MPI_Finalize();
-  return 0;
+  return code;
 }

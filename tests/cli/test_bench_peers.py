@@ -3,13 +3,14 @@
 alternately on the same 12^3 simple-cubic lattice, 2 repeats. Checks that both codes built the
 same number of particles, that peers.csv and runs.csv hold every measurement with consistent
 minima, medians and ratios, that peers.md carries the date, machine and commit, and exit status 2
-for bad arguments and a missing LAMMPS. The figures themselves are not judged (no timed
-assertions).
+for bad arguments and a missing LAMMPS; and ddem_bench --specimen on a small bonded packing. The
+figures themselves are not judged (no timed assertions).
 
 usage: test_bench_peers.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
 import csv
 import datetime
+import json
 import os
 import shutil
 import statistics
@@ -84,6 +85,48 @@ class Peers(unittest.TestCase):
         self.assertEqual(missing.returncode, 2, missing.stderr)
         self.assertIn("LAMMPS '/nonexistent/lmp' does not exist", missing.stderr)
         self.assertEqual(len(missing.stderr.strip().splitlines()), 1, missing.stderr)
+
+
+class BenchSpecimen(unittest.TestCase):
+    """ddem_bench --specimen: a bonded particle file (a small packing from ddem generate) is
+    measured like a lattice, rigid then deformable, on 2 ranks; a missing file is exit 2 with
+    one message. The figures are not judged."""
+
+    def bench(self, *extra):
+        exe = os.path.join(os.path.dirname(ARGS.ddem), "ddem_bench")
+        cmd = [ARGS.mpiexec, "-n", "2", "--oversubscribe", exe, *extra]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                              env=cli_common.mpirun_env())
+
+    def test_a_packing_is_measured_rigid_and_deformable(self):
+        work = os.path.join(ARGS.work, "bench_specimen")
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        specimen = os.path.join(work, "packing.h5")
+        gen = subprocess.run(
+            [ARGS.mpiexec, "-n", "2", "--oversubscribe", ARGS.ddem, "generate",
+             os.path.join(ARGS.source, "examples", "bench", "packing_box.yaml"), "--out",
+             specimen, "--quiet", "--set", "specimen.packing.count=1500",
+             "--set", "specimen.packing.box.max=[0.0222,0.0222,0.0222]"],
+            capture_output=True, text=True, timeout=300, env=cli_common.mpirun_env())
+        self.assertEqual(gen.returncode, 0, gen.stdout + gen.stderr)
+        p = self.bench("--specimen", specimen, "--steps", "5", "--warmup", "5")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        lines = [json.loads(l[len("BENCH "):]) for l in p.stdout.splitlines()
+                 if l.startswith("BENCH ")]
+        self.assertEqual([l["mode"] for l in lines], ["rigid", "deformable"])
+        for l in lines:
+            self.assertEqual((l["lattice"], l["ranks"], l["particles"]), ("packing", 2, 1500))
+            self.assertGreater(l["contacts_per_particle"], 1.0, l)  # bonded: a dense packing
+            self.assertGreater(l["step_us"], 0, l)
+        self.assertIn("DDEM overhead", p.stdout)
+
+    def test_b_missing_file_is_exit_2(self):
+        p = self.bench("--specimen", "/nonexistent/packing.h5", "--steps", "5")
+        self.assertEqual(p.returncode, 2, p.stderr)
+        errors = [l for l in p.stderr.splitlines() if l.startswith("ddem_bench: error:")]
+        self.assertEqual(len(errors), 1, p.stderr)
+        self.assertIn("/nonexistent/packing.h5", errors[0])
 
 
 if __name__ == "__main__":
