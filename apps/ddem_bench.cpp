@@ -117,8 +117,7 @@ ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
 
 Figures measure(const BenchCase& c, int rank, int ranks) {
   const long rss0 = rss_kib();
-  ddem::Simulation sim(MPI_COMM_WORLD,
-                       bench_scenario(c.edge, c.deformable, c.lattice, c.specimen));
+  ddem::Simulation sim(MPI_COMM_WORLD, bench_scenario(c.edge, c.deformable, c.lattice, c.specimen));
   // Warm-up long enough for the loading wave from the top to cross the specimen, so that every
   // contact carries force, velocity and (DDEM) strain when the timing starts.
   for (int s = 0; s < c.warmup; ++s) sim.step();
@@ -199,7 +198,7 @@ int main(int argc, char** argv) {
   if (warmup < 0) warmup = specimen.empty() ? 15 * edge : 300;
   const auto type =
       lattice == "fcc" ? ddem::LatticeType::face_centred_cubic : ddem::LatticeType::simple_cubic;
-  BenchCase c{edge, steps, warmup, false, type, specimen.empty() ? lattice.c_str() : "packing",
+  BenchCase c{edge,    steps, warmup, false, type, specimen.empty() ? lattice.c_str() : "packing",
               specimen};
   int code = 0;
   try {  // a missing or bad particle file: the same InputError on every rank
