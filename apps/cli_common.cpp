@@ -118,6 +118,13 @@ void print_error(const std::string& message) {
   std::fprintf(stderr, "ddem: error: %s\n", message.c_str());
 }
 
+void abort_if_hdf5_file_left_open() {
+  int left_open = hdf5_file_left_open() ? 1 : 0;
+  std::fflush(stderr);
+  MPI_Allreduce(MPI_IN_PLACE, &left_open, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  if (left_open) MPI_Abort(MPI_COMM_WORLD, 1);
+}
+
 int finish_on_rank0(int code) {
   MPI_Bcast(&code, 1, MPI_INT, 0, MPI_COMM_WORLD);
   MPI_Finalize();
@@ -177,12 +184,7 @@ int run_in_petsc_session(const Args& args, const char* program, int rank, PetscC
                   "; the files written before are kept (the last checkpoint can be restarted "
                   "from once there is room)");
     code = 1;
-    // HDF5 would close a half-written file in MPI_Finalize, collectively, and wait forever:
-    // then every rank ends here, after rank 0's message is out.
-    int left_open = hdf5_file_left_open() ? 1 : 0;
-    std::fflush(stderr);
-    MPI_Allreduce(MPI_IN_PLACE, &left_open, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-    if (left_open) MPI_Abort(MPI_COMM_WORLD, 1);
+    abort_if_hdf5_file_left_open();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ddem: error (rank %d): %s\n", rank, e.what());
     PetscFinalize();

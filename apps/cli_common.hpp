@@ -37,6 +37,11 @@ long long parse_max_particles(const char* text);
 /// "ddem: error: MESSAGE" on stderr.
 void print_error(const std::string& message);
 
+/// Collective, after an OutputError that every rank caught: HDF5 would close a half-written
+/// file in MPI_Finalize, collectively, and wait forever; if any rank holds one, every rank ends
+/// the job here with MPI_Abort (after rank 0's message is out, which the caller printed).
+void abort_if_hdf5_file_left_open();
+
 /// Ends a command that ran on rank 0 only: every rank returns rank 0's code (collective; MPI is
 /// finalised).
 int finish_on_rank0(int code);

@@ -13,7 +13,6 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "ddem/io/output.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/parallel/collective.hpp"
 #include "ddem/parallel/exchange.hpp"
@@ -210,10 +209,7 @@ int collective_exit_code(int rank, Work work) {
     return 2;
   } catch (const ddem::OutputError& e) {
     if (rank == 0) print_error(e.what());
-    std::fflush(stderr);
-    int left_open = ddem::hdf5_file_left_open() ? 1 : 0;
-    MPI_Allreduce(MPI_IN_PLACE, &left_open, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-    if (left_open) MPI_Abort(MPI_COMM_WORLD, 1);
+    abort_if_hdf5_file_left_open();
     return 1;
   } catch (const std::exception& e) {
     print_error(e.what());

@@ -174,15 +174,8 @@ void ParallelWriter::verify_read_back() {
   } catch (const std::exception& e) {
     error = e.what();
   }
-  // The lowest failing rank's message, on every rank.
-  int failed = error.empty() ? size : rank_;
-  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MIN, comm_);
-  if (failed < size) {
-    int length = static_cast<int>(error.size());
-    MPI_Bcast(&length, 1, MPI_INT, failed, comm_);
-    error.resize(static_cast<std::size_t>(length));
-    MPI_Bcast(error.data(), length, MPI_CHAR, failed, comm_);
-  } else {
+  error = first_error(comm_, error);  // the lowest failing rank's message, on every rank
+  if (error.empty()) {
     MPI_Allreduce(MPI_IN_PLACE, sums.data(), static_cast<int>(sums.size()), MPI_UINT64_T, MPI_BXOR,
                   comm_);
     for (std::size_t d = 0; d < written_.size() && error.empty(); ++d)

@@ -210,14 +210,20 @@ bool is_hdf5_path(const std::string& path) {
   return ext == ".h5" || ext == ".hdf5";
 }
 
+int format_particle_csv_row(char (&row)[128], const Vec3& x, double radius) {
+  return std::snprintf(row, sizeof row, "%.17g,%.17g,%.17g,%.17g\n", x.x, x.y, x.z, radius);
+}
+
 void write_particle_csv(const std::string& path, const SpecimenParticles& s) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw InputError("cannot write particle file '" + path + "': " + std::strerror(errno));
   errno = 0;
-  bool ok = std::fputs("x,y,z,radius\n", f) >= 0;
-  for (std::size_t i = 0; ok && i < s.size(); ++i)
-    ok =
-        std::fprintf(f, "%.17g,%.17g,%.17g,%.17g\n", s.x[i].x, s.x[i].y, s.x[i].z, s.radius[i]) > 0;
+  bool ok = std::fputs(kParticleCsvHeader, f) >= 0;
+  char row[128];
+  for (std::size_t i = 0; ok && i < s.size(); ++i) {
+    format_particle_csv_row(row, s.x[i], s.radius[i]);
+    ok = std::fputs(row, f) >= 0;
+  }
   int err = ok ? 0 : errno;
   if (std::fclose(f) != 0 && ok) ok = false, err = errno;
   if (!ok)  // a full disk, say: an output failure (exit 1), not bad input

@@ -23,16 +23,13 @@ namespace ddem {
 
 namespace {
 
-// This rank's rows as CSV text (the serial writer's format).
+// This rank's rows as CSV text (the serial writer's rows).
 std::string csv_rows(const SpecimenSlice& s) {
   std::string text;
   text.reserve(100 * s.size());
   char row[128];
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const int n = std::snprintf(row, sizeof row, "%.17g,%.17g,%.17g,%.17g\n", s.x[i].x, s.x[i].y,
-                                s.x[i].z, s.radius[i]);
-    text.append(row, static_cast<std::size_t>(n));
-  }
+  for (std::size_t i = 0; i < s.size(); ++i)
+    text.append(row, static_cast<std::size_t>(format_particle_csv_row(row, s.x[i], s.radius[i])));
   return text;
 }
 
@@ -47,7 +44,7 @@ void write_csv_slices(MPI_Comm comm, const std::string& tmp_path, const std::str
   if (rank == 0) {
     std::FILE* f = std::fopen(tmp_path.c_str(), "w");
     int err = f ? 0 : errno;
-    bool ok = f && std::fputs("x,y,z,radius\n", f) >= 0;
+    bool ok = f && std::fputs(kParticleCsvHeader, f) >= 0;
     std::string text = csv_rows(s);
     for (int r = 0;; ++r) {
       // A failed write still receives every rank's rows: no sender is left waiting.

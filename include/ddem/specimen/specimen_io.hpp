@@ -26,6 +26,12 @@ struct SpecimenFile {
 /// True if `path` ends in .h5 or .hdf5 (any case): the HDF5 format; anything else is CSV.
 bool is_hdf5_path(const std::string& path);
 
+/// The header line of a written particle CSV file.
+inline constexpr const char* kParticleCsvHeader = "x,y,z,radius\n";
+/// One row `x,y,z,radius\n` of a written particle CSV file into `row` (every number with %.17g:
+/// reads back bit for bit with read_particle_csv); returns its length.
+int format_particle_csv_row(char (&row)[128], const Vec3& x, double radius);
+
 /// Writes the header `x,y,z,radius` and one row per particle, every number with %.17g (reads
 /// back bit for bit with read_particle_csv). Throws InputError if the file cannot be written.
 void write_particle_csv(const std::string& path, const SpecimenParticles& s);
