@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -124,6 +125,11 @@ std::vector<int> partition_graph(CoarseGraph& g, int parts, std::int64_t& edge_c
     idx_t options[METIS_NOPTIONS];
     METIS_SetDefaultOptions(options);
     options[METIS_OPTION_SEED] = 12345;  // reproducible partitions
+    // The best of three partitions: one is sometimes trapped in a worse surface (specimen 1 on
+    // 2 parts: a cut along the cylinder's axis, 23% more ghosts than across it). Each try takes
+    // rank 0 about 1.2 s per 216,000 vertices here, so above 500,000 cells (1.3e8 particles)
+    // one try only.
+    options[METIS_OPTION_NCUTS] = nvtxs <= 500000 ? 3 : 1;
     const int status = METIS_PartGraphKway(&nvtxs, &ncon, g.xadj.data(), g.adjncy.data(),
                                            g.vwgt.data(), nullptr, g.adjwgt.data(), &nparts,
                                            nullptr, nullptr, options, &objval, part.data());
@@ -224,72 +230,201 @@ std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const
   return dest;
 }
 
-void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                  int parts, Halo& halo, std::vector<double>& part, int rounds) {
-  // Partners per part of every owned particle: (part, count) lists, a few entries each.
-  std::vector<std::vector<std::pair<int, int>>> counts(p.n_owned);
-  const auto bump = [&](std::size_t i, int q) {
-    for (auto& c : counts[i])
-      if (c.first == q) {
-        ++c.second;
-        return;
-      }
-    counts[i].push_back({q, 1});
-  };
-  for (int round = 0; round < rounds; ++round) {
-    for (auto& c : counts) c.clear();
-    for (const CandidatePair& pr : pairs) {
-      if (pr.a < p.n_owned) bump(pr.a, static_cast<int>(part[pr.b]));
-      if (pr.b < p.n_owned) bump(pr.b, static_cast<int>(part[pr.a]));
-    }
-    std::vector<std::int64_t> size(static_cast<std::size_t>(parts), 0);
-    for (std::size_t i = 0; i < p.n_owned; ++i) ++size[static_cast<std::size_t>(part[i])];
-    global_sum_in_place(comm, size.data(), size.size());
-    double total = 0, largest = 0;
-    for (std::int64_t v : size) {
-      total += static_cast<double>(v);
-      largest = std::max(largest, static_cast<double>(v));
-    }
-    const double mean = total / parts;
-    std::vector<int> move(p.n_owned, -1);
-    // This rank's change of every part's size, then (last entry) its number of moves: moves
-    // both ways may leave every size as it was.
-    std::vector<std::int64_t> change(static_cast<std::size_t>(parts) + 1, 0);
-    for (std::size_t i = 0; i < p.n_owned; ++i) {
-      if ((p.gid[i] + round) % 2 != 0) continue;
-      const int own = static_cast<int>(part[i]);
-      int home = 0;
-      for (const auto& c : counts[i])
-        if (c.first == own) home = c.second;
-      int best = own, most = home;
-      for (const auto& c : counts[i])
-        if (c.first != own &&
-            (c.second > most || (c.second == most && best != own && c.first < best))) {
-          best = c.first;
-          most = c.second;
-        }
-      if (best == own || most <= home || static_cast<double>(size[best]) > mean) continue;
-      move[i] = best;
-      --change[static_cast<std::size_t>(own)];
-      ++change[static_cast<std::size_t>(best)];
-      ++change[static_cast<std::size_t>(parts)];
-    }
-    global_sum_in_place(comm, change.data(), change.size());
-    double worst = 0;
-    for (int q = 0; q < parts; ++q)
-      worst = std::max(worst, static_cast<double>(size[q] + change[q]));
-    if (change[static_cast<std::size_t>(parts)] == 0 || worst > std::max(1.05 * mean, largest))
-      break;
-    for (std::size_t i = 0; i < p.n_owned; ++i)
-      if (move[i] >= 0) part[i] = move[i];
-    halo.refresh_values(p, part);
+namespace {
+
+// Every local particle's pair partners (local indices) in compressed rows: an owned
+// particle's all of them, a ghost's those on this rank.
+struct Partners {
+  std::vector<std::size_t> begin;  // p.size() + 1
+  std::vector<std::uint32_t> index;
+};
+
+Partners partners_of(const ParticleStore& p, const std::vector<CandidatePair>& pairs) {
+  Partners g;
+  g.begin.assign(p.size() + 1, 0);
+  for (const CandidatePair& pr : pairs) ++g.begin[pr.a + 1], ++g.begin[pr.b + 1];
+  for (std::size_t i = 0; i < p.size(); ++i) g.begin[i + 1] += g.begin[i];
+  g.index.resize(g.begin[p.size()]);
+  std::vector<std::size_t> fill(g.begin.begin(), g.begin.end() - 1);
+  for (const CandidatePair& pr : pairs) {
+    g.index[fill[pr.a]++] = pr.b;
+    g.index[fill[pr.b]++] = pr.a;
   }
+  return g;
+}
+
+// Work of every part, doubled so that it stays an integer: 2 per particle, 1 per pair inside
+// the part (half from each end), 2 per pair to another part (both ranks evaluate it). The sum
+// over the ranks; `part` must hold the ghosts' parts too.
+std::vector<std::int64_t> doubled_work(MPI_Comm comm, const ParticleStore& p, const Partners& g,
+                                       const std::vector<double>& part, int parts) {
+  std::vector<std::int64_t> work(static_cast<std::size_t>(parts), 0);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    std::int64_t w = 2;
+    for (std::size_t k = g.begin[i]; k < g.begin[i + 1]; ++k)
+      w += part[g.index[k]] == part[i] ? 1 : 2;
+    work[static_cast<std::size_t>(part[i])] += w;
+  }
+  global_sum_in_place(comm, work.data(), work.size());
+  return work;
+}
+
+double imbalance_of(const std::vector<std::int64_t>& work) {
+  double sum = 0, max = 0;
+  for (std::int64_t w : work) {
+    sum += static_cast<double>(w);
+    max = std::max(max, static_cast<double>(w));
+  }
+  return sum > 0 ? max / (sum / static_cast<double>(work.size())) : 1.0;
+}
+
+}  // namespace
+
+namespace {
+
+// Diffusion weights (smooth_parts): K (part, weight) entries per local particle, stored as
+// doubles (part < 0: unused). The weights are integers below 2^53 (at most W times the degree
+// plus one, times W), so every sum is exact and the order of the partners does not matter.
+constexpr std::size_t kEntries = 4, kWidth = 2 * kEntries;
+constexpr std::int64_t kWeightUnit = std::int64_t{1} << 16;
+
+// Particle i's new entries into `out`: its own and its partners' weights summed per part, the
+// kEntries heaviest (ties: the lower part) normalised to kWeightUnit; a weight below 1/64 of
+// it is dropped, so that the band of particles with more than one part stays about a cell
+// wide instead of spreading over the whole part. `sum` is scratch.
+void merged_weights(const Partners& g, const std::vector<double>& weights, std::size_t i,
+                    double* out, std::vector<std::pair<int, std::int64_t>>& sum) {
+  sum.clear();
+  const auto add = [&](std::size_t j) {
+    for (std::size_t e = 0; e < kEntries && weights[kWidth * j + 2 * e] >= 0; ++e) {
+      const int q = static_cast<int>(weights[kWidth * j + 2 * e]);
+      const auto w = static_cast<std::int64_t>(weights[kWidth * j + 2 * e + 1]);
+      const auto at =
+          std::find_if(sum.begin(), sum.end(), [q](const auto& s) { return s.first == q; });
+      if (at == sum.end())
+        sum.push_back({q, w});
+      else
+        at->second += w;
+    }
+  };
+  add(i);
+  for (std::size_t k = g.begin[i]; k < g.begin[i + 1]; ++k) add(g.index[k]);
+  for (std::size_t a = 1; a < sum.size(); ++a)  // insertion sort: a few entries
+    for (std::size_t b = a;
+         b > 0 && (sum[b].second > sum[b - 1].second ||
+                   (sum[b].second == sum[b - 1].second && sum[b].first < sum[b - 1].first));
+         --b)
+      std::swap(sum[b], sum[b - 1]);
+  if (sum.size() > kEntries) sum.resize(kEntries);
+  std::int64_t total = 0;
+  for (const auto& s : sum) total += s.second;
+  std::size_t kept = 0;
+  for (const auto& s : sum)
+    if (const std::int64_t w = s.second * kWeightUnit / total; w >= kWeightUnit / 64) {
+      out[2 * kept] = s.first;
+      out[2 * kept++ + 1] = static_cast<double>(w);
+    }
+  for (std::size_t e = kept; e < kEntries; ++e) out[2 * e] = -1.0, out[2 * e + 1] = 0.0;
+}
+
+// The weights of every local particle after `iterations` diffusion steps from `part`. An
+// update depends only on the weights of the particle and its partners, so only the particles
+// next to one whose weights changed get one: at the start, the ends of the pairs split between
+// parts (inside a part the weights stay those of the part).
+std::vector<double> diffused_weights(ParticleStore& p, const Partners& g,
+                                     const std::vector<CandidatePair>& pairs, Halo& halo,
+                                     const std::vector<double>& part, int iterations) {
+  const std::size_t n = p.size();
+  std::vector<double> weights(kWidth * n, -1.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    weights[kWidth * i] = part[i];
+    weights[kWidth * i + 1] = static_cast<double>(kWeightUnit);
+  }
+  std::vector<char> due(p.n_owned, 0);
+  const auto make_due = [&](std::size_t i) {
+    if (i < p.n_owned) due[i] = 1;
+  };
+  for (const CandidatePair& pr : pairs)
+    if (part[pr.a] != part[pr.b]) make_due(pr.a), make_due(pr.b);
+  std::vector<std::uint32_t> due_list, changed;
+  std::vector<double> updated, ghosts_before;
+  std::vector<std::pair<int, std::int64_t>> sum;
+  for (int it = 0; it < iterations; ++it) {
+    due_list.clear();  // in memory order (a scan of the flags is cheaper than a sort)
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      if (due[i]) due_list.push_back(static_cast<std::uint32_t>(i));
+    updated.resize(kWidth * due_list.size());
+    for (std::size_t d = 0; d < due_list.size(); ++d)
+      merged_weights(g, weights, due_list[d], &updated[kWidth * d], sum);
+    changed.clear();
+    for (std::size_t d = 0; d < due_list.size(); ++d) {
+      double* w = &weights[kWidth * due_list[d]];
+      if (!std::equal(w, w + kWidth, &updated[kWidth * d])) {
+        std::copy_n(&updated[kWidth * d], kWidth, w);
+        changed.push_back(due_list[d]);
+      }
+      due[due_list[d]] = 0;
+    }
+    ghosts_before.assign(weights.begin() + static_cast<std::ptrdiff_t>(kWidth * p.n_owned),
+                         weights.end());
+    halo.refresh_blocks(p, weights, kWidth);
+    for (std::size_t j = p.n_owned; j < n; ++j)
+      if (!std::equal(&weights[kWidth * j], &weights[kWidth * j] + kWidth,
+                      &ghosts_before[kWidth * (j - p.n_owned)]))
+        changed.push_back(static_cast<std::uint32_t>(j));
+    for (const std::uint32_t j : changed) {
+      make_due(j);
+      for (std::size_t k = g.begin[j]; k < g.begin[j + 1]; ++k) make_due(g.index[k]);
+    }
+  }
+  return weights;
+}
+
+}  // namespace
+
+void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                  int parts, Halo& halo, std::vector<double>& part, int iterations) {
+  const Partners g = partners_of(p, pairs);
+  const std::vector<double> weights = diffused_weights(p, g, pairs, halo, part, iterations);
+  // Each particle joins its heaviest part. Parts heavier than 1.03 times the mean work have
+  // their weights scaled down, round by round; the best balanced labelling is kept if it is no
+  // worse balanced than the partition it started from.
+  constexpr double kAimedImbalance = 1.03;
+  std::vector<double> label(part), best_label;
+  double best_imbalance = imbalance_of(doubled_work(comm, p, g, part, parts));
+  std::vector<double> scale(static_cast<std::size_t>(parts), 1.0);
+  for (int round = 0; round < 40; ++round) {
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      int best = static_cast<int>(part[i]);
+      double most = -1;
+      for (std::size_t e = 0; e < kEntries && weights[kWidth * i + 2 * e] >= 0; ++e) {
+        const int q = static_cast<int>(weights[kWidth * i + 2 * e]);
+        const double w = weights[kWidth * i + 2 * e + 1] * scale[static_cast<std::size_t>(q)];
+        if (w > most || (w == most && q < best)) best = q, most = w;
+      }
+      label[i] = best;
+    }
+    halo.refresh_values(p, label);
+    const std::vector<std::int64_t> work = doubled_work(comm, p, g, label, parts);
+    const double imbalance = imbalance_of(work);
+    if (imbalance <= std::max(kAimedImbalance, best_imbalance)) {
+      best_label = label;
+      best_imbalance = imbalance;
+    }
+    if (imbalance <= kAimedImbalance) break;
+    double mean = 0;
+    for (std::int64_t w : work) mean += static_cast<double>(w) / parts;
+    for (int q = 0; q < parts; ++q)
+      if (static_cast<double>(work[q]) > kAimedImbalance * mean)
+        scale[q] *= 0.99 * kAimedImbalance * mean / static_cast<double>(work[q]);
+  }
+  if (!best_label.empty()) part.swap(best_label);
 }
 
 std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
                                          const std::vector<CandidatePair>& pairs,
                                          const CellGrid& grid, int parts, PartitionReport* report,
-                                         Halo* halo) {
+                                         Halo* halo, bool smooth) {
   // This rank's share of the coarse graph.
   std::vector<CellVertex> vertices;
   std::vector<std::int64_t> cell(p.size());
@@ -336,28 +471,22 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
     std::vector<double> local(p.size(), 0.0);
     for (std::size_t i = 0; i < p.n_owned; ++i) local[i] = dest[i];
     halo->refresh_values(p, local);
-    refine_parts(comm, p, pairs, parts, *halo, local);
+    if (smooth) smooth_parts(comm, p, pairs, parts, *halo, local);
     for (std::size_t i = 0; i < p.n_owned; ++i) dest[i] = static_cast<int>(local[i]);
     // The report at the particle level: cut pairs (once, where a is owned), owned and work.
     std::fill(summary.begin(), summary.end(), 0);
     for (const CandidatePair& pr : pairs)
       if (pr.a < p.n_owned && local[pr.a] != local[pr.b]) ++summary[0];
-    for (std::size_t i = 0; i < p.n_owned; ++i) {
-      ++summary[1 + static_cast<std::size_t>(dest[i])];
-      summary[1 + parts + static_cast<std::size_t>(dest[i])] += 1 + pairs_of[i];
-    }
-    global_sum_in_place(comm, summary.data(), summary.size());
+    for (std::size_t i = 0; i < p.n_owned; ++i) ++summary[1 + static_cast<std::size_t>(dest[i])];
+    global_sum_in_place(comm, summary.data(), 1 + static_cast<std::size_t>(parts));
+    const std::vector<std::int64_t> work =
+        doubled_work(comm, p, partners_of(p, pairs), local, parts);
+    std::copy(work.begin(), work.end(), summary.begin() + 1 + parts);
   }
   if (report) {
     report->edge_cut = summary[0];
     report->owned_per_rank.assign(summary.begin() + 1, summary.begin() + 1 + parts);
-    double sum = 0, max = 0;
-    for (int r = 0; r < parts; ++r) {
-      const double w = static_cast<double>(summary[1 + parts + r]);
-      sum += w;
-      max = std::max(max, w);
-    }
-    report->imbalance = sum > 0 ? max / (sum / parts) : 1.0;
+    report->imbalance = imbalance_of({summary.begin() + 1 + parts, summary.end()});
   }
   return dest;
 }
@@ -374,7 +503,7 @@ PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_glo
   const std::vector<CandidatePair> pairs = find_candidate_pairs(p, margin, skin);
   PartitionReport report;
   const std::vector<int> dest =
-      cell_graph_destinations(comm, p, pairs, grid, parts, &report, &halo);
+      cell_graph_destinations(comm, p, pairs, grid, parts, &report, &halo, particles_per_cell > 1);
   // The part of every local particle, ghosts included (from their owners).
   std::vector<double> part(p.size(), 0.0);
   for (std::size_t i = 0; i < p.n_owned; ++i) part[i] = dest[i];

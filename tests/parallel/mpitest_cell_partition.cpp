@@ -114,24 +114,29 @@ TEST(CellPartition, LatticeSpreadBalancedAndCutCounted) {
 namespace ddem {
 namespace {
 
-// A 20 x 4 x 4 unit lattice cut at x = 9.5, with the boundary made jagged: the layer x = 9
-// sends its particles with y + z even to part 1, the layer x = 10 those with y + z odd to part
-// 0. Each such particle then has more partners across than at home; refine_parts must put them
-// back (fewer cut pairs, sizes within 5% of the mean) and give the same parts whichever ranks
-// compute it, one or all.
+// smooth_parts on unit lattices with a boundary that a cell partition would leave: each run
+// starts from a labelling, smooths it on the ranks of `comm` and returns every particle's part
+// (on rank 0, by gid), the pairs cut and the ghosts needed (particles with a partner in
+// another part, counted once per such part) before and after.
 struct Labelled {
   std::int64_t gid;
   std::int64_t part;
   bool operator==(const Labelled&) const = default;
 };
 
-std::vector<Labelled> refined_parts(MPI_Comm comm, std::int64_t& cut_before,
-                                    std::int64_t& cut_after) {
+struct Smoothed {
+  std::vector<Labelled> parts;
+  std::int64_t cut_before = 0, cut_after = 0, ghosts_before = 0, ghosts_after = 0;
+};
+
+template <class Label>
+Smoothed smoothed_parts(MPI_Comm comm, int nx, int ny, int nz, Label label) {
   const int rank = rank_of(comm), size = size_of(comm);
-  const std::int64_t n = 20 * 4 * 4;
+  const std::int64_t n = std::int64_t{nx} * ny * nz;
   ParticleStore p;
   for (std::int64_t id = n * rank / size; id < n * (rank + 1) / size; ++id)
-    p.push_back(id, Vec3{double(id / 16), double(id / 4 % 4), double(id % 4)}, 0.5, 1000.0);
+    p.push_back(id, Vec3{double(id / (ny * nz)), double(id / nz % ny), double(id % nz)}, 0.5,
+                1000.0);
   p.n_owned = p.size();
   Halo halo(comm);
   halo.build(p, 1.5);
@@ -141,10 +146,8 @@ std::vector<Labelled> refined_parts(MPI_Comm comm, std::int64_t& cut_before,
       if ((i < p.n_owned || j < p.n_owned) && norm2(p.x[j] - p.x[i]) < 1.01)
         pairs.push_back({i, j});
   std::vector<double> part(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const int x = int(p.x[i].x), parity = int(p.x[i].y + p.x[i].z) % 2;
-    part[i] = x < 10 ? (x == 9 && parity == 0 ? 1 : 0) : (x == 10 && parity == 1 ? 0 : 1);
-  }
+  for (std::size_t i = 0; i < p.size(); ++i)
+    part[i] = label(int(p.x[i].x), int(p.x[i].y), int(p.x[i].z));
   const auto cut = [&] {
     std::int64_t c = 0;
     for (const CandidatePair& q : pairs) {  // once: by the owner of the lower gid
@@ -154,30 +157,75 @@ std::vector<Labelled> refined_parts(MPI_Comm comm, std::int64_t& cut_before,
     global_sum_in_place(comm, &c, 1);
     return c;
   };
-  cut_before = cut();
-  refine_parts(comm, p, pairs, 2, halo, part);
-  cut_after = cut();
+  const auto ghosts = [&] {  // two parts: an owned particle with a partner across is one ghost
+    std::vector<char> across(p.n_owned, 0);
+    for (const CandidatePair& q : pairs)
+      if (part[q.a] != part[q.b]) {
+        if (q.a < p.n_owned) across[q.a] = 1;
+        if (q.b < p.n_owned) across[q.b] = 1;
+      }
+    std::int64_t g = std::count(across.begin(), across.end(), 1);
+    global_sum_in_place(comm, &g, 1);
+    return g;
+  };
+  Smoothed out;
+  out.cut_before = cut();
+  out.ghosts_before = ghosts();
+  smooth_parts(comm, p, pairs, 2, halo, part);
+  out.cut_after = cut();
+  out.ghosts_after = ghosts();
   std::vector<Labelled> mine;
   for (std::size_t i = 0; i < p.n_owned; ++i) mine.push_back({p.gid[i], std::int64_t(part[i])});
-  auto all = gather_on_root(mine, comm);
-  std::sort(all.begin(), all.end(),
+  out.parts = gather_on_root(mine, comm);
+  std::sort(out.parts.begin(), out.parts.end(),
             [](const Labelled& l, const Labelled& r) { return l.gid < r.gid; });
-  return all;
+  return out;
 }
 
-TEST(CellPartition, RefinementSmoothsAJaggedBoundaryOnAnyRankCount) {
-  std::int64_t before = 0, after = 0, before1 = 0, after1 = 0;
-  const auto all = refined_parts(MPI_COMM_WORLD, before, after);
-  const auto one = refined_parts(MPI_COMM_SELF, before1, after1);
+std::int64_t count_in_part_zero(const std::vector<Labelled>& parts) {
+  return std::count_if(parts.begin(), parts.end(), [](const Labelled& l) { return l.part == 0; });
+}
+
+// A 20 x 4 x 4 lattice cut at x = 9.5, made jagged: the layer x = 9 sends its particles with
+// y + z even to part 1, the layer x = 10 those with y + z odd to part 0. Smoothing puts the
+// plane back (64 cut pairs to 16) with the sizes kept, and gives the same parts whichever
+// ranks compute it, one or all.
+TEST(CellPartition, SmoothingPutsAJaggedBoundaryBackOnAnyRankCount) {
+  const auto jagged = [](int x, int y, int z) {
+    const int parity = (y + z) % 2;
+    return x < 10 ? (x == 9 && parity == 0 ? 1 : 0) : (x == 10 && parity == 1 ? 0 : 1);
+  };
+  const Smoothed all = smoothed_parts(MPI_COMM_WORLD, 20, 4, 4, jagged);
+  const Smoothed one = smoothed_parts(MPI_COMM_SELF, 20, 4, 4, jagged);
   if (rank_of() != 0) return;
-  EXPECT_EQ(before, before1);
-  EXPECT_EQ(before, 16 + 4 * 8 + 16);  // the jagged cut: 64 pairs
-  EXPECT_LT(after, before);
-  EXPECT_EQ(after, 16);  // back to the plane x = 9.5
-  EXPECT_EQ(all, one);
-  int in_zero = 0;
-  for (const Labelled& l : all) in_zero += l.part == 0 ? 1 : 0;
-  EXPECT_EQ(in_zero, 160);
+  EXPECT_EQ(all.cut_before, one.cut_before);
+  EXPECT_EQ(all.cut_before, 16 + 4 * 8 + 16);  // the jagged cut: 64 pairs
+  EXPECT_EQ(all.cut_after, 16);                // back to the plane x = 9.5
+  EXPECT_EQ(all.parts, one.parts);
+  EXPECT_EQ(count_in_part_zero(all.parts), 160);
+}
+
+// The boundary a cell partition leaves: a staircase. On a 24 x 8 x 8 lattice, part 0 holds
+// x < 10 where y < 4 and x < 14 where y >= 4 (half the particles), so the boundary has a step
+// 4 layers deep: 96 cut pairs and 176 ghosts against 64 and 128 for the plane x = 11.5 that
+// splits it evenly. No single particle has more partners across than at home here (which is
+// why moving particles one at a time by majority does not flatten it); the diffusion must
+// flatten it: fewer cut pairs and ghosts, the two parts within 3% of each other's work, and
+// the same parts on any rank count.
+TEST(CellPartition, SmoothingFlattensAStaircaseOnAnyRankCount) {
+  const auto staircase = [](int x, int y, int) { return x < (y < 4 ? 10 : 14) ? 0 : 1; };
+  const Smoothed all = smoothed_parts(MPI_COMM_WORLD, 24, 8, 8, staircase);
+  const Smoothed one = smoothed_parts(MPI_COMM_SELF, 24, 8, 8, staircase);
+  if (rank_of() != 0) return;
+  EXPECT_EQ(all.cut_before, 96);
+  EXPECT_EQ(all.ghosts_before, 176);
+  EXPECT_LT(all.cut_after, all.cut_before);
+  EXPECT_LT(all.ghosts_after, all.ghosts_before);
+  EXPECT_LE(all.ghosts_after, 128 * 110 / 100) << "within 10% of the flat boundary's";
+  EXPECT_EQ(all.parts, one.parts);
+  EXPECT_EQ(all.cut_after, one.cut_after);
+  const std::int64_t zero = count_in_part_zero(all.parts);
+  EXPECT_NEAR(double(zero) / double(24 * 8 * 8 - zero), 1.0, 0.03);
 }
 
 }  // namespace

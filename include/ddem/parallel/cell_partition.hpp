@@ -50,25 +50,34 @@ std::vector<int> curve_destinations(MPI_Comm comm, const ParticleStore& p, const
 /// METIS k-way partition into `parts` parts of the cell graph. `pairs` are this rank's
 /// candidate pairs (local indices; ghosts allowed, each pair counted where its `a` end is
 /// owned). With `halo` (the one that built p's ghosts) the parts are then refined at the
-/// particle level (refine_parts). Fills `report` with the edge cut (pairs between particles of
-/// different parts) and the owned counts and imbalance per part. Deterministic: the graph is
-/// assembled on rank 0 in cell order, whatever rank contributed what, and the refinement
-/// depends on gids, pairs and global counts only.
+/// particle level (smooth_parts; `smooth` false: not, for a graph of single particles). Fills
+/// `report` with the edge cut (pairs between particles of different parts), the owned counts per
+/// part and the imbalance (max over mean work: particles plus the pairs with an end in the part).
+/// Deterministic: the graph is assembled on rank 0 in cell order, whatever rank contributed what,
+/// and the refinement depends on gids, pairs and global counts only.
 std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
                                          const std::vector<CandidatePair>& pairs,
                                          const CellGrid& grid, int parts,
-                                         PartitionReport* report = nullptr, Halo* halo = nullptr);
+                                         PartitionReport* report = nullptr, Halo* halo = nullptr,
+                                         bool smooth = true);
 
-/// Collective: the boundaries of a partition smoothed at the particle level, in rounds of
-/// label propagation. `part` holds the part of every local particle (ghosts: their owners').
-/// In round r an owned particle whose gid has the parity of r moves to the part holding
-/// strictly more of its pair partners than its own does (ties: the lowest such part), if that
-/// part is not above the mean size; parity keeps neighbours from swapping. Stops after
-/// `rounds` or when a round would leave a part above 1.05 times the mean and above today's
-/// largest. The coarse partition's cell-face boundaries cost 10-20% more ghosts than a
-/// particle-level partition; this takes most of that back on packings.
-void refine_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                  int parts, Halo& halo, std::vector<double>& part, int rounds = 8);
+/// Collective: the boundaries of a partition flattened by diffusion at the particle level. A
+/// cell partition's boundaries are staircases of cell faces (a step is a cell, about 6
+/// particles deep), and no move of one particle at a time makes a staircase flat: a particle on
+/// a step's face has more partners at home than across. Here every particle starts with a
+/// weight for its own part; `iterations` times, the weights of each owned particle become the
+/// normalised sum of its own and its pair partners' (the 4 largest kept), which spreads them
+/// about sqrt(iterations) pairs deep; each particle then joins its heaviest part, so a step
+/// becomes a boundary halfway up it. Balance: while a part's work (particles plus the pairs
+/// with an end in it; 2 ranks evaluate a pair they split) is above max(1.03 x mean, today's
+/// largest), that part's weights are scaled down (at most 40 rounds; if it stays above,
+/// nothing changes). Integer weights: the result depends on the pairs and gids only, not on
+/// how the particles are spread over the ranks or on the order of the sums.
+/// Pre: `part` holds the part of every local particle (ghosts: their owners'), `pairs` this
+/// rank's candidate pairs (every owned particle's partners, ghosts included). Post: the same
+/// for the new parts.
+void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                  int parts, Halo& halo, std::vector<double>& part, int iterations = 32);
 
 /// A partition into `parts` parts planned on any number of ranks (ddem partition): per part the
 /// owned particles and the ghosts it needs (particles of other parts with a candidate pair to
@@ -78,8 +87,8 @@ struct PartitionPlan {
   int parts = 1;
   std::vector<std::int64_t> owned, ghosts;  ///< per part
   std::int64_t edge_cut = 0;                ///< candidate pairs between parts
-  double imbalance = 1;                     ///< max over mean work (particles + pairs)
-  double halo_bytes_per_step = 0;           ///< all parts: ghosts x bytes_per_ghost
+  double imbalance = 1;  ///< max over mean work (particles + pairs with an end in the part)
+  double halo_bytes_per_step = 0;  ///< all parts: ghosts x bytes_per_ghost
 };
 
 /// Collective: the partition the solver would make on `parts` ranks (the same cell graph, so the
@@ -87,7 +96,7 @@ struct PartitionPlan {
 /// (any distribution, no ghosts); on return it holds them spread along the cell curve. `margin`
 /// and `skin` are the candidate-pair search's, `range` the ghost range; `bytes_per_ghost` what
 /// one step's refreshes send per ghost; `particles_per_cell` that of make_cell_grid (1: about a
-/// particle per cell, a particle-level graph for comparison).
+/// particle per cell, a particle-level graph for comparison, partitioned by METIS alone).
 PartitionPlan plan_partition(MPI_Comm comm, ParticleStore& p, std::int64_t n_global, int parts,
                              double margin, double skin, double range, double bytes_per_ghost,
                              std::int64_t particles_per_cell = 256);
