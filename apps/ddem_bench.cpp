@@ -37,6 +37,8 @@ ddem::Scenario bench_scenario(int edge, bool deformable, ddem::LatticeType type,
     sc.specimen.lattice = lat;
   } else {
     sc.specimen.file = specimen;
+    sc.where = ddem::KeyLocations(sc.file);
+    sc.where.lines["specimen.file"] = "--specimen";  // messages about the file name the option
     sc.material.bond.gap_tolerance = 0.05;
   }
   sc.material.density = 9899;

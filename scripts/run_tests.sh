@@ -3,7 +3,7 @@
 #
 #   release   build/       Release build, the whole ctest suite
 #   asan      build-asan/  AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g1): the unit
-#                          tests and the 2- and 3-rank MPI runs but the `long` ones, and cli_bad_inputs
+#                          tests and the 2-rank MPI runs but the `long` ones, and cli_bad_inputs
 #   valgrind  build/       valgrind memcheck on a few serial unit tests of the Release build
 #   fuzz      build-fuzz/  clang libFuzzer targets of the input readers: replay of the seed and
 #                          regression corpora, then a short bounded fuzzing run per target
@@ -78,9 +78,10 @@ stage_release() {
 }
 
 # The sanitizer stage runs what the sanitizers can find that the Release suite cannot: every
-# unit test, the MPI tests at 2 and 3 ranks (the 1-rank runs take a subset of the 2-rank runs'
-# code paths, the ghost-free branches aside; the 4-rank runs, two ranks per core, take minutes
-# each under the sanitizers and nothing new), and of the command-line tests only cli_bad_inputs
+# unit test, the MPI tests at 2 ranks (the 1-rank runs take a subset of the 2-rank runs' code
+# paths, the ghost-free branches aside; the 3- and 4-rank runs check the bits of other
+# decompositions, which the Release stage does, through the same code, and take minutes under
+# the sanitizers), and of the command-line tests only cli_bad_inputs
 # (the error paths of the ddem program, which no library test reaches; at 1 rank there). Left out:
 # tests labelled `long`; the other command-line and script tests (`cli`, `install`, `viz`), which
 # drive the same library code as the MPI tests through Python and take most of the stage's time
@@ -99,15 +100,10 @@ stage_asan() {
     (cd build-asan && ctest --output-on-failure -LE long -E '_np4$' "$@")
     return
   fi
-  local status=0
-  # The packing's 3-rank bits are the Release stage's to check; its 2-rank run covers the
-  # same code under the sanitizers (50 s saved).
-  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[14]\$|^mpitest_packing_np3\$'"
-  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' \
-    -E '_np[14]$|^mpitest_packing_np3$') || status=1
-  echo "$prog: ctest --output-on-failure -R '^cli_bad_inputs\$'"
-  (cd build-asan && ctest --output-on-failure -R '^cli_bad_inputs$') || status=1
-  return $status
+  # cli_bad_inputs carries the label `errors` in this build, so it runs in the same call, side
+  # by side with the rest (the other command-line tests are labelled `cli`).
+  echo "$prog: ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[134]\$'"
+  (cd build-asan && ctest --output-on-failure -LE 'long|cli|install|viz' -E '_np[134]$')
 }
 
 # Serial unit tests under valgrind memcheck. Open MPI's allocations from MPI_Init that it keeps

@@ -121,11 +121,16 @@ add_test(NAME cli_bad_inputs
                  --ddem $<TARGET_FILE:ddem> --mpiexec ${MPIEXEC_EXECUTABLE}
                  --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set(bad_inputs_env ${DDEM_TEST_ENV})
+set(bad_inputs_label cli)
 if(DDEM_SANITIZE)
   list(APPEND bad_inputs_env "DDEM_BAD_INPUT_RANKS=1")  # see test_bad_inputs.py
+  # The one command-line test of the sanitizer stage: its own label, so that it runs in the
+  # same ctest call as the unit and MPI tests (side by side with them) while `-LE cli` keeps
+  # the other command-line tests out.
+  set(bad_inputs_label errors)
 endif()
 set_tests_properties(cli_bad_inputs PROPERTIES ENVIRONMENT "${bad_inputs_env}" TIMEOUT 600
-                                               LABELS cli)
+                                               PROCESSORS 2 LABELS ${bad_inputs_label})
 
 # A full disk (ENOSPC from the LD_PRELOAD shim full_disk_shim.c, EFBIG from a file size limit) in
 # each output: exit 1, one message, no .tmp left, the last checkpoint restarts. About 40 s.

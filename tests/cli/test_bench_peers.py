@@ -127,6 +127,8 @@ class BenchSpecimen(unittest.TestCase):
         errors = [l for l in p.stderr.splitlines() if l.startswith("ddem_bench: error:")]
         self.assertEqual(len(errors), 1, p.stderr)
         self.assertIn("/nonexistent/packing.h5", errors[0])
+        # The message names the option that gave the file.
+        self.assertTrue(errors[0].startswith("ddem_bench: error: --specimen: "), errors[0])
 
 
 if __name__ == "__main__":

@@ -113,6 +113,25 @@ class Cli(unittest.TestCase):
         self.assert_input_error(["partition", path, "--ranks", "2", "--cell-particles", "0"],
                                 "--cell-particles: expected an integer in [1, 1000000]")
 
+    def test_partition_quality(self):
+        # Issue 12: the coarse partition (METIS on cells of about 256 particles, then the
+        # boundaries smoothed) needs at most 15% more ghosts per rank than a particle-level
+        # METIS partition (--cell-particles 1), on the 216,000-particle lattice at 4 and 8
+        # parts, and its work imbalance stays at most 1.05.
+        path = os.path.join(ARGS.source, "examples", "scaling", "lattice_216k.yaml")
+        ghosts = r"ghosts per rank: min \d+  mean (\S+)"
+        for parts in ("4", "8"):
+            with self.subTest(parts=parts):
+                code, coarse, err = run(["partition", path, "--ranks", parts], np=2)
+                self.assertEqual(code, 0, msg=err)
+                code, fine, err = run(["partition", path, "--ranks", parts,
+                                       "--cell-particles", "1"], np=2)
+                self.assertEqual(code, 0, msg=err)
+                g_coarse = float(re.search(ghosts, coarse).group(1))
+                g_fine = float(re.search(ghosts, fine).group(1))
+                self.assertLessEqual(g_coarse, 1.15 * g_fine, coarse + fine)
+                self.assertLessEqual(float(re.search(r"imbalance (\S+)", coarse).group(1)), 1.05)
+
     def test_command_help(self):
         # Each command's usage and options on stdout, exit 0, on any rank count (rank 0 prints).
         options = {
