@@ -122,6 +122,7 @@ PartitionPlan plan_for(const Simulation& sim, int ranks) {
   const Scenario& sc = sim.scenario();
   const ParticleStore& owned = sim.particles();
   ParticleStore p;
+  p.reserve(owned.n_owned);
   for (std::size_t i = 0; i < owned.n_owned; ++i)
     p.push_back(owned.gid[i], owned.x[i], owned.radius[i], sc.material.density);
   p.n_owned = p.size();

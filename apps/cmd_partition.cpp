@@ -24,10 +24,10 @@ const char* const kPartitionHelp =
     "\n"
     "Plan a run on P ranks without running it: build the specimen, partition it as a P-rank\n"
     "run would (cells along a space-filling curve, METIS on the cell graph, then the part\n"
-    "boundaries smoothed particle by particle) and print the\n"
-    "owned and ghost particles per rank (min, mean, max), the pairs cut, the balance and the\n"
-    "bytes the ghost refreshes of one step would exchange. Runs on any number of ranks, e.g.\n"
-    "one node's worth for a job of thousands of ranks.\n"
+    "boundaries smoothed particle by particle) and print the owned and ghost particles per\n"
+    "rank (min, mean, max), the pairs cut, the balance and the bytes the ghost refreshes of\n"
+    "one step would exchange. Runs on any number of ranks, e.g. one node's worth for a job of\n"
+    "thousands of ranks.\n"
     "\n"
     "options:\n"
     "  --ranks P                the rank count to plan for, an integer >= 1\n"
@@ -121,6 +121,7 @@ int partition_command(int argc, char** argv, int rank) {
     const Scenario sc = parse_scenario(a.scenario, a.overrides);
     const SpecimenSlice slice = build_specimen_slice(MPI_COMM_WORLD, sc.specimen);
     ParticleStore p;
+    p.reserve(slice.size());  // one allocation per field, not a growth per particle
     for (std::size_t i = 0; i < slice.size(); ++i)
       p.push_back(slice.id[i], slice.x[i], slice.radius[i], sc.material.density);
     p.n_owned = p.size();
