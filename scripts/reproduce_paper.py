@@ -5,8 +5,8 @@
                      [--ddem PATH] [--mpiexec PATH] [--publish] [--list] [--verbose]
 
 Sections (scripts/reproduce/<name>.py, run in this order; --list prints them): Table 1 and
-Section 5.1 (table1), Table 2 packings (table2), Section 5.2 micro-macro and failure (section52),
-Section 6 stability (section6). Each section works in DIR/<section>/ (DIR default
+Section 5.1 (table1), Table 2 packings (table2), Section 5.2 micro-macro (section52), Section 5.2
+failure of specimens 1 and 2, Figs. 14-18 (failure), Section 6 stability (section6). Each section works in DIR/<section>/ (DIR default
 build/reproduce), reuses every run that finished before (the script is meant to be interrupted
 and started again: full-size runs take hours on a workstation), writes DIR/<section>/results.json
 with the numbers docs/validation.md quotes, and checks what it found against the paper or a closed

@@ -11,7 +11,7 @@ porosity, cached in ctx.out/specimens/), then scripts/micro_macro_sweep.py twice
               the bond strength 180/18/1.8 N, as in the paper (Figs. 25-26).
 Each sweep is resumable (a finished run is never redone) and works in a directory named after
 the specimens' content, so a changed packing starts a fresh sweep instead of mixing runs.
-The failure runs of Figs. 14-18 are not part of this section yet.
+The failure runs of Figs. 14-18 are the failure section's (failure.py).
 
 --quick: the sweep's two small built-in specimens (about 250 particles, D = H = 10 mm) on a small
 grid (k_t/k_n 0, 0.5; nu_p 0.05, 0.45; family k_n/(E_p rho) 1; scales 1, 0.1), with the paper's
