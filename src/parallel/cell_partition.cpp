@@ -278,10 +278,6 @@ double imbalance_of(const std::vector<std::int64_t>& work) {
   return sum > 0 ? max / (sum / static_cast<double>(work.size())) : 1.0;
 }
 
-}  // namespace
-
-namespace {
-
 // Diffusion weights (smooth_parts): K (part, weight) entries per local particle, stored as
 // doubles (part < 0: unused). The weights are integers below 2^53 (at most W times the degree
 // plus one, times W), so every sum is exact and the order of the partners does not matter.
@@ -380,11 +376,10 @@ std::vector<double> diffused_weights(ParticleStore& p, const Partners& g,
   return weights;
 }
 
-}  // namespace
-
-void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                  int parts, Halo& halo, std::vector<double>& part, int iterations) {
-  const Partners g = partners_of(p, pairs);
+// smooth_parts on the partners `g` of `pairs` (built once by the caller, who needs them too).
+void smooth_parts_with(MPI_Comm comm, ParticleStore& p, const Partners& g,
+                       const std::vector<CandidatePair>& pairs, int parts, Halo& halo,
+                       std::vector<double>& part, int iterations) {
   const std::vector<double> weights = diffused_weights(p, g, pairs, halo, part, iterations);
   // Each particle joins its heaviest part. Parts heavier than 1.03 times the mean work have
   // their weights scaled down, round by round; the best balanced labelling is kept if it is no
@@ -419,6 +414,13 @@ void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePa
         scale[q] *= 0.99 * kAimedImbalance * mean / static_cast<double>(work[q]);
   }
   if (!best_label.empty()) part.swap(best_label);
+}
+
+}  // namespace
+
+void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
+                  int parts, Halo& halo, std::vector<double>& part, int iterations) {
+  smooth_parts_with(comm, p, partners_of(p, pairs), pairs, parts, halo, part, iterations);
 }
 
 std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
@@ -471,7 +473,8 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
     std::vector<double> local(p.size(), 0.0);
     for (std::size_t i = 0; i < p.n_owned; ++i) local[i] = dest[i];
     halo->refresh_values(p, local);
-    if (smooth) smooth_parts(comm, p, pairs, parts, *halo, local);
+    const Partners g = partners_of(p, pairs);
+    if (smooth) smooth_parts_with(comm, p, g, pairs, parts, *halo, local, kSmoothingIterations);
     for (std::size_t i = 0; i < p.n_owned; ++i) dest[i] = static_cast<int>(local[i]);
     // The report at the particle level: cut pairs (once, where a is owned), owned and work.
     std::fill(summary.begin(), summary.end(), 0);
@@ -479,8 +482,7 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
       if (pr.a < p.n_owned && local[pr.a] != local[pr.b]) ++summary[0];
     for (std::size_t i = 0; i < p.n_owned; ++i) ++summary[1 + static_cast<std::size_t>(dest[i])];
     global_sum_in_place(comm, summary.data(), 1 + static_cast<std::size_t>(parts));
-    const std::vector<std::int64_t> work =
-        doubled_work(comm, p, partners_of(p, pairs), local, parts);
+    const std::vector<std::int64_t> work = doubled_work(comm, p, g, local, parts);
     std::copy(work.begin(), work.end(), summary.begin() + 1 + parts);
   }
   if (report) {

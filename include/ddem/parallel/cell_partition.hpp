@@ -61,6 +61,9 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
                                          PartitionReport* report = nullptr, Halo* halo = nullptr,
                                          bool smooth = true);
 
+/// Diffusion steps of smooth_parts: weights spread about sqrt(32) ~ 6 pairs, a cell of 256.
+inline constexpr int kSmoothingIterations = 32;
+
 /// Collective: the boundaries of a partition flattened by diffusion at the particle level. A
 /// cell partition's boundaries are staircases of cell faces (a step is a cell, about 6
 /// particles deep), and no move of one particle at a time makes a staircase flat: a particle on
@@ -69,15 +72,17 @@ std::vector<int> cell_graph_destinations(MPI_Comm comm, ParticleStore& p,
 /// normalised sum of its own and its pair partners' (the 4 largest kept), which spreads them
 /// about sqrt(iterations) pairs deep; each particle then joins its heaviest part, so a step
 /// becomes a boundary halfway up it. Balance: while a part's work (particles plus the pairs
-/// with an end in it; 2 ranks evaluate a pair they split) is above max(1.03 x mean, today's
-/// largest), that part's weights are scaled down (at most 40 rounds; if it stays above,
-/// nothing changes). Integer weights: the result depends on the pairs and gids only, not on
+/// with an end in it; 2 ranks evaluate a pair they split) is above 1.03 times the mean, that
+/// part's weights are scaled down and the choice made again (at most 40 rounds); the best
+/// balanced labelling is kept if it is no worse balanced than `part` was, else `part` stays
+/// as it is. Integer weights: the result depends on the pairs and gids only, not on
 /// how the particles are spread over the ranks or on the order of the sums.
 /// Pre: `part` holds the part of every local particle (ghosts: their owners'), `pairs` this
 /// rank's candidate pairs (every owned particle's partners, ghosts included). Post: the same
 /// for the new parts.
 void smooth_parts(MPI_Comm comm, ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                  int parts, Halo& halo, std::vector<double>& part, int iterations = 32);
+                  int parts, Halo& halo, std::vector<double>& part,
+                  int iterations = kSmoothingIterations);
 
 /// A partition into `parts` parts planned on any number of ranks (ddem partition): per part the
 /// owned particles and the ghosts it needs (particles of other parts with a candidate pair to
