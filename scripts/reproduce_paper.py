@@ -6,11 +6,11 @@
 
 Sections (scripts/reproduce/<name>.py, run in this order; --list prints them): Table 1 and
 Section 5.1 (table1), Table 2 packings (table2), Section 5.2 micro-macro (section52), Section 5.2
-failure of specimens 1 and 2, Figs. 14-18 (failure), Section 6 stability (section6). Each section works in DIR/<section>/ (DIR default
-build/reproduce), reuses every run that finished before (the script is meant to be interrupted
-and started again: full-size runs take hours on a workstation), writes DIR/<section>/results.json
-with the numbers docs/validation.md quotes, and checks what it found against the paper or a closed
-form, with stated tolerances. Figures go to DIR/figures, or to docs/figures with --publish.
+failure of specimens 1 and 2, Figs. 14-18 (failure), Section 6 stability (section6). Each
+section works in DIR/<section>/ (DIR default build/reproduce), reuses every run that finished
+before (the script is meant to be interrupted and started again: full-size runs take hours on a
+workstation), writes DIR/<section>/results.json with the numbers docs/validation.md quotes, and
+checks what it found against the paper or a closed form, with stated tolerances. Figures go to DIR/figures, or to docs/figures with --publish.
 
 --quick runs a CI-sized subset of every section (a few minutes; the CTest
 scripts_reproduce_paper_quick). The exit status is 0 when every check passed, 1 when a check

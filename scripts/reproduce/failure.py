@@ -50,7 +50,7 @@ def broken_bond_modes(path):
     return int(mode.size), float(np.mean(mode == 1)) if mode.size else 0.0
 
 
-def macro_summary(path, height):
+def macro_summary(path):
     """Bonds broken at the peak plate stress and at the end, and the end stress over the peak."""
     with open(path) as f:
         rows = list(csv.DictReader(f))
@@ -60,7 +60,6 @@ def macro_summary(path, height):
     return {"bonds_broken_at_peak": int(float(peak["bonds_broken"])),
             "bonds_broken_at_end": int(float(rows[-1]["bonds_broken"])),
             "end_over_peak_stress": float(rows[-1]["stress_plate"]) / float(peak["stress_plate"]),
-            "peak_displacement_mm": 1e3 * float(peak["strain_plate"]) * height,
             "end_time": float(rows[-1]["time"])}
 
 
@@ -91,7 +90,8 @@ def run_one(ctx, label, scenario, sets, height, t_end):
     got = json.loads((run_dir / "analyze.json").read_text())
     out = {k: got[k] for k in ("particles", "E", "E_correlation", "nu", "peak_stress",
                                "peak_strain_plate")}
-    out.update(macro_summary(run_dir / "macro.csv", height))
+    out["peak_displacement_mm"] = 1e3 * got["peak_strain_plate"] * height
+    out.update(macro_summary(run_dir / "macro.csv"))
     out["bonds_broken"], out["tensile_share"] = broken_bond_modes(run_dir / "broken_bonds.h5")
     out["dir"] = str(run_dir)
     return out
