@@ -101,81 +101,118 @@ void finish_stress(ParticleStore& p) {
 
 }  // namespace
 
+// One pair's laws (Eq. 8-21) with the deformed overlap (Eq. 29-31). Writes the pair's force,
+// activity and overlap; a commit also breaks bonds (Eq. 20-21) and logs them; trials and the
+// provisional commit never break.
+template <bool Deformable, PassMode M>
+inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactStore& c,
+                                                    std::size_t k, double dist, const Vec3& n,
+                                                    Vec3 spring, Vec3& spring_out,
+                                                    const PassClock& clock, BondBreakLog& log) {
+  constexpr bool Trial = M == PassMode::trial;
+  constexpr bool Commit = M == PassMode::commit;
+  const std::uint32_t i = c.a[k], j = c.b[k];
+  const double ri = p.radius[i], rj = p.radius[j];
+  double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
+  if constexpr (Deformable)
+    deform = law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n);
+  // Deformed overlap from touching (for broken bonds: from d0 if shorter).
+  const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
+  const double delta_free = touch - dist + deform;
+  const bool bonded = c.state[k] == BondState::intact;
+  // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
+  const bool frozen_touching = Trial && !bonded && frozen_[k];
+  PairTerms out;
+  if (Trial && !bonded && !frozen_touching) {
+    c.active[k] = 0;
+    c.delta_c[k] = delta_free;
+    return out;
+  }
+  if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
+    c.active[k] = 0;
+    if constexpr (!Trial) spring_out = {};
+    c.delta_c[k] = delta_free;
+    return out;
+  }
+  out.s_i = ri * n, out.s_j = -rj * n;
+  law::ContactKinematics kin;
+  kin.n = n;
+  kin.delta_c = bonded ? c.d0[k] - dist + deform : delta_free;
+  kin.delta_c_free = delta_free;
+  kin.v_rel = (p.v[j] + cross(p.w[j], out.s_j)) - (p.v[i] + cross(p.w[i], out.s_i));
+  kin.dt = clock.dt;
+  kin.frozen_in_contact = frozen_touching;
+  const law::ContactParams prm{kn_, kt_, cn_[k], ct_[k], mu_};
+  const law::ContactForce f =
+      bonded
+          ? law::bonded_contact_rotated(prm, Commit ? strength_ : law::BondStrength{}, kin, spring)
+          : law::frictional_contact_rotated(prm, kin, spring);
+  if constexpr (!Trial) spring_out = spring;
+  if (Commit && f.broke) {
+    c.state[k] = BondState::broken;
+    if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
+      ++log.count;
+      ++p.n_broken[i];
+      log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k], p.x[i] + ri * n, n,
+                             f.failure_fn, f.failure_ft, f.failure});
+    }
+    if (j < p.n_owned) ++p.n_broken[j];
+  }
+  c.force[k] = f.force_i;
+  c.active[k] = f.active ? 1 : 0;
+  c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
+  out.active = f.active;
+  out.force_i = f.force_i;
+  return out;
+}
+
 // Contacts are taken in blocks: a first loop does each pair's geometry and turns its spring into
 // the new contact plane (Eq. 13), a second applies the laws and adds the sums. The first loop's
 // square roots and divisions are independent from one pair to the next, so the processor
 // overlaps them; in one long loop body each pair waited for its own. Flattened: the laws are
 // inlined, and the parts of their results this pass does not use are never computed.
-template <bool Deformable, bool Commit>
-[[gnu::flatten]] void ContactPass::compute(ParticleStore& p, ContactStore& c,
-                                           const PassClock& clock, BondBreakLog& log) {
+template <bool Deformable, PassMode M>
+[[gnu::flatten]] void ContactPass::run(ParticleStore& p, ContactStore& c, const PassClock& clock,
+                                       BondBreakLog& log) {
+  constexpr bool Provisional = M == PassMode::provisional;
   PairBlock blk;
-  const double kn = kn_, kt = kt_, mu = mu_;
-  clear_sums(p, Commit);
+  clear_sums(p, M != PassMode::trial);
+  if constexpr (Provisional) {
+    f_te_x0_.resize(c.size());
+    frozen_.resize(c.size());
+    normal_.resize(c.size());
+  }
+  Vec3 unused;  // a trial's springs are not kept
   for (std::size_t k0 = 0; k0 < c.size(); k0 += PairBlock::size) {
     const std::size_t count = std::min(PairBlock::size, c.size() - k0);
     blk.fill(p, c, k0, count);
     for (std::size_t q = 0; q < count; ++q) {
       const std::size_t k = k0 + q;
-      const std::uint32_t i = c.a[k], j = c.b[k];
-      const double dist = blk.dist[q];
       const Vec3 n = blk.normal(q);
-      const double ri = p.radius[i], rj = p.radius[j];
-      double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
-      if constexpr (Deformable)
-        deform = law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n);
-      // Deformed overlap from touching (for broken bonds: from d0 if shorter).
-      const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
-      const double delta_free = touch - dist + deform;
-      const bool bonded = c.state[k] == BondState::intact;
-      // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
-      const bool frozen_touching = !Commit && !bonded && frozen_[k];
-      if (!Commit && !bonded && !frozen_touching) {
-        c.active[k] = 0;
-        c.delta_c[k] = delta_free;
-        continue;
-      }
-      if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
-        c.active[k] = 0;
-        if constexpr (Commit) c.f_te[k] = {};
-        c.delta_c[k] = delta_free;
-        continue;
-      }
-      const Vec3 s_i = ri * n, s_j = -rj * n;
-      law::ContactKinematics kin;
-      kin.n = n;
-      kin.delta_c = bonded ? c.d0[k] - dist + deform : delta_free;
-      kin.delta_c_free = delta_free;
-      kin.v_rel = (p.v[j] + cross(p.w[j], s_j)) - (p.v[i] + cross(p.w[i], s_i));
-      kin.dt = clock.dt;
-      kin.frozen_in_contact = frozen_touching;
-      const law::ContactParams prm{kn, kt, cn_[k], ct_[k], mu};
-      Vec3 spring = blk.spring(q);  // rotated; the committed pass stores it back below
-      const law::ContactForce f =
-          bonded ? law::bonded_contact_rotated(prm, Commit ? strength_ : law::BondStrength{}, kin,
-                                               spring)
-                 : law::frictional_contact_rotated(prm, kin, spring);
-      if constexpr (Commit) c.f_te[k] = spring;
-      if (Commit && f.broke) {
-        c.state[k] = BondState::broken;
-        if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
-          ++log.count;
-          ++p.n_broken[i];
-          log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k], p.x[i] + ri * n, n,
-                                 f.failure_fn, f.failure_ft, f.failure});
-        }
-        if (j < p.n_owned) ++p.n_broken[j];
-      }
-      c.force[k] = f.force_i;
-      c.active[k] = f.active ? 1 : 0;
-      c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
+      if constexpr (Provisional) normal_[k] = n;
+      Vec3& spring_out = M == PassMode::commit ? c.f_te[k] : Provisional ? f_te_x0_[k] : unused;
+      const PairTerms t =
+          evaluate<Deformable, M>(p, c, k, blk.dist[q], n, blk.spring(q), spring_out, clock, log);
       // Both ends at once. The store is sorted by (gid_a, gid_b), so each particle receives its
       // terms in increasing partner gid: the same order, hence the same bits, on any
       // decomposition.
-      if (f.active) add_to_both<Commit>(p, i, j, s_i, s_j, f.force_i);
+      if (t.active) add_to_both<M != PassMode::trial>(p, c.a[k], c.b[k], t.s_i, t.s_j, t.force_i);
     }
   }
+  if constexpr (Provisional) {
+    // freeze()'s flags: an unbonded pair is active here exactly where it touches (delta > 0).
+    for (std::size_t k = 0; k < c.size(); ++k)
+      frozen_[k] = c.state[k] != BondState::intact && c.active[k] ? 1 : 0;
+    // The sums before the division by the volumes, for finish_provisional.
+    stress_x0_.assign(p.stress.begin(), p.stress.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  }
   finish_stress(p);
+}
+
+template <bool Deformable, bool Commit>
+void ContactPass::compute(ParticleStore& p, ContactStore& c, const PassClock& clock,
+                          BondBreakLog& log) {
+  run<Deformable, Commit ? PassMode::commit : PassMode::trial>(p, c, clock, log);
 }
 
 template void ContactPass::compute<true, true>(ParticleStore&, ContactStore&, const PassClock&,
@@ -184,6 +221,86 @@ template void ContactPass::compute<false, true>(ParticleStore&, ContactStore&, c
                                                 BondBreakLog&);
 template void ContactPass::compute<true, false>(ParticleStore&, ContactStore&, const PassClock&,
                                                 BondBreakLog&);
+
+void ContactPass::provisional(ParticleStore& p, ContactStore& c, const PassClock& clock) {
+  BondBreakLog none;  // nothing breaks in this pass
+  run<true, PassMode::provisional>(p, c, clock, none);
+}
+
+void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
+                             const PassClock& clock, BondBreakLog& log) {
+  const std::uint32_t i = c.a[k], j = c.b[k];
+  if (c.active[k]) {  // the provisional terms out
+    const Vec3& n0 = normal_[k];
+    add_to_both<true>(p, i, j, p.radius[i] * n0, -p.radius[j] * n0, -c.force[k]);
+    p.n_contacts[i] -= 2;
+    p.n_contacts[j] -= 2;
+  }
+  // As the pass computes them (PairBlock::fill), so that the bits are the pass's.
+  const Vec3 d = p.x[j] - p.x[i];
+  const double dist = norm(d);
+  const Vec3 n = (1.0 / dist) * d;
+  const PairTerms t = evaluate<true, PassMode::commit>(
+      p, c, k, dist, n, law::rotate_to_contact_plane(c.f_te[k], n), f_te_x0_[k], clock, log);
+  if (t.active) add_to_both<true>(p, i, j, t.s_i, t.s_j, t.force_i);
+}
+
+void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
+                                     BondBreakLog& log, const std::vector<Sym3>& deformation_x0) {
+  const std::size_t n_all = p.size();
+  delta_deformation_.resize(n_all);
+  for (std::size_t i = 0; i < n_all; ++i)
+    delta_deformation_[i] = p.deformation[i] - deformation_x0[i];
+  // The sums go on from the provisional pass's, before its division by the volumes.
+  std::copy(stress_x0_.begin(), stress_x0_.end(), p.stress.begin());
+  const double kn = kn_;
+  const double tensile = strength_.normal, shear2 = strength_.shear * strength_.shear;
+  // Raw pointers: the loop writes doubles only, so nothing it stores can move the arrays.
+  const std::uint32_t* __restrict a = c.a.data();
+  const std::uint32_t* __restrict b = c.b.data();
+  const BondState* __restrict state = c.state.data();
+  const std::uint8_t* __restrict active = c.active.data();
+  const Vec3* __restrict normal = normal_.data();
+  const Sym3* __restrict dd = delta_deformation_.data();
+  const double* __restrict radius = p.radius.data();
+  Vec3* __restrict pair_force = c.force.data();
+  double* __restrict delta_c = c.delta_c.data();
+  Vec3* __restrict force = p.force.data();
+  Sym3* __restrict stress = p.stress.data();
+  changed_.clear();
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const std::uint32_t i = a[k], j = b[k];
+    const Vec3 n = normal[k];
+    // The change of the deformed overlap, Eq. 29-30.
+    const double change = law::deformation_dot_nn(dd[i] + dd[j], n);
+    if (state[k] == BondState::intact) {
+      const Vec3 f0 = pair_force[k];
+      const double fn0 = -dot(f0, n);  // compression positive
+      const double dfn = kn * change;
+      const Vec3 f_t = f0 + fn0 * n;  // the spring and dashpot: independent of the strains
+      if (!(-(fn0 + dfn) >= tensile || norm2(f_t) >= shear2)) {  // Eq. 20-21, corrected force
+        const Vec3 df = -dfn * n;
+        pair_force[k] = f0 + df;
+        delta_c[k] += change;
+        force[i] += df;
+        force[j] += -df;
+        // arm (x) df for both ends: (rho_i n) (x) df and (-rho_j n) (x) (-df); no moment.
+        const Sym3 nn = sym_outer(n, n);
+        stress[i] += (-dfn * radius[i]) * nn;
+        stress[j] += (-dfn * radius[j]) * nn;
+        continue;
+      }
+    } else if (!active[k] && delta_c[k] + change <= 0.0) {
+      delta_c[k] += change;  // an open pair stays open
+      continue;
+    }
+    changed_.push_back(k);  // a bond breaks, or an unbonded pair touches (or touched)
+  }
+  // In increasing k, as a pass logs its breakages.
+  for (const std::size_t k : changed_) reevaluate(p, c, k, clock, log);
+  finish_stress(p);
+  std::swap(c.f_te, f_te_x0_);
+}
 
 void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool deformable) {
   frozen_.assign(c.size(), 0);

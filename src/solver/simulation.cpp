@@ -251,6 +251,12 @@ void Simulation::migrate_to(const std::vector<int>& destination) {
 }
 
 void Simulation::contact_forces() {
+  if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
+    commit_from_guess_ = false;
+    pass_.finish_provisional(p_, contacts_, clock(), breaks_, deformation_x0_);
+    ++commits_from_guess_;
+    return;
+  }
   // Separate instantiations so that the rigid loop carries no DDEM work at all.
   if (sc_.material.deformable)
     pass_.compute<true, true>(p_, contacts_, clock(), breaks_);

@@ -119,13 +119,29 @@ void Simulation::prepare_jacobian_operator() {
   const std::vector<std::uint8_t>& frozen = pass_.frozen();
   const std::vector<Vec3>& normal = pass_.normals();  // of these positions (freeze_topology)
   JacobianOperator& op = jacobian_op_;
+  // The same springs as in the last solve unless the contact list was rebuilt or a pair started
+  // or stopped carrying one: then only their normals are new.
+  bool same = op.rebuild == rebuilds_ && op.carries.size() == contacts_.size() &&
+              op.offset.size() == p_.n_owned + 1;
+  if (!same) op.carries.assign(contacts_.size(), 0);
+  for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
+    const bool carries = (contacts_.state[k] == BondState::intact || frozen[k]) &&
+                         (contacts_.a[k] < p_.n_owned || contacts_.b[k] < p_.n_owned);
+    same = same && op.carries[k] == carries;
+    op.carries[k] = carries ? 1 : 0;
+  }
+  if (same) {
+    for (JacobianOperator::Spring& sp : op.springs) set_outer(sp.q, normal[sp.contact]);
+    prepare_wall_springs();
+    return;
+  }
+  op.rebuild = rebuilds_;
   op.springs.clear();
   op.spring_of_contact.assign(contacts_.size(), -1);
   for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
-    if (contacts_.state[k] != BondState::intact && !frozen[k]) continue;
+    if (!op.carries[k]) continue;
     const std::uint32_t i = contacts_.a[k], j = contacts_.b[k];
-    if (i >= p_.n_owned && j >= p_.n_owned) continue;
-    JacobianOperator::Spring sp{i, j, p_.radius[i], p_.radius[j], {}};
+    JacobianOperator::Spring sp{i, j, k, p_.radius[i], p_.radius[j], {}};
     set_outer(sp.q, normal[k]);
     op.spring_of_contact[k] = static_cast<std::int32_t>(op.springs.size());
     op.springs.push_back(sp);
@@ -141,6 +157,11 @@ void Simulation::prepare_jacobian_operator() {
     op.coef[i] = p_.radius[i] / sphere_volume(p_.radius[i]) * kn;
   }
   op.s.resize(op.springs.size());
+  prepare_wall_springs();
+}
+
+void Simulation::prepare_wall_springs() {
+  JacobianOperator& op = jacobian_op_;
   op.walls.clear();
   for (const WallState& w : walls_) {
     if (!w.spec.deformed_overlap) continue;

@@ -634,6 +634,10 @@ std::string StrainSolver::type() const {
 
 bool StrainSolver::assembled() const { return impl_->assembled; }
 
+bool StrainSolver::affine_shortcut() const {
+  return impl_->linear_allowed && !impl_->linear_failed;
+}
+
 int StrainSolver::extrapolation_order() const { return impl_->extrapolation; }
 
 }  // namespace ddem

@@ -50,10 +50,19 @@ void Simulation::set_strains(const double* eps) {
 }
 
 void Simulation::strain_residual(const double* eps, double* r) {
-  set_strains(eps);
-  BondBreakLog no_breaks;                                         // trials never break bonds
-  pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
+  // F(x0) after the provisional commit (solve_strains): its stress is that of the guess.
+  const bool at_guess = residual_at_guess_;
+  residual_at_guess_ = false;
+  if (!at_guess) {
+    set_strains(eps);
+    BondBreakLog no_breaks;                                         // trials never break bonds
+    pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
+  }
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
+  residual_from_stress(eps, r);
+}
+
+void Simulation::residual_from_stress(const double* eps, double* r) const {
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
     const double* e = eps + 6 * i;
@@ -79,12 +88,27 @@ void Simulation::solve_strains() {
   // Eq. 32 at the positions of this step: eps = D : sigma(F(R, eps)), starting from the strains
   // of the previous step (or extrapolated from the last steps' solutions). Topology and bond
   // states stay frozen until the commit pass.
-  freeze_topology();
   std::vector<double>& eps = solve_eps_;  // kept between steps: no allocation per step
   strains_to_vector(p_, eps);
   std::vector<double>& previous = solve_previous_;
   previous = eps;
   guess_strains(eps);
+  // Where the frozen map is affine (every pair that carries force an intact bond), the commit at
+  // the solution is the pass at the guess plus a correction of the bonds' normal forces
+  // (ContactPass::provisional): that pass also freezes the topology and gives F(x0), so such a
+  // step makes one full contact pass instead of three. Tried when the last step was affine.
+  commit_from_guess_ = false;
+  const bool provisional = affine_expected_ && solver_->affine_shortcut();
+  if (provisional) {
+    set_strains(eps.data());
+    pass_.provisional(p_, contacts_, clock());
+    freeze_wall_contacts(walls_, p_, sc_.material.deformable);
+  } else {
+    freeze_topology();
+  }
+  const bool affine = frozen_map_is_affine();
+  affine_expected_ = affine;
+  residual_at_guess_ = provisional && affine;
   StrainSolver::Jacobian jacobian;
   if (sc_.converged_jacobian == ConvergedJacobian::contact_operator) prepare_jacobian_operator();
   if (solver_->assembled())
@@ -92,7 +116,12 @@ void Simulation::solve_strains() {
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
       jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); },
-      frozen_map_is_affine());
+      affine);
+  // The commit can finish the provisional pass if no trial evaluation has run since (one
+  // residual evaluation: the one at the guess).
+  const bool from_guess = residual_at_guess_ == false && provisional && affine && res.converged &&
+                          res.function_evals == 1;
+  residual_at_guess_ = false;
   last_solve_ = res;
   solver_iterations_total_ += res.iterations;
   solver_evals_total_ += res.function_evals;
@@ -113,7 +142,9 @@ void Simulation::solve_strains() {
     return;
   }
   remember_strains(eps);
-  set_strains(eps.data());  // the converged strains, for the commit pass
+  if (from_guess) deformation_x0_ = p_.deformation;  // of the guess, owned and ghosts
+  set_strains(eps.data());                           // the converged strains, for the commit pass
+  commit_from_guess_ = from_guess;
 }
 
 bool Simulation::frozen_map_is_affine() const {

@@ -87,6 +87,7 @@ TEST_P(ExactJacobian, TheAffineShortcutNeedsOneEvaluationPerStepAndAgreesWithNew
     std::int64_t evals;
     int steps;
     double max_residual;
+    std::int64_t from_guess;
   };
   auto run = [](const char* jacobian, const char* shortcut) {
     const Options opts{{"-ddem_affine_ksponly", shortcut}};
@@ -99,7 +100,8 @@ TEST_P(ExactJacobian, TheAffineShortcutNeedsOneEvaluationPerStepAndAgreesWithNew
       max_residual = std::max(max_residual, sim.last_solve().residual_norm);
     }
     EXPECT_FALSE(sim.unstable()) << sim.instability_message();
-    return Outcome{sim.diagnostics(), sim.solver_function_evals_total(), steps, max_residual};
+    return Outcome{sim.diagnostics(), sim.solver_function_evals_total(), steps, max_residual,
+                   sim.commits_from_guess()};
   };
   const Outcome newton = run(GetParam(), "false");
   const Outcome shortcut = run(GetParam(), "true");
@@ -108,11 +110,49 @@ TEST_P(ExactJacobian, TheAffineShortcutNeedsOneEvaluationPerStepAndAgreesWithNew
   // One evaluation per step, plus the checks (every 50 solves and after each rebuild).
   EXPECT_LE(shortcut.evals, shortcut.steps + shortcut.steps / 50 + 10) << shortcut.evals;
   EXPECT_GE(newton.evals, 2 * newton.steps - 1);
+  // Every step but the checked ones commits from the pass at the guess; Newton's never do.
+  EXPECT_GE(shortcut.from_guess, shortcut.steps - shortcut.steps / 50 - 10) << shortcut.from_guess;
+  EXPECT_EQ(newton.from_guess, 0);
   // The target of both: ||F|| <= 1e-10 ||F(eps_prev)||, strains of order 1e-6.
   EXPECT_LT(shortcut.max_residual, 1e-13);
   EXPECT_GT(newton.d.shortening, 0.0);
   EXPECT_NEAR(shortcut.d.shortening, newton.d.shortening, 1e-9 * newton.d.shortening);
   EXPECT_NEAR(shortcut.d.probe_u.x, newton.d.probe_u.x, 1e-9 * std::abs(newton.d.probe_u.x));
+}
+
+// The commit from the pass at the guess (affine steps) against the full commit pass (Newton,
+// shortcut off) where everything happens: the plate, friction, bonds that break and contacts
+// that open and close. The same broken bonds, positions equal to the solver tolerance.
+TEST(StrainJacobian, TheCommitFromTheGuessAgreesWithTheFullCommitUnderAPlate) {
+  auto run = [](const char* shortcut) {
+    const Options opts{{"-ddem_affine_ksponly", shortcut}};
+    const ddem::Scenario sc =
+        ddem::parse_scenario(ddem::test::source_path("tests/data/plate_crush.yaml"),
+                             {"scheme=converged", "time.end=3.0e-5"});
+    ddem::Simulation sim(MPI_COMM_WORLD, sc);
+    while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
+    const ddem::ParticleStore& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
+    MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM,
+                  MPI_COMM_WORLD);
+    return std::make_tuple(all, sim.commits_from_guess(), sim.step_count(), sim.diagnostics());
+  };
+  const auto [xn, from_guess_n, steps_n, dn] = run("false");
+  const auto [xs, from_guess_s, steps_s, ds] = run("true");
+  EXPECT_EQ(from_guess_n, 0);
+  // The plate soon touches unbonded pairs and deforms the particles (Newton steps); the steps
+  // before are affine.
+  EXPECT_GT(from_guess_s, 10) << "of " << steps_s << " steps";
+  EXPECT_EQ(steps_s, steps_n);
+  EXPECT_GT(dn.bonds_broken, 0);
+  EXPECT_EQ(ds.bonds_broken, dn.bonds_broken);
+  ASSERT_EQ(xn.size(), xs.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < xn.size(); ++k) worst = std::max(worst, std::abs(xn[k] - xs[k]));
+  EXPECT_LT(worst, 1e-12) << "m, largest position difference (radius 1e-3 m)";
 }
 
 // The contact operator against the assembled Jacobian where everything happens: a plate that

@@ -210,5 +210,117 @@ TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
   EXPECT_GT(checked, 100);
 }
 
+// The converged scheme's commit in two parts (provisional() at the guess's strains, then
+// finish_provisional() at new ones) against the commit at the new strains: the same forces,
+// moments, stresses, springs, bond states and breakages up to round-off, on a cloud where the
+// strain change breaks bonds and brings unbonded pairs into and out of touch.
+TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
+  Cloud start(8);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Sym3> d1(start.p.size());
+  for (std::size_t i = 0; i < d1.size(); ++i) {
+    const Sym3 de{3e-2 * u(rng), 3e-2 * u(rng), 3e-2 * u(rng),
+                  3e-2 * u(rng), 3e-2 * u(rng), 3e-2 * u(rng)};
+    d1[i] = start.p.deformation[i] + law::deformation_of(start.p.radius[i], de);
+  }
+  MaterialSpec m = material();
+  const double dt = 1e-6;
+  const PassClock clock{dt, 7, 7 * dt};
+  // Strengths that the new strains make some bonds reach: the 80th percentile of the intact
+  // bonds' tension and of their tangential force at the new strains.
+  {
+    Cloud probe(8);
+    probe.p.deformation = d1;
+    ContactPass pass;
+    pass.configure(m);
+    pass.prepare(probe.p, probe.c);
+    BondBreakLog log;
+    pass.compute<true, true>(probe.p, probe.c, clock, log);
+    std::vector<double> tension, shear;
+    for (std::size_t k = 0; k < probe.c.size(); ++k) {
+      if (probe.c.state[k] != BondState::intact) continue;
+      const Vec3 d = probe.p.x[probe.c.b[k]] - probe.p.x[probe.c.a[k]];
+      const Vec3 n = (1.0 / norm(d)) * d;
+      const double fn = -dot(probe.c.force[k], n);
+      tension.push_back(-fn);
+      shear.push_back(norm(probe.c.force[k] + fn * n));
+    }
+    std::sort(tension.begin(), tension.end());
+    std::sort(shear.begin(), shear.end());
+    m.bond.normal_strength = tension[tension.size() * 8 / 10];
+    m.bond.shear_strength = shear[shear.size() * 8 / 10];
+  }
+  ContactPass pass;
+  pass.configure(m);
+  pass.prepare(start.p, start.c);
+
+  Cloud reference(8);
+  reference.p.deformation = d1;
+  BondBreakLog reference_log;
+  pass.compute<true, true>(reference.p, reference.c, clock, reference_log);
+
+  Cloud two_part(8);
+  const std::vector<Sym3> d0 = two_part.p.deformation;
+  const std::vector<Vec3> springs_before = two_part.c.f_te;
+  pass.provisional(two_part.p, two_part.c, clock);
+  EXPECT_EQ(two_part.c.f_te, springs_before);  // the previous springs are kept until the finish
+  EXPECT_EQ(two_part.c.state, start.c.state);  // nothing breaks in the provisional pass
+  const std::vector<std::uint8_t> active_at_guess = two_part.c.active;
+  two_part.p.deformation = d1;
+  BondBreakLog log;
+  pass.finish_provisional(two_part.p, two_part.c, clock, log, d0);
+
+  // The paths the test is for: bonds broken by the strain change, unbonded pairs whose contact
+  // starts or ends with it.
+  int broke = 0, opened = 0, closed = 0;
+  for (std::size_t k = 0; k < start.c.size(); ++k) {
+    broke += start.c.state[k] == BondState::intact && reference.c.state[k] == BondState::broken;
+    if (start.c.state[k] != BondState::intact) {
+      opened += active_at_guess[k] && !reference.c.active[k];
+      closed += !active_at_guess[k] && reference.c.active[k];
+    }
+  }
+  EXPECT_GT(broke, 10);
+  EXPECT_GT(opened, 0);
+  EXPECT_GT(closed, 0);
+
+  EXPECT_EQ(log.count, reference_log.count);
+  ASSERT_EQ(log.pending.size(), reference_log.pending.size());
+  for (std::size_t e = 0; e < log.pending.size(); ++e) {
+    EXPECT_EQ(log.pending[e].id_a, reference_log.pending[e].id_a);
+    EXPECT_EQ(log.pending[e].id_b, reference_log.pending[e].id_b);
+    EXPECT_EQ(log.pending[e].mode, reference_log.pending[e].mode);
+  }
+  EXPECT_EQ(two_part.c.state, reference.c.state);
+  EXPECT_EQ(two_part.c.active, reference.c.active);
+  // Round-off: the sums are the provisional ones plus corrections, in another order.
+  const auto near = [](const Vec3& a, const Vec3& b, double scale) {
+    return norm(a - b) <= 1e-10 * scale;
+  };
+  double f_scale = 0, s_scale = 0;
+  for (std::size_t i = 0; i < start.p.n_owned; ++i) {
+    f_scale = std::max(f_scale, norm(reference.p.force[i]));
+    s_scale = std::max(s_scale, std::abs(reference.p.stress[i].xx));
+  }
+  for (std::size_t k = 0; k < start.c.size(); ++k) {
+    if (reference.c.active[k]) {  // an open pair's force is not a result (never read)
+      ASSERT_TRUE(near(two_part.c.force[k], reference.c.force[k], f_scale)) << "pair " << k;
+    }
+    ASSERT_TRUE(near(two_part.c.f_te[k], reference.c.f_te[k], f_scale)) << "pair " << k;
+    ASSERT_NEAR(two_part.c.delta_c[k], reference.c.delta_c[k], 1e-15) << "pair " << k;
+  }
+  for (std::size_t i = 0; i < start.p.n_owned; ++i) {
+    ASSERT_TRUE(near(two_part.p.force[i], reference.p.force[i], f_scale)) << "particle " << i;
+    ASSERT_TRUE(near(two_part.p.torque[i], reference.p.torque[i], f_scale * 1e-3))
+        << "particle " << i;
+    const Sym3 ds = two_part.p.stress[i] - reference.p.stress[i];
+    for (double c : {ds.xx, ds.yy, ds.zz, ds.xy, ds.yz, ds.xz})
+      ASSERT_LE(std::abs(c), 1e-10 * s_scale) << "particle " << i;
+    ASSERT_EQ(two_part.p.n_contacts[i], reference.p.n_contacts[i]) << "particle " << i;
+    ASSERT_EQ(two_part.p.n_broken[i], reference.p.n_broken[i]) << "particle " << i;
+  }
+}
+
 }  // namespace
 }  // namespace ddem

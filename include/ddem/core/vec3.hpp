@@ -57,6 +57,15 @@ struct Sym3 {
     xz += b.xz;
     return *this;
   }
+  constexpr Sym3& operator-=(const Sym3& b) {
+    xx -= b.xx;
+    yy -= b.yy;
+    zz -= b.zz;
+    xy -= b.xy;
+    yz -= b.yz;
+    xz -= b.xz;
+    return *this;
+  }
   constexpr Sym3& operator*=(double s) {
     xx *= s;
     yy *= s;
@@ -71,6 +80,7 @@ struct Sym3 {
 
 constexpr Sym3 operator*(double s, Sym3 a) { return a *= s; }
 constexpr Sym3 operator+(Sym3 a, const Sym3& b) { return a += b; }
+constexpr Sym3 operator-(Sym3 a, const Sym3& b) { return a -= b; }
 
 /// a.T.a: the normal component of the tensor along the unit vector a.
 constexpr double normal_component(const Sym3& t, const Vec3& a) {

@@ -27,6 +27,11 @@ struct PassClock {
   double time = 0;        ///< s, the end of that step
 };
 
+/// What a pass over the pairs is for: a trial evaluation of the converged scheme (the stress
+/// only, frozen topology), the step's commit, or the provisional commit at the converged
+/// scheme's initial guess (ContactPass::provisional()).
+enum class PassMode { trial, commit, provisional };
+
 class ContactPass {
  public:
   /// Material constants of the pair laws (one material for every pair).
@@ -51,15 +56,39 @@ class ContactPass {
   template <bool Deformable, bool Commit>
   void compute(ParticleStore& p, ContactStore& c, const PassClock& clock, BondBreakLog& log);
 
+  /// The converged scheme's commit in two parts, for steps whose frozen map is affine (every
+  /// pair that carries force is an intact bond): the strains change only the bonds' normal
+  /// elastic force, by k_n (rho_i n.de_i.n + rho_j n.de_j.n), so the pass at the initial guess
+  /// eps0 gives everything but that correction (docs/schemes.md, "The commit from the pass at
+  /// the guess").
+  ///
+  /// provisional(): a committed pass of deformable particles at the current strains (eps0),
+  /// except that no bond breaks and the new tangential springs go to a side store, c.f_te
+  /// keeping the previous step's. It also does freeze()'s work (normals(), frozen()). Reads and
+  /// writes what compute<true, true> does, except c.f_te, c.state, n_broken and the log.
+  void provisional(ParticleStore& p, ContactStore& c, const PassClock& clock);
+
+  /// Completes the commit after provisional(), at the strains now stored (owned and ghost
+  /// deformation), given the deformation of every stored particle at provisional()'s strains:
+  /// each intact bond's normal force corrected, then the breakage test (Eq. 20-21) on the
+  /// corrected forces; a bond that breaks, and an unbonded pair that the new strains bring into
+  /// touch (or out of it), is evaluated afresh by the laws. The result is
+  /// that of compute<true, true> at the new strains up to round-off, with its writes; the stress
+  /// is the contacts' part, as compute leaves it.
+  void finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
+                          BondBreakLog& log, const std::vector<Sym3>& deformation_x0);
+
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
   /// Also writes the pair normals (normals()), which the converged scheme's Jacobian reads.
   void freeze(const ParticleStore& p, const ContactStore& c, bool deformable);
 
-  /// Unit normal of each pair, from a to b, at the positions of the last freeze().
+  /// Unit normal of each pair, from a to b, at the positions of the last freeze() or
+  /// provisional().
   const std::vector<Vec3>& normals() const { return normal_; }
 
-  /// Per contact, after freeze(): whether an unbonded pair may carry force in trial evaluations.
+  /// Per contact, after freeze() or provisional(): whether an unbonded pair may carry force in
+  /// trial evaluations.
   const std::vector<std::uint8_t>& frozen() const { return frozen_; }
 
   /// Pair parameters of particles i and j (stiffness, damping, friction).
@@ -72,6 +101,29 @@ class ContactPass {
   std::vector<Vec3> normal_;          // unit normal per contact, at the last freeze()
   std::vector<double> cn_, ct_;       // damping coefficients per contact, N s/m
   std::vector<std::uint8_t> frozen_;  // per contact: may carry force in trial evaluations
+  // provisional(): the tangential springs it made (swapped into c.f_te by finish_provisional)
+  // and the owned particles' stress sums before the division by the volume.
+  std::vector<Vec3> f_te_x0_;
+  std::vector<Sym3> stress_x0_;
+  std::vector<Sym3> delta_deformation_;  // finish_provisional's scratch, per stored particle
+  std::vector<std::size_t> changed_;     // and the pairs it evaluates afresh
+
+  // One pair's terms for its two particles (force on i; arms from each centre).
+  struct PairTerms {
+    bool active = false;
+    Vec3 force_i, s_i, s_j;
+  };
+  template <bool Deformable, PassMode M>
+  void run(ParticleStore& p, ContactStore& c, const PassClock& clock, BondBreakLog& log);
+  // Pair k's laws at centre distance `dist` and normal n, its previous spring already rotated
+  // into the contact plane; the new spring goes to spring_out (not in trials).
+  template <bool Deformable, PassMode M>
+  PairTerms evaluate(ParticleStore& p, ContactStore& c, std::size_t k, double dist, const Vec3& n,
+                     Vec3 spring, Vec3& spring_out, const PassClock& clock, BondBreakLog& log);
+  // finish_provisional's path for a pair whose law changes: its provisional terms taken out, the
+  // laws at the current strains, the new terms added (stress already divided by the volume).
+  void reevaluate(ParticleStore& p, ContactStore& c, std::size_t k, const PassClock& clock,
+                  BondBreakLog& log);
 };
 
 }  // namespace ddem

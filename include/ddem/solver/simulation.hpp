@@ -159,6 +159,8 @@ class Simulation {
   std::int64_t solver_iterations_total() const { return solver_iterations_total_; }
   std::int64_t solver_function_evals_total() const { return solver_evals_total_; }
   std::int64_t solver_linear_iterations_total() const { return solver_linear_total_; }
+  /// Converged steps whose commit finished the pass at the initial guess (affine steps).
+  std::int64_t commits_from_guess() const { return commits_from_guess_; }
   /// Converged scheme, this rank's wall-clock seconds over all solves so far: residual
   /// evaluations, Jacobian assembly, preconditioner set-up and the whole solves.
   struct SolverSeconds {
@@ -262,11 +264,13 @@ class Simulation {
   // Whether the residual is affine in the strains at the frozen topology, on every rank.
   bool frozen_map_is_affine() const;
   void strain_residual(const double* eps, double* r);
+  void residual_from_stress(const double* eps, double* r) const;  // eps - D : sigma, owned
   void set_strains(const double* eps);
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
   void strain_jacobian(BlockJacobian& J, bool values);
   void jacobian_pattern(BlockJacobian& J);
   void prepare_jacobian_operator();                   // the contact operator's springs
+  void prepare_wall_springs();                        // and its touching walls
   void jacobian_apply(const double* v, double* out);  // the contact operator: out = J v
   void guess_strains(std::vector<double>& eps) const;
   void remember_strains(const std::vector<double>& eps);
@@ -320,11 +324,20 @@ class Simulation {
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
   std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
+  // The commit from the pass at the guess (solve_strains, ContactPass::provisional): tried
+  // while steps are affine; F(x0) from that pass's stress for the solve's first residual
+  // evaluation; the deformation at the guess, for the correction.
+  bool affine_expected_ = true;
+  bool residual_at_guess_ = false;  // the next strain_residual() is at the guess, pass done
+  bool commit_from_guess_ = false;  // contact_forces() finishes the provisional pass
+  std::int64_t commits_from_guess_ = 0;
+  std::vector<Sym3> deformation_x0_;
   // The contact operator of one solve (prepare_jacobian_operator): the springs of the frozen set,
   // each owned particle's springs (CSR), and the touching walls with the deformed overlap.
   struct JacobianOperator {
     struct Spring {
-      std::uint32_t i, j;   // local indices
+      std::uint32_t i, j;  // local indices
+      std::uint32_t contact;
       double rho_i, rho_j;  // radii, m
       double q[6];          // n n: xx yy zz xy yz xz
     };
@@ -340,6 +353,9 @@ class Simulation {
     std::vector<double> s;              // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
     std::vector<WallSpring> walls;
     std::vector<std::int32_t> spring_of_contact;  // scratch: contact -> spring (-1: none)
+    // The contact set the springs are of: the rebuild, and which contacts carry a spring.
+    std::int64_t rebuild = -1;
+    std::vector<std::uint8_t> carries;
   } jacobian_op_;
   std::vector<std::int64_t> history_gid_;  // owned gids the history is of
   PhaseTimes times_;

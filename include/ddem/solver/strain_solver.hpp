@@ -95,6 +95,10 @@ class StrainSolver {
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
   bool assembled() const;
+  /// Whether a solve told `affine` takes the affine shortcut (one residual evaluation): the
+  /// assembled and contact-operator variants, unless the user chose a SNES type or
+  /// -<prefix>affine_ksponly false, or a check found the map not affine after all.
+  bool affine_shortcut() const;
   /// Order of the initial guess's extrapolation from the last converged strains (0: the previous
   /// step's strains, 1: linear, 2: quadratic, 3: cubic), option -<prefix>extrapolation N; default
   /// 3 for the assembled and contact-operator variants, 0 for the matrix-free one.
