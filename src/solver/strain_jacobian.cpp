@@ -131,7 +131,9 @@ void Simulation::prepare_jacobian_operator() {
     op.carries[k] = carries ? 1 : 0;
   }
   if (same) {
-    for (JacobianOperator::Spring& sp : op.springs) set_outer(sp.q, normal[sp.contact]);
+    for (std::uint32_t k = 0; k < contacts_.size(); ++k)
+      if (const std::int32_t sk = op.spring_of_contact[k]; sk >= 0)
+        op.springs[static_cast<std::size_t>(sk)].n = normal[k];
     prepare_wall_springs();
     return;
   }
@@ -141,8 +143,7 @@ void Simulation::prepare_jacobian_operator() {
   for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
     if (!op.carries[k]) continue;
     const std::uint32_t i = contacts_.a[k], j = contacts_.b[k];
-    JacobianOperator::Spring sp{i, j, k, p_.radius[i], p_.radius[j], {}};
-    set_outer(sp.q, normal[k]);
+    const JacobianOperator::Spring sp{i, j, p_.radius[i], p_.radius[j], normal[k]};
     op.spring_of_contact[k] = static_cast<std::int32_t>(op.springs.size());
     op.springs.push_back(sp);
   }
@@ -199,7 +200,9 @@ void Simulation::jacobian_apply(const double* v, double* out) {
   const std::size_t n_springs = op.springs.size();
   for (std::size_t k = 0; k < n_springs; ++k) {
     const JacobianOperator::Spring& sp = op.springs[k];
-    s[k] = sp.rho_i * qv(sp.q, w + 6 * sp.i) + sp.rho_j * qv(sp.q, w + 6 * sp.j);
+    double q[6];
+    set_outer(q, sp.n);
+    s[k] = sp.rho_i * qv(q, w + 6 * sp.i) + sp.rho_j * qv(q, w + 6 * sp.j);
   }
   const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
   auto add_d = [a, b](double* __restrict o, const double t[6]) {
@@ -211,7 +214,8 @@ void Simulation::jacobian_apply(const double* v, double* out) {
     double t[6] = {0, 0, 0, 0, 0, 0};
     for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
       const std::uint32_t k = op.of[e];
-      const double* q = op.springs[k].q;
+      double q[6];
+      set_outer(q, op.springs[k].n);
       const double sk = s[k];
       for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
     }

@@ -335,11 +335,10 @@ class Simulation {
   // The contact operator of one solve (prepare_jacobian_operator): the springs of the frozen set,
   // each owned particle's springs (CSR), and the touching walls with the deformed overlap.
   struct JacobianOperator {
-    struct Spring {
-      std::uint32_t i, j;  // local indices
-      std::uint32_t contact;
+    struct Spring {         // 48 bytes: the product reads n and forms n n as it goes
+      std::uint32_t i, j;   // local indices
       double rho_i, rho_j;  // radii, m
-      double q[6];          // n n: xx yy zz xy yz xz
+      Vec3 n;               // unit normal
     };
     struct WallSpring {
       std::uint32_t i;  // owned particle
