@@ -202,6 +202,14 @@ struct StrainSolver::Impl {
     return 0;
   }
 
+  // Krylov methods that apply the transpose of the operator, which the contact operator (a
+  // shell matrix) does not provide.
+  static bool needs_transpose(KSPType type) {
+    for (const char* t : {KSPBICG, KSPIBCGS, KSPLSQR, KSPCGNE, KSPCGLS})
+      if (type && std::strcmp(type, t) == 0) return true;
+    return false;
+  }
+
   // Preconditioners that need an AIJ matrix (the converged scheme assembles MATBAIJ).
   static bool needs_aij_matrix(PCType type) {
     for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
@@ -246,8 +254,21 @@ struct StrainSolver::Impl {
     return 0;
   }
 
+  InputError unusable_krylov(const std::string& option) const {
+    return InputError("PETSc option " + option +
+                      ": the Krylov method cannot work with the converged scheme's linear system "
+                      "(right preconditioning" +
+                      std::string(shell ? ", an operator applied contact by contact without its "
+                                          "transpose"
+                                        : "") +
+                      "); use gmres (the default), fgmres, lgmres, bcgs, tfqmr or gcr, or "
+                      "matrix-free Newton-Krylov (converged.jacobian: matrix_free)");
+  }
+
   InputError unusable_preconditioner() const {
-    return InputError("PETSc option " + offending_option(prefix) +
+    const std::string option = offending_option(prefix);
+    if (option.rfind("-" + prefix + "ksp_type", 0) == 0) return unusable_krylov(option);
+    return InputError("PETSc option " + option +
                       ": the preconditioner cannot work with the converged scheme's assembled "
                       "Jacobian (MATBAIJ, block size 6, rows distributed over the ranks); use "
                       "none, jacobi, pbjacobi, bjacobi, asm or sor (ilu and lu on one rank or "
@@ -435,11 +456,48 @@ struct StrainSolver::Impl {
       check(KSPGetPC(ksp, &pc), "KSPGetPC");
       check(PCGetType(pc, &type), "PCGetType");
       if (assembled && needs_aij_matrix(type)) throw unusable_preconditioner();
+      KSPType ksp_type = nullptr;
+      check(KSPGetType(ksp, &ksp_type), "KSPGetType");
+      if (shell && needs_transpose(ksp_type))
+        throw unusable_krylov("-" + prefix + "ksp_type " + ksp_type);
+      if (assembled) probe_setup(ksp);
     } catch (...) {
       SNESDestroy(&probe);
       throw;
     }
     SNESDestroy(&probe);
+  }
+
+  // The probe's KSP set up on a stand-in of the real matrix (one identity block of 6 per rank,
+  // MATBAIJ as the real one): a Krylov method that needs left preconditioning (cg, minres,
+  // richardson, ...) or a preconditioner that cannot work with distributed block rows is refused
+  // here, before anything is written, rather than at the first solve.
+  void probe_setup(KSP ksp) {
+    Mat stand_in = nullptr;
+    check(MatCreate(comm, &stand_in), "MatCreate");
+    PetscErrorCode ierr = 0;
+    try {
+      check(MatSetSizes(stand_in, 6, 6, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
+      check(MatSetType(stand_in, MATBAIJ), "MatSetType");
+      check(MatSetBlockSize(stand_in, 6), "MatSetBlockSize");
+      check(MatSeqBAIJSetPreallocation(stand_in, 6, 1, nullptr), "MatSeqBAIJSetPreallocation");
+      check(MatMPIBAIJSetPreallocation(stand_in, 6, 1, nullptr, 0, nullptr),
+            "MatMPIBAIJSetPreallocation");
+      check(MatAssemblyBegin(stand_in, MAT_FINAL_ASSEMBLY), "MatAssemblyBegin");
+      check(MatAssemblyEnd(stand_in, MAT_FINAL_ASSEMBLY), "MatAssemblyEnd");
+      check(MatShift(stand_in, 1.0), "MatShift");  // the identity
+      check(KSPSetOperators(ksp, stand_in, stand_in), "KSPSetOperators");
+      PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
+      ierr = KSPSetUp(ksp);
+      PetscPopErrorHandler();
+    } catch (...) {
+      MatDestroy(&stand_in);
+      throw;
+    }
+    MatDestroy(&stand_in);
+    int failed = ierr != 0 ? 1 : 0, any = 0;
+    MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm);
+    if (any) throw unusable_preconditioner();
   }
 
   void create_snes() {

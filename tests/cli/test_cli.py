@@ -224,7 +224,11 @@ class Cli(unittest.TestCase):
                 ("-ddem_jacobian_lag", "abc", "PETSc option -ddem_jacobian_lag"),
                 ("-ddem_affine_ksponly", "maybe", "PETSc option -ddem_affine_ksponly"),
                 ("-ddem_snes_rtol", "abc", "given: -ddem_snes_rtol abc"),
-                ("-ddem_pc_type", "gamg", "PETSc option -ddem_pc_type gamg")]:
+                ("-ddem_pc_type", "gamg", "PETSc option -ddem_pc_type gamg"),
+                # needs the operator's transpose, which the contact operator has not
+                ("-ddem_ksp_type", "ibcgs", "PETSc option -ddem_ksp_type ibcgs: the Krylov"),
+                # needs left preconditioning: found on a stand-in matrix before the run
+                ("-ddem_ksp_type", "cg", "PETSc option -ddem_ksp_type cg: the Krylov")]:
             out_dir = os.path.join(self.dir, "refused_" + option.lstrip("-"))
             self.assert_input_error(["run", path, "--set", "scheme=converged", "--set",
                                      f"output.directory={out_dir}", "--", option, value],
