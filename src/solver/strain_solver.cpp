@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <stdexcept>
 
 #include "ddem/io/scenario.hpp"
@@ -202,18 +203,20 @@ struct StrainSolver::Impl {
     return 0;
   }
 
+  // Preconditioners that need an AIJ matrix (the converged scheme assembles MATBAIJ).
+  static bool needs_aij_matrix(PCType type) {
+    return is_one_of(type, {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC});
+  }
+
   // Krylov methods that apply the transpose of the operator, which the contact operator (a
   // shell matrix) does not provide.
   static bool needs_transpose(KSPType type) {
-    for (const char* t : {KSPBICG, KSPIBCGS, KSPLSQR, KSPCGNE, KSPCGLS})
-      if (type && std::strcmp(type, t) == 0) return true;
-    return false;
+    return is_one_of(type, {KSPBICG, KSPIBCGS, KSPLSQR, KSPCGNE, KSPCGLS});
   }
 
-  // Preconditioners that need an AIJ matrix (the converged scheme assembles MATBAIJ).
-  static bool needs_aij_matrix(PCType type) {
-    for (const char* aij_only : {PCGAMG, PCHMG, PCML, PCHYPRE, PCBDDC})
-      if (type && std::strcmp(type, aij_only) == 0) return true;
+  static bool is_one_of(const char* type, std::initializer_list<const char*> types) {
+    for (const char* t : types)
+      if (type && std::strcmp(type, t) == 0) return true;
     return false;
   }
 
@@ -244,14 +247,19 @@ struct StrainSolver::Impl {
     PCType type = nullptr;
     PetscCall(PCGetType(pc, &type));
     if (needs_aij_matrix(type)) throw unusable_preconditioner();
-    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, nullptr));
+    set_up_or_refuse(ksp);
+    pc_checked = true;
+    return 0;
+  }
+
+  // KSPSetUp with PETSc's errors returned: a failure on any rank is bad input on every rank.
+  void set_up_or_refuse(KSP ksp) const {
+    PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
     const PetscErrorCode ierr = KSPSetUp(ksp);
-    PetscCall(PetscPopErrorHandler());
+    PetscPopErrorHandler();
     int failed = ierr != 0 ? 1 : 0, any = 0;
     MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm);
     if (any) throw unusable_preconditioner();
-    pc_checked = true;
-    return 0;
   }
 
   InputError unusable_krylov(const std::string& option) const {
@@ -475,7 +483,6 @@ struct StrainSolver::Impl {
   void probe_setup(KSP ksp) {
     Mat stand_in = nullptr;
     check(MatCreate(comm, &stand_in), "MatCreate");
-    PetscErrorCode ierr = 0;
     try {
       check(MatSetSizes(stand_in, 6, 6, PETSC_DETERMINE, PETSC_DETERMINE), "MatSetSizes");
       check(MatSetType(stand_in, MATBAIJ), "MatSetType");
@@ -487,17 +494,12 @@ struct StrainSolver::Impl {
       check(MatAssemblyEnd(stand_in, MAT_FINAL_ASSEMBLY), "MatAssemblyEnd");
       check(MatShift(stand_in, 1.0), "MatShift");  // the identity
       check(KSPSetOperators(ksp, stand_in, stand_in), "KSPSetOperators");
-      PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
-      ierr = KSPSetUp(ksp);
-      PetscPopErrorHandler();
+      set_up_or_refuse(ksp);
     } catch (...) {
       MatDestroy(&stand_in);
       throw;
     }
     MatDestroy(&stand_in);
-    int failed = ierr != 0 ? 1 : 0, any = 0;
-    MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm);
-    if (any) throw unusable_preconditioner();
   }
 
   void create_snes() {

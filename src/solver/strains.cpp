@@ -59,10 +59,6 @@ void Simulation::strain_residual(const double* eps, double* r) {
     pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
   }
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
-  residual_from_stress(eps, r);
-}
-
-void Simulation::residual_from_stress(const double* eps, double* r) const {
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
     const double* e = eps + 6 * i;
@@ -119,8 +115,8 @@ void Simulation::solve_strains() {
       affine);
   // The commit can finish the provisional pass if no trial evaluation has run since (one
   // residual evaluation: the one at the guess).
-  const bool from_guess = residual_at_guess_ == false && provisional && affine && res.converged &&
-                          res.function_evals == 1;
+  const bool from_guess =
+      !residual_at_guess_ && provisional && affine && res.converged && res.function_evals == 1;
   residual_at_guess_ = false;
   last_solve_ = res;
   solver_iterations_total_ += res.iterations;

@@ -17,6 +17,7 @@
 #include "ddem/io/output.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "sim_probe.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -147,15 +148,8 @@ TEST_F(Checkpoint, ConvergedSchemeRestartsToRoundOff) {
   ddem::Scenario sc = ddem::parse_scenario(ddem::test::source_path("tests/data/plate_crush.yaml"),
                                            {"scheme=converged", "time.end=2.0e-5"});
   std::vector<double> ref_x;
-  auto positions = [&](const ddem::Simulation& sim) {
-    std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
-    const ddem::ParticleStore& p = sim.particles();
-    for (std::size_t i = 0; i < p.n_owned; ++i)
-      for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
-    MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM,
-                  sim.comm());
-    return all;
-  };
+  auto positions = [](const ddem::Simulation& sim) { return ddem::test::positions_by_gid(sim); };
+
   {
     ddem::Simulation sim(MPI_COMM_WORLD, sc);
     advance(sim, 200);

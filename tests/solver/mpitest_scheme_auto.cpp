@@ -16,6 +16,7 @@
 #include "ddem/io/checkpoint.hpp"
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "sim_probe.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -39,14 +40,7 @@ ddem::Scenario scenario(double E, const std::string& scheme, std::vector<std::st
       ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"), sets);
 }
 
-std::vector<double> positions(const Simulation& sim) {
-  std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
-  const ddem::ParticleStore& p = sim.particles();
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
-  MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM, sim.comm());
-  return all;
-}
+std::vector<double> positions(const Simulation& sim) { return ddem::test::positions_by_gid(sim); }
 
 void advance(Simulation& sim, int steps) {
   for (int s = 0; s < steps; ++s) sim.step();

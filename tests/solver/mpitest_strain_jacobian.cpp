@@ -15,6 +15,7 @@
 
 #include "ddem/io/scenario.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "sim_probe.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -132,13 +133,8 @@ TEST(StrainJacobian, TheCommitFromTheGuessAgreesWithTheFullCommitUnderAPlate) {
     ddem::Simulation sim(MPI_COMM_WORLD, sc);
     while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
     EXPECT_FALSE(sim.unstable()) << sim.instability_message();
-    std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
-    const ddem::ParticleStore& p = sim.particles();
-    for (std::size_t i = 0; i < p.n_owned; ++i)
-      for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
-    MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM,
-                  MPI_COMM_WORLD);
-    return std::make_tuple(all, sim.commits_from_guess(), sim.step_count(), sim.diagnostics());
+    return std::make_tuple(ddem::test::positions_by_gid(sim), sim.commits_from_guess(),
+                           sim.step_count(), sim.diagnostics());
   };
   const auto [xn, from_guess_n, steps_n, dn] = run("false");
   const auto [xs, from_guess_s, steps_s, ds] = run("true");
@@ -166,13 +162,8 @@ TEST(StrainJacobian, ContactOperatorAgreesWithTheAssembledJacobianUnderAPlate) {
     ddem::Simulation sim(MPI_COMM_WORLD, sc);
     while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
     EXPECT_FALSE(sim.unstable()) << sim.instability_message();
-    std::vector<double> x(3 * sim.global_particle_count(), 0.0), all(x.size());
-    const ddem::ParticleStore& p = sim.particles();
-    for (std::size_t i = 0; i < p.n_owned; ++i)
-      for (int k = 0; k < 3; ++k) x[3 * p.gid[i] + k] = p.x[i][k];
-    MPI_Allreduce(x.data(), all.data(), static_cast<int>(x.size()), MPI_DOUBLE, MPI_SUM,
-                  MPI_COMM_WORLD);
-    return std::make_tuple(all, sim.solver_linear_iterations_total(), sim.diagnostics());
+    return std::make_tuple(ddem::test::positions_by_gid(sim), sim.solver_linear_iterations_total(),
+                           sim.diagnostics());
   };
   const auto [xa, its_a, da] = run("assembled");
   const auto [xc, its_c, dc] = run("contact_operator");

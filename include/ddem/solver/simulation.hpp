@@ -264,7 +264,6 @@ class Simulation {
   // Whether the residual is affine in the strains at the frozen topology, on every rank.
   bool frozen_map_is_affine() const;
   void strain_residual(const double* eps, double* r);
-  void residual_from_stress(const double* eps, double* r) const;  // eps - D : sigma, owned
   void set_strains(const double* eps);
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
   void strain_jacobian(BlockJacobian& J, bool values);
