@@ -254,7 +254,6 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
   // The sums go on from the provisional pass's, before its division by the volumes.
   std::copy(stress_x0_.begin(), stress_x0_.end(), p.stress.begin());
   const double kn = kn_;
-  const double tensile = strength_.normal, shear2 = strength_.shear * strength_.shear;
   // Raw pointers: the loop writes doubles only, so nothing it stores can move the arrays.
   const std::uint32_t* __restrict a = c.a.data();
   const std::uint32_t* __restrict b = c.b.data();
@@ -278,7 +277,7 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
       const double fn0 = -dot(f0, n);  // compression positive
       const double dfn = kn * change;
       const Vec3 f_t = f0 + fn0 * n;  // the spring and dashpot: independent of the strains
-      if (!(-(fn0 + dfn) >= tensile || norm2(f_t) >= shear2)) {  // Eq. 20-21, corrected force
+      if (!law::bond_failure(strength_, fn0 + dfn, f_t)) {  // Eq. 20-21, corrected force
         const Vec3 df = -dfn * n;
         pair_force[k] = f0 + df;
         delta_c[k] += change;

@@ -124,6 +124,14 @@ inline ContactForce frictional_from_trial(const ContactParams& p, const ContactK
 
 }  // namespace detail
 
+/// Which of the bond's limits the total forces reach (Eq. 20-21): 1 tensile (the normal force
+/// fn, compression positive, at -phi_n), 2 shear (|f_t| at phi_t), 3 both, 0 none.
+inline std::uint8_t bond_failure(const BondStrength& s, double fn, const Vec3& f_t) {
+  const bool tensile = -fn >= s.normal;
+  const bool shear = norm2(f_t) >= s.shear * s.shear;  // inf * inf stays inf
+  return static_cast<std::uint8_t>((tensile ? 1 : 0) | (shear ? 2 : 0));
+}
+
 /// Intact bond: linear normal spring in tension and compression (Eq. 11, 31), incremental
 /// tangential spring (Eq. 13-14), Kelvin-Voigt damping (Eq. 15-16). Breaks when the tensile normal
 /// force reaches phi_n or the tangential force magnitude reaches phi_t (Eq. 20-21, total forces
@@ -141,15 +149,13 @@ inline ContactForce bonded_contact_rotated(const ContactParams& p, const BondStr
   const double v_rn = dot(k.v_rel, k.n);
   out.fn = detail::normal_force(p, k.delta_c, v_rn, out.fn_elastic);
   const Vec3 f_t = f_te + p.ct * v_rt;
-  const bool tensile_failure = -out.fn >= s.normal;
-  const bool shear_failure = norm2(f_t) >= s.shear * s.shear;  // inf * inf stays inf
-  if (tensile_failure || shear_failure) {
+  if (const std::uint8_t failure = bond_failure(s, out.fn, f_t)) {
     const double fn_bond = out.fn, ft_bond = norm(f_t);
     ContactKinematics free = k;
     free.delta_c = k.delta_c_free;
     out = detail::frictional_from_trial(p, free, v_rt, f_te);
     out.broke = true;
-    out.failure = static_cast<std::uint8_t>((tensile_failure ? 1 : 0) | (shear_failure ? 2 : 0));
+    out.failure = failure;
     out.failure_fn = fn_bond;
     out.failure_ft = ft_bond;
     return out;
