@@ -45,53 +45,104 @@ void clear_sums(ParticleStore& p, bool commit) {
   std::fill_n(p.n_contacts.begin(), n, 0);
 }
 
-// Geometry of a block of pairs, one array per component so that the loop vectorises: centre
-// distance, unit normal and the previous spring turned into the new contact plane (Eq. 13).
-struct PairBlock {
+// A block of pairs, each evaluated as an intact bond (Eq. 8-16 with the deformed overlap of
+// Eq. 29-31) in one loop without branches, one array per component, so that it vectorises: the
+// centre distance, the unit normal, the previous spring turned into the new contact plane
+// (Eq. 13), and what the bond law makes of them. The pass then takes each pair in order: an
+// intact bond that does not fail (nearly every pair of a bonded specimen) commits these
+// values; any other pair goes through the laws from the block's geometry and rotated spring.
+// The arithmetic is that of the laws (the same inline functions in the same order), so either
+// path gives the bits of the other.
+struct BondBlock {
   static constexpr std::size_t size = 128;
-  alignas(64) double dist[size], nx[size], ny[size], nz[size], sx[size], sy[size], sz[size];
+  alignas(64) double dist[size], nx[size], ny[size], nz[size];
+  alignas(64) double sx[size], sy[size], sz[size];  // previous spring, rotated (Eq. 13)
+  alignas(64) double tx[size], ty[size], tz[size];  // the bond's new spring (Eq. 14)
+  alignas(64) double fx[size], fy[size], fz[size];  // the bond's force on a (Eq. 9-10)
+  alignas(64) double delta[size];                   // the bond's deformed overlap, m
+  alignas(64) double fails[size];                   // the bond's Eq. 20-21 test (0: it holds)
 
-  void fill(const ParticleStore& p, const ContactStore& c, std::size_t k0, std::size_t count) {
-    const std::uint32_t* a = c.a.data();
-    const std::uint32_t* b = c.b.data();
-    const Vec3* x = p.x.data();
-    const Vec3* f_te = c.f_te.data();
-    for (std::size_t q = 0; q < count; ++q) {
-      const std::size_t k = k0 + q;
-      const Vec3 d = x[b[k]] - x[a[k]];
-      const double r = norm(d);
-      const Vec3 n = (1.0 / r) * d;
-      const Vec3 s = law::rotate_to_contact_plane(f_te[k], n);
-      dist[q] = r;
-      nx[q] = n.x, ny[q] = n.y, nz[q] = n.z;
-      sx[q] = s.x, sy[q] = s.y, sz[q] = s.z;
-    }
-  }
   Vec3 normal(std::size_t q) const { return {nx[q], ny[q], nz[q]}; }
   Vec3 spring(std::size_t q) const { return {sx[q], sy[q], sz[q]}; }
+  Vec3 new_spring(std::size_t q) const { return {tx[q], ty[q], tz[q]}; }
+  Vec3 force(std::size_t q) const { return {fx[q], fy[q], fz[q]}; }
 };
 
-// One active pair's terms added to both of its particles (Eq. 4, 5, 22); s_i, s_j are the arms
-// from each centre to the contact point. A trial needs the stress only.
-template <bool Commit>
-inline void add_to_both(ParticleStore& p, std::uint32_t i, std::uint32_t j, const Vec3& s_i,
-                        const Vec3& s_j, const Vec3& fi) {
-  if constexpr (Commit) {
-    const Vec3 fj = -fi;
-    p.force[i] += fi;
-    p.force[j] += fj;
-    p.torque[i] += cross(s_i, fi);
-    p.torque[j] += cross(s_j, fj);
-    p.stress[i] += law::stress_contribution(s_i, fi);
-    p.stress[j] += law::stress_contribution(s_j, fj);
-    ++p.n_contacts[i];
-    ++p.n_contacts[j];
-  } else {
-    // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
-    p.stress[i] += law::stress_contribution(s_i, fi);
-    p.stress[j] += law::stress_contribution(-s_j, fi);
+// The block's loop. Restrict-qualified parameters, not a struct of pointers: GCC's vectoriser
+// needs them to know that the block's stores do not alias the inputs. Compiled for AVX2 as
+// well as for the build's target, the loader picking what the processor has; neither uses FMA
+// (it would round differently), so the bits do not depend on the processor.
+template <bool Deformable>
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void bond_block(
+    const std::uint32_t* __restrict a, const std::uint32_t* __restrict b, const Vec3* __restrict x,
+    const Vec3* __restrict v, const Vec3* __restrict w, const double* __restrict radius,
+    const Sym3* __restrict deformation, const Vec3* __restrict f_te, const double* __restrict d0,
+    const double* __restrict cn, const double* __restrict ct, double kn, double kt_dt,
+    law::BondStrength strength, std::size_t k0, std::size_t count, BondBlock& __restrict blk) {
+  for (std::size_t q = 0; q < count; ++q) {
+    const std::size_t k = k0 + q;
+    const std::uint32_t i = a[k], j = b[k];
+    const Vec3 d = x[j] - x[i];
+    const double dist = norm(d);
+    const Vec3 n = (1.0 / dist) * d;
+    const Vec3 spring = law::rotate_to_contact_plane(f_te[k], n);
+    double deform = 0.0;  // Eq. 29-30
+    if constexpr (Deformable) deform = law::deformation_dot_nn(deformation[i] + deformation[j], n);
+    const double delta_c = d0[k] - dist + deform;
+    // bonded_contact_rotated's arithmetic, term by term.
+    const double ri = radius[i], rj = radius[j];
+    const Vec3 s_i = ri * n, s_j = -rj * n;
+    const Vec3 v_rel = (v[j] + cross(w[j], s_j)) - (v[i] + cross(w[i], s_i));
+    const Vec3 v_rt = law::tangential_part(v_rel, n);
+    const Vec3 new_spring = spring + kt_dt * v_rt;
+    const double v_rn = dot(v_rel, n);
+    const double fn = kn * delta_c - cn[k] * v_rn;
+    const Vec3 f_t = new_spring + ct[k] * v_rt;
+    const Vec3 f = f_t - fn * n;
+    blk.dist[q] = dist;
+    blk.nx[q] = n.x, blk.ny[q] = n.y, blk.nz[q] = n.z;
+    blk.sx[q] = spring.x, blk.sy[q] = spring.y, blk.sz[q] = spring.z;
+    blk.tx[q] = new_spring.x, blk.ty[q] = new_spring.y, blk.tz[q] = new_spring.z;
+    blk.fx[q] = f.x, blk.fy[q] = f.y, blk.fz[q] = f.z;
+    blk.delta[q] = delta_c;
+    blk.fails[q] = law::bond_failure_code(strength, fn, f_t);
   }
 }
+
+// The per-particle sums a pass adds to, as raw pointers: the pass resizes nothing, and through
+// the vectors the compiler would reload every data pointer after each store.
+struct PairSums {
+  Vec3* __restrict force;
+  Vec3* __restrict torque;
+  Sym3* __restrict stress;
+  std::int32_t* __restrict n_contacts;
+  explicit PairSums(ParticleStore& p)
+      : force(p.force.data()),
+        torque(p.torque.data()),
+        stress(p.stress.data()),
+        n_contacts(p.n_contacts.data()) {}
+
+  // One active pair's terms added to both of its particles (Eq. 4, 5, 22); s_i, s_j are the
+  // arms from each centre to the contact point. A trial needs the stress only.
+  template <bool Commit>
+  void add(std::uint32_t i, std::uint32_t j, const Vec3& s_i, const Vec3& s_j, const Vec3& fi) {
+    if constexpr (Commit) {
+      const Vec3 fj = -fi;
+      force[i] += fi;
+      force[j] += fj;
+      torque[i] += cross(s_i, fi);
+      torque[j] += cross(s_j, fj);
+      stress[i] += law::stress_contribution(s_i, fi);
+      stress[j] += law::stress_contribution(s_j, fj);
+      ++n_contacts[i];
+      ++n_contacts[j];
+    } else {
+      // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
+      stress[i] += law::stress_contribution(s_i, fi);
+      stress[j] += law::stress_contribution(-s_j, fi);
+    }
+  }
+};
 
 // Eq. 22: the summed arm (x) force over the sphere's volume.
 void finish_stress(ParticleStore& p) {
@@ -166,37 +217,62 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
   return out;
 }
 
-// Contacts are taken in blocks: a first loop does each pair's geometry and turns its spring into
-// the new contact plane (Eq. 13), a second applies the laws and adds the sums. The first loop's
-// square roots and divisions are independent from one pair to the next, so the processor
-// overlaps them; in one long loop body each pair waited for its own. Flattened: the laws are
-// inlined, and the parts of their results this pass does not use are never computed.
+// Contacts are taken in blocks: a first loop evaluates every pair of the block as an intact bond
+// (BondBlock), a second takes the pairs in order, commits the bonds that hold and applies the
+// laws to the others, and adds each pair's terms to both of its particles. The first loop's
+// square roots and divisions are independent from one pair to the next and vectorise; the
+// second has one branch per pair, nearly always the same way. Flattened: the laws are inlined,
+// and the parts of their results this pass does not use are never computed.
 template <bool Deformable, PassMode M>
 [[gnu::flatten]] void ContactPass::run(ParticleStore& p, ContactStore& c, const PassClock& clock,
                                        BondBreakLog& log) {
   constexpr bool Provisional = M == PassMode::provisional;
-  PairBlock blk;
-  clear_sums(p, M != PassMode::trial);
+  constexpr bool Trial = M == PassMode::trial;
+  BondBlock blk;
+  clear_sums(p, !Trial);
   if constexpr (Provisional) {
     f_te_x0_.resize(c.size());
     frozen_.resize(c.size());
     normal_.resize(c.size());
   }
-  Vec3 unused;  // a trial's springs are not kept
-  for (std::size_t k0 = 0; k0 < c.size(); k0 += PairBlock::size) {
-    const std::size_t count = std::min(PairBlock::size, c.size() - k0);
-    blk.fill(p, c, k0, count);
+  const law::BondStrength strength = M == PassMode::commit ? strength_ : law::BondStrength{};
+  PairSums sums(p);
+  const std::uint32_t* a = c.a.data();
+  const std::uint32_t* b = c.b.data();
+  const BondState* state = c.state.data();
+  const double* radius = p.radius.data();
+  Vec3* pair_force = c.force.data();
+  double* delta_c = c.delta_c.data();
+  std::uint8_t* active = c.active.data();
+  // Where the new springs go: a trial's are not kept.
+  Vec3* springs = M == PassMode::commit ? c.f_te.data() : Provisional ? f_te_x0_.data() : nullptr;
+  Vec3 unused;
+  for (std::size_t k0 = 0; k0 < c.size(); k0 += BondBlock::size) {
+    const std::size_t count = std::min(BondBlock::size, c.size() - k0);
+    bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.deformation.data(),
+                           c.f_te.data(), c.d0.data(), cn_.data(), ct_.data(), kn_, kt_ * clock.dt,
+                           strength, k0, count, blk);
     for (std::size_t q = 0; q < count; ++q) {
       const std::size_t k = k0 + q;
+      const std::uint32_t i = a[k], j = b[k];
       const Vec3 n = blk.normal(q);
       if constexpr (Provisional) normal_[k] = n;
-      Vec3& spring_out = M == PassMode::commit ? c.f_te[k] : Provisional ? f_te_x0_[k] : unused;
-      const PairTerms t =
-          evaluate<Deformable, M>(p, c, k, blk.dist[q], n, blk.spring(q), spring_out, clock, log);
       // Both ends at once. The store is sorted by (gid_a, gid_b), so each particle receives its
       // terms in increasing partner gid: the same order, hence the same bits, on any
       // decomposition.
-      if (t.active) add_to_both<M != PassMode::trial>(p, c.a[k], c.b[k], t.s_i, t.s_j, t.force_i);
+      if (state[k] == BondState::intact && blk.fails[q] == 0.0) {
+        if constexpr (!Trial) springs[k] = blk.new_spring(q);
+        const Vec3 f = blk.force(q);
+        pair_force[k] = f;
+        active[k] = 1;
+        delta_c[k] = blk.delta[q];
+        sums.add<!Trial>(i, j, radius[i] * n, -radius[j] * n, f);
+        continue;
+      }
+      Vec3& spring_out = Trial ? unused : springs[k];
+      const PairTerms t =
+          evaluate<Deformable, M>(p, c, k, blk.dist[q], n, blk.spring(q), spring_out, clock, log);
+      if (t.active) sums.add<!Trial>(i, j, t.s_i, t.s_j, t.force_i);
     }
   }
   if constexpr (Provisional) {
@@ -232,17 +308,17 @@ void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
   const std::uint32_t i = c.a[k], j = c.b[k];
   if (c.active[k]) {  // the provisional terms out
     const Vec3& n0 = normal_[k];
-    add_to_both<true>(p, i, j, p.radius[i] * n0, -p.radius[j] * n0, -c.force[k]);
+    PairSums(p).add<true>(i, j, p.radius[i] * n0, -p.radius[j] * n0, -c.force[k]);
     p.n_contacts[i] -= 2;
     p.n_contacts[j] -= 2;
   }
-  // As the pass computes them (PairBlock::fill), so that the bits are the pass's.
+  // As the pass computes them (bond_block), so that the bits are the pass's.
   const Vec3 d = p.x[j] - p.x[i];
   const double dist = norm(d);
   const Vec3 n = (1.0 / dist) * d;
   const PairTerms t = evaluate<true, PassMode::commit>(
       p, c, k, dist, n, law::rotate_to_contact_plane(c.f_te[k], n), f_te_x0_[k], clock, log);
-  if (t.active) add_to_both<true>(p, i, j, t.s_i, t.s_j, t.force_i);
+  if (t.active) PairSums(p).add<true>(i, j, t.s_i, t.s_j, t.force_i);
 }
 
 void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,

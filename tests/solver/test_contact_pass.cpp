@@ -210,6 +210,90 @@ TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
   EXPECT_GT(checked, 100);
 }
 
+// Bonds that break in a commit leave the pass's bond kernel for the laws in the middle of a
+// block (the pass evaluates each block of pairs as intact bonds first): with strengths at the
+// 75th percentile of the bonds' forces, every pair still equals the bonded law called directly
+// (which breaks the bond and evaluates it as a frictional contact from the touching distance), bit
+// for bit, with the same states and one log entry per bond whose `a` end is owned.
+TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
+  Cloud cl(7);
+  MaterialSpec m = material();
+  // The 75th percentiles of the intact bonds' tension and tangential force, from an unbreakable
+  // pass.
+  {
+    Cloud probe(7);
+    ContactPass pass;
+    pass.configure(m);
+    pass.prepare(probe.p, probe.c);
+    BondBreakLog none;
+    pass.compute<true, true>(probe.p, probe.c, {1e-6, 1, 1e-6}, none);
+    std::vector<double> tension, shear;
+    for (std::size_t k = 0; k < probe.c.size(); ++k) {
+      if (probe.c.state[k] != BondState::intact) continue;
+      const Vec3 d = probe.p.x[probe.c.b[k]] - probe.p.x[probe.c.a[k]];
+      const Vec3 n = (1.0 / norm(d)) * d;
+      const double fn = -dot(probe.c.force[k], n);  // compression positive
+      tension.push_back(-fn);
+      shear.push_back(norm(probe.c.force[k] + fn * n));
+    }
+    ASSERT_GT(tension.size(), 100u);
+    std::nth_element(tension.begin(), tension.begin() + tension.size() * 3 / 4, tension.end());
+    std::nth_element(shear.begin(), shear.begin() + shear.size() * 3 / 4, shear.end());
+    m.bond.normal_strength = std::max(tension[tension.size() * 3 / 4], 1e-12);
+    m.bond.shear_strength = shear[shear.size() * 3 / 4];
+  }
+  ContactPass pass;
+  pass.configure(m);
+  pass.prepare(cl.p, cl.c);
+  const ContactStore before = cl.c;
+  BondBreakLog log;
+  const double dt = 1e-6;
+  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  const law::BondStrength strength{m.bond.normal_strength, m.bond.shear_strength};
+  int held = 0, broke = 0, logged = 0;
+  std::vector<std::size_t> broke_at;
+  for (std::size_t k = 0; k < cl.c.size(); ++k) {
+    if (before.state[k] != BondState::intact) continue;
+    const auto i = cl.c.a[k], j = cl.c.b[k];
+    const Vec3 d = cl.p.x[j] - cl.p.x[i];
+    const double dist = norm(d);
+    const Vec3 n = (1.0 / dist) * d;
+    const double deform = law::deformation_dot_nn(cl.p.deformation[i] + cl.p.deformation[j], n);
+    const Vec3 s_i = cl.p.radius[i] * n, s_j = -cl.p.radius[j] * n;
+    law::ContactKinematics kin;
+    kin.n = n;
+    kin.delta_c = before.d0[k] - dist + deform;
+    kin.delta_c_free =
+        law::touching_distance(BondState::broken, cl.p.radius[i], cl.p.radius[j], before.d0[k]) -
+        dist + deform;
+    kin.v_rel = (cl.p.v[j] + cross(cl.p.w[j], s_j)) - (cl.p.v[i] + cross(cl.p.w[i], s_i));
+    kin.dt = dt;
+    const law::ContactParams prm = pair_contact_params(m, cl.p.mass[i], cl.p.mass[j]);
+    Vec3 spring = before.f_te[k];
+    const law::ContactForce f = law::bonded_contact(prm, strength, kin, spring);
+    ASSERT_EQ(cl.c.state[k], f.broke ? BondState::broken : BondState::intact) << "pair " << k;
+    ASSERT_EQ(cl.c.active[k] != 0, f.active) << "pair " << k;
+    if (f.active) {
+      ASSERT_TRUE(same_bits(f.force_i, cl.c.force[k])) << "pair " << k;
+    }
+    ASSERT_TRUE(same_bits(spring, cl.c.f_te[k])) << "pair " << k;
+    if (f.broke) {
+      ++broke;
+      broke_at.push_back(k);
+      if (i < cl.p.n_owned) ++logged;
+    } else {
+      ++held;
+    }
+  }
+  EXPECT_GT(held, 20);
+  EXPECT_GT(broke, 20);
+  // Breakages in several blocks, with bonds that hold between them in the same block.
+  ASSERT_GE(broke_at.size(), 2u);
+  EXPECT_GT(broke_at.back() / 128, broke_at.front() / 128);
+  EXPECT_EQ(log.count, logged);
+  EXPECT_EQ(static_cast<int>(log.pending.size()), logged);
+}
+
 // The converged scheme's commit in two parts (provisional() at the guess's strains, then
 // finish_provisional() at new ones) against the commit at the new strains: the same forces,
 // moments, stresses, springs, bond states and breakages up to round-off, on a cloud where the

@@ -125,11 +125,17 @@ inline ContactForce frictional_from_trial(const ContactParams& p, const ContactK
 }  // namespace detail
 
 /// Which of the bond's limits the total forces reach (Eq. 20-21): 1 tensile (the normal force
-/// fn, compression positive, at -phi_n), 2 shear (|f_t| at phi_t), 3 both, 0 none.
+/// fn, compression positive, at -phi_n), 2 shear (|f_t| at phi_t), 3 both, 0 none. As a double
+/// so that a loop over many bonds vectorises (a narrow integer result stops GCC's vectoriser).
+inline double bond_failure_code(const BondStrength& s, double fn, const Vec3& f_t) {
+  const double tensile = -fn >= s.normal ? 1.0 : 0.0;
+  const double shear = norm2(f_t) >= s.shear * s.shear ? 2.0 : 0.0;  // inf * inf stays inf
+  return tensile + shear;
+}
+
+/// bond_failure_code() as a small integer.
 inline std::uint8_t bond_failure(const BondStrength& s, double fn, const Vec3& f_t) {
-  const bool tensile = -fn >= s.normal;
-  const bool shear = norm2(f_t) >= s.shear * s.shear;  // inf * inf stays inf
-  return static_cast<std::uint8_t>((tensile ? 1 : 0) | (shear ? 2 : 0));
+  return static_cast<std::uint8_t>(bond_failure_code(s, fn, f_t));
 }
 
 /// Intact bond: linear normal spring in tension and compression (Eq. 11, 31), incremental
