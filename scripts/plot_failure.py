@@ -38,6 +38,46 @@ def select(log, y_centre, slab, until=None):
     return np.flatnonzero(keep)
 
 
+def draw(logs, labels, out, times=None, slab=None, dpi=150):
+    """Draws the panels of `logs` (BrokenBonds of the runs, at least one failure among them)
+    into the image `out`; times: per run, failures up to that time (None: all); slab: m, the
+    central slab's thickness (None: a tenth of the failure points' extent in y). Returns the
+    number of failures shown in each panel."""
+    times = times or [None] * len(logs)
+    ys = np.concatenate([log.point[:, 1] for log in logs if len(log)])
+    y_centre = 0.5 * (ys.min() + ys.max())
+    slab = slab if slab is not None else 0.1 * (ys.max() - ys.min())
+    if not slab > 0:
+        fail(f"--slab: expected a positive thickness in m, got {slab}")
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(logs), figsize=(4.2 * len(logs), 5.2), squeeze=False)
+    shown = []
+    for ax, log, label, until in zip(axes[0], logs, labels, times):
+        idx = select(log, y_centre, slab, until) if len(log) else np.array([], dtype=int)
+        shown.append(len(idx))
+        for mode, (name, colour) in MODES.items():
+            m = idx[log.mode[idx] == mode] if len(idx) else idx
+            if len(m):
+                ax.scatter(log.point[m, 0], log.point[m, 2], s=2, color=colour,
+                           label=f"{name} ({len(m)})")
+        when = f"t <= {until * 1e3:.3g} ms" if until is not None else "whole run"
+        ax.set_title(f"{label}\n{len(idx)} failures in the slab, {when}", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("z (m)")
+        ax.set_aspect("equal")
+        if len(idx):
+            ax.legend(loc="upper right", fontsize=7, markerscale=3)
+    fig.suptitle(f"bond failures, central slab |y - {y_centre:.3g}| <= {0.5 * slab:.3g} m",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return shown
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", help="run directories holding broken_bonds.h5")
@@ -60,35 +100,7 @@ def main():
     times = parse_list(args.time, len(logs), "time") or [None] * len(logs)
     if not any(len(log) for log in logs):
         fail("no bond failed in any of the runs: nothing to plot")
-    ys = np.concatenate([log.point[:, 1] for log in logs if len(log)])
-    y_centre = 0.5 * (ys.min() + ys.max())
-    slab = args.slab if args.slab is not None else 0.1 * (ys.max() - ys.min())
-    if not slab > 0:
-        fail(f"--slab: expected a positive thickness in m, got {slab}")
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, len(logs), figsize=(4.2 * len(logs), 5.2), squeeze=False)
-    for ax, log, label, until in zip(axes[0], logs, labels, times):
-        idx = select(log, y_centre, slab, until) if len(log) else np.array([], dtype=int)
-        for mode, (name, colour) in MODES.items():
-            m = idx[log.mode[idx] == mode] if len(idx) else idx
-            if len(m):
-                ax.scatter(log.point[m, 0], log.point[m, 2], s=2, color=colour,
-                           label=f"{name} ({len(m)})")
-        when = f"t <= {until * 1e3:.3g} ms" if until is not None else "whole run"
-        ax.set_title(f"{label}\n{len(idx)} failures in the slab, {when}", fontsize=9)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("z (m)")
-        ax.set_aspect("equal")
-        if len(idx):
-            ax.legend(loc="upper right", fontsize=7, markerscale=3)
-    fig.suptitle(f"bond failures, central slab |y - {y_centre:.3g}| <= {0.5 * slab:.3g} m",
-                 fontsize=10)
-    fig.tight_layout()
-    fig.savefig(args.out, dpi=args.dpi)
-    plt.close(fig)
+    draw(logs, labels, args.out, times, args.slab, args.dpi)
     print(args.out)
 
 

@@ -131,6 +131,34 @@ def checks_for(tag, runs):
     return checks
 
 
+FIGURE_SLAB = {"s1": 5e-3, "s2": 5e-3, "quick": None}  # m; None: a tenth of the extent
+
+
+def failure_figure(ctx, short, title, runs):
+    """The failure patterns of the runs (rigid, DDEM) side by side; a check that both panels
+    show failures. None without matplotlib."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        ctx.log("matplotlib missing: no failure figure")
+        return None
+    from ddem import Run
+    import plot_failure
+    logs = [Run(runs[m]["dir"]).broken_bonds for m in MODELS]
+    path = ctx.figures / f"failure_{short}.png"
+    counts = [len(log) if log is not None else 0 for log in logs]
+    if not any(counts):
+        return Check(f"{title}: the failure figure shows failures of both runs", False,
+                     "no bond failed in either run")
+    shown = plot_failure.draw(logs, [f"{title}, {m}" for m in ("SDEM (rigid)", "DDEM")], path,
+                              slab=FIGURE_SLAB[short], dpi=110)
+    ctx.log(f"wrote {path}")
+    return Check(f"{title}: the failure figure shows failures of both runs (central slab)",
+                 all(n > 0 for n in shown),
+                 f"{path.name}: {shown[0]} and {shown[1]} failures in the slab of {counts[0]} and "
+                 f"{counts[1]}")
+
+
 def run(ctx):
     results, checks = {}, []
     if ctx.quick:
@@ -146,6 +174,9 @@ def run(ctx):
                 for m, extra in MODELS.items()}
         results["quick"] = runs
         checks += checks_for("quick (D = H = 15 mm)", runs)
+        figure = failure_figure(ctx, "quick", "quick specimen", runs)
+        if figure:
+            checks.append(figure)
         write_json(ctx.out / "results.json", results)
         return checks
     files = section52.specimen_files(ctx)
@@ -156,6 +187,9 @@ def run(ctx):
                 for m, extra in MODELS.items()}
         results[short] = runs
         checks += checks_for(f"specimen {short[1]}", runs)
+        figure = failure_figure(ctx, short, f"specimen {short[1]}", runs)
+        if figure:
+            checks.append(figure)
         if short == "s1":
             for model, mm in PAPER_PEAK_DISPLACEMENT_MM.items():
                 runs[model]["paper_peak_displacement_mm"] = mm
