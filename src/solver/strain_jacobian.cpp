@@ -36,6 +36,27 @@ void set_outer(double* q, const Vec3& n) {
   q[3] = n.x * n.y, q[4] = n.y * n.z, q[5] = n.x * n.z;
 }
 
+// The contact operator's first loop: per spring s = (n n):(rho_i v_i + rho_j v_j), the shear
+// terms doubled (tensor components; v as six doubles per particle, read as a Sym3 of the same
+// order). Restrict parameters and two targets, as the contact pass's bond kernel (AVX2 and the
+// build's, no FMA): the loop vectorises.
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projections(
+    const std::uint32_t* __restrict i, const std::uint32_t* __restrict j,
+    const double* __restrict rho_i, const double* __restrict rho_j, const Vec3* __restrict n,
+    std::size_t count, const Sym3* __restrict v, double* __restrict s) {
+  const auto qv = [](double q0, double q1, double q2, double q3, double q4, double q5,
+                     const Sym3& x) {
+    return q0 * x.xx + q1 * x.yy + q2 * x.zz + 2.0 * (q3 * x.xy + q4 * x.yz + q5 * x.xz);
+  };
+  for (std::size_t k = 0; k < count; ++k) {
+    const Vec3 e = n[k];
+    const double q0 = e.x * e.x, q1 = e.y * e.y, q2 = e.z * e.z;  // set_outer's order
+    const double q3 = e.x * e.y, q4 = e.y * e.z, q5 = e.x * e.z;
+    s[k] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v[i[k]]) +
+           rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v[j[k]]);
+  }
+}
+
 }  // namespace
 
 void Simulation::jacobian_pattern(BlockJacobian& J) {
@@ -133,7 +154,7 @@ void Simulation::prepare_jacobian_operator() {
   if (same) {
     for (std::uint32_t k = 0; k < contacts_.size(); ++k)
       if (const std::int32_t sk = op.spring_of_contact[k]; sk >= 0)
-        op.springs[static_cast<std::size_t>(sk)].n = normal[k];
+        op.springs.n[static_cast<std::size_t>(sk)] = normal[k];
     prepare_wall_springs();
     return;
   }
@@ -143,9 +164,8 @@ void Simulation::prepare_jacobian_operator() {
   for (std::uint32_t k = 0; k < contacts_.size(); ++k) {
     if (!op.carries[k]) continue;
     const std::uint32_t i = contacts_.a[k], j = contacts_.b[k];
-    const JacobianOperator::Spring sp{i, j, p_.radius[i], p_.radius[j], normal[k]};
     op.spring_of_contact[k] = static_cast<std::int32_t>(op.springs.size());
-    op.springs.push_back(sp);
+    op.springs.push_back(i, j, p_.radius[i], p_.radius[j], normal[k]);
   }
   op.offset.assign(p_.n_owned + 1, 0);
   op.of.clear();
@@ -196,14 +216,10 @@ void Simulation::jacobian_apply(const double* v, double* out) {
     return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
            2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
   };
-  double* __restrict s = jacobian_op_.s.data();
-  const std::size_t n_springs = op.springs.size();
-  for (std::size_t k = 0; k < n_springs; ++k) {
-    const JacobianOperator::Spring& sp = op.springs[k];
-    double q[6];
-    set_outer(q, sp.n);
-    s[k] = sp.rho_i * qv(q, w + 6 * sp.i) + sp.rho_j * qv(q, w + 6 * sp.j);
-  }
+  const JacobianOperator::Springs& sp = op.springs;
+  spring_projections(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(), sp.n.data(),
+                     sp.size(), reinterpret_cast<const Sym3*>(w), jacobian_op_.s.data());
+  const double* s = jacobian_op_.s.data();
   const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
   auto add_d = [a, b](double* __restrict o, const double t[6]) {
     const double trace = b * (t[0] + t[1] + t[2]);
@@ -215,7 +231,7 @@ void Simulation::jacobian_apply(const double* v, double* out) {
     for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
       const std::uint32_t k = op.of[e];
       double q[6];
-      set_outer(q, op.springs[k].n);
+      set_outer(q, op.springs.n[k]);
       const double sk = s[k];
       for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
     }

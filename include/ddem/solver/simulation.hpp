@@ -334,17 +334,25 @@ class Simulation {
   // The contact operator of one solve (prepare_jacobian_operator): the springs of the frozen set,
   // each owned particle's springs (CSR), and the touching walls with the deformed overlap.
   struct JacobianOperator {
-    struct Spring {         // 48 bytes: the product reads n and forms n n as it goes
-      std::uint32_t i, j;   // local indices
-      double rho_i, rho_j;  // radii, m
-      Vec3 n;               // unit normal
+    // The springs, 48 bytes each, one array per field (the product's first loop vectorises):
+    // reads n and forms n n as it goes.
+    struct Springs {
+      std::vector<std::uint32_t> i, j;   // local indices
+      std::vector<double> rho_i, rho_j;  // radii, m
+      std::vector<Vec3> n;               // unit normal
+      std::size_t size() const { return i.size(); }
+      void clear() { i.clear(), j.clear(), rho_i.clear(), rho_j.clear(), n.clear(); }
+      void push_back(std::uint32_t a, std::uint32_t b, double ra, double rb, const Vec3& normal) {
+        i.push_back(a), j.push_back(b), rho_i.push_back(ra), rho_j.push_back(rb);
+        n.push_back(normal);
+      }
     };
     struct WallSpring {
       std::uint32_t i;  // owned particle
       double coef;      // rho_i^2 k_w / V_i, N/m^2
       double q[6];      // n n of the wall's normal
     };
-    std::vector<Spring> springs;
+    Springs springs;
     std::vector<std::uint32_t> offset;  // n_owned + 1 entries into `of`
     std::vector<std::uint32_t> of;      // spring indices of each owned particle
     std::vector<double> coef;           // (rho / V) k_n of each owned particle, N/m^3
