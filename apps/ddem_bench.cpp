@@ -24,7 +24,8 @@
 
 namespace {
 
-// The lattice of `edge`^3 cells, or the particle file `specimen` when it is not empty.
+// The lattice with `edge` sites per edge (SC: edge^3 particles; FCC: edge^3 + 3 edge (edge - 1)^2),
+// or the particle file `specimen` when it is not empty.
 ddem::Scenario bench_scenario(int edge, bool deformable, ddem::LatticeType type,
                               const std::string& specimen) {
   ddem::Scenario sc;

@@ -2,6 +2,7 @@
 """Peer comparison: ddem against LAMMPS per particle-step on the same bonded lattice.
 
   bench_peers.py [--n 50] [--steps 200] [--repeats 5] [--ranks 1] [--out bench-peers-out]
+                 [--cases fcc[,packing]] [--specimen FILE] [--case-ranks 1,2] [--fcc-n 32]
                  [--ddem-bench PATH] [--lmp lmp] [--mpirun mpirun] [--quick]
 
 Runs, alternately and --repeats times (so a drift of a shared machine spreads over both codes):
@@ -20,7 +21,19 @@ M atoms" line, ddem_bench's BENCH line (step_us x ranks).
 Prints, and writes to OUT/peers.md and OUT/peers.csv, one row per code and mode with the minimum
 and the median over the repeats, and the ratio LAMMPS / ddem of each (> 1: ddem is faster),
 headed by the date, the machine (CPU model, cores) and the ddem commit. OUT/runs.csv keeps every
-single measurement. --quick: n 12, 20 steps, 2 repeats (a check that the pipeline works; its
+single measurement.
+
+Then ddem alone on the other lattices of issue 17 (LAMMPS's deck is the simple-cubic one only):
+--cases fcc (a face-centred cubic lattice, --fcc-n sites per edge: n^3 + 3 n (n - 1)^2
+particles, 125,024 at the default 32) and packing
+(ddem_bench --specimen FILE, a particle file such as a dense packing from `ddem generate`), each
+rigid and deformable on every rank count of --case-ranks, --repeats times alternating. OUT/cases.md
+and OUT/cases.csv: per case, mode and rank count the min and median core microseconds per
+particle-step, the median ns per stored pair-step, the median per-phase figures (rank 0's phase
+timers, wall microseconds per particle-step) and the bytes per particle; OUT/case_runs.jsonl every
+BENCH record. --cases none skips them.
+
+--quick: n 12, 20 steps, 2 repeats, FCC with 5 sites per edge (a check that the pipeline works; its
 figures mean nothing).
 
 Exit status: 0 done; 2 bad arguments, a program missing or a failed run.
@@ -42,6 +55,8 @@ from ddem.runner import find_program, mpi_env, mpirun_prefix, physical_cores, ru
 PROG = os.path.basename(sys.argv[0])
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DECK = os.path.join(REPO, "examples", "bench", "lammps_sc_lattice.in")
+CASES = ("fcc", "packing")
+PHASES = ("integrate", "halo", "neighbor", "contact", "wall", "strain", "loads", "solve")
 LOOP = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
 
 
@@ -56,10 +71,32 @@ def parse_args(argv):
                     help="ddem_bench program (default: build/ddem_bench, else on PATH)")
     ap.add_argument("--lmp", default="lmp", help="LAMMPS program, default lmp")
     ap.add_argument("--mpirun", default="mpirun", help="mpirun program, default mpirun")
-    ap.add_argument("--quick", action="store_true", help="n 12, 20 steps, 2 repeats")
+    ap.add_argument("--cases", default="fcc",
+                    help="ddem-only cases after the comparison: fcc, packing (needs --specimen), "
+                         "comma-separated, or none; default fcc")
+    ap.add_argument("--specimen", help="particle file of the packing case")
+    ap.add_argument("--case-ranks", default="1,2", help="rank counts of the cases, default 1,2")
+    ap.add_argument("--fcc-n", type=int, default=32, help="FCC sites per edge, default 32")
+    ap.add_argument("--quick", action="store_true", help="n 12, 20 steps, 2 repeats, FCC n 5")
     a = ap.parse_args(argv)
     if a.quick:
-        a.n, a.steps, a.repeats = 12, 20, 2
+        a.n, a.steps, a.repeats, a.fcc_n = 12, 20, 2, 5
+    a.cases = [] if a.cases == "none" else [c for c in a.cases.split(",") if c]
+    for c in a.cases:
+        if c not in CASES:
+            fail(f"--cases: unknown case '{c}' (expected fcc, packing or none)")
+    if "packing" in a.cases and not a.specimen:
+        fail("--cases packing needs --specimen FILE (a particle file, e.g. from ddem generate)")
+    if a.specimen and not os.path.isfile(a.specimen):
+        fail(f"--specimen: no such file '{a.specimen}'")
+    try:
+        a.case_ranks = [int(r) for r in a.case_ranks.split(",")]
+    except ValueError:
+        fail(f"--case-ranks: expected comma-separated rank counts, got '{a.case_ranks}'")
+    if not a.case_ranks or min(a.case_ranks) < 1:
+        fail(f"--case-ranks: expected rank counts >= 1, got '{a.case_ranks}'")
+    if a.fcc_n < 2:
+        fail(f"--fcc-n must be >= 2, got {a.fcc_n}")
     for name in ("n", "steps", "repeats", "ranks"):
         if getattr(a, name) < 1 or (name == "n" and a.n < 2):
             fail(f"--{name} must be {'>= 2' if name == 'n' else '>= 1'}, got {getattr(a, name)}")
@@ -130,6 +167,63 @@ def measure(a, bench, lmp, mpirun, env):
     return rows
 
 
+def case_args(a, case):
+    if case == "fcc":
+        return ["--lattice", "fcc", "--n", str(a.fcc_n)]
+    return ["--specimen", a.specimen]
+
+
+def measure_cases(a, bench, mpirun, env):
+    """ddem_bench on the other cases: every BENCH record, with the case and the repeat."""
+    records = []
+    for k in range(a.repeats):
+        for case in a.cases:
+            for ranks in a.case_ranks:
+                prefix = mpirun_prefix(mpirun, ranks, oversubscribe=ranks > physical_cores())
+                for mode in ("rigid", "deformable"):
+                    proc, _ = run_checked(prefix + [bench, *case_args(a, case), "--steps",
+                                                    str(a.steps), "--mode", mode], env,
+                                          "ddem_bench")
+                    us, rec = ddem_figure(proc.stdout)
+                    rec.update(case=case, repeat=k, core_us=us)
+                    records.append(rec)
+                    note(f"repeat {k + 1}/{a.repeats}: ddem {case} {mode} {ranks} rank(s) "
+                         f"{us:.4f} us")
+    return records
+
+
+def report_cases(a, records):
+    """cases.md text and cases.csv rows: per (case, mode, ranks) min and median of the repeats."""
+    head = ["ddem on the other lattices, the same day and machine; core microseconds per "
+            "particle-step (min, median of the repeats), ns per stored pair-step and the per-phase "
+            "figures (rank 0's timers, wall microseconds per particle-step) as medians.",
+            "",
+            "| case | mode | ranks | particles | pairs/particle | min (us) | median (us) | "
+            "ns per pair-step | " + " | ".join(PHASES) + " | bytes/particle |",
+            "|---|---|---|---|---|---|---|---|" + "---|" * len(PHASES) + "---|"]
+    rows = []
+    keys = []
+    for r in records:
+        key = (r["case"], r["mode"], r["ranks"])
+        if key not in keys:
+            keys.append(key)
+    for key in keys:
+        mine = [r for r in records if (r["case"], r["mode"], r["ranks"]) == key]
+        core = [r["core_us"] for r in mine]
+        ns = statistics.median(r["contact_step_ns"] for r in mine)
+        phases = [statistics.median(r["phase_us"].get(ph, 0.0) for r in mine) for ph in PHASES]
+        first = mine[0]
+        head.append(f"| {key[0]} | {key[1]} | {key[2]} | {first['particles']} | "
+                    f"{first['contacts_per_particle']:.2f} | {min(core):.4f} | "
+                    f"{statistics.median(core):.4f} | {ns:.1f} | "
+                    + " | ".join(f"{v:.4f}" for v in phases) +
+                    f" | {first['bytes_per_particle']:.0f} |")
+        rows.append([*key, first["particles"], f"{first['contacts_per_particle']:.4f}",
+                     f"{min(core):.6g}", f"{statistics.median(core):.6g}", f"{ns:.6g}",
+                     *[f"{v:.6g}" for v in phases], f"{first['bytes_per_particle']:.6g}"])
+    return "\n".join(head) + "\n", rows
+
+
 def summarise(rows):
     """{(code, mode): (min, median, particles)}."""
     out = {}
@@ -179,6 +273,19 @@ def main():
     with open(os.path.join(a.out, "peers.md"), "w") as f:
         f.write(text)
     say(text)
+    if a.cases:
+        records = measure_cases(a, bench, mpirun, mpi_env())
+        with open(os.path.join(a.out, "case_runs.jsonl"), "w") as f:
+            for r in records:
+                f.write(json.dumps(r, sort_keys=True) + "\n")
+        text, rows = report_cases(a, records)
+        write_csv(os.path.join(a.out, "cases.csv"),
+                  ["case", "mode", "ranks", "particles", "pairs_per_particle", "min_us",
+                   "median_us", "pair_step_ns", *[f"{ph}_us" for ph in PHASES],
+                   "bytes_per_particle"], rows)
+        with open(os.path.join(a.out, "cases.md"), "w") as f:
+            f.write(text)
+        say(text)
     return 0
 
 

@@ -2,9 +2,11 @@
 """scripts/bench_peers.py --quick: LAMMPS (examples/bench/lammps_sc_lattice.in) and ddem_bench
 alternately on the same 12^3 simple-cubic lattice, 2 repeats. Checks that both codes built the
 same number of particles, that peers.csv and runs.csv hold every measurement with consistent
-minima, medians and ratios, that peers.md carries the date, machine and commit, and exit status 2
-for bad arguments and a missing LAMMPS; and ddem_bench --specimen on a small bonded packing. The
-figures themselves are not judged (no timed assertions).
+minima, medians and ratios, that peers.md carries the date, machine and commit, that the ddem-only
+cases (FCC, and a packing with --specimen) are collected per mode and rank count with their
+per-phase figures, and exit status 2 for bad arguments and a missing LAMMPS; and ddem_bench
+--specimen on a small bonded packing. The figures themselves are not judged (no timed
+assertions).
 
 usage: test_bench_peers.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
@@ -87,6 +89,60 @@ class Peers(unittest.TestCase):
         self.assertEqual(len(missing.stderr.strip().splitlines()), 1, missing.stderr)
 
 
+def read_records(path):
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def check_cases(test, out, case, particles, ranks):
+    """cases.csv has one row per mode and rank count of `case`, whose min and median are those of
+    the BENCH records in case_runs.jsonl, with every phase column and a positive contact phase."""
+    rows = read_rows(os.path.join(out, "cases.csv"))
+    records = read_records(os.path.join(out, "case_runs.jsonl"))
+    test.assertEqual([(r["case"], r["mode"], int(r["ranks"])) for r in rows],
+                     [(case, m, n) for n in ranks for m in ("rigid", "deformable")])
+    for r in rows:
+        mine = [x for x in records if (x["case"], x["mode"], x["ranks"]) ==
+                (r["case"], r["mode"], int(r["ranks"]))]
+        test.assertEqual(len(mine), 2, r)  # the quick repeats
+        core = [x["step_us"] * x["ranks"] for x in mine]
+        test.assertEqual(int(r["particles"]), particles, r)
+        test.assertAlmostEqual(float(r["min_us"]), min(core), delta=1e-5 * min(core))
+        test.assertAlmostEqual(float(r["median_us"]), statistics.median(core),
+                               delta=1e-5 * max(core))
+        test.assertGreater(float(r["contact_us"]), 0.0, r)
+        if r["mode"] == "deformable":
+            test.assertGreater(float(r["strain_us"]), 0.0, r)
+        test.assertGreater(float(r["bytes_per_particle"]), 0.0, r)
+    with open(os.path.join(out, "cases.md")) as f:
+        text = f.read()
+    test.assertIn("| case | mode | ranks |", text)
+    test.assertEqual(len([l for l in text.splitlines() if l.startswith(f"| {case} |")]),
+                     len(rows))
+
+
+class Cases(unittest.TestCase):
+    """The ddem-only cases of bench_peers.py --quick (FCC with 5 sites per edge, 1 and 2 ranks)."""
+
+    def test_a_fcc_is_collected_per_mode_and_rank_count(self):
+        out = os.path.join(ARGS.work, "peers")
+        if not os.path.isfile(os.path.join(out, "cases.csv")):
+            proc = peers("--quick", "--out", out)
+            self.assertEqual(proc.returncode, 0, proc.stdout + proc.stderr)
+        check_cases(self, out, "fcc", 5 ** 3 + 3 * 5 * 4 ** 2, [1, 2])  # n^3 + 3 n (n - 1)^2
+
+    def test_b_bad_case_options_exit_2(self):
+        work = os.path.join(ARGS.work, "peers_bad_cases")
+        for extra, message in ((["--cases", "bcc"], "--cases: unknown case 'bcc'"),
+                               (["--cases", "packing"], "--cases packing needs --specimen"),
+                               (["--specimen", "/nonexistent.h5"], "--specimen: no such file"),
+                               (["--case-ranks", "1,x"], "--case-ranks: expected")):
+            p = peers("--quick", "--out", work, *extra)
+            self.assertEqual(p.returncode, 2, p.stderr)
+            self.assertIn(message, p.stderr)
+            self.assertFalse(os.path.exists(work), "nothing is written before the input is valid")
+
+
 class BenchSpecimen(unittest.TestCase):
     """ddem_bench --specimen: a bonded particle file (a small packing from ddem generate) is
     measured like a lattice, rigid then deformable, on 2 ranks; a missing file is exit 2 with
@@ -120,6 +176,12 @@ class BenchSpecimen(unittest.TestCase):
             self.assertGreater(l["contacts_per_particle"], 1.0, l)  # bonded: a dense packing
             self.assertGreater(l["step_us"], 0, l)
         self.assertIn("DDEM overhead", p.stdout)
+        # bench_peers.py collects the same file as its packing case.
+        out = os.path.join(work, "peers")
+        peers_run = peers("--quick", "--cases", "packing", "--specimen", specimen,
+                          "--case-ranks", "2", "--out", out)
+        self.assertEqual(peers_run.returncode, 0, peers_run.stdout + peers_run.stderr)
+        check_cases(self, out, "packing", 1500, [2])
 
     def test_b_missing_file_is_exit_2(self):
         p = self.bench("--specimen", "/nonexistent/packing.h5", "--steps", "5")
