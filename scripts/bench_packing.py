@@ -34,7 +34,8 @@ import sys
 
 from ddem import fail, main_guard, make_dir, say
 from ddem.common import write_csv
-from ddem.runner import find_program, mpi_env, mpirun_prefix, physical_cores, run_checked
+from ddem.runner import (find_program, mpi_env, mpirun_prefix, physical_cores, rank_counts,
+                         run_checked)
 
 PROG = os.path.basename(sys.argv[0])
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -56,12 +57,7 @@ def parse_args(argv):
     a = ap.parse_args(argv)
     if a.quick:
         a.count, a.repeats, a.ranks = 5000, 1, "1,2"
-    try:
-        a.rank_list = [int(r) for r in a.ranks.split(",")]
-    except ValueError:
-        fail(f"--ranks: expected comma-separated integers >= 1, got '{a.ranks}'")
-    if not a.rank_list or min(a.rank_list) < 1:
-        fail(f"--ranks: expected comma-separated integers >= 1, got '{a.ranks}'")
+    a.rank_list = rank_counts(a.ranks, "--ranks")
     if not 100 <= a.count <= 20_000_000:
         fail(f"--count: expected an integer in [100, 2e7] (ddem's packing limit), got {a.count}")
     if not 0.3 < a.porosity < 0.9:

@@ -29,7 +29,7 @@ particles, 125,024 at the default 32) and packing
 (ddem_bench --specimen FILE, a particle file such as a dense packing from `ddem generate`), each
 rigid and deformable on every rank count of --case-ranks, --repeats times alternating. OUT/cases.md
 and OUT/cases.csv: per case, mode and rank count the min and median core microseconds per
-particle-step, the median ns per stored pair-step, the median per-phase figures (rank 0's phase
+particle-step, the core ns per stored pair-step of the median, the median per-phase figures (rank 0's phase
 timers, wall microseconds per particle-step) and the bytes per particle; OUT/case_runs.jsonl every
 BENCH record. --cases none skips them.
 
@@ -50,7 +50,8 @@ import sys
 
 from ddem import fail, main_guard, make_dir, note, say
 from ddem.common import write_csv
-from ddem.runner import find_program, mpi_env, mpirun_prefix, physical_cores, run_checked
+from ddem.runner import (find_program, mpi_env, mpirun_prefix, physical_cores, rank_counts,
+                         run_checked)
 
 PROG = os.path.basename(sys.argv[0])
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -89,12 +90,7 @@ def parse_args(argv):
         fail("--cases packing needs --specimen FILE (a particle file, e.g. from ddem generate)")
     if a.specimen and not os.path.isfile(a.specimen):
         fail(f"--specimen: no such file '{a.specimen}'")
-    try:
-        a.case_ranks = [int(r) for r in a.case_ranks.split(",")]
-    except ValueError:
-        fail(f"--case-ranks: expected comma-separated rank counts, got '{a.case_ranks}'")
-    if not a.case_ranks or min(a.case_ranks) < 1:
-        fail(f"--case-ranks: expected rank counts >= 1, got '{a.case_ranks}'")
+    a.case_ranks = rank_counts(a.case_ranks, "--case-ranks")
     if a.fcc_n < 2:
         fail(f"--fcc-n must be >= 2, got {a.fcc_n}")
     for name in ("n", "steps", "repeats", "ranks"):
@@ -195,8 +191,8 @@ def measure_cases(a, bench, mpirun, env):
 def report_cases(a, records):
     """cases.md text and cases.csv rows: per (case, mode, ranks) min and median of the repeats."""
     head = ["ddem on the other lattices, the same day and machine; core microseconds per "
-            "particle-step (min, median of the repeats), ns per stored pair-step and the per-phase "
-            "figures (rank 0's timers, wall microseconds per particle-step) as medians.",
+            "particle-step (min, median of the repeats), core ns per stored pair-step (of the median) "
+            "and the per-phase figures (rank 0's timers, wall microseconds per particle-step) as medians.",
             "",
             "| case | mode | ranks | particles | pairs/particle | min (us) | median (us) | "
             "ns per pair-step | " + " | ".join(PHASES) + " | bytes/particle |",
@@ -210,7 +206,8 @@ def report_cases(a, records):
     for key in keys:
         mine = [r for r in records if (r["case"], r["mode"], r["ranks"]) == key]
         core = [r["core_us"] for r in mine]
-        ns = statistics.median(r["contact_step_ns"] for r in mine)
+        # Core ns per stored pair-step (the pairs a cut shares are stored on both ranks).
+        ns = 1e3 * statistics.median(core) / mine[0]["contacts_per_particle"]
         phases = [statistics.median(r["phase_us"].get(ph, 0.0) for r in mine) for ph in PHASES]
         first = mine[0]
         head.append(f"| {key[0]} | {key[1]} | {key[2]} | {first['particles']} | "

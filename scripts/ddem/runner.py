@@ -24,6 +24,18 @@ def find_program(name, what, option):
     return path
 
 
+def rank_counts(text, option):
+    """The rank counts of a comma-separated option such as --ranks 1,2,4 (each >= 1); a clear
+    error naming the option otherwise."""
+    try:
+        counts = [int(r) for r in text.split(",")]
+    except ValueError:
+        fail(f"{option}: expected comma-separated integers >= 1, got '{text}'")
+    if not counts or min(counts) < 1:
+        fail(f"{option}: expected comma-separated integers >= 1, got '{text}'")
+    return counts
+
+
 def physical_cores():
     """Physical cores this process may use (Open MPI's slot count without --use-hwthread-cpus)."""
     try:
