@@ -26,13 +26,21 @@ void strains_to_vector(const ParticleStore& p, std::vector<double>& eps) {
 void Simulation::update_strains() {
   if (!sc_.material.deformable) return;
   const double w = solver_ ? 1.0 : sc_.lagged_relaxation;
+  // Locals and raw pointers: through the members, every store to a strain could change the
+  // elasticity as far as the compiler knows, and 1 / E would be divided again per particle.
+  const law::ParticleElasticity elasticity = elasticity_;
+  const Sym3* __restrict stress = p_.stress.data();
+  const double* __restrict radius = p_.radius.data();
+  Sym3* __restrict strain = p_.strain.data();
+  Sym3* __restrict deformation = p_.deformation.data();
   double energy = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    const Sym3 fresh = law::strain_from_stress(p_.stress[i], elasticity_);
+    const Sym3 fresh = law::strain_from_stress(stress[i], elasticity);
     // Relaxed lagging: eps = (1 - w) eps_old + w eps_new (w = 1: Eq. 37 as in the paper).
-    p_.strain[i] = w == 1.0 ? fresh : (1.0 - w) * p_.strain[i] + w * fresh;
-    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
-    energy += law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
+    const Sym3 eps = w == 1.0 ? fresh : (1.0 - w) * strain[i] + w * fresh;
+    strain[i] = eps;
+    deformation[i] = law::deformation_of(radius[i], eps);
+    energy += law::particle_strain_energy(sphere_volume(radius[i]), stress[i], eps);
   }
   // A diverging lagged scheme shows first as growing particle strain energy (the strains
   // oscillate with growing amplitude while the particles barely move): it joins the kinetic
