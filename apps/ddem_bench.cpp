@@ -142,8 +142,10 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
     // Contacts are stored by both ranks of a cut pair: per particle of the job, the global
     // count over the particles (owned + ghosts) is what the arrays hold.
     const double contacts_per_particle = sim.contacts().size() / n;
+    // The store's arrays and the pass's per-contact scratch.
     const double bytes = ddem::ParticleStore::bytes_per_particle() +
-                         contacts_per_particle * ddem::ContactStore::bytes_per_contact();
+                         contacts_per_particle * (ddem::ContactStore::bytes_per_contact() +
+                                                  ddem::ContactPass::bytes_per_contact());
     const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;
     std::printf(
         "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact+sums %.4f us  "

@@ -94,6 +94,10 @@ class ContactPass {
   /// Pair parameters of particles i and j (stiffness, damping, friction).
   law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
 
+  /// Bytes per stored contact of the scratch every pass keeps (the damping coefficients of
+  /// prepare()); the converged scheme's normals, flags and springs come on top.
+  static constexpr std::size_t bytes_per_contact() { return 2 * sizeof(double); }
+
  private:
   MaterialSpec material_;
   double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
