@@ -45,6 +45,18 @@ void clear_sums(ParticleStore& p, bool commit) {
   std::fill_n(p.n_contacts.begin(), n, 0);
 }
 
+// Centre distance and unit normal from a to b, written once: the block loop, the correction's
+// re-evaluations and freeze() must agree to the bit.
+struct PairGeometry {
+  double dist;  // m
+  Vec3 n;
+};
+inline PairGeometry pair_geometry(const Vec3& xa, const Vec3& xb) {
+  const Vec3 d = xb - xa;
+  const double dist = norm(d);
+  return {dist, (1.0 / dist) * d};
+}
+
 // A block of pairs, each evaluated as an intact bond (Eq. 8-16 with the deformed overlap of
 // Eq. 29-31) in one loop without branches, one array per component, so that it vectorises: the
 // centre distance, the unit normal, the previous spring turned into the new contact plane
@@ -82,9 +94,7 @@ template <bool Deformable>
   for (std::size_t q = 0; q < count; ++q) {
     const std::size_t k = k0 + q;
     const std::uint32_t i = a[k], j = b[k];
-    const Vec3 d = x[j] - x[i];
-    const double dist = norm(d);
-    const Vec3 n = (1.0 / dist) * d;
+    const auto [dist, n] = pair_geometry(x[i], x[j]);
     const Vec3 spring = law::rotate_to_contact_plane(f_te[k], n);
     double deform = 0.0;  // Eq. 29-30
     if constexpr (Deformable) deform = law::deformation_dot_nn(deformation[i] + deformation[j], n);
@@ -109,8 +119,8 @@ template <bool Deformable>
   }
 }
 
-// The per-particle sums a pass adds to, as raw pointers: the pass resizes nothing, and through
-// the vectors the compiler would reload every data pointer after each store.
+// The per-particle sums a pass adds to (pointers into the store's arrays, which no pass
+// resizes), and how one pair adds to them: the pass and the correction's re-evaluations.
 struct PairSums {
   Vec3* __restrict force;
   Vec3* __restrict torque;
@@ -312,10 +322,7 @@ void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
     p.n_contacts[i] -= 2;
     p.n_contacts[j] -= 2;
   }
-  // As the pass computes them (bond_block), so that the bits are the pass's.
-  const Vec3 d = p.x[j] - p.x[i];
-  const double dist = norm(d);
-  const Vec3 n = (1.0 / dist) * d;
+  const auto [dist, n] = pair_geometry(p.x[i], p.x[j]);
   const PairTerms t = evaluate<true, PassMode::commit>(
       p, c, k, dist, n, law::rotate_to_contact_plane(c.f_te[k], n), f_te_x0_[k], clock, log);
   if (t.active) PairSums(p).add<true>(i, j, t.s_i, t.s_j, t.force_i);
@@ -382,9 +389,7 @@ void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool def
   normal_.resize(c.size());
   for (std::size_t k = 0; k < c.size(); ++k) {
     const auto i = c.a[k], j = c.b[k];
-    const Vec3 d = p.x[j] - p.x[i];
-    const double dist = norm(d);
-    const Vec3 n = (1.0 / dist) * d;
+    const auto [dist, n] = pair_geometry(p.x[i], p.x[j]);
     normal_[k] = n;
     const double deform =
         deformable ? law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n) : 0.0;

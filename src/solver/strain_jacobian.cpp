@@ -101,6 +101,8 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
   if (!values) return;
   std::fill(J.values.begin(), J.values.end(), 0.0);
   const double kn = sc_.material.kn;
+  // A local copy: the block stores (doubles) could alias the member, reloaded per contact.
+  const law::ParticleElasticity elasticity = elasticity_;
   const std::vector<std::uint8_t>& frozen = pass_.frozen();
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const auto first = static_cast<std::size_t>(J.row_offset[i]);
@@ -118,7 +120,7 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
       const Vec3 d = p_.x[j] - p_.x[i];
       const Vec3 n = (1.0 / norm(d)) * d;
       std::fill(rank_one, rank_one + 36, 0.0);
-      add_normal_block(rank_one, 1.0, n, elasticity_);
+      add_normal_block(rank_one, 1.0, n, elasticity);
       const double ci = scale * rho_i, cj = scale * p_.radius[j];
       for (int q = 0; q < 36; ++q) diag[q] += ci * rank_one[q];
       if (J.diagonal_only) continue;
@@ -128,7 +130,7 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
     for (const WallState& w : walls_)
       if (w.spec.deformed_overlap && w.frozen[i])
         add_normal_block(diag, rho_i / sphere_volume(rho_i) * w.spec.kn * rho_i, w.spec.normal,
-                         elasticity_);
+                         elasticity);
   }
 }
 

@@ -67,8 +67,9 @@ void Simulation::strain_residual(const double* eps, double* r) {
     pass_.compute<true, false>(p_, contacts_, clock(), no_breaks);  // the stress only
   }
   wall_forces<false>(walls_, p_, dt_, sc_.material.deformable);
+  const law::ParticleElasticity elasticity = elasticity_;  // as in update_strains
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity_);
+    const Sym3 g = law::strain_from_stress(p_.stress[i], elasticity);
     const double* e = eps + 6 * i;
     double* out = r + 6 * i;
     out[0] = e[0] - g.xx;

@@ -173,18 +173,24 @@ TEST(ContactPass, TrialStressEqualsThePartnerOrderSumBitForBit) {
         << "particle " << i;
 }
 
+// One committed deformable pass over the cloud at time step dt; the store as it was before.
+ContactStore commit_once(Cloud& cl, const MaterialSpec& m, double dt, BondBreakLog& log) {
+  ContactPass pass;
+  pass.configure(m);
+  pass.prepare(cl.p, cl.c);
+  ContactStore before = cl.c;
+  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  return before;
+}
+
 // Each pair's force and new spring against the law called on its own (which rotates the spring
 // itself): rotating the springs in a separate loop changes no bit.
 TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
   Cloud cl(6);
   const MaterialSpec m = material();
-  ContactPass pass;
-  pass.configure(m);
-  pass.prepare(cl.p, cl.c);
-  const ContactStore before = cl.c;
   BondBreakLog log;
   const double dt = 1e-6;
-  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  const ContactStore before = commit_once(cl, m, dt, log);
   int checked = 0;
   for (std::size_t k = 0; k < cl.c.size(); ++k) {
     if (!cl.c.active[k]) continue;
@@ -222,11 +228,8 @@ TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
   // pass.
   {
     Cloud probe(7);
-    ContactPass pass;
-    pass.configure(m);
-    pass.prepare(probe.p, probe.c);
     BondBreakLog none;
-    pass.compute<true, true>(probe.p, probe.c, {1e-6, 1, 1e-6}, none);
+    commit_once(probe, m, 1e-6, none);
     std::vector<double> tension, shear;
     for (std::size_t k = 0; k < probe.c.size(); ++k) {
       if (probe.c.state[k] != BondState::intact) continue;
@@ -242,13 +245,9 @@ TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
     m.bond.normal_strength = std::max(tension[tension.size() * 3 / 4], 1e-12);
     m.bond.shear_strength = shear[shear.size() * 3 / 4];
   }
-  ContactPass pass;
-  pass.configure(m);
-  pass.prepare(cl.p, cl.c);
-  const ContactStore before = cl.c;
   BondBreakLog log;
   const double dt = 1e-6;
-  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  const ContactStore before = commit_once(cl, m, dt, log);
   const law::BondStrength strength{m.bond.normal_strength, m.bond.shear_strength};
   int held = 0, broke = 0, logged = 0;
   std::vector<std::size_t> broke_at;
