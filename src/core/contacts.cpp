@@ -8,10 +8,10 @@
 
 namespace ddem {
 
-std::vector<ContactRecord> ContactStore::history() const {
+std::vector<ContactRecord> ContactStore::history(const ParticleStore& p) const {
   std::vector<ContactRecord> out;
   for (std::size_t c = 0; c < size(); ++c)
-    if (has_history(c)) out.push_back(record(c));
+    if (has_history(c)) out.push_back(record(p, c));
   return out;
 }
 
@@ -26,9 +26,7 @@ struct PairKey {
 // Every history worth keeping, sorted by key, each key once: this rank's own plus what
 // migration brought. A pair held on two ranks has the same history on both, so duplicates are
 // interchangeable.
-std::vector<ContactRecord> merged_histories(std::vector<ContactRecord> hist,
-                                            const std::vector<ContactRecord>& imported) {
-  hist.insert(hist.end(), imported.begin(), imported.end());
+std::vector<ContactRecord> merged_histories(std::vector<ContactRecord> hist) {
   const auto key_less = [](const ContactRecord& l, const ContactRecord& r) {
     return l.gid_a != r.gid_a ? l.gid_a < r.gid_a : l.gid_b < r.gid_b;
   };
@@ -79,8 +77,8 @@ std::vector<PairKey> topology_keys(const ParticleStore& p, const std::vector<Can
 }  // namespace
 
 void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
-                           const std::vector<ContactRecord>& imported) {
-  const std::vector<ContactRecord> hist = merged_histories(history(), imported);
+                           std::vector<ContactRecord> carried) {
+  const std::vector<ContactRecord> hist = merged_histories(std::move(carried));
   const std::vector<PairKey> keys = topology_keys(p, pairs, hist);
 
   // Merge the history (both lists sorted by key).
@@ -101,13 +99,9 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
   }
   a.resize(n);
   b.resize(n);
-  gid_a.resize(n);
-  gid_b.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
     a[k] = keys[k].a;
     b[k] = keys[k].b;
-    gid_a[k] = keys[k].ga;
-    gid_b[k] = keys[k].gb;
   }
   state = std::move(new_state);
   d0 = std::move(new_d0);
@@ -159,7 +153,7 @@ void ContactStore::create_bonds(const ParticleStore& p, double gap_tolerance,
 }
 
 std::size_t ContactStore::bytes_per_contact() {
-  return 2 * sizeof(std::uint32_t) + 2 * sizeof(std::int64_t) + sizeof(BondState) +
+  return 2 * sizeof(std::uint32_t) + sizeof(BondState) +
          2 * sizeof(double) + 2 * sizeof(Vec3) + sizeof(std::uint8_t) +
          2 * (sizeof(std::uint32_t) + sizeof(std::uint8_t));
 }

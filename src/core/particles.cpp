@@ -43,7 +43,6 @@ void ParticleStore::set_at_rest(std::size_t k, std::int64_t id, const Vec3& pos,
   gid[k] = id;
   radius[k] = rho;
   mass[k] = density * sphere_volume(rho);
-  inertia[k] = 0.4 * mass[k] * rho * rho;
   x0[k] = pos;
   x[k] = pos;
 }

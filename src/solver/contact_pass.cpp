@@ -57,6 +57,14 @@ inline PairGeometry pair_geometry(const Vec3& xa, const Vec3& xb) {
   return {dist, (1.0 / dist) * d};
 }
 
+// Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n, the pair's overlap gained from its particles'
+// strains, as the plain 6-term sum of deformation_dot_nn (the bits every path must share).
+inline double pair_deformation_nn(double ri, const Sym3& eps_i, double rj, const Sym3& eps_j,
+                                  const Vec3& n) {
+  return law::deformation_dot_nn(law::deformation_of(ri, eps_i) + law::deformation_of(rj, eps_j),
+                                 n);
+}
+
 // A block of pairs, each evaluated as an intact bond (Eq. 8-16 with the deformed overlap of
 // Eq. 29-31) in one loop without branches, one array per component, so that it vectorises: the
 // centre distance, the unit normal, the previous spring turned into the new contact plane
@@ -88,7 +96,7 @@ template <bool Deformable>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void bond_block(
     const std::uint32_t* __restrict a, const std::uint32_t* __restrict b, const Vec3* __restrict x,
     const Vec3* __restrict v, const Vec3* __restrict w, const double* __restrict radius,
-    const Sym3* __restrict deformation, const Vec3* __restrict f_te, const double* __restrict d0,
+    const Sym3* __restrict strain, const Vec3* __restrict f_te, const double* __restrict d0,
     const double* __restrict cn, const double* __restrict ct, double kn, double kt_dt,
     law::BondStrength strength, std::size_t k0, std::size_t count, BondBlock& __restrict blk) {
   for (std::size_t q = 0; q < count; ++q) {
@@ -97,10 +105,10 @@ template <bool Deformable>
     const auto [dist, n] = pair_geometry(x[i], x[j]);
     const Vec3 spring = law::rotate_to_contact_plane(f_te[k], n);
     double deform = 0.0;  // Eq. 29-30
-    if constexpr (Deformable) deform = law::deformation_dot_nn(deformation[i] + deformation[j], n);
+    const double ri = radius[i], rj = radius[j];
+    if constexpr (Deformable) deform = pair_deformation_nn(ri, strain[i], rj, strain[j], n);
     const double delta_c = d0[k] - dist + deform;
     // bonded_contact_rotated's arithmetic, term by term.
-    const double ri = radius[i], rj = radius[j];
     const Vec3 s_i = ri * n, s_j = -rj * n;
     const Vec3 v_rel = (v[j] + cross(w[j], s_j)) - (v[i] + cross(w[i], s_i));
     const Vec3 v_rt = law::tangential_part(v_rel, n);
@@ -176,7 +184,7 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
   const double ri = p.radius[i], rj = p.radius[j];
   double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
   if constexpr (Deformable)
-    deform = law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n);
+    deform = pair_deformation_nn(ri, p.strain[i], rj, p.strain[j], n);
   // Deformed overlap from touching (for broken bonds: from d0 if shorter).
   const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
   const double delta_free = touch - dist + deform;
@@ -214,7 +222,7 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
     if (i < p.n_owned) {  // the owner of `a` (the lower id) records the event
       ++log.count;
       ++p.n_broken[i];
-      log.pending.push_back({clock.step, clock.time, c.gid_a[k], c.gid_b[k], p.x[i] + ri * n, n,
+      log.pending.push_back({clock.step, clock.time, p.gid[i], p.gid[j], p.x[i] + ri * n, n,
                              f.failure_fn, f.failure_ft, f.failure});
     }
     if (j < p.n_owned) ++p.n_broken[j];
@@ -259,7 +267,7 @@ template <bool Deformable, PassMode M>
   Vec3 unused;
   for (std::size_t k0 = 0; k0 < c.size(); k0 += BondBlock::size) {
     const std::size_t count = std::min(BondBlock::size, c.size() - k0);
-    bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.deformation.data(),
+    bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.strain.data(),
                            c.f_te.data(), c.d0.data(), cn_.data(), ct_.data(), kn_, kt_ * clock.dt,
                            strength, k0, count, blk);
     for (std::size_t q = 0; q < count; ++q) {
@@ -329,11 +337,12 @@ void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
 }
 
 void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                                     BondBreakLog& log, const std::vector<Sym3>& deformation_x0) {
+                                     BondBreakLog& log, const std::vector<Sym3>& strain_x0) {
   const std::size_t n_all = p.size();
   delta_deformation_.resize(n_all);
   for (std::size_t i = 0; i < n_all; ++i)
-    delta_deformation_[i] = p.deformation[i] - deformation_x0[i];
+    delta_deformation_[i] = law::deformation_of(p.radius[i], p.strain[i]) -
+                            law::deformation_of(p.radius[i], strain_x0[i]);
   // The sums go on from the provisional pass's, before its division by the volumes.
   std::copy(stress_x0_.begin(), stress_x0_.end(), p.stress.begin());
   const double kn = kn_;
@@ -392,7 +401,8 @@ void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool def
     const auto [dist, n] = pair_geometry(p.x[i], p.x[j]);
     normal_[k] = n;
     const double deform =
-        deformable ? law::deformation_dot_nn(p.deformation[i] + p.deformation[j], n) : 0.0;
+        deformable ? pair_deformation_nn(p.radius[i], p.strain[i], p.radius[j], p.strain[j], n)
+                   : 0.0;
     const double touch = law::touching_distance(c.state[k], p.radius[i], p.radius[j], c.d0[k]);
     frozen_[k] = touch - dist + deform > 0.0 ? 1 : 0;
   }

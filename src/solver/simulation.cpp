@@ -65,7 +65,7 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.halo);
-    if (sc_.material.deformable) halo_.refresh_strain(p_);  // ghost deformation
+    if (sc_.material.deformable) halo_.refresh_strain(p_);  // ghost strains
   }
   {
     ScopedTimer t(times_.loads);
@@ -95,7 +95,7 @@ void Simulation::kick(double h, bool end_of_step) {
     v.x = (fix & fix_x) ? 0.0 : v.x + inv_m * p_.force[i].x;
     v.y = (fix & fix_y) ? 0.0 : v.y + inv_m * p_.force[i].y;
     v.z = (fix & fix_z) ? 0.0 : v.z + inv_m * p_.force[i].z;
-    p_.w[i] += (h / p_.inertia[i]) * p_.torque[i];
+    p_.w[i] += (h / sphere_inertia(p_.mass[i], p_.radius[i])) * p_.torque[i];
     if (end_of_step) {
       kinetic += balance_kinetic_energy(p_, i, h);
       continue;
@@ -166,7 +166,7 @@ void Simulation::update_neighbors(bool list_stale) {
   if (Rebalancer::periodic_due(sc_.partition, size_, step_)) {
     repartition();  // rebuilds as well
   } else if (list_stale) {
-    rebuild();
+    rebuild(contacts_.history(p_));
     if (rebalancer_.worth_repartitioning(comm_, sc_.partition, p_, contacts_)) repartition();
   }
 }
@@ -196,7 +196,7 @@ std::vector<CandidatePair> Simulation::candidate_pairs(double margin) const {
   return pairs;
 }
 
-void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
+void Simulation::rebuild(std::vector<ContactRecord> carried) {
   double margin = 0;
   if (sc_.material.deformable) {
     double eps = 0;
@@ -205,7 +205,7 @@ void Simulation::rebuild(const std::vector<ContactRecord>& imported) {
     margin = std::max(sc_.neighbor.strain_margin, 1.5 * global_max(comm_, eps));
   }
   halo_.build(p_, ghost_range(margin));
-  contacts_.rebuild(p_, candidate_pairs(margin), imported);
+  contacts_.rebuild(p_, candidate_pairs(margin), std::move(carried));
   tracker_.record(p_, skin_, margin);
   pass_.prepare(p_, contacts_);  // damping coefficients depend only on the pair's masses
   ++rebuilds_;
@@ -228,12 +228,13 @@ void Simulation::migrate(const std::vector<int>& new_owner) {
 }
 
 void Simulation::migrate_to(const std::vector<int>& destination) {
-  p_.truncate_to_owned();
-  // A leaving particle takes the histories of its pairs and its wall springs along.
+  // A leaving particle takes the histories of its pairs and its wall springs along. The ghosts
+  // are still there (migrate_particles drops them after collecting): a record names both ends
+  // by their global ids.
   const auto collect = [&](std::size_t i, TravellingHistories& out) {
     for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
       const auto k = contacts_.adj_contact[e];
-      if (contacts_.has_history(k)) out.contacts.push_back(contacts_.record(k));
+      if (contacts_.has_history(k)) out.contacts.push_back(contacts_.record(p_, k));
     }
     for (std::size_t w = 0; w < walls_.size(); ++w) {
       const auto it = walls_[w].spring.find(p_.gid[i]);
@@ -242,18 +243,21 @@ void Simulation::migrate_to(const std::vector<int>& destination) {
       walls_[w].spring.erase(it);
     }
   };
+  // What stays is taken now: the records name particles by gid, the topology by local index.
+  std::vector<ContactRecord> carried = contacts_.history(p_);
   const TravellingHistories arrived = migrate_particles(comm_, p_, destination, collect);
+  carried.insert(carried.end(), arrived.contacts.begin(), arrived.contacts.end());
   for (const WallSpringRecord& s : arrived.wall_springs)
     walls_[static_cast<std::size_t>(s.wall)].spring[s.gid] = s.spring;
   locate_sets();
-  rebuild(arrived.contacts);
+  rebuild(std::move(carried));
   rebalancer_.report(comm_, p_, contacts_, step_);
 }
 
 void Simulation::contact_forces() {
   if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
     commit_from_guess_ = false;
-    pass_.finish_provisional(p_, contacts_, clock(), breaks_, deformation_x0_);
+    pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_);
     ++commits_from_guess_;
     return;
   }

@@ -261,7 +261,7 @@ void Simulation::locate_sets() {
 
 void Simulation::start() {
   const MaterialSpec& mat = sc_.material;
-  rebuild();
+  rebuild({});
   check_initial_overlaps();
   if (mat.bond.enabled)
     contacts_.create_bonds(p_, mat.bond.gap_tolerance,
@@ -365,7 +365,7 @@ CheckpointData Simulation::checkpoint_state() const {
   // Each pair once: on the rank owning its `a` end, which holds all of that particle's pairs.
   for (std::size_t k = 0; k < contacts_.size(); ++k)
     if (contacts_.a[k] < p_.n_owned && contacts_.has_history(k))
-      d.contacts.push_back(contacts_.record(k));
+      d.contacts.push_back(contacts_.record(p_, k));
   d.wall_springs = wall_spring_records(walls_);
   return d;
 }

@@ -32,14 +32,12 @@ void Simulation::update_strains() {
   const Sym3* __restrict stress = p_.stress.data();
   const double* __restrict radius = p_.radius.data();
   Sym3* __restrict strain = p_.strain.data();
-  Sym3* __restrict deformation = p_.deformation.data();
   double energy = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const Sym3 fresh = law::strain_from_stress(stress[i], elasticity);
     // Relaxed lagging: eps = (1 - w) eps_old + w eps_new (w = 1: Eq. 37 as in the paper).
     const Sym3 eps = w == 1.0 ? fresh : (1.0 - w) * strain[i] + w * fresh;
     strain[i] = eps;
-    deformation[i] = law::deformation_of(radius[i], eps);
     energy += law::particle_strain_energy(sphere_volume(radius[i]), stress[i], eps);
   }
   // A diverging lagged scheme shows first as growing particle strain energy (the strains
@@ -52,7 +50,6 @@ void Simulation::set_strains(const double* eps) {
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const double* e = eps + 6 * i;
     p_.strain[i] = {e[0], e[1], e[2], e[3], e[4], e[5]};
-    p_.deformation[i] = law::deformation_of(p_.radius[i], p_.strain[i]);
   }
   halo_.refresh_strain(p_);
 }
@@ -147,7 +144,7 @@ void Simulation::solve_strains() {
     return;
   }
   remember_strains(eps);
-  if (from_guess) deformation_x0_ = p_.deformation;  // of the guess, owned and ghosts
+  if (from_guess) strain_x0_ = p_.strain;  // the guess, owned and ghosts
   set_strains(eps.data());                           // the converged strains, for the commit pass
   commit_from_guess_ = from_guess;
 }
@@ -208,7 +205,6 @@ Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, doubl
   const LaggedSpectrum out = extreme_eigenvalues(comm_, apply, start, max_iterations, tolerance);
 
   p_.strain = saved.strain;
-  p_.deformation = saved.deformation;
   p_.stress = saved.stress;
   p_.force = saved.force;
   p_.torque = saved.torque;

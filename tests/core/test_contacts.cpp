@@ -42,17 +42,15 @@ std::vector<CandidatePair> sorted_pairs(const ParticleStore& p, std::vector<Cand
   return v;
 }
 
-std::map<Key, std::size_t> index_by_key(const ContactStore& c) {
+std::map<Key, std::size_t> index_by_key(const ContactStore& c, const ParticleStore& p) {
   std::map<Key, std::size_t> m;
-  for (std::size_t k = 0; k < c.size(); ++k) m[{c.gid_a[k], c.gid_b[k]}] = k;
+  for (std::size_t k = 0; k < c.size(); ++k) m[{p.gid[c.a[k]], p.gid[c.b[k]]}] = k;
   return m;
 }
 
 // Topology invariants: sizes, gids consistent with local indices, canonical, sorted, unique.
 void check_topology(const ContactStore& c, const ParticleStore& p) {
   ASSERT_EQ(c.b.size(), c.size());
-  ASSERT_EQ(c.gid_a.size(), c.size());
-  ASSERT_EQ(c.gid_b.size(), c.size());
   ASSERT_EQ(c.state.size(), c.size());
   ASSERT_EQ(c.d0.size(), c.size());
   ASSERT_EQ(c.f_te.size(), c.size());
@@ -62,11 +60,9 @@ void check_topology(const ContactStore& c, const ParticleStore& p) {
   for (std::size_t k = 0; k < c.size(); ++k) {
     ASSERT_LT(c.a[k], p.size());
     ASSERT_LT(c.b[k], p.size());
-    EXPECT_EQ(p.gid[c.a[k]], c.gid_a[k]);
-    EXPECT_EQ(p.gid[c.b[k]], c.gid_b[k]);
-    EXPECT_LT(c.gid_a[k], c.gid_b[k]);
+    EXPECT_LT(p.gid[c.a[k]], p.gid[c.b[k]]);
     if (k > 0) {
-      EXPECT_LT(Key(c.gid_a[k - 1], c.gid_b[k - 1]), Key(c.gid_a[k], c.gid_b[k]));
+      EXPECT_LT(Key(p.gid[c.a[k - 1]], p.gid[c.b[k - 1]]), Key(p.gid[c.a[k]], p.gid[c.b[k]]));
     }
   }
 }
@@ -107,7 +103,7 @@ TEST(ContactStoreRebuild, KeepsHistoryInitialisesNewPairs) {
     EXPECT_EQ(c.f_te[k], Vec3{});
   }
   // Give each pair some history.
-  auto idx = index_by_key(c);
+  auto idx = index_by_key(c, p);
   const std::size_t k47 = idx.at({4, 7}), k14 = idx.at({1, 7}), k410 = idx.at({4, 10});
   c.state[k47] = BondState::broken;
   c.f_te[k47] = {0, 1.5, -2};
@@ -119,10 +115,11 @@ TEST(ContactStoreRebuild, KeepsHistoryInitialisesNewPairs) {
   c.active[k47] = 1;
 
   // New list: keeps (4,7), (1,7), adds (1,3), (3,7); drops (4,10).
-  c.rebuild(p, sorted_pairs(p, {cp(p, 1, 2), cp(p, 2, 3), cp(p, 3, 4), cp(p, 2, 4)}));
+  c.rebuild(p, sorted_pairs(p, {cp(p, 1, 2), cp(p, 2, 3), cp(p, 3, 4), cp(p, 2, 4)}),
+            c.history(p));
   check_topology(c, p);
   ASSERT_EQ(c.size(), 4u);
-  idx = index_by_key(c);
+  idx = index_by_key(c, p);
   EXPECT_EQ(idx.count({4, 10}), 0u);
   EXPECT_EQ(c.state[idx.at({4, 7})], BondState::broken);
   EXPECT_EQ(c.f_te[idx.at({4, 7})], (Vec3{0, 1.5, -2}));
@@ -140,8 +137,8 @@ TEST(ContactStoreRebuild, KeepsHistoryInitialisesNewPairs) {
   }
   check_adjacency(c, p);
   // A pair dropped and re-added starts fresh (its history is gone).
-  c.rebuild(p, sorted_pairs(p, {cp(p, 0, 1)}));
-  EXPECT_EQ(c.f_te[index_by_key(c).at({4, 10})], Vec3{});
+  c.rebuild(p, sorted_pairs(p, {cp(p, 0, 1)}), c.history(p));
+  EXPECT_EQ(c.f_te[index_by_key(c, p).at({4, 10})], Vec3{});
 }
 
 // Intact bonds survive a rebuild whose candidate list no longer contains them, with state, d0
@@ -150,18 +147,18 @@ TEST(ContactStoreRebuild, IntactBondSurvivesOutsideCandidateList) {
   ParticleStore p = row({0, 2e-3, 4e-3}, {5, 2, 8});
   ContactStore c;
   c.rebuild(p, sorted_pairs(p, {cp(p, 0, 1), cp(p, 1, 2)}));
-  auto idx = index_by_key(c);
+  auto idx = index_by_key(c, p);
   c.state[idx.at({2, 5})] = BondState::intact;
   c.d0[idx.at({2, 5})] = 2.01e-3;
   c.f_te[idx.at({2, 5})] = {0, 0.25, 0};
   c.state[idx.at({2, 8})] = BondState::broken;  // broken: may be dropped
   // Reorder the particles (local indices change) and stretch the bond beyond the search range.
   ParticleStore q = row({4e-3, 0, 50e-3}, {8, 5, 2});
-  c.rebuild(q, {});
+  c.rebuild(q, {}, c.history(p));  // the records taken on the store before the reordering
   check_topology(c, q);
   ASSERT_EQ(c.size(), 1u);
-  EXPECT_EQ(c.gid_a[0], 2);
-  EXPECT_EQ(c.gid_b[0], 5);
+  EXPECT_EQ(q.gid[c.a[0]], 2);
+  EXPECT_EQ(q.gid[c.b[0]], 5);
   EXPECT_EQ(c.a[0], 2u);
   EXPECT_EQ(c.b[0], 1u);
   EXPECT_EQ(c.state[0], BondState::intact);
@@ -169,10 +166,10 @@ TEST(ContactStoreRebuild, IntactBondSurvivesOutsideCandidateList) {
   EXPECT_EQ(c.f_te[0], (Vec3{0, 0.25, 0}));
   check_adjacency(c, q);
   // Also when the bond is in the list: it appears once.
-  c.rebuild(q, sorted_pairs(q, {cp(q, 1, 2), cp(q, 0, 1)}));
+  c.rebuild(q, sorted_pairs(q, {cp(q, 1, 2), cp(q, 0, 1)}), c.history(q));
   check_topology(c, q);
   EXPECT_EQ(c.size(), 2u);
-  EXPECT_EQ(c.state[index_by_key(c).at({2, 5})], BondState::intact);
+  EXPECT_EQ(c.state[index_by_key(c, q).at({2, 5})], BondState::intact);
 }
 
 // An intact bond whose partner particle is no longer present: std::runtime_error (header).
@@ -182,7 +179,7 @@ TEST(ContactStoreRebuild, LostBondPartnerThrows) {
   c.rebuild(p, {cp(p, 0, 1), cp(p, 1, 2)});
   c.state[1] = BondState::intact;  // bond 1-2
   ParticleStore q = row({0, 2e-3}, {0, 1});
-  EXPECT_THROW(c.rebuild(q, {cp(q, 0, 1)}), std::runtime_error);
+  EXPECT_THROW(c.rebuild(q, {cp(q, 0, 1)}, c.history(p)), std::runtime_error);
 }
 
 // A bond between two ghosts is not kept on this rank (only pairs with an owned particle).
@@ -192,9 +189,9 @@ TEST(ContactStoreRebuild, GhostGhostBondNotKept) {
   c.rebuild(p, {cp(p, 0, 1), cp(p, 1, 2)});
   c.state[1] = BondState::intact;  // bond 1-2
   p.n_owned = 1;                   // 1 and 2 become ghosts
-  c.rebuild(p, {cp(p, 0, 1)});
+  c.rebuild(p, {cp(p, 0, 1)}, c.history(p));
   ASSERT_EQ(c.size(), 1u);
-  EXPECT_EQ(c.gid_b[0], 1);
+  EXPECT_EQ(p.gid[c.b[0]], 1);
   check_adjacency(c, p);
 }
 
@@ -219,7 +216,7 @@ TEST(ContactStoreAdjacency, MatchesIndependentComputation) {
   // Make some intact bonds, move particles so that the list changes, rebuild, check again.
   for (std::size_t k = 0; k < c.size(); k += 7) c.state[k] = BondState::intact;
   for (auto& x : p.x) x += Vec3{ux(gen) * 0.05, -ux(gen) * 0.05, 0};
-  c.rebuild(p, find_candidate_pairs(p, 0.02, 0.2e-3));
+  c.rebuild(p, find_candidate_pairs(p, 0.02, 0.2e-3), c.history(p));
   check_topology(c, p);
   check_adjacency(c, p);
 }

@@ -193,7 +193,7 @@ TEST_F(CheckpointSlices, AFlippedByteInAnyDatasetIsRefusedNamingIt) {
   const std::string good = written("good.h5", 40);
   EXPECT_EQ(slice_error(good), "(no error)");
   const char* datasets[] = {
-      "scenario",     "particles/mass", "particles/x",  "particles/torque", "particles/deformation",
+      "scenario",     "particles/mass", "particles/x",  "particles/torque", "particles/strain",
       "particles/id", "particles/fix",  "contacts/ids", "contacts/f_te",    "wall_springs/spring"};
   for (const char* name : datasets) {
     SCOPED_TRACE(name);

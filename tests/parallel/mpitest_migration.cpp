@@ -51,7 +51,7 @@ State particle_state(const ddem::Simulation& sim, MPI_Comm comm) {
 // history on both.
 History contact_history(const ddem::Simulation& sim, MPI_Comm comm, bool* consistent) {
   std::vector<std::uint64_t> mine;
-  for (const auto& r : sim.contacts().history()) {
+  for (const auto& r : sim.contacts().history(sim.particles())) {
     // A broken bond without a loaded spring acts exactly like a pair that was never bonded; how
     // long such a record lingers depends on when the neighbor list was last rebuilt, which
     // migration changes. Everything else must match.

@@ -61,7 +61,7 @@ struct Cloud {
       p.w[i] = {10 * u(rng), 10 * u(rng), 10 * u(rng)};
       const Sym3 eps{1e-3 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng),
                      1e-3 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng)};
-      p.deformation[i] = law::deformation_of(p.radius[i], eps);
+      p.strain[i] = eps;
     }
     c.rebuild(p, find_candidate_pairs_brute_force(p, 0.0, 0.5e-3));
     c.create_bonds(p, 0.1, false);
@@ -93,7 +93,7 @@ Sums reference_sums(const ParticleStore& p, const ContactStore& c, std::size_t i
   std::vector<std::size_t> mine;
   for (std::size_t k = 0; k < c.size(); ++k)
     if (c.a[k] == i || c.b[k] == i) mine.push_back(k);
-  const auto partner = [&](std::size_t k) { return c.a[k] == i ? c.gid_b[k] : c.gid_a[k]; };
+  const auto partner = [&](std::size_t k) { return p.gid[c.a[k] == i ? c.b[k] : c.a[k]]; };
   std::sort(mine.begin(), mine.end(),
             [&](std::size_t l, std::size_t r) { return partner(l) < partner(r); });
   Sums s;
@@ -257,7 +257,10 @@ TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
     const Vec3 d = cl.p.x[j] - cl.p.x[i];
     const double dist = norm(d);
     const Vec3 n = (1.0 / dist) * d;
-    const double deform = law::deformation_dot_nn(cl.p.deformation[i] + cl.p.deformation[j], n);
+    const double deform =
+        law::deformation_dot_nn(law::deformation_of(cl.p.radius[i], cl.p.strain[i]) +
+                                    law::deformation_of(cl.p.radius[j], cl.p.strain[j]),
+                                n);
     const Vec3 s_i = cl.p.radius[i] * n, s_j = -cl.p.radius[j] * n;
     law::ContactKinematics kin;
     kin.n = n;
@@ -301,11 +304,11 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   Cloud start(8);
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::vector<Sym3> d1(start.p.size());
-  for (std::size_t i = 0; i < d1.size(); ++i) {
+  std::vector<Sym3> eps1(start.p.size());
+  for (std::size_t i = 0; i < eps1.size(); ++i) {
     const Sym3 de{3e-2 * u(rng), 3e-2 * u(rng), 3e-2 * u(rng),
                   3e-2 * u(rng), 3e-2 * u(rng), 3e-2 * u(rng)};
-    d1[i] = start.p.deformation[i] + law::deformation_of(start.p.radius[i], de);
+    eps1[i] = start.p.strain[i] + de;
   }
   MaterialSpec m = material();
   const double dt = 1e-6;
@@ -314,7 +317,7 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   // bonds' tension and of their tangential force at the new strains.
   {
     Cloud probe(8);
-    probe.p.deformation = d1;
+    probe.p.strain = eps1;
     ContactPass pass;
     pass.configure(m);
     pass.prepare(probe.p, probe.c);
@@ -339,20 +342,20 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   pass.prepare(start.p, start.c);
 
   Cloud reference(8);
-  reference.p.deformation = d1;
+  reference.p.strain = eps1;
   BondBreakLog reference_log;
   pass.compute<true, true>(reference.p, reference.c, clock, reference_log);
 
   Cloud two_part(8);
-  const std::vector<Sym3> d0 = two_part.p.deformation;
+  const std::vector<Sym3> eps0 = two_part.p.strain;
   const std::vector<Vec3> springs_before = two_part.c.f_te;
   pass.provisional(two_part.p, two_part.c, clock);
   EXPECT_EQ(two_part.c.f_te, springs_before);  // the previous springs are kept until the finish
   EXPECT_EQ(two_part.c.state, start.c.state);  // nothing breaks in the provisional pass
   const std::vector<std::uint8_t> active_at_guess = two_part.c.active;
-  two_part.p.deformation = d1;
+  two_part.p.strain = eps1;
   BondBreakLog log;
-  pass.finish_provisional(two_part.p, two_part.c, clock, log, d0);
+  pass.finish_provisional(two_part.p, two_part.c, clock, log, eps0);
 
   // The paths the test is for: bonds broken by the strain change, unbonded pairs whose contact
   // starts or ends with it.

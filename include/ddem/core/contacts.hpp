@@ -29,9 +29,9 @@ struct WallSpringRecord {
 };
 
 struct ContactStore {
-  // Topology (rebuilt with the neighbor list), sorted by (gid_a, gid_b).
+  // Topology (rebuilt with the neighbor list), sorted by (gid[a], gid[b]). The global ids are
+  // the particles' (ParticleStore::gid, [static], so also valid for ghosts), not stored twice.
   std::vector<std::uint32_t> a, b;  ///< local indices, gid[a] < gid[b]
-  std::vector<std::int64_t> gid_a, gid_b;
   // History, carried across rebuilds by key.
   std::vector<BondState> state;
   std::vector<double> d0;  ///< bond reference distance, m
@@ -48,22 +48,25 @@ struct ContactStore {
 
   std::size_t size() const { return a.size(); }
 
-  /// Replaces the topology by `pairs` plus the intact bonds held (here or in `imported`) that
-  /// have an owned end, keeping the history of every pair present before and after. `imported`
-  /// brings histories that arrived with migrating particles. Throws std::runtime_error if an
+  /// Replaces the topology by `pairs` plus the intact bonds in `carried` that have an owned end,
+  /// giving every new pair the history `carried` holds for it. `carried` is what survives: this
+  /// store's history(), taken while the particle store still was the one its topology indexes
+  /// (before the ghost layer is rebuilt or particles migrate), plus the histories that arrived
+  /// with migrating particles; duplicates are interchangeable. Throws std::runtime_error if an
   /// intact bond with an owned end has lost its partner (a lost bond is a bug, never dropped).
   void rebuild(const ParticleStore& p, const std::vector<CandidatePair>& pairs,
-               const std::vector<ContactRecord>& imported = {});
+               std::vector<ContactRecord> carried = {});
 
   /// Every pair with a non-trivial history (bonded, broken, or a loaded tangential spring).
-  std::vector<ContactRecord> history() const;
+  /// `p` is the particle store the topology was built on (ghosts included).
+  std::vector<ContactRecord> history(const ParticleStore& p) const;
   /// True when pair k has a history worth keeping (bonded, broken, or a loaded spring).
   bool has_history(std::size_t k) const {
     return state[k] != BondState::none || !(f_te[k] == Vec3{});
   }
-  /// The history of pair k as a record.
-  ContactRecord record(std::size_t k) const {
-    return {gid_a[k], gid_b[k], state[k], d0[k], f_te[k]};
+  /// The history of pair k as a record (`p` as for history()).
+  ContactRecord record(const ParticleStore& p, std::size_t k) const {
+    return {p.gid[a[k]], p.gid[b[k]], state[k], d0[k], f_te[k]};
   }
 
   /// Bonds every pair whose gap at the current positions is at most

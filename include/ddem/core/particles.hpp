@@ -42,15 +42,14 @@ struct ParticleStore {
   std::vector<std::int64_t> gid;  ///< [static] global id, unique over all ranks
   std::vector<double> radius;     ///< [static] rho, m
   std::vector<double> mass;       ///< [static] kg
-  std::vector<double> inertia;    ///< [static] moment of inertia 2/5 m rho^2, kg m^2
   std::vector<Vec3> x0;           ///< [static] position at t = 0, m
   std::vector<Vec3> x;            ///< [motion] position, m
   std::vector<Vec3> v;            ///< [motion] velocity, m/s
   std::vector<Vec3> w;            ///< [motion] angular velocity, rad/s
-  std::vector<Sym3> strain;       ///< [owned] DDEM uniform strain (Eq. 24), -
-  /// [strain] rho * strain with the shear components doubled, so that the contact-point
-  /// displacement along a unit n (Eq. 29-30) is the plain sum deformation : (n n) (m).
-  std::vector<Sym3> deformation;
+  /// [strain] DDEM uniform strain (Eq. 24), -. The contact kernels form rho * strain with the
+  /// shear components doubled (law::deformation_of) where they need it rather than storing it:
+  /// six products per end against 48 B per particle.
+  std::vector<Sym3> strain;
   std::vector<Vec3> force;               ///< [owned] resultant force of the current step, N
   std::vector<Vec3> torque;              ///< [owned] resultant moment, N m
   std::vector<Sym3> stress;              ///< [owned] average stress (Eq. 22), Pa
@@ -98,13 +97,11 @@ inline constexpr auto particle_fields = std::make_tuple(
     ParticleField<std::int64_t>{&ParticleStore::gid, "id", GhostSync::at_build},
     ParticleField<double>{&ParticleStore::radius, "radius", GhostSync::at_build},
     ParticleField<double>{&ParticleStore::mass, "mass", GhostSync::at_build},
-    ParticleField<double>{&ParticleStore::inertia, "inertia", GhostSync::at_build},
     ParticleField<Vec3>{&ParticleStore::x0, "x0", GhostSync::at_build},
     ParticleField<Vec3>{&ParticleStore::x, "x", GhostSync::motion},
     ParticleField<Vec3>{&ParticleStore::v, "v", GhostSync::motion},
     ParticleField<Vec3>{&ParticleStore::w, "w", GhostSync::motion},
-    ParticleField<Sym3>{&ParticleStore::strain, "strain", GhostSync::owned},
-    ParticleField<Sym3>{&ParticleStore::deformation, "deformation", GhostSync::strain},
+    ParticleField<Sym3>{&ParticleStore::strain, "strain", GhostSync::strain},
     ParticleField<Vec3>{&ParticleStore::force, "force", GhostSync::owned},
     ParticleField<Vec3>{&ParticleStore::torque, "torque", GhostSync::owned},
     ParticleField<Sym3>{&ParticleStore::stress, "stress", GhostSync::owned},
@@ -160,5 +157,9 @@ inline void unpack_particle(ParticleStore& p, std::size_t i, const unsigned char
 }
 
 inline double sphere_volume(double rho) { return 4.18879020478639098 * rho * rho * rho; }
+
+/// Moment of inertia of a solid sphere of mass m (kg) and radius rho (m), 2/5 m rho^2 (kg m^2).
+/// Computed where it is needed rather than stored: three products against 8 B per particle.
+inline double sphere_inertia(double mass, double rho) { return 0.4 * mass * rho * rho; }
 
 }  // namespace ddem

@@ -7,8 +7,8 @@
 // energy_initial, energy_input (J, the instability check's budget), max_energy_ratio (the
 // runner's running maximum), run_id (the run's id, docs/running.md), header_checksum (uint64 over the
 // twelve numbers, the scheme and the run id).
-// Datasets: scenario (bytes: the resolved scenario YAML); particles/{id, radius, mass, inertia,
-// fix, n_contacts, n_broken, x0, x, v, w, force, torque, strain, deformation, stress};
+// Datasets: scenario (bytes: the resolved scenario YAML); particles/{id, radius, mass,
+// fix, n_contacts, n_broken, x0, x, v, w, force, torque, strain, stress};
 // contacts/{ids (N x 2), state, d0, f_te} (every pair with a history, once);
 // wall_springs/{wall, id, spring}. Every dataset has a uint64 attribute `checksum`
 // (h5::rows_checksum: per-row hashes keyed by the global row index, combined by XOR, so that

@@ -7,7 +7,7 @@
 //                   ghosts [static][motion][strain] valid, in order of source rank then source
 //                   order.
 //   refresh_motion  neighbor ranks only; post: ghost x, v, w equal their owners'.
-//   refresh_strain  neighbor ranks only; post: ghost deformation equals their owners'.
+//   refresh_strain  neighbor ranks only; post: ghost strains equal their owners'.
 //   refresh_values  neighbor ranks only; post: ghost entries of a per-particle array equal
 //                   their owners' (refresh_blocks: several values per particle).
 // On one rank there are no ghosts and every verb returns at once.

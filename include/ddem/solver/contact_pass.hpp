@@ -42,7 +42,7 @@ class ContactPass {
   void prepare(const ParticleStore& p, const ContactStore& c);
 
   /// The contact laws over every stored pair, and each particle's sums in the same loop.
-  ///   Reads: x, v, w, radius, deformation (Deformable) of owned and ghost particles; pair
+  ///   Reads: x, v, w, radius, strain (Deformable) of owned and ghost particles; pair
   ///          topology, state, d0, f_te.
   ///   Writes: c.force, c.delta_c, c.active; the average stress (Eq. 22) of every owned
   ///           particle; Commit also its force, torque (Eq. 4, 5) and count of active contacts,
@@ -68,15 +68,15 @@ class ContactPass {
   /// writes what compute<true, true> does, except c.f_te, c.state, n_broken and the log.
   void provisional(ParticleStore& p, ContactStore& c, const PassClock& clock);
 
-  /// Completes the commit after provisional(), at the strains now stored (owned and ghost
-  /// deformation), given the deformation of every stored particle at provisional()'s strains:
+  /// Completes the commit after provisional(), at the strains now stored (owned and ghost),
+  /// given the strain of every stored particle at provisional()'s guess:
   /// each intact bond's normal force corrected, then the breakage test (Eq. 20-21) on the
   /// corrected forces; a bond that breaks, and an unbonded pair that the new strains bring into
   /// touch (or out of it), is evaluated afresh by the laws. The result is
   /// that of compute<true, true> at the new strains up to round-off, with its writes; the stress
   /// is the contacts' part, as compute leaves it.
   void finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                          BondBreakLog& log, const std::vector<Sym3>& deformation_x0);
+                          BondBreakLog& log, const std::vector<Sym3>& strain_x0);
 
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.

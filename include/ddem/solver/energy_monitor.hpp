@@ -38,8 +38,9 @@ inline double balance_kinetic_energy(const ParticleStore& p, std::size_t i, doub
   const std::uint8_t fix = p.fix[i];
   const Vec3 f{(fix & fix_x) ? 0.0 : p.force[i].x, (fix & fix_y) ? 0.0 : p.force[i].y,
                (fix & fix_z) ? 0.0 : p.force[i].z};
-  return 0.5 * (p.mass[i] * norm2(p.v[i]) + p.inertia[i] * norm2(p.w[i]) -
-                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / p.inertia[i]));
+  const double inertia = sphere_inertia(p.mass[i], p.radius[i]);
+  return 0.5 * (p.mass[i] * norm2(p.v[i]) + inertia * norm2(p.w[i]) -
+                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / inertia));
 }
 
 class EnergyMonitor {

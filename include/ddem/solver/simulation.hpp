@@ -244,7 +244,8 @@ class Simulation {
   void drift();
   bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
-  void rebuild(const std::vector<ContactRecord>& imported = {});
+  // Ghost layer, contacts and their scratch anew; `carried` as for ContactStore::rebuild.
+  void rebuild(std::vector<ContactRecord> carried);
   /// Collective: the candidate pairs of the stored particles, at most
   /// neighbor.max_pairs_per_particle per particle; InputError on every rank if a
   /// rank's list would hold more.
@@ -325,12 +326,12 @@ class Simulation {
   std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
   // The commit from the pass at the guess (solve_strains, ContactPass::provisional): tried
   // while steps are affine; F(x0) from that pass's stress for the solve's first residual
-  // evaluation; the deformation at the guess, for the correction.
+  // evaluation; the strains at the guess (owned and ghosts), for the correction.
   bool affine_expected_ = true;
   bool residual_at_guess_ = false;  // the next strain_residual() is at the guess, pass done
   bool commit_from_guess_ = false;  // contact_forces() finishes the provisional pass
   std::int64_t commits_from_guess_ = 0;
-  std::vector<Sym3> deformation_x0_;
+  std::vector<Sym3> strain_x0_;
   // The contact operator of one solve (prepare_jacobian_operator): the springs of the frozen set,
   // each owned particle's springs (CSR), and the touching walls with the deformed overlap.
   struct JacobianOperator {
