@@ -121,6 +121,9 @@ ddem::PhaseTimes minus(const ddem::PhaseTimes& a, const ddem::PhaseTimes& b) {
 Figures measure(const BenchCase& c, int rank, int ranks) {
   const long rss0 = rss_kib();
   ddem::Simulation sim(MPI_COMM_WORLD, bench_scenario(c.edge, c.deformable, c.lattice, c.specimen));
+  // As a run between its output steps: the pairs' diagnostic sums are not formed (`ddem run`
+  // forms them on the steps that write series or macro rows).
+  sim.tally_on_request();
   // Warm-up long enough for the loading wave from the top to cross the specimen, so that every
   // contact carries force, velocity and (DDEM) strain when the timing starts.
   for (int s = 0; s < c.warmup; ++s) sim.step();

@@ -18,27 +18,19 @@ constexpr double kPi = 3.14159265358979323846;
 double voigt_stiffness_factor(double r) { return (2.0 + 3.0 * r) / (4.0 + r); }
 }  // namespace
 
-Sym3 branch_vector_stress_sum(const ParticleStore& p, const ContactStore& c) {
-  Sym3 s;
-  for (std::size_t k = 0; k < c.size(); ++k) {
-    if (c.a[k] >= p.n_owned || !c.active[k]) continue;
-    s += sym_outer(p.x[c.b[k]] - p.x[c.a[k]], c.force[k]);
-  }
-  return s;
-}
-
 Sym3 particle_stress_sum(const ParticleStore& p) {
   Sym3 s;
   for (std::size_t i = 0; i < p.n_owned; ++i) s += sphere_volume(p.radius[i]) * p.stress[i];
   return s;
 }
 
-AverageStress average_stress(MPI_Comm comm, const ParticleStore& p, const ContactStore& c,
+AverageStress average_stress(MPI_Comm comm, const ParticleStore& p, const Sym3& branch_stress,
                              double volume) {
   if (!(volume > 0))
     throw std::invalid_argument("average_stress: the volume must be > 0, got " +
                                 std::to_string(volume));
-  const Sym3 a = branch_vector_stress_sum(p, c), b = particle_stress_sum(p);
+  const Sym3& a = branch_stress;
+  const Sym3 b = particle_stress_sum(p);
   double g[12] = {a.xx, a.yy, a.zz, a.xy, a.yz, a.xz, b.xx, b.yy, b.zz, b.xy, b.yz, b.xz};
   global_sum_in_place(comm, g, 12);
   const double inv = 1.0 / volume;

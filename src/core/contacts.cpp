@@ -106,9 +106,6 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
   state = std::move(new_state);
   d0 = std::move(new_d0);
   f_te = std::move(new_fte);
-  force.assign(n, Vec3{});
-  delta_c.assign(n, 0.0);
-  active.assign(n, 0);
   build_adjacency(p);
 }
 
@@ -153,8 +150,7 @@ void ContactStore::create_bonds(const ParticleStore& p, double gap_tolerance,
 }
 
 std::size_t ContactStore::bytes_per_contact() {
-  return 2 * sizeof(std::uint32_t) + sizeof(BondState) +
-         2 * sizeof(double) + 2 * sizeof(Vec3) + sizeof(std::uint8_t) +
+  return 2 * sizeof(std::uint32_t) + sizeof(BondState) + sizeof(double) + sizeof(Vec3) +
          2 * (sizeof(std::uint32_t) + sizeof(std::uint8_t));
 }
 

@@ -519,20 +519,22 @@ void ScenarioRun::time_loop() {
   const bool checkpointing = cks.every > 0 || cks.interval > 0;
   loop_start_ = MPI_Wtime();
   double last_progress = loop_start_, last_checkpoint = loop_start_;
+  sim_.tally_on_request();  // the pair sums of the diagnostics only on the steps that output
   for (std::int64_t s = first_step_; s <= n_steps_; ++s) {
     const std::size_t partitions = sim_.partition_history().size();
     if (g_stop_signal != 0) sim_.post_request(Simulation::request_stop);
     if (rank_ == 0 && cks.interval > 0 && MPI_Wtime() - last_checkpoint >= cks.interval)
       sim_.post_request(Simulation::request_checkpoint);
+    const bool last_step = s == n_steps_;
+    const bool series_due = s % series_every_ == 0 || last_step;
+    const bool macro_due = macro_ && (s % macro_->every() == 0 || last_step);
+    if (series_due || macro_due) sim_.request_tally();
     sim_.step();
     if (sim_.unstable()) break;
     if (talk_ && sim_.partition_history().size() > partitions) {
       print_partition(sim_.partition_history().back(), false);
       std::fflush(stdout);
     }
-    const bool last_step = s == n_steps_;
-    const bool series_due = s % series_every_ == 0 || last_step;
-    const bool macro_due = macro_ && (s % macro_->every() == 0 || last_step);
     if (series_due || macro_due)
       timed_output([&] {
         last_ = sim_.diagnostics();

@@ -170,7 +170,7 @@ void finish_stress(ParticleStore& p) {
 
 }  // namespace
 
-// One pair's laws (Eq. 8-21) with the deformed overlap (Eq. 29-31). Writes the pair's force,
+// One pair's laws (Eq. 8-21) with the deformed overlap (Eq. 29-31). Returns the pair's force,
 // activity and overlap; a commit also breaks bonds (Eq. 20-21) and logs them; trials and the
 // provisional commit never break.
 template <bool Deformable, PassMode M>
@@ -192,15 +192,10 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
   // Frozen topology in trials: unbonded pairs keep the contact state of the solve's start.
   const bool frozen_touching = Trial && !bonded && frozen_[k];
   PairTerms out;
-  if (Trial && !bonded && !frozen_touching) {
-    c.active[k] = 0;
-    c.delta_c[k] = delta_free;
-    return out;
-  }
+  out.delta_c = delta_free;
+  if (Trial && !bonded && !frozen_touching) return out;
   if (!bonded && delta_free <= 0.0 && !frozen_touching) {  // open pair: no law call
-    c.active[k] = 0;
     if constexpr (!Trial) spring_out = {};
-    c.delta_c[k] = delta_free;
     return out;
   }
   out.s_i = ri * n, out.s_j = -rj * n;
@@ -227,9 +222,7 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
     }
     if (j < p.n_owned) ++p.n_broken[j];
   }
-  c.force[k] = f.force_i;
-  c.active[k] = f.active ? 1 : 0;
-  c.delta_c[k] = f.broke ? delta_free : kin.delta_c;
+  out.delta_c = f.broke ? delta_free : kin.delta_c;
   out.active = f.active;
   out.force_i = f.force_i;
   return out;
@@ -241,9 +234,9 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
 // square roots and divisions are independent from one pair to the next and vectorise; the
 // second has one branch per pair, nearly always the same way. Flattened: the laws are inlined,
 // and the parts of their results this pass does not use are never computed.
-template <bool Deformable, PassMode M>
+template <bool Deformable, PassMode M, bool Record>
 [[gnu::flatten]] void ContactPass::run(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                                       BondBreakLog& log) {
+                                       BondBreakLog& log, PassRecords records) {
   constexpr bool Provisional = M == PassMode::provisional;
   constexpr bool Trial = M == PassMode::trial;
   BondBlock blk;
@@ -253,18 +246,29 @@ template <bool Deformable, PassMode M>
     frozen_.resize(c.size());
     normal_.resize(c.size());
   }
+  PairTally* tally = M == PassMode::commit ? records.tally : nullptr;
+  PairResults* results = records.results;
+  if (tally) *tally = PairTally{};
+  if (results) results->resize(c.size());
   const law::BondStrength strength = M == PassMode::commit ? strength_ : law::BondStrength{};
   PairSums sums(p);
   const std::uint32_t* a = c.a.data();
   const std::uint32_t* b = c.b.data();
   const BondState* state = c.state.data();
   const double* radius = p.radius.data();
-  Vec3* pair_force = c.force.data();
-  double* delta_c = c.delta_c.data();
-  std::uint8_t* active = c.active.data();
+  const std::size_t n_owned = p.n_owned;
   // Where the new springs go: a trial's are not kept.
   Vec3* springs = M == PassMode::commit ? c.f_te.data() : Provisional ? f_te_x0_.data() : nullptr;
   Vec3 unused;
+  // What a recording pass keeps of pair k (the pass that does not record has none of this).
+  const auto record = [&](std::size_t k, bool active, const Vec3& f, double delta_c) {
+    if (results) {
+      results->force[k] = f;
+      results->delta_c[k] = delta_c;
+      results->active[k] = active ? 1 : 0;
+    }
+    if (tally && active && a[k] < n_owned) tally_pair(*tally, p, c, k, f, delta_c, springs[k]);
+  };
   for (std::size_t k0 = 0; k0 < c.size(); k0 += BondBlock::size) {
     const std::size_t count = std::min(BondBlock::size, c.size() - k0);
     bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.strain.data(),
@@ -281,52 +285,66 @@ template <bool Deformable, PassMode M>
       if (state[k] == BondState::intact && blk.fails[q] == 0.0) {
         if constexpr (!Trial) springs[k] = blk.new_spring(q);
         const Vec3 f = blk.force(q);
-        pair_force[k] = f;
-        active[k] = 1;
-        delta_c[k] = blk.delta[q];
         sums.add<!Trial>(i, j, radius[i] * n, -radius[j] * n, f);
+        if constexpr (Record) record(k, true, f, blk.delta[q]);
         continue;
       }
       Vec3& spring_out = Trial ? unused : springs[k];
       const PairTerms t =
           evaluate<Deformable, M>(p, c, k, blk.dist[q], n, blk.spring(q), spring_out, clock, log);
       if (t.active) sums.add<!Trial>(i, j, t.s_i, t.s_j, t.force_i);
+      if constexpr (Record) record(k, t.active, t.force_i, t.delta_c);
     }
   }
   if constexpr (Provisional) {
     // freeze()'s flags: an unbonded pair is active here exactly where it touches (delta > 0).
     for (std::size_t k = 0; k < c.size(); ++k)
-      frozen_[k] = c.state[k] != BondState::intact && c.active[k] ? 1 : 0;
+      frozen_[k] = c.state[k] != BondState::intact && results->active[k] ? 1 : 0;
     // The sums before the division by the volumes, for finish_provisional.
     stress_x0_.assign(p.stress.begin(), p.stress.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
   }
   finish_stress(p);
 }
 
+void ContactPass::tally_pair(PairTally& t, const ParticleStore& p, const ContactStore& c,
+                             std::size_t k, const Vec3& force_a, double delta_c,
+                             const Vec3& spring) const {
+  // The stored energy needs the stiffnesses only (no damping coefficients).
+  const law::ContactParams stiffness{kn_, kt_, 0, 0, 0};
+  t.elastic_energy += law::contact_elastic_energy(stiffness, delta_c, spring);
+  t.active += 1;
+  t.branch_stress += sym_outer(p.x[c.b[k]] - p.x[c.a[k]], force_a);  // Eq. 42's L^c (x) f^c
+}
+
 template <bool Deformable, bool Commit>
 void ContactPass::compute(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                          BondBreakLog& log) {
-  run<Deformable, Commit ? PassMode::commit : PassMode::trial>(p, c, clock, log);
+                          BondBreakLog& log, PassRecords records) {
+  constexpr PassMode M = Commit ? PassMode::commit : PassMode::trial;
+  if (records.any())
+    run<Deformable, M, true>(p, c, clock, log, records);
+  else
+    run<Deformable, M, false>(p, c, clock, log, records);
 }
 
 template void ContactPass::compute<true, true>(ParticleStore&, ContactStore&, const PassClock&,
-                                               BondBreakLog&);
+                                               BondBreakLog&, PassRecords);
 template void ContactPass::compute<false, true>(ParticleStore&, ContactStore&, const PassClock&,
-                                                BondBreakLog&);
+                                                BondBreakLog&, PassRecords);
 template void ContactPass::compute<true, false>(ParticleStore&, ContactStore&, const PassClock&,
-                                                BondBreakLog&);
+                                                BondBreakLog&, PassRecords);
 
 void ContactPass::provisional(ParticleStore& p, ContactStore& c, const PassClock& clock) {
   BondBreakLog none;  // nothing breaks in this pass
-  run<true, PassMode::provisional>(p, c, clock, none);
+  run<true, PassMode::provisional, true>(p, c, clock, none, {nullptr, &results_x0_});
 }
 
 void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
                              const PassClock& clock, BondBreakLog& log) {
   const std::uint32_t i = c.a[k], j = c.b[k];
-  if (c.active[k]) {  // the provisional terms out
+  PairResults& r = results_x0_;
+  if (r.active[k]) {  // the provisional terms out
     const Vec3& n0 = normal_[k];
-    PairSums(p).add<true>(i, j, p.radius[i] * n0, -p.radius[j] * n0, -c.force[k]);
+    PairSums(p).add<true>(i, j, p.radius[i] * n0, -p.radius[j] * n0, -r.force[k]);
     p.n_contacts[i] -= 2;
     p.n_contacts[j] -= 2;
   }
@@ -334,10 +352,14 @@ void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
   const PairTerms t = evaluate<true, PassMode::commit>(
       p, c, k, dist, n, law::rotate_to_contact_plane(c.f_te[k], n), f_te_x0_[k], clock, log);
   if (t.active) PairSums(p).add<true>(i, j, t.s_i, t.s_j, t.force_i);
+  r.force[k] = t.force_i;
+  r.delta_c[k] = t.delta_c;
+  r.active[k] = t.active ? 1 : 0;
 }
 
 void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
-                                     BondBreakLog& log, const std::vector<Sym3>& strain_x0) {
+                                     BondBreakLog& log, const std::vector<Sym3>& strain_x0,
+                                     PassRecords records) {
   const std::size_t n_all = p.size();
   delta_deformation_.resize(n_all);
   for (std::size_t i = 0; i < n_all; ++i)
@@ -350,12 +372,12 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
   const std::uint32_t* __restrict a = c.a.data();
   const std::uint32_t* __restrict b = c.b.data();
   const BondState* __restrict state = c.state.data();
-  const std::uint8_t* __restrict active = c.active.data();
+  const std::uint8_t* __restrict active = results_x0_.active.data();
   const Vec3* __restrict normal = normal_.data();
   const Sym3* __restrict dd = delta_deformation_.data();
   const double* __restrict radius = p.radius.data();
-  Vec3* __restrict pair_force = c.force.data();
-  double* __restrict delta_c = c.delta_c.data();
+  Vec3* __restrict pair_force = results_x0_.force.data();
+  double* __restrict delta_c = results_x0_.delta_c.data();
   Vec3* __restrict force = p.force.data();
   Sym3* __restrict stress = p.stress.data();
   changed_.clear();
@@ -391,6 +413,14 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
   for (const std::size_t k : changed_) reevaluate(p, c, k, clock, log);
   finish_stress(p);
   std::swap(c.f_te, f_te_x0_);
+  // The records of the finished commit, from its per-pair results, in store order.
+  if (records.results) *records.results = results_x0_;
+  if (PairTally* t = records.tally) {
+    *t = PairTally{};
+    const PairResults& r = results_x0_;
+    for (std::size_t k = 0; k < c.size(); ++k)
+      if (r.active[k] && c.a[k] < p.n_owned) tally_pair(*t, p, c, k, r.force[k], r.delta_c[k], c.f_te[k]);
+  }
 }
 
 void ContactPass::freeze(const ParticleStore& p, const ContactStore& c, bool deformable) {

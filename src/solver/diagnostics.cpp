@@ -35,6 +35,7 @@ struct DiagnosticSums {
 }  // namespace
 
 Diagnostics Simulation::diagnostics() const {
+  require_tally("diagnostics");
   Diagnostics d;
   d.time = time_;
   d.step = step_;
@@ -57,16 +58,12 @@ Diagnostics Simulation::diagnostics() const {
   for (auto i : top_local_) s.u_top() += p_.x[i][ax] - p_.x0[i][ax];
   for (auto i : bottom_local_) s.u_bottom() += p_.x[i][ax] - p_.x0[i][ax];
   const ContactStore& c = contacts_;
-  double intact = 0, active = 0;
-  // The stored energy needs the stiffnesses only (no damping coefficients).
-  const law::ContactParams springs{m.kn, m.kn * m.kt_over_kn, 0, 0, 0};
-  for (std::size_t k = 0; k < c.size(); ++k) {
-    if (c.a[k] >= p_.n_owned) continue;  // each pair counted by the owner of its `a` side
-    if (c.state[k] == BondState::intact) intact += 1;
-    if (!c.active[k]) continue;
-    active += 1;
-    s.elastic() += law::contact_elastic_energy(springs, c.delta_c[k], c.f_te[k]);
-  }
+  double intact = 0;
+  for (std::size_t k = 0; k < c.size(); ++k)  // each pair counted by the owner of its `a` side
+    if (c.a[k] < p_.n_owned && c.state[k] == BondState::intact) intact += 1;
+  // The springs' energy and the active pairs: the last pass's tally, over the same pairs.
+  s.elastic() += tally_.elastic_energy;
+  const double active = tally_.active;
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     const Vec3& f = walls_[w].force_on_wall;
     s.wall_force(w, 0) = f.x, s.wall_force(w, 1) = f.y, s.wall_force(w, 2) = f.z;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 
 #include "ddem/parallel/collective.hpp"
 #include "ddem/parallel/migration.hpp"
@@ -255,17 +256,28 @@ void Simulation::migrate_to(const std::vector<int>& destination) {
 }
 
 void Simulation::contact_forces() {
+  const bool tally = tally_every_step_ || tally_requested_;
+  tally_requested_ = false;
+  tally_fresh_ = tally;
+  const PassRecords records{tally ? &tally_ : nullptr, keep_results_ ? &results_ : nullptr};
   if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
     commit_from_guess_ = false;
-    pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_);
+    pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_, records);
     ++commits_from_guess_;
     return;
   }
   // Separate instantiations so that the rigid loop carries no DDEM work at all.
   if (sc_.material.deformable)
-    pass_.compute<true, true>(p_, contacts_, clock(), breaks_);
+    pass_.compute<true, true>(p_, contacts_, clock(), breaks_, records);
   else
-    pass_.compute<false, true>(p_, contacts_, clock(), breaks_);
+    pass_.compute<false, true>(p_, contacts_, clock(), breaks_, records);
+}
+
+void Simulation::require_tally(const char* what) const {
+  if (!tally_fresh_)
+    throw std::logic_error(std::string("Simulation::") + what +
+                           ": the last contact pass formed no pair tally; with "
+                           "tally_on_request(), call request_tally() before that step");
 }
 
 void Simulation::wall_pass() { wall_forces<true>(walls_, p_, dt_, sc_.material.deformable); }
@@ -294,7 +306,8 @@ void Simulation::external_loads_and_damping() {
 }
 
 micro::AverageStress Simulation::average_stress(double volume) const {
-  return micro::average_stress(comm_, p_, contacts_, volume);
+  require_tally("average_stress");
+  return micro::average_stress(comm_, p_, tally_.branch_stress, volume);
 }
 
 }  // namespace ddem

@@ -287,12 +287,13 @@ double centre_height(const ddem::Simulation& sim) {
 Sym3 arm_correction(const ddem::Simulation& sim) {
   const ddem::ParticleStore& p = sim.particles();
   const ddem::ContactStore& c = sim.contacts();
+  const ddem::PairResults& r = sim.pair_results();  // kept: keep_pair_results(true)
   Sym3 s;
   for (std::size_t k = 0; k < c.size(); ++k) {
-    if (c.a[k] >= p.n_owned || !c.active[k]) continue;
+    if (c.a[k] >= p.n_owned || !r.active[k]) continue;
     const Vec3 l = p.x[c.b[k]] - p.x[c.a[k]];
     const double d = norm(l);
-    s += ((p.radius[c.a[k]] + p.radius[c.b[k]] - d) / d) * ddem::sym_outer(l, c.force[k]);
+    s += ((p.radius[c.a[k]] + p.radius[c.b[k]] - d) / d) * ddem::sym_outer(l, r.force[k]);
   }
   double v[6] = {s.xx, s.yy, s.zz, s.xy, s.yz, s.xz}, g[6];
   MPI_Allreduce(v, g, 6, MPI_DOUBLE, MPI_SUM, sim.comm());
@@ -306,6 +307,7 @@ class PointLoads : public ::testing::TestWithParam<bool> {};
 TEST_P(PointLoads, AveragedStressEqualsForceOverArea) {
   const ddem::Scenario sc = ddem::parse_scenario_text(point_load_scenario(GetParam()), "pl.yaml");
   ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  sim.keep_pair_results(true);  // for the arm correction below
   while (sim.time() < sc.time.end && !sim.unstable()) sim.step();
   ASSERT_FALSE(sim.unstable());
   const double area = (kSide * 2 * kRho) * (kSide * 2 * kRho);

@@ -54,9 +54,6 @@ void check_topology(const ContactStore& c, const ParticleStore& p) {
   ASSERT_EQ(c.state.size(), c.size());
   ASSERT_EQ(c.d0.size(), c.size());
   ASSERT_EQ(c.f_te.size(), c.size());
-  ASSERT_EQ(c.force.size(), c.size());
-  ASSERT_EQ(c.delta_c.size(), c.size());
-  ASSERT_EQ(c.active.size(), c.size());
   for (std::size_t k = 0; k < c.size(); ++k) {
     ASSERT_LT(c.a[k], p.size());
     ASSERT_LT(c.b[k], p.size());
@@ -111,8 +108,6 @@ TEST(ContactStoreRebuild, KeepsHistoryInitialisesNewPairs) {
   c.f_te[k14] = {0, 0, 3};
   c.state[k410] = BondState::none;  // will leave the list
   c.f_te[k410] = {1, 1, 1};
-  c.force[k47] = {5, 5, 5};
-  c.active[k47] = 1;
 
   // New list: keeps (4,7), (1,7), adds (1,3), (3,7); drops (4,10).
   c.rebuild(p, sorted_pairs(p, {cp(p, 1, 2), cp(p, 2, 3), cp(p, 3, 4), cp(p, 2, 4)}),
@@ -128,12 +123,6 @@ TEST(ContactStoreRebuild, KeepsHistoryInitialisesNewPairs) {
     EXPECT_EQ(c.state[idx.at(k)], BondState::none);
     EXPECT_EQ(c.d0[idx.at(k)], 0.0);
     EXPECT_EQ(c.f_te[idx.at(k)], Vec3{});
-  }
-  // Per-step results are reset by a rebuild.
-  for (std::size_t k = 0; k < c.size(); ++k) {
-    EXPECT_EQ(c.force[k], Vec3{});
-    EXPECT_EQ(c.active[k], 0);
-    EXPECT_EQ(c.delta_c[k], 0.0);
   }
   check_adjacency(c, p);
   // A pair dropped and re-added starts fresh (its history is gone).

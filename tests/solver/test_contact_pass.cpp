@@ -23,6 +23,7 @@ namespace {
 
 bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof(Vec3)) == 0; }
 bool same_bits(const Sym3& a, const Sym3& b) { return std::memcmp(&a, &b, sizeof(Sym3)) == 0; }
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 
 MaterialSpec material() {
   MaterialSpec m;
@@ -43,6 +44,8 @@ MaterialSpec material() {
 struct Cloud {
   ParticleStore p;
   ContactStore c;
+  PairResults r;  // each pass's per-pair results, asked for by every pass below
+  PassRecords keep() { return {nullptr, &r}; }
 
   explicit Cloud(unsigned seed) {
     std::mt19937_64 rng(seed);
@@ -89,7 +92,8 @@ struct Sums {
   int count = 0;
 };
 
-Sums reference_sums(const ParticleStore& p, const ContactStore& c, std::size_t i, bool commit) {
+Sums reference_sums(const ParticleStore& p, const ContactStore& c, const PairResults& r,
+                    std::size_t i, bool commit) {
   std::vector<std::size_t> mine;
   for (std::size_t k = 0; k < c.size(); ++k)
     if (c.a[k] == i || c.b[k] == i) mine.push_back(k);
@@ -98,16 +102,16 @@ Sums reference_sums(const ParticleStore& p, const ContactStore& c, std::size_t i
             [&](std::size_t l, std::size_t r) { return partner(l) < partner(r); });
   Sums s;
   for (std::size_t k : mine) {
-    if (!c.active[k]) continue;
+    if (!r.active[k]) continue;
     const Vec3 d = p.x[c.b[k]] - p.x[c.a[k]];
     const Vec3 n = (1.0 / norm(d)) * d;
     const bool is_a = c.a[k] == i;
-    const Vec3 f = is_a ? c.force[k] : -c.force[k];
+    const Vec3 f = is_a ? r.force[k] : -r.force[k];
     const Vec3 arm = (is_a ? p.radius[i] : -p.radius[i]) * n;
     s.force += f;
     s.torque += cross(arm, f);
     // A trial sums arm (x) force of the `a` side for both ends (the same product).
-    s.stress += commit ? sym_outer(arm, f) : sym_outer(p.radius[i] * n, c.force[k]);
+    s.stress += commit ? sym_outer(arm, f) : sym_outer(p.radius[i] * n, r.force[k]);
     ++s.count;
   }
   s.stress = (1.0 / sphere_volume(p.radius[i])) * s.stress;
@@ -123,12 +127,12 @@ void expect_sums_in_partner_order(unsigned seed) {
   pass.configure(m);
   pass.prepare(cl.p, cl.c);
   BondBreakLog log;
-  pass.compute<Deformable, true>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  pass.compute<Deformable, true>(cl.p, cl.c, {1e-6, 1, 1e-6}, log, cl.keep());
   int active = 0;
-  for (auto a : cl.c.active) active += a;
+  for (auto a : cl.r.active) active += a;
   ASSERT_GT(active, 100);
   for (std::size_t i = 0; i < cl.p.n_owned; ++i) {
-    const Sums s = reference_sums(cl.p, cl.c, i, true);
+    const Sums s = reference_sums(cl.p, cl.c, cl.r, i, true);
     ASSERT_TRUE(same_bits(cl.p.force[i], s.force)) << "particle " << i;
     ASSERT_TRUE(same_bits(cl.p.torque[i], s.torque)) << "particle " << i;
     ASSERT_TRUE(same_bits(cl.p.stress[i], s.stress)) << "particle " << i;
@@ -166,10 +170,10 @@ TEST(ContactPass, TrialStressEqualsThePartnerOrderSumBitForBit) {
   pass.freeze(cl.p, cl.c, true);
   const std::vector<Vec3> springs = cl.c.f_te;
   BondBreakLog log;
-  pass.compute<true, false>(cl.p, cl.c, {1e-6, 1, 1e-6}, log);
+  pass.compute<true, false>(cl.p, cl.c, {1e-6, 1, 1e-6}, log, cl.keep());
   EXPECT_EQ(cl.c.f_te, springs);  // a trial advances copies of the springs
   for (std::size_t i = 0; i < cl.p.n_owned; ++i)
-    ASSERT_TRUE(same_bits(cl.p.stress[i], reference_sums(cl.p, cl.c, i, false).stress))
+    ASSERT_TRUE(same_bits(cl.p.stress[i], reference_sums(cl.p, cl.c, cl.r, i, false).stress))
         << "particle " << i;
 }
 
@@ -179,7 +183,7 @@ ContactStore commit_once(Cloud& cl, const MaterialSpec& m, double dt, BondBreakL
   pass.configure(m);
   pass.prepare(cl.p, cl.c);
   ContactStore before = cl.c;
-  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log);
+  pass.compute<true, true>(cl.p, cl.c, {dt, 1, dt}, log, cl.keep());
   return before;
 }
 
@@ -193,15 +197,15 @@ TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
   const ContactStore before = commit_once(cl, m, dt, log);
   int checked = 0;
   for (std::size_t k = 0; k < cl.c.size(); ++k) {
-    if (!cl.c.active[k]) continue;
+    if (!cl.r.active[k]) continue;
     const auto i = cl.c.a[k], j = cl.c.b[k];
     const Vec3 d = cl.p.x[j] - cl.p.x[i];
     const Vec3 n = (1.0 / norm(d)) * d;
     const Vec3 s_i = cl.p.radius[i] * n, s_j = -cl.p.radius[j] * n;
     law::ContactKinematics kin;
     kin.n = n;
-    kin.delta_c = cl.c.delta_c[k];
-    kin.delta_c_free = cl.c.delta_c[k];
+    kin.delta_c = cl.r.delta_c[k];
+    kin.delta_c_free = cl.r.delta_c[k];
     kin.v_rel = (cl.p.v[j] + cross(cl.p.w[j], s_j)) - (cl.p.v[i] + cross(cl.p.w[i], s_i));
     kin.dt = dt;
     law::ContactParams prm = pair_contact_params(m, cl.p.mass[i], cl.p.mass[j]);
@@ -209,7 +213,7 @@ TEST(ContactPass, EachPairMatchesTheLawCalledDirectly) {
     const law::ContactForce f = before.state[k] == BondState::intact
                                     ? law::bonded_contact(prm, law::BondStrength{}, kin, spring)
                                     : law::frictional_contact(prm, kin, spring);
-    ASSERT_TRUE(same_bits(f.force_i, cl.c.force[k])) << "pair " << k;
+    ASSERT_TRUE(same_bits(f.force_i, cl.r.force[k])) << "pair " << k;
     ASSERT_TRUE(same_bits(spring, cl.c.f_te[k])) << "pair " << k;
     ++checked;
   }
@@ -235,9 +239,9 @@ TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
       if (probe.c.state[k] != BondState::intact) continue;
       const Vec3 d = probe.p.x[probe.c.b[k]] - probe.p.x[probe.c.a[k]];
       const Vec3 n = (1.0 / norm(d)) * d;
-      const double fn = -dot(probe.c.force[k], n);  // compression positive
+      const double fn = -dot(probe.r.force[k], n);  // compression positive
       tension.push_back(-fn);
-      shear.push_back(norm(probe.c.force[k] + fn * n));
+      shear.push_back(norm(probe.r.force[k] + fn * n));
     }
     ASSERT_GT(tension.size(), 100u);
     std::nth_element(tension.begin(), tension.begin() + tension.size() * 3 / 4, tension.end());
@@ -274,9 +278,9 @@ TEST(ContactPass, BondsThatBreakInABlockMatchTheBondedLawCalledDirectly) {
     Vec3 spring = before.f_te[k];
     const law::ContactForce f = law::bonded_contact(prm, strength, kin, spring);
     ASSERT_EQ(cl.c.state[k], f.broke ? BondState::broken : BondState::intact) << "pair " << k;
-    ASSERT_EQ(cl.c.active[k] != 0, f.active) << "pair " << k;
+    ASSERT_EQ(cl.r.active[k] != 0, f.active) << "pair " << k;
     if (f.active) {
-      ASSERT_TRUE(same_bits(f.force_i, cl.c.force[k])) << "pair " << k;
+      ASSERT_TRUE(same_bits(f.force_i, cl.r.force[k])) << "pair " << k;
     }
     ASSERT_TRUE(same_bits(spring, cl.c.f_te[k])) << "pair " << k;
     if (f.broke) {
@@ -322,15 +326,15 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
     pass.configure(m);
     pass.prepare(probe.p, probe.c);
     BondBreakLog log;
-    pass.compute<true, true>(probe.p, probe.c, clock, log);
+    pass.compute<true, true>(probe.p, probe.c, clock, log, probe.keep());
     std::vector<double> tension, shear;
     for (std::size_t k = 0; k < probe.c.size(); ++k) {
       if (probe.c.state[k] != BondState::intact) continue;
       const Vec3 d = probe.p.x[probe.c.b[k]] - probe.p.x[probe.c.a[k]];
       const Vec3 n = (1.0 / norm(d)) * d;
-      const double fn = -dot(probe.c.force[k], n);
+      const double fn = -dot(probe.r.force[k], n);
       tension.push_back(-fn);
-      shear.push_back(norm(probe.c.force[k] + fn * n));
+      shear.push_back(norm(probe.r.force[k] + fn * n));
     }
     std::sort(tension.begin(), tension.end());
     std::sort(shear.begin(), shear.end());
@@ -344,7 +348,9 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   Cloud reference(8);
   reference.p.strain = eps1;
   BondBreakLog reference_log;
-  pass.compute<true, true>(reference.p, reference.c, clock, reference_log);
+  PairTally reference_tally;
+  pass.compute<true, true>(reference.p, reference.c, clock, reference_log,
+                           {&reference_tally, &reference.r});
 
   Cloud two_part(8);
   const std::vector<Sym3> eps0 = two_part.p.strain;
@@ -352,10 +358,21 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   pass.provisional(two_part.p, two_part.c, clock);
   EXPECT_EQ(two_part.c.f_te, springs_before);  // the previous springs are kept until the finish
   EXPECT_EQ(two_part.c.state, start.c.state);  // nothing breaks in the provisional pass
-  const std::vector<std::uint8_t> active_at_guess = two_part.c.active;
   two_part.p.strain = eps1;
   BondBreakLog log;
-  pass.finish_provisional(two_part.p, two_part.c, clock, log, eps0);
+  PairTally tally;
+  pass.finish_provisional(two_part.p, two_part.c, clock, log, eps0, {&tally, &two_part.r});
+  // The provisional pass's own activity: a pass at the guess's strains, recorded.
+  std::vector<std::uint8_t> active_at_guess;
+  {
+    Cloud guess(8);
+    BondBreakLog none;
+    ContactPass unbreakable;
+    unbreakable.configure(material());
+    unbreakable.prepare(guess.p, guess.c);
+    unbreakable.compute<true, true>(guess.p, guess.c, clock, none, guess.keep());
+    active_at_guess = guess.r.active;
+  }
 
   // The paths the test is for: bonds broken by the strain change, unbonded pairs whose contact
   // starts or ends with it.
@@ -363,8 +380,8 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   for (std::size_t k = 0; k < start.c.size(); ++k) {
     broke += start.c.state[k] == BondState::intact && reference.c.state[k] == BondState::broken;
     if (start.c.state[k] != BondState::intact) {
-      opened += active_at_guess[k] && !reference.c.active[k];
-      closed += !active_at_guess[k] && reference.c.active[k];
+      opened += active_at_guess[k] && !reference.r.active[k];
+      closed += !active_at_guess[k] && reference.r.active[k];
     }
   }
   EXPECT_GT(broke, 10);
@@ -379,7 +396,7 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
     EXPECT_EQ(log.pending[e].mode, reference_log.pending[e].mode);
   }
   EXPECT_EQ(two_part.c.state, reference.c.state);
-  EXPECT_EQ(two_part.c.active, reference.c.active);
+  EXPECT_EQ(two_part.r.active, reference.r.active);
   // Round-off: the sums are the provisional ones plus corrections, in another order.
   const auto near = [](const Vec3& a, const Vec3& b, double scale) {
     return norm(a - b) <= 1e-10 * scale;
@@ -390,12 +407,19 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
     s_scale = std::max(s_scale, std::abs(reference.p.stress[i].xx));
   }
   for (std::size_t k = 0; k < start.c.size(); ++k) {
-    if (reference.c.active[k]) {  // an open pair's force is not a result (never read)
-      ASSERT_TRUE(near(two_part.c.force[k], reference.c.force[k], f_scale)) << "pair " << k;
+    if (reference.r.active[k]) {  // an open pair's force is not a result (never read)
+      ASSERT_TRUE(near(two_part.r.force[k], reference.r.force[k], f_scale)) << "pair " << k;
     }
     ASSERT_TRUE(near(two_part.c.f_te[k], reference.c.f_te[k], f_scale)) << "pair " << k;
-    ASSERT_NEAR(two_part.c.delta_c[k], reference.c.delta_c[k], 1e-15) << "pair " << k;
+    ASSERT_NEAR(two_part.r.delta_c[k], reference.r.delta_c[k], 1e-15) << "pair " << k;
   }
+  // The tally of the finished commit: that of the commit at the new strains, up to round-off.
+  EXPECT_EQ(tally.active, reference_tally.active);
+  EXPECT_NEAR(tally.elastic_energy, reference_tally.elastic_energy,
+              1e-10 * reference_tally.elastic_energy);
+  const Sym3 db = tally.branch_stress - reference_tally.branch_stress;
+  for (double c : {db.xx, db.yy, db.zz, db.xy, db.yz, db.xz})
+    EXPECT_LE(std::abs(c), 1e-10 * std::abs(reference_tally.branch_stress.xx));
   for (std::size_t i = 0; i < start.p.n_owned; ++i) {
     ASSERT_TRUE(near(two_part.p.force[i], reference.p.force[i], f_scale)) << "particle " << i;
     ASSERT_TRUE(near(two_part.p.torque[i], reference.p.torque[i], f_scale * 1e-3))
@@ -406,6 +430,53 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
     ASSERT_EQ(two_part.p.n_contacts[i], reference.p.n_contacts[i]) << "particle " << i;
     ASSERT_EQ(two_part.p.n_broken[i], reference.p.n_broken[i]) << "particle " << i;
   }
+}
+
+// The tally (diagnostics, Eq. 42) is the sum over the pairs whose `a` end is owned and that
+// transmit force, in store order, of the springs' energy, the count and L (x) f, each pair from
+// its recorded results; and a pass that records gives the particles the bits of one that does
+// not (the recording loop is a separate instantiation).
+TEST(ContactPass, TheTallySumsTheOwnedActivePairsAndRecordingChangesNoBit) {
+  const MaterialSpec m = material();
+  Cloud plain(11), recorded(11);
+  ContactPass pass;
+  pass.configure(m);
+  pass.prepare(plain.p, plain.c);
+  BondBreakLog log_plain, log_recorded;
+  const PassClock clock{1e-6, 1, 1e-6};
+  pass.compute<true, true>(plain.p, plain.c, clock, log_plain);
+  PairTally tally;
+  tally.active = 99;  // overwritten, not added to
+  pass.compute<true, true>(recorded.p, recorded.c, clock, log_recorded, {&tally, &recorded.r});
+  for (std::size_t i = 0; i < plain.p.n_owned; ++i) {
+    ASSERT_TRUE(same_bits(plain.p.force[i], recorded.p.force[i])) << "particle " << i;
+    ASSERT_TRUE(same_bits(plain.p.torque[i], recorded.p.torque[i])) << "particle " << i;
+    ASSERT_TRUE(same_bits(plain.p.stress[i], recorded.p.stress[i])) << "particle " << i;
+  }
+  EXPECT_EQ(plain.c.f_te, recorded.c.f_te);
+  EXPECT_EQ(plain.c.state, recorded.c.state);
+
+  const law::ContactParams stiffness{m.kn, m.kn * m.kt_over_kn, 0, 0, 0};
+  double energy = 0, active = 0, ghost_owned_skipped = 0;
+  Sym3 branch;
+  const ContactStore& c = recorded.c;
+  const ParticleStore& p = recorded.p;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    if (!recorded.r.active[k]) continue;
+    if (c.a[k] >= p.n_owned) {
+      ++ghost_owned_skipped;
+      continue;
+    }
+    energy += law::contact_elastic_energy(stiffness, recorded.r.delta_c[k], c.f_te[k]);
+    active += 1;
+    branch += sym_outer(p.x[c.b[k]] - p.x[c.a[k]], recorded.r.force[k]);
+  }
+  EXPECT_GT(active, 100);
+  EXPECT_GT(ghost_owned_skipped, 0) << "the cloud has active pairs that another rank counts";
+  EXPECT_EQ(tally.active, active);
+  EXPECT_TRUE(same_bits(tally.elastic_energy, energy));
+  EXPECT_TRUE(same_bits(tally.branch_stress, branch));
+  EXPECT_GT(energy, 0);
 }
 
 }  // namespace

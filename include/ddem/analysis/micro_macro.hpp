@@ -19,13 +19,6 @@ namespace ddem::micro {
 
 // ---- macroscopic stress (Eq. 42, 55) ----
 
-/// This rank's share of the sum in Eq. 42, sum_c sym(L^c (x) f^c), N m: L^c = x_b - x_a the
-/// vector joining the centres of the pair (current positions), f^c the contact force on `a`
-/// (ContactStore::force). Every active particle-particle pair is counted once, by the owner of
-/// its `a` end (as Simulation::diagnostics() does). Particle-wall contacts have no second
-/// centre and are not in the sum. Needs the forces of the current step and the ghost positions.
-Sym3 branch_vector_stress_sum(const ParticleStore& p, const ContactStore& c);
-
 /// This rank's share of sum_p V_p sigma_p over the owned particles (Eq. 22 times the particle
 /// volume 4/3 pi rho^3), N m. It equals sum over the particle-particle contacts of
 /// (rho_a + rho_b) sym(n (x) f^c) -- the arms rho n of Eq. 22 instead of L^c = d n of Eq. 42 --
@@ -40,8 +33,12 @@ struct AverageStress {
 };
 
 /// Eq. 42 and the particle-stress form, summed over all ranks of `comm` (MPI_Allreduce), on
-/// every rank. Collective. `volume` > 0 is the averaging volume V, m^3.
-AverageStress average_stress(MPI_Comm comm, const ParticleStore& p, const ContactStore& c,
+/// every rank. Collective. `volume` > 0 is the averaging volume V, m^3. `branch_stress` is this
+/// rank's share of the sum in Eq. 42, sum_c sym(L^c (x) f^c), N m, with L^c = x_b - x_a the
+/// vector joining the centres of the pair and f^c the contact force on `a`, each active
+/// particle-particle pair counted once, by the owner of its `a` end: the contact pass's tally
+/// (PairTally::branch_stress). Particle-wall contacts have no second centre and are not in it.
+AverageStress average_stress(MPI_Comm comm, const ParticleStore& p, const Sym3& branch_stress,
                              double volume);
 
 /// Eq. 55: uniaxial stress of a cylinder of diameter D (m) loaded by the axial force F (N):

@@ -36,10 +36,8 @@ struct ContactStore {
   std::vector<BondState> state;
   std::vector<double> d0;  ///< bond reference distance, m
   std::vector<Vec3> f_te;  ///< tangential spring force on a, N (Eq. 13)
-  // Results of the current step.
-  std::vector<Vec3> force;           ///< contact force on a, N (b receives -force)
-  std::vector<double> delta_c;       ///< deformed overlap, m
-  std::vector<std::uint8_t> active;  ///< transmits force this step
+  // No per-step results: the contact pass sums them into the particles, and tallies or keeps
+  // them only where asked (ContactPass's PairTally, PairResults).
   // Per owned particle, its contacts in order of partner gid (CSR): adjacency of particle p is
   // adj_contact[adj_offset[p] .. adj_offset[p+1]); adj_is_a tells whether p is the `a` side.
   // Summing in this order makes every particle's resultant independent of the decomposition.

@@ -103,12 +103,25 @@ class Simulation {
 
   /// Advances one time step. Collective.
   void step();
-  /// Collective.
+  /// Collective. Needs the pair tally of the last contact pass (see tally_on_request()).
   Diagnostics diagnostics() const;
   /// Macroscopic stress over the volume V (m^3) from the forces of the current step: Eq. 42
   /// over the particle-particle contacts and the particle-stress form (Eq. 22), Pa, on every
-  /// rank; see micro::average_stress. Collective.
+  /// rank; see micro::average_stress. Collective. Needs the pair tally, as diagnostics().
   micro::AverageStress average_stress(double volume) const;
+
+  /// The pair tally that diagnostics() and average_stress() read (the contacts' elastic energy,
+  /// their count, Eq. 42's branch-vector sum) is formed by a step's contact pass. By default
+  /// every step forms it. A driver that knows its output steps calls tally_on_request() once and
+  /// then request_tally() before each step whose diagnostics it reads (the runner, the
+  /// benchmark); the other steps skip the sums. Reading them after a step that did not form
+  /// them throws std::logic_error.
+  void tally_on_request() { tally_every_step_ = false; }
+  void request_tally() { tally_requested_ = true; }
+  /// Keeps every pair's force, overlap and activity from each committed contact pass (tests;
+  /// pair_results() is empty until then).
+  void keep_pair_results(bool on) { keep_results_ = on; }
+  const PairResults& pair_results() const { return results_; }
 
   /// Extreme eigenvalues of the lagged scheme's iteration matrix (Eq. 38-41): the linearised
   /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
@@ -246,6 +259,7 @@ class Simulation {
   void update_neighbors(bool list_stale);
   // Ghost layer, contacts and their scratch anew; `carried` as for ContactStore::rebuild.
   void rebuild(std::vector<ContactRecord> carried);
+  void require_tally(const char* what) const;  // std::logic_error if the tally is stale
   /// Collective: the candidate pairs of the stored particles, at most
   /// neighbor.max_pairs_per_particle per particle; InputError on every rank if a
   /// rank's list would hold more.
@@ -294,6 +308,11 @@ class Simulation {
   VerletTracker tracker_;
   // Parts with one job each.
   ContactPass pass_;
+  // The last committed pass's records (contact_forces): its tally, valid if tally_fresh_.
+  PairTally tally_;
+  bool tally_fresh_ = false, tally_every_step_ = true, tally_requested_ = false;
+  bool keep_results_ = false;
+  PairResults results_;
   EnergyMonitor monitor_;
   Rebalancer rebalancer_;
   std::unique_ptr<StrainSolver> solver_;  // converged scheme only
