@@ -145,8 +145,11 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
     // Contacts are stored by both ranks of a cut pair: per particle of the job, the global
     // count over the particles (owned + ghosts) is what the arrays hold.
     const double contacts_per_particle = sim.contacts().size() / n;
-    // The store's arrays and the pass's per-contact scratch.
+    // The stores' arrays, the list-staleness positions and the pass's per-contact scratch
+    // (the tally and the converged scheme's scratch are not there between output steps of a
+    // lagged run).
     const double bytes = ddem::ParticleStore::bytes_per_particle() +
+                         ddem::VerletTracker::bytes_per_particle() +
                          contacts_per_particle * (ddem::ContactStore::bytes_per_contact() +
                                                   ddem::ContactPass::bytes_per_contact());
     const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;

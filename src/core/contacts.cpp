@@ -106,28 +106,39 @@ void ContactStore::rebuild(const ParticleStore& p, const std::vector<CandidatePa
   state = std::move(new_state);
   d0 = std::move(new_d0);
   f_te = std::move(new_fte);
-  build_adjacency(p);
 }
 
-void ContactStore::build_adjacency(const ParticleStore& p) {
-  const std::size_t n_owned = p.n_owned;
-  adj_offset.assign(n_owned + 1, 0);
+std::vector<std::uint32_t> ContactStore::owned_pair_counts(const ParticleStore& p) const {
+  std::vector<std::uint32_t> count(p.n_owned, 0);
   for (std::size_t c = 0; c < size(); ++c) {
-    if (a[c] < n_owned) ++adj_offset[a[c] + 1];
-    if (b[c] < n_owned) ++adj_offset[b[c] + 1];
+    if (a[c] < p.n_owned) ++count[a[c]];
+    if (b[c] < p.n_owned) ++count[b[c]];
   }
-  std::partial_sum(adj_offset.begin(), adj_offset.end(), adj_offset.begin());
-  adj_contact.assign(adj_offset.back(), 0);
-  adj_is_a.assign(adj_offset.back(), 0);
-  std::vector<std::uint32_t> fill(adj_offset.begin(), adj_offset.end() - 1);
-  for (std::size_t c = 0; c < size(); ++c) {
-    if (a[c] < n_owned) {
-      adj_contact[fill[a[c]]] = static_cast<std::uint32_t>(c);
-      adj_is_a[fill[a[c]]++] = 1;
+  return count;
+}
+
+std::size_t ContactStore::owned_pair_ends(const ParticleStore& p) const {
+  std::size_t ends = 0;
+  for (std::size_t c = 0; c < size(); ++c) ends += (a[c] < p.n_owned) + (b[c] < p.n_owned);
+  return ends;
+}
+
+ContactAdjacency::ContactAdjacency(const ParticleStore& p, const ContactStore& c) {
+  const std::size_t n_owned = p.n_owned;
+  const std::vector<std::uint32_t> count = c.owned_pair_counts(p);
+  offset.assign(n_owned + 1, 0);
+  std::partial_sum(count.begin(), count.end(), offset.begin() + 1);
+  contact.assign(offset.back(), 0);
+  is_a.assign(offset.back(), 0);
+  std::vector<std::uint32_t> fill(offset.begin(), offset.end() - 1);
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    if (c.a[k] < n_owned) {
+      contact[fill[c.a[k]]] = static_cast<std::uint32_t>(k);
+      is_a[fill[c.a[k]]++] = 1;
     }
-    if (b[c] < n_owned) {
-      adj_contact[fill[b[c]]] = static_cast<std::uint32_t>(c);
-      adj_is_a[fill[b[c]]++] = 0;
+    if (c.b[k] < n_owned) {
+      contact[fill[c.b[k]]] = static_cast<std::uint32_t>(k);
+      is_a[fill[c.b[k]]++] = 0;
     }
   }
   // No sort needed: the list is ordered by (gid_a, gid_b), so a particle's contacts where it is
@@ -150,8 +161,7 @@ void ContactStore::create_bonds(const ParticleStore& p, double gap_tolerance,
 }
 
 std::size_t ContactStore::bytes_per_contact() {
-  return 2 * sizeof(std::uint32_t) + sizeof(BondState) + sizeof(double) + sizeof(Vec3) +
-         2 * (sizeof(std::uint32_t) + sizeof(std::uint8_t));
+  return 2 * sizeof(std::uint32_t) + sizeof(BondState) + sizeof(double) + sizeof(Vec3);
 }
 
 }  // namespace ddem

@@ -1,6 +1,7 @@
 #include "ddem/solver/contact_pass.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "ddem/laws/deformation.hpp"
 #include "ddem/solver/start_checks.hpp"
@@ -12,8 +13,9 @@ void ContactPass::configure(const MaterialSpec& m) {
   kn_ = m.kn;
   kt_ = m.kn * m.kt_over_kn;
   mu_ = m.friction;
-  xi_n_ = m.xi_n;
-  xi_t_ = m.xi_t;
+  // damping_coefficient()'s first factor, for both coefficients.
+  cn_unit_ = m.xi_n * (2.0 * std::sqrt(kn_));
+  ct_unit_ = m.xi_t * (2.0 * std::sqrt(kt_));
   strength_ = {m.bond.normal_strength, m.bond.shear_strength};
 }
 
@@ -23,13 +25,9 @@ law::ContactParams ContactPass::pair_params(const ParticleStore& p, std::size_t 
 }
 
 void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {
-  cn_.resize(c.size());
-  ct_.resize(c.size());
-  for (std::size_t k = 0; k < c.size(); ++k) {
-    const law::ContactParams prm = pair_params(p, c.a[k], c.b[k]);
-    cn_[k] = prm.cn;
-    ct_[k] = prm.ct;
-  }
+  mass_root_.resize(c.size());
+  for (std::size_t k = 0; k < c.size(); ++k)
+    mass_root_[k] = law::damping_mass_root(p.mass[c.a[k]], p.mass[c.b[k]]);
 }
 
 namespace {
@@ -97,7 +95,7 @@ template <bool Deformable>
     const std::uint32_t* __restrict a, const std::uint32_t* __restrict b, const Vec3* __restrict x,
     const Vec3* __restrict v, const Vec3* __restrict w, const double* __restrict radius,
     const Sym3* __restrict strain, const Vec3* __restrict f_te, const double* __restrict d0,
-    const double* __restrict cn, const double* __restrict ct, double kn, double kt_dt,
+    const double* __restrict mass_root, double cn_unit, double ct_unit, double kn, double kt_dt,
     law::BondStrength strength, std::size_t k0, std::size_t count, BondBlock& __restrict blk) {
   for (std::size_t q = 0; q < count; ++q) {
     const std::size_t k = k0 + q;
@@ -114,8 +112,8 @@ template <bool Deformable>
     const Vec3 v_rt = law::tangential_part(v_rel, n);
     const Vec3 new_spring = spring + kt_dt * v_rt;
     const double v_rn = dot(v_rel, n);
-    const double fn = kn * delta_c - cn[k] * v_rn;
-    const Vec3 f_t = new_spring + ct[k] * v_rt;
+    const double fn = kn * delta_c - (cn_unit * mass_root[k]) * v_rn;  // Eq. 19's cn, ct
+    const Vec3 f_t = new_spring + (ct_unit * mass_root[k]) * v_rt;
     const Vec3 f = f_t - fn * n;
     blk.dist[q] = dist;
     blk.nx[q] = n.x, blk.ny[q] = n.y, blk.nz[q] = n.z;
@@ -206,7 +204,7 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
   kin.v_rel = (p.v[j] + cross(p.w[j], out.s_j)) - (p.v[i] + cross(p.w[i], out.s_i));
   kin.dt = clock.dt;
   kin.frozen_in_contact = frozen_touching;
-  const law::ContactParams prm{kn_, kt_, cn_[k], ct_[k], mu_};
+  const law::ContactParams prm{kn_, kt_, cn_unit_ * mass_root_[k], ct_unit_ * mass_root_[k], mu_};
   const law::ContactForce f =
       bonded
           ? law::bonded_contact_rotated(prm, Commit ? strength_ : law::BondStrength{}, kin, spring)
@@ -272,7 +270,8 @@ template <bool Deformable, PassMode M, bool Record>
   for (std::size_t k0 = 0; k0 < c.size(); k0 += BondBlock::size) {
     const std::size_t count = std::min(BondBlock::size, c.size() - k0);
     bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.strain.data(),
-                           c.f_te.data(), c.d0.data(), cn_.data(), ct_.data(), kn_, kt_ * clock.dt,
+                           c.f_te.data(), c.d0.data(), mass_root_.data(), cn_unit_, ct_unit_, kn_,
+                           kt_ * clock.dt,
                            strength, k0, count, blk);
     for (std::size_t q = 0; q < count; ++q) {
       const std::size_t k = k0 + q;

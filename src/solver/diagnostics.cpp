@@ -102,9 +102,9 @@ double Simulation::estimate_critical_dt() {
   // rebuild; each wall may add one. Counted by the owner (which sees all of a particle's pairs)
   // and copied to the ghosts, so that the bound is the same on any number of ranks.
   std::vector<double> count(p_.size(), 0.0);
+  const std::vector<std::uint32_t> pairs = contacts_.owned_pair_counts(p_);
   for (std::size_t i = 0; i < p_.n_owned; ++i)
-    count[i] =
-        static_cast<double>(contacts_.adj_offset[i + 1] - contacts_.adj_offset[i] + walls_.size());
+    count[i] = static_cast<double>(pairs[i] + walls_.size());
   halo_.refresh_values(p_, count);
   const std::vector<int> nc(count.begin(), count.end());
   CriticalStepBound bound = critical_step_bound(p_, contacts_.a, contacts_.b, nc, sc_);

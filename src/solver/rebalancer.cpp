@@ -9,7 +9,7 @@ namespace ddem {
 
 double Rebalancer::load_imbalance(MPI_Comm comm, const ParticleStore& p, const ContactStore& c) {
   const int size = size_of(comm);
-  const double work = static_cast<double>(p.n_owned) + static_cast<double>(c.adj_contact.size());
+  const double work = static_cast<double>(p.n_owned) + static_cast<double>(c.owned_pair_ends(p));
   const double sum = global_sum(comm, work), max = global_max(comm, work);
   const double mean = sum / size;
   return mean > 0 ? max / mean : 1.0;

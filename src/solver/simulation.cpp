@@ -232,9 +232,10 @@ void Simulation::migrate_to(const std::vector<int>& destination) {
   // A leaving particle takes the histories of its pairs and its wall springs along. The ghosts
   // are still there (migrate_particles drops them after collecting): a record names both ends
   // by their global ids.
+  const ContactAdjacency adj(p_, contacts_);
   const auto collect = [&](std::size_t i, TravellingHistories& out) {
-    for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
-      const auto k = contacts_.adj_contact[e];
+    for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e) {
+      const auto k = adj.contact[e];
       if (contacts_.has_history(k)) out.contacts.push_back(contacts_.record(p_, k));
     }
     for (std::size_t w = 0; w < walls_.size(); ++w) {

@@ -59,7 +59,16 @@ void set_outer(double* q, const Vec3& n) {
 
 }  // namespace
 
+const ContactAdjacency& Simulation::adjacency() {
+  if (adjacency_rebuild_ != rebuilds_ || adjacency_.offset.size() != p_.n_owned + 1) {
+    adjacency_ = ContactAdjacency(p_, contacts_);
+    adjacency_rebuild_ = rebuilds_;
+  }
+  return adjacency_;
+}
+
 void Simulation::jacobian_pattern(BlockJacobian& J) {
+  const ContactAdjacency& adj = adjacency();
   // Global block numbering: the owned particles of rank 0 first, then rank 1, ... in local
   // order; ghosts learn their owner's number from the halo.
   const std::vector<std::int64_t> counts =
@@ -84,11 +93,8 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
       J.row_offset[i + 1] = static_cast<std::int64_t>(J.col.size());
       continue;
     }
-    for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e) {
-      const std::uint32_t k = contacts_.adj_contact[e];
-      const std::uint32_t j = contacts_.adj_is_a[e] ? contacts_.b[k] : contacts_.a[k];
-      J.col.push_back(static_cast<std::int64_t>(index[j]));
-    }
+    for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e)
+      J.col.push_back(static_cast<std::int64_t>(index[adj.partner(contacts_, e)]));
     J.row_offset[i + 1] = static_cast<std::int64_t>(J.col.size());
   }
   J.values.assign(36 * J.col.size(), 0.0);
@@ -99,6 +105,7 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
 void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
   if (jacobian_rebuild_ != rebuilds_ || J.row_offset.size() != p_.n_owned + 1) jacobian_pattern(J);
   if (!values) return;
+  const ContactAdjacency& adj = adjacency();
   std::fill(J.values.begin(), J.values.end(), 0.0);
   const double kn = sc_.material.kn;
   // A local copy: the block stores (doubles) could alias the member, reloaded per contact.
@@ -112,11 +119,11 @@ void Simulation::strain_jacobian(BlockJacobian& J, bool values) {
     const double scale = rho_i / sphere_volume(rho_i) * kn;
     std::size_t slot = first + 1;
     double rank_one[36];
-    for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e, ++slot) {
-      const std::uint32_t k = contacts_.adj_contact[e];
+    for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e, ++slot) {
+      const std::uint32_t k = adj.contact[e];
       // The pairs that carry a normal spring in the trial evaluations (contact_pass.cpp).
       if (contacts_.state[k] != BondState::intact && !frozen[k]) continue;
-      const std::uint32_t j = contacts_.adj_is_a[e] ? contacts_.b[k] : contacts_.a[k];
+      const std::uint32_t j = adj.partner(contacts_, e);
       const Vec3 d = p_.x[j] - p_.x[i];
       const Vec3 n = (1.0 / norm(d)) * d;
       std::fill(rank_one, rank_one + 36, 0.0);
@@ -139,6 +146,7 @@ void Simulation::prepare_jacobian_operator() {
   // with q = n n (xx yy zz xy yz xz), every owned particle's springs, and the wall springs.
   // jacobian_apply is then two loops over these lists.
   const double kn = sc_.material.kn;
+  const ContactAdjacency& adj = adjacency();
   const std::vector<std::uint8_t>& frozen = pass_.frozen();
   const std::vector<Vec3>& normal = pass_.normals();  // of these positions (freeze_topology)
   JacobianOperator& op = jacobian_op_;
@@ -173,8 +181,8 @@ void Simulation::prepare_jacobian_operator() {
   op.of.clear();
   op.coef.resize(p_.n_owned);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    for (auto e = contacts_.adj_offset[i]; e < contacts_.adj_offset[i + 1]; ++e)
-      if (const std::int32_t sk = op.spring_of_contact[contacts_.adj_contact[e]]; sk >= 0)
+    for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e)
+      if (const std::int32_t sk = op.spring_of_contact[adj.contact[e]]; sk >= 0)
         op.of.push_back(static_cast<std::uint32_t>(sk));
     op.offset[i + 1] = static_cast<std::uint32_t>(op.of.size());
     op.coef[i] = p_.radius[i] / sphere_volume(p_.radius[i]) * kn;

@@ -66,10 +66,13 @@ void check_topology(const ContactStore& c, const ParticleStore& p) {
 
 // Independent adjacency: for each owned particle, the contacts touching it sorted by partner gid.
 void check_adjacency(const ContactStore& c, const ParticleStore& p) {
-  ASSERT_EQ(c.adj_offset.size(), p.n_owned + 1);
-  EXPECT_EQ(c.adj_offset[0], 0u);
-  ASSERT_EQ(c.adj_contact.size(), c.adj_offset.back());
-  ASSERT_EQ(c.adj_is_a.size(), c.adj_offset.back());
+  const ContactAdjacency adj(p, c);
+  ASSERT_EQ(adj.offset.size(), p.n_owned + 1);
+  EXPECT_EQ(adj.offset[0], 0u);
+  ASSERT_EQ(adj.contact.size(), adj.offset.back());
+  ASSERT_EQ(adj.is_a.size(), adj.offset.back());
+  EXPECT_EQ(c.owned_pair_ends(p), adj.offset.back());
+  const std::vector<std::uint32_t> counts = c.owned_pair_counts(p);
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     std::vector<std::pair<std::int64_t, std::pair<std::uint32_t, std::uint8_t>>> mine;
     for (std::size_t k = 0; k < c.size(); ++k) {
@@ -77,11 +80,14 @@ void check_adjacency(const ContactStore& c, const ParticleStore& p) {
       if (c.b[k] == i) mine.push_back({p.gid[c.a[k]], {static_cast<std::uint32_t>(k), 0}});
     }
     std::sort(mine.begin(), mine.end());
-    ASSERT_EQ(c.adj_offset[i + 1] - c.adj_offset[i], mine.size()) << "particle " << i;
+    ASSERT_EQ(adj.offset[i + 1] - adj.offset[i], mine.size()) << "particle " << i;
+    ASSERT_EQ(counts[i], mine.size()) << "particle " << i;
     for (std::size_t r = 0; r < mine.size(); ++r) {
-      const std::size_t at = c.adj_offset[i] + r;
-      EXPECT_EQ(c.adj_contact[at], mine[r].second.first) << "particle " << i << " entry " << r;
-      EXPECT_EQ(c.adj_is_a[at], mine[r].second.second) << "particle " << i << " entry " << r;
+      const std::uint32_t at = adj.offset[i] + static_cast<std::uint32_t>(r);
+      EXPECT_EQ(adj.contact[at], mine[r].second.first) << "particle " << i << " entry " << r;
+      EXPECT_EQ(adj.is_a[at], mine[r].second.second) << "particle " << i << " entry " << r;
+      const std::uint32_t k = mine[r].second.first;
+      EXPECT_EQ(adj.partner(c, at), mine[r].second.second ? c.b[k] : c.a[k]);
     }
   }
 }

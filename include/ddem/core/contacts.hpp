@@ -38,11 +38,7 @@ struct ContactStore {
   std::vector<Vec3> f_te;  ///< tangential spring force on a, N (Eq. 13)
   // No per-step results: the contact pass sums them into the particles, and tallies or keeps
   // them only where asked (ContactPass's PairTally, PairResults).
-  // Per owned particle, its contacts in order of partner gid (CSR): adjacency of particle p is
-  // adj_contact[adj_offset[p] .. adj_offset[p+1]); adj_is_a tells whether p is the `a` side.
-  // Summing in this order makes every particle's resultant independent of the decomposition.
-  std::vector<std::uint32_t> adj_offset, adj_contact;
-  std::vector<std::uint8_t> adj_is_a;
+  // No adjacency either: the pass needs none (ContactAdjacency, built where needed).
 
   std::size_t size() const { return a.size(); }
 
@@ -72,11 +68,29 @@ struct ContactStore {
   /// rho_a + rho_b when `touching_reference`.
   void create_bonds(const ParticleStore& p, double gap_tolerance, bool touching_reference);
 
+  /// Pair ends on owned particles: per owned particle (its pair count), or all of them.
+  std::vector<std::uint32_t> owned_pair_counts(const ParticleStore& p) const;
+  std::size_t owned_pair_ends(const ParticleStore& p) const;
+
   /// Bytes per stored contact (for the benchmark).
   static std::size_t bytes_per_contact();
+};
 
- private:
-  void build_adjacency(const ParticleStore& p);
+/// Per owned particle, its pairs in order of partner gid (CSR): the pairs of particle i are
+/// contact[offset[i] .. offset[i+1]), is_a[e] telling whether i is the pair's `a` side. Summing
+/// in this order makes a particle's sum independent of the decomposition. Built where needed
+/// (the converged scheme's Jacobian, migration) from the store and the particle store its
+/// topology indexes, not kept by the store (10 B per pair): the contact pass needs none, the
+/// store being sorted by (gid[a], gid[b]).
+struct ContactAdjacency {
+  std::vector<std::uint32_t> offset, contact;
+  std::vector<std::uint8_t> is_a;
+  ContactAdjacency() = default;
+  ContactAdjacency(const ParticleStore& p, const ContactStore& c);
+  /// The other end of entry e.
+  std::uint32_t partner(const ContactStore& c, std::uint32_t e) const {
+    return is_a[e] ? c.b[contact[e]] : c.a[contact[e]];
+  }
 };
 
 }  // namespace ddem

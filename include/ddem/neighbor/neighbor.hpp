@@ -40,6 +40,8 @@ class VerletTracker {
   /// (local answer: the caller combines it over ranks).
   bool stale(const ParticleStore& p) const;
   double strain_margin() const { return strain_margin_; }
+  /// Bytes it holds per owned particle (for the benchmark).
+  static constexpr std::size_t bytes_per_particle() { return sizeof(Vec3); }
 
  private:
   std::vector<Vec3> x_build_;

@@ -68,8 +68,8 @@ class ContactPass {
   /// Material constants of the pair laws (one material for every pair).
   void configure(const MaterialSpec& m);
 
-  /// After every rebuild: sizes the scratch and computes each pair's damping coefficients
-  /// (Eq. 19, they depend only on the masses). Reads mass of owned and ghost particles.
+  /// After every rebuild: sizes the scratch and computes what each pair's damping coefficients
+  /// (Eq. 19) take from its masses. Reads mass of owned and ghost particles.
   void prepare(const ParticleStore& p, const ContactStore& c);
 
   /// The contact laws over every stored pair, and each particle's sums in the same loop.
@@ -128,16 +128,17 @@ class ContactPass {
   /// Pair parameters of particles i and j (stiffness, damping, friction).
   law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
 
-  /// Bytes per stored contact of the scratch every pass keeps (the damping coefficients of
-  /// prepare()); the converged scheme's normals, flags and springs come on top.
-  static constexpr std::size_t bytes_per_contact() { return 2 * sizeof(double); }
+  /// Bytes per stored contact of the scratch every pass keeps (the mass roots of prepare());
+  /// the converged scheme's normals, flags, springs and provisional results come on top.
+  static constexpr std::size_t bytes_per_contact() { return sizeof(double); }
 
  private:
   MaterialSpec material_;
-  double kn_ = 0, kt_ = 0, mu_ = 0, xi_n_ = 0, xi_t_ = 0;
+  double kn_ = 0, kt_ = 0, mu_ = 0;
+  double cn_unit_ = 0, ct_unit_ = 0;  // xi 2 sqrt(k): a pair's cn, ct over its mass root
   law::BondStrength strength_;
   std::vector<Vec3> normal_;          // unit normal per contact, at the last freeze()
-  std::vector<double> cn_, ct_;       // damping coefficients per contact, N s/m
+  std::vector<double> mass_root_;     // per contact, law::damping_mass_root, kg^1/2
   std::vector<std::uint8_t> frozen_;  // per contact: may carry force in trial evaluations
   // provisional(): the tangential springs it made (swapped into c.f_te by finish_provisional)
   // and the owned particles' stress sums before the division by the volume.

@@ -339,6 +339,11 @@ class Simulation {
   std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0, solver_linear_total_ = 0;
   SolverSeconds solver_seconds_;
   std::int64_t jacobian_rebuild_ = -1;               // rebuild count the Jacobian pattern is of
+  // The converged scheme's view of the pairs by particle (adjacency()), of rebuild count
+  // adjacency_rebuild_.
+  ContactAdjacency adjacency_;
+  std::int64_t adjacency_rebuild_ = -1;
+  const ContactAdjacency& adjacency();
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)

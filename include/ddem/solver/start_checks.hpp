@@ -19,8 +19,9 @@ namespace ddem {
 /// (damping: xi times the critical damping of the pair, Eq. 19).
 inline law::ContactParams pair_contact_params(const MaterialSpec& m, double m_i, double m_j) {
   const double kt = m.kn * m.kt_over_kn;
-  return {m.kn, kt, m.xi_n * law::critical_damping(m_i, m_j, m.kn),
-          kt > 0 ? m.xi_t * law::critical_damping(m_i, m_j, kt) : 0.0, m.friction};
+  const double root = law::damping_mass_root(m_i, m_j);
+  return {m.kn, kt, law::damping_coefficient(m.xi_n, m.kn, root),
+          law::damping_coefficient(m.xi_t, kt, root), m.friction};
 }
 
 /// The largest initial overlap of a pair, relative to the smaller radius, and its particles.
