@@ -280,7 +280,7 @@ class Restart(unittest.TestCase):
             for frag in (bad, "dataset '%s'" % name, "checksum"):
                 self.assertIn(frag, err)
 
-        for k, name in enumerate(["particles/mass", "particles/torque", "particles/deformation",
+        for k, name in enumerate(["particles/mass", "particles/torque", "particles/strain",
                                   "contacts/d0", "scenario"]):
             shutil.copyfile(ck, bad)
             with h5py.File(bad, "r") as f:
