@@ -94,7 +94,7 @@ struct BenchCase {
 // The machine-readable line: every phase per particle-step (rank 0's timers).
 void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::PhaseTimes& d,
                 double step_us, double ps, double contacts_per_particle, double bytes,
-                double rss_growth, int ranks) {
+                double rss_growth, int ranks, long long rebuilds) {
   const std::pair<const char*, double> phases[] = {
       {"integrate", d.integrate}, {"halo", d.halo},  {"neighbor", d.neighbor},
       {"contact", d.contact},     {"wall", d.wall},  {"strain", d.strain},
@@ -103,10 +103,10 @@ void print_json(const BenchCase& c, const ddem::Simulation& sim, const ddem::Pha
       "BENCH {\"lattice\": \"%s\", \"mode\": \"%s\", \"ranks\": %d, \"particles\": %lld, "
       "\"steps\": %d, \"contacts_per_particle\": %.4f, \"step_us\": %.6g, "
       "\"contact_step_ns\": %.6g, \"bytes_per_particle\": %.1f, "
-      "\"rss_growth_bytes_per_particle\": %.1f, \"phase_us\": {",
+      "\"rss_growth_bytes_per_particle\": %.1f, \"rebuilds\": %lld, \"phase_us\": {",
       c.lattice_name, c.deformable ? "deformable" : "rigid", ranks,
       static_cast<long long>(sim.global_particle_count()), c.steps, contacts_per_particle, step_us,
-      step_us * 1e3 / contacts_per_particle, bytes, rss_growth);
+      step_us * 1e3 / contacts_per_particle, bytes, rss_growth, rebuilds);
   for (std::size_t k = 0; k < std::size(phases); ++k)
     std::printf("%s\"%s\": %.6g", k ? ", " : "", phases[k].first, phases[k].second / ps * 1e6);
   std::printf("}}\n");
@@ -128,12 +128,14 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
   // contact carries force, velocity and (DDEM) strain when the timing starts.
   for (int s = 0; s < c.warmup; ++s) sim.step();
   const ddem::PhaseTimes before = sim.times();
+  const std::int64_t rebuilds_before = sim.rebuild_count();
   MPI_Barrier(MPI_COMM_WORLD);
   const double t0 = MPI_Wtime();
   for (int s = 0; s < c.steps; ++s) sim.step();
   MPI_Barrier(MPI_COMM_WORLD);
   const double wall = MPI_Wtime() - t0;
   const ddem::PhaseTimes d = minus(sim.times(), before);
+  const long long rebuilds = static_cast<long long>(sim.rebuild_count() - rebuilds_before);
   const double ps = static_cast<double>(c.steps) * sim.global_particle_count();
   // Per particle-step of the job: wall time x ranks / (particles x steps) is the core time.
   const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, d.strain / ps * 1e6,
@@ -155,13 +157,13 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
     const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;
     std::printf(
         "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact+sums %.4f us  "
-        "strain %.4f us  neighbor %.4f us  (per particle-step)  memory %.0f B/particle "
-        "(arrays), RSS growth %.0f B/particle\n",
+        "strain %.4f us  neighbor %.4f us  (per particle-step; list rebuilds %lld)  memory %.0f "
+        "B/particle (arrays), RSS growth %.0f B/particle\n",
         c.deformable ? "deformable" : "rigid", c.lattice_name,
         static_cast<long long>(sim.global_particle_count()), contacts_per_particle, f.step_us,
-        f.contact_us, f.strain_us, f.neighbor_us, bytes, rss_growth);
+        f.contact_us, f.strain_us, f.neighbor_us, rebuilds, bytes, rss_growth);
     print_json(c, sim, d, f.step_us, ps, contacts / sim.global_particle_count(), bytes, rss_growth,
-               ranks);
+               ranks, rebuilds);
     std::fflush(stdout);
   }
   return f;
