@@ -64,9 +64,15 @@ std::vector<PairKey> topology_keys(const ParticleStore& p, const std::vector<Can
                                " lost its partner particle (stretched beyond the ghost layer)");
     keys.push_back({h.gid_a, h.gid_b, ia->second, ib->second});
   }
-  std::sort(keys.begin(), keys.end(), [](const PairKey& l, const PairKey& r) {
+  // Two sorted runs: the candidates (the neighbor search sorts them canonically; a caller's
+  // unsorted list is sorted here) and the bonds, in the histories' key order. A merge, not a
+  // sort of the whole.
+  const auto key_less = [](const PairKey& l, const PairKey& r) {
     return l.ga != r.ga ? l.ga < r.ga : l.gb < r.gb;
-  });
+  };
+  const auto bonds = keys.begin() + static_cast<std::ptrdiff_t>(pairs.size());
+  if (!std::is_sorted(keys.begin(), bonds, key_less)) std::sort(keys.begin(), bonds, key_less);
+  std::inplace_merge(keys.begin(), bonds, keys.end(), key_less);
   keys.erase(
       std::unique(keys.begin(), keys.end(),
                   [](const PairKey& l, const PairKey& r) { return l.ga == r.ga && l.gb == r.gb; }),

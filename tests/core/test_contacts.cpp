@@ -216,6 +216,39 @@ TEST(ContactStoreAdjacency, MatchesIndependentComputation) {
   check_adjacency(c, p);
 }
 
+// The rebuild merges the candidates with the carried bonds: candidates given in any order make
+// the same store (topology and histories) as the neighbor search's sorted list.
+TEST(ContactStoreRebuild, CandidateOrderDoesNotMatter) {
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> ux(0.0, 12e-3), ur(0.5e-3, 1.5e-3);
+  std::vector<std::int64_t> ids(300);
+  std::iota(ids.begin(), ids.end(), 0);
+  std::shuffle(ids.begin(), ids.end(), gen);
+  ParticleStore p;
+  for (int i = 0; i < 300; ++i) p.push_back(ids[i], {ux(gen), ux(gen), ux(gen)}, ur(gen), 2500.0);
+  p.n_owned = 220;
+  ContactStore sorted, shuffled;
+  sorted.rebuild(p, find_candidate_pairs(p, 0.02, 0.2e-3));
+  for (std::size_t k = 0; k < sorted.size(); k += 5) sorted.state[k] = BondState::intact;
+  for (std::size_t k = 1; k < sorted.size(); k += 5) sorted.f_te[k] = {1e-3, 0, 0};
+  shuffled = sorted;
+  for (auto& x : p.x) x += Vec3{ux(gen) * 0.05, -ux(gen) * 0.05, 0};  // the list changes
+  std::vector<CandidatePair> pairs = find_candidate_pairs(p, 0.02, 0.2e-3);
+  const std::vector<ContactRecord> carried = sorted.history(p);
+  sorted.rebuild(p, pairs, carried);
+  std::shuffle(pairs.begin(), pairs.end(), gen);
+  shuffled.rebuild(p, pairs, carried);
+  check_topology(shuffled, p);
+  EXPECT_EQ(shuffled.a, sorted.a);
+  EXPECT_EQ(shuffled.b, sorted.b);
+  EXPECT_EQ(shuffled.state, sorted.state);
+  EXPECT_EQ(shuffled.d0, sorted.d0);
+  EXPECT_EQ(shuffled.f_te, sorted.f_te);
+  int bonds = 0;
+  for (auto s : sorted.state) bonds += s == BondState::intact;
+  EXPECT_GT(bonds, 50);
+}
+
 // create_bonds: gap <= tol (rho_a + rho_b)/2 bonds; d0 = current distance, or rho_a + rho_b with
 // the touching reference; pairs farther than the tolerance stay unbonded.
 TEST(ContactStoreCreateBonds, GapRuleAndReference) {
