@@ -81,6 +81,7 @@ long rss_kib() {
 
 struct Figures {
   double step_us, contact_us, strain_us, neighbor_us;
+  long long rebuilds = 0;  // neighbor-list rebuilds during the timed steps
 };
 
 struct BenchCase {
@@ -139,7 +140,7 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
   const double ps = static_cast<double>(c.steps) * sim.global_particle_count();
   // Per particle-step of the job: wall time x ranks / (particles x steps) is the core time.
   const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, d.strain / ps * 1e6,
-                  d.neighbor / ps * 1e6};
+                  d.neighbor / ps * 1e6, rebuilds};
   double contacts = static_cast<double>(sim.contacts().size());
   MPI_Allreduce(MPI_IN_PLACE, &contacts, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
   if (rank == 0) {
@@ -222,9 +223,18 @@ int main(int argc, char** argv) {
       const Figures rigid = measure(c, rank, ranks);
       c.deformable = true;
       const Figures deform = measure(c, rank, ranks);
-      if (rank == 0)
+      if (rank == 0) {
         std::printf("DDEM overhead over rigid particles (whole step, same run): %+.1f%%\n",
                     100.0 * (deform.step_us / rigid.step_us - 1.0));
+        // A list rebuild costs some 20 steps: the ratio is of the steps only if both had as many.
+        if (rigid.rebuilds != deform.rebuilds)
+          std::printf(
+              "  note: %lld list rebuild(s) in the rigid steps, %lld in the deformable ones; the "
+              "overhead of the steps alone: %+.1f%% (step minus neighbor phase)\n",
+              rigid.rebuilds, deform.rebuilds,
+              100.0 * ((deform.step_us - deform.neighbor_us) / (rigid.step_us - rigid.neighbor_us) -
+                       1.0));
+      }
     }
   } catch (const ddem::InputError& e) {
     if (rank == 0) std::fprintf(stderr, "ddem_bench: error: %s\n", e.what());
