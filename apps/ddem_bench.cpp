@@ -139,8 +139,8 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
   const long long rebuilds = static_cast<long long>(sim.rebuild_count() - rebuilds_before);
   const double ps = static_cast<double>(c.steps) * sim.global_particle_count();
   // Per particle-step of the job: wall time x ranks / (particles x steps) is the core time.
-  const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, d.strain / ps * 1e6,
-                  d.neighbor / ps * 1e6, rebuilds};
+  const Figures f{wall / ps * 1e6, d.contact / ps * 1e6, d.strain / ps * 1e6, d.neighbor / ps * 1e6,
+                  rebuilds};
   double contacts = static_cast<double>(sim.contacts().size());
   MPI_Allreduce(MPI_IN_PLACE, &contacts, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
   if (rank == 0) {
@@ -151,10 +151,10 @@ Figures measure(const BenchCase& c, int rank, int ranks) {
     // The stores' arrays, the list-staleness positions and the pass's per-contact scratch
     // (the tally and the converged scheme's scratch are not there between output steps of a
     // lagged run).
-    const double bytes = ddem::ParticleStore::bytes_per_particle() +
-                         ddem::VerletTracker::bytes_per_particle() +
-                         contacts_per_particle * (ddem::ContactStore::bytes_per_contact() +
-                                                  ddem::ContactPass::bytes_per_contact());
+    const double bytes =
+        ddem::ParticleStore::bytes_per_particle() + ddem::VerletTracker::bytes_per_particle() +
+        contacts_per_particle *
+            (ddem::ContactStore::bytes_per_contact() + ddem::ContactPass::bytes_per_contact());
     const double rss_growth = (rss_kib() - rss0) * 1024.0 / n;
     std::printf(
         "%-10s %s particles %lld  contacts/particle %.2f  step %.4f us  contact+sums %.4f us  "

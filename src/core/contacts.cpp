@@ -123,12 +123,6 @@ std::vector<std::uint32_t> ContactStore::owned_pair_counts(const ParticleStore& 
   return count;
 }
 
-std::size_t ContactStore::owned_pair_ends(const ParticleStore& p) const {
-  std::size_t ends = 0;
-  for (std::size_t c = 0; c < size(); ++c) ends += (a[c] < p.n_owned) + (b[c] < p.n_owned);
-  return ends;
-}
-
 ContactAdjacency::ContactAdjacency(const ParticleStore& p, const ContactStore& c) {
   const std::size_t n_owned = p.n_owned;
   const std::vector<std::uint32_t> count = c.owned_pair_counts(p);

@@ -1,27 +1,19 @@
 #include "ddem/solver/contact_pass.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 #include "ddem/laws/deformation.hpp"
-#include "ddem/solver/start_checks.hpp"
 
 namespace ddem {
 
 void ContactPass::configure(const MaterialSpec& m) {
-  material_ = m;
   kn_ = m.kn;
   kt_ = m.kn * m.kt_over_kn;
   mu_ = m.friction;
   // damping_coefficient()'s first factor, for both coefficients.
-  cn_unit_ = m.xi_n * (2.0 * std::sqrt(kn_));
-  ct_unit_ = m.xi_t * (2.0 * std::sqrt(kt_));
+  cn_unit_ = law::damping_unit(m.xi_n, kn_);
+  ct_unit_ = law::damping_unit(m.xi_t, kt_);
   strength_ = {m.bond.normal_strength, m.bond.shear_strength};
-}
-
-law::ContactParams ContactPass::pair_params(const ParticleStore& p, std::size_t i,
-                                            std::size_t j) const {
-  return pair_contact_params(material_, p.mass[i], p.mass[j]);
 }
 
 void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {
@@ -181,8 +173,7 @@ inline ContactPass::PairTerms ContactPass::evaluate(ParticleStore& p, ContactSto
   const std::uint32_t i = c.a[k], j = c.b[k];
   const double ri = p.radius[i], rj = p.radius[j];
   double deform = 0.0;  // Eq. 29-30: rho_i n.eps_i.n + rho_j n.eps_j.n
-  if constexpr (Deformable)
-    deform = pair_deformation_nn(ri, p.strain[i], rj, p.strain[j], n);
+  if constexpr (Deformable) deform = pair_deformation_nn(ri, p.strain[i], rj, p.strain[j], n);
   // Deformed overlap from touching (for broken bonds: from d0 if shorter).
   const double touch = law::touching_distance(c.state[k], ri, rj, c.d0[k]);
   const double delta_free = touch - dist + deform;
@@ -271,8 +262,7 @@ template <bool Deformable, PassMode M, bool Record>
     const std::size_t count = std::min(BondBlock::size, c.size() - k0);
     bond_block<Deformable>(a, b, p.x.data(), p.v.data(), p.w.data(), radius, p.strain.data(),
                            c.f_te.data(), c.d0.data(), mass_root_.data(), cn_unit_, ct_unit_, kn_,
-                           kt_ * clock.dt,
-                           strength, k0, count, blk);
+                           kt_ * clock.dt, strength, k0, count, blk);
     for (std::size_t q = 0; q < count; ++q) {
       const std::size_t k = k0 + q;
       const std::uint32_t i = a[k], j = b[k];
@@ -418,7 +408,8 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
     *t = PairTally{};
     const PairResults& r = results_x0_;
     for (std::size_t k = 0; k < c.size(); ++k)
-      if (r.active[k] && c.a[k] < p.n_owned) tally_pair(*t, p, c, k, r.force[k], r.delta_c[k], c.f_te[k]);
+      if (r.active[k] && c.a[k] < p.n_owned)
+        tally_pair(*t, p, c, k, r.force[k], r.delta_c[k], c.f_te[k]);
   }
 }
 

@@ -45,7 +45,8 @@ Diagnostics Simulation::diagnostics() const {
   DiagnosticSums s(walls_.size());
   const MaterialSpec& m = sc_.material;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    s.kinetic() += 0.5 * p_.mass[i] * norm2(p_.v[i]) + 0.5 * sphere_inertia(p_.mass[i], p_.radius[i]) * norm2(p_.w[i]);
+    s.kinetic() += 0.5 * p_.mass[i] * norm2(p_.v[i]) +
+                   0.5 * sphere_inertia(p_.mass[i], p_.radius[i]) * norm2(p_.w[i]);
     if (m.deformable)
       s.elastic() +=
           law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);

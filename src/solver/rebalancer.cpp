@@ -1,6 +1,7 @@
 #include "ddem/solver/rebalancer.hpp"
 
 #include <algorithm>
+#include <numeric>
 
 #include "ddem/parallel/cell_partition.hpp"
 #include "ddem/parallel/collective.hpp"
@@ -9,7 +10,9 @@ namespace ddem {
 
 double Rebalancer::load_imbalance(MPI_Comm comm, const ParticleStore& p, const ContactStore& c) {
   const int size = size_of(comm);
-  const double work = static_cast<double>(p.n_owned) + static_cast<double>(c.owned_pair_ends(p));
+  const std::vector<std::uint32_t> pairs = c.owned_pair_counts(p);
+  const double work =
+      static_cast<double>(p.n_owned) + std::accumulate(pairs.begin(), pairs.end(), 0.0);
   const double sum = global_sum(comm, work), max = global_max(comm, work);
   const double mean = sum / size;
   return mean > 0 ? max / mean : 1.0;

@@ -145,7 +145,7 @@ void Simulation::solve_strains() {
   }
   remember_strains(eps);
   if (from_guess) strain_x0_ = p_.strain;  // the guess, owned and ghosts
-  set_strains(eps.data());                           // the converged strains, for the commit pass
+  set_strains(eps.data());                 // the converged strains, for the commit pass
   commit_from_guess_ = from_guess;
 }
 

@@ -68,9 +68,8 @@ struct ContactStore {
   /// rho_a + rho_b when `touching_reference`.
   void create_bonds(const ParticleStore& p, double gap_tolerance, bool touching_reference);
 
-  /// Pair ends on owned particles: per owned particle (its pair count), or all of them.
+  /// Per owned particle, the number of its pairs.
   std::vector<std::uint32_t> owned_pair_counts(const ParticleStore& p) const;
-  std::size_t owned_pair_ends(const ParticleStore& p) const;
 
   /// Bytes per stored contact (for the benchmark).
   static std::size_t bytes_per_contact();

@@ -38,11 +38,14 @@ inline double critical_damping(double mi, double mj, double k) {
 /// sqrt(m_i m_j / (m_i + m_j)), kg^1/2: what Eq. 19's damping of a pair takes from its masses.
 inline double damping_mass_root(double mi, double mj) { return std::sqrt(mi * mj / (mi + mj)); }
 
+/// xi 2 sqrt(k), N s/m per kg^1/2: what Eq. 19's damping of a pair takes from the material.
+inline double damping_unit(double xi, double k) { return xi * (2.0 * std::sqrt(k)); }
+
 /// A pair's damping coefficient xi 2 sqrt(k m_i m_j / (m_i + m_j)) (Eq. 19) as
-/// (xi 2 sqrt(k)) * damping_mass_root: the contact pass keeps only the mass root per pair and
+/// damping_unit * damping_mass_root: the contact pass keeps only the mass root per pair and
 /// forms both coefficients with one product each, to these bits.
 inline double damping_coefficient(double xi, double k, double mass_root) {
-  return (xi * (2.0 * std::sqrt(k))) * mass_root;
+  return damping_unit(xi, k) * mass_root;
 }
 
 /// Critical damping of a mass on a spring against a rigid wall: 2 sqrt(m k) (Eq. 19 with m_j ->

@@ -125,15 +125,11 @@ class ContactPass {
   /// trial evaluations.
   const std::vector<std::uint8_t>& frozen() const { return frozen_; }
 
-  /// Pair parameters of particles i and j (stiffness, damping, friction).
-  law::ContactParams pair_params(const ParticleStore& p, std::size_t i, std::size_t j) const;
-
   /// Bytes per stored contact of the scratch every pass keeps (the mass roots of prepare());
   /// the converged scheme's normals, flags, springs and provisional results come on top.
   static constexpr std::size_t bytes_per_contact() { return sizeof(double); }
 
  private:
-  MaterialSpec material_;
   double kn_ = 0, kt_ = 0, mu_ = 0;
   double cn_unit_ = 0, ct_unit_ = 0;  // xi 2 sqrt(k): a pair's cn, ct over its mass root
   law::BondStrength strength_;

@@ -338,7 +338,7 @@ class Simulation {
   StrainSolver::Result last_solve_;
   std::int64_t solver_iterations_total_ = 0, solver_evals_total_ = 0, solver_linear_total_ = 0;
   SolverSeconds solver_seconds_;
-  std::int64_t jacobian_rebuild_ = -1;               // rebuild count the Jacobian pattern is of
+  std::int64_t jacobian_rebuild_ = -1;  // rebuild count the Jacobian pattern is of
   // The converged scheme's view of the pairs by particle (adjacency()), of rebuild count
   // adjacency_rebuild_.
   ContactAdjacency adjacency_;
