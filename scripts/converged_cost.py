@@ -133,7 +133,8 @@ def cost_row(label, ranks, lag, con):
     lin, fev = read_series_means(con["series"])
     solve = con["phases"].get("solve", float("nan"))
     log = con["log"]
-    share = lambda e: log.get(e, float("nan")) / solve if solve > 0 else float("nan")
+    # An event -log_view does not list never ran (the weighted CG path assembles nothing).
+    share = lambda e: log.get(e, 0.0) / solve if solve > 0 and log else float("nan")
     return {"case": label, "ranks": ranks, "steps": con["steps"],
             "lagged_ms": 1e3 * lag["per_step"], "converged_ms": 1e3 * con["per_step"],
             "ratio": con["per_step"] / lag["per_step"], "linear_its": lin,

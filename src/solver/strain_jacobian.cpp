@@ -180,12 +180,14 @@ void Simulation::prepare_jacobian_operator() {
   op.offset.assign(p_.n_owned + 1, 0);
   op.of.clear();
   op.coef.resize(p_.n_owned);
+  op.volume.resize(p_.n_owned);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e)
       if (const std::int32_t sk = op.spring_of_contact[adj.contact[e]]; sk >= 0)
         op.of.push_back(static_cast<std::uint32_t>(sk));
     op.offset[i + 1] = static_cast<std::uint32_t>(op.of.size());
     op.coef[i] = p_.radius[i] / sphere_volume(p_.radius[i]) * kn;
+    op.volume[i] = sphere_volume(p_.radius[i]);
   }
   op.s.resize(op.springs.size());
   prepare_wall_springs();
@@ -209,10 +211,20 @@ void Simulation::prepare_wall_springs() {
 }
 
 void Simulation::jacobian_apply(const double* v, double* out) {
+  apply_contact_operator<false>(v, out);
+}
+
+void Simulation::weighted_jacobian_apply(const double* v, double* out) {
+  apply_contact_operator<true>(v, out);
+}
+
+template <bool Weighted>
+void Simulation::apply_contact_operator(const double* v, double* out) {
   // out = J v = v + D:T_a, T_a = (rho_a / V_a) k_n sum over the springs of particle a of
   // s (n n), s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never
   // stored. D:T = ((1 + nu) T - nu tr(T) I) / E_p for the isotropic particles (Eq. 25). First
   // s per spring, then each owned particle sums its springs (no scattered updates).
+  // Weighted: out = W J v = V_a T D^-1 v_a + V_a T T_a (strain_weight), in the same loop.
   const std::size_t n_owned = p_.n_owned, n_all = p_.size();
   const double* w = v;
   if (n_all > n_owned) {  // ghost entries of v from their owners
@@ -236,6 +248,13 @@ void Simulation::jacobian_apply(const double* v, double* out) {
     for (int m = 0; m < 3; ++m) o[m] += a * t[m] - trace;
     for (int m = 3; m < 6; ++m) o[m] += a * t[m];
   };
+  // W J v: V T D^-1 v from the stiffness (2G, lambda), plus V T t.
+  const double two_g = elasticity_.E / (1.0 + elasticity_.nu);
+  const double lambda = two_g * elasticity_.nu / (1.0 - 2.0 * elasticity_.nu);
+  auto add_t = [](double* __restrict o, const double t[6], double volume) {
+    for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
+    for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
+  };
   for (std::size_t r = 0; r < n_owned; ++r) {
     double t[6] = {0, 0, 0, 0, 0, 0};
     for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
@@ -247,14 +266,47 @@ void Simulation::jacobian_apply(const double* v, double* out) {
     }
     for (double& x : t) x *= op.coef[r];
     double* o = out + 6 * r;
-    for (int m = 0; m < 6; ++m) o[m] = v[6 * r + m];
-    add_d(o, t);
+    const double* x = v + 6 * r;
+    if constexpr (Weighted) {
+      const double volume = op.volume[r];
+      const double tr = lambda * (x[0] + x[1] + x[2]);
+      for (int m = 0; m < 3; ++m) o[m] = volume * (two_g * x[m] + tr);
+      for (int m = 3; m < 6; ++m) o[m] = 2.0 * volume * two_g * x[m];
+      add_t(o, t, volume);
+    } else {
+      for (int m = 0; m < 6; ++m) o[m] = x[m];
+      add_d(o, t);
+    }
   }
   for (const auto& sp : op.walls) {
     double t[6];
     const double c = sp.coef * qv(sp.q, w + 6 * sp.i);
     for (int m = 0; m < 6; ++m) t[m] = c * sp.q[m];
-    add_d(out + 6 * sp.i, t);
+    if constexpr (Weighted)
+      add_t(out + 6 * sp.i, t, op.volume[sp.i]);
+    else
+      add_d(out + 6 * sp.i, t);
+  }
+}
+
+void Simulation::strain_weight(const double* in, double* out, bool inverse) const {
+  // W_i = V_i T D^-1, T = diag(1, 1, 1, 2, 2, 2) (the doubled shear of m(n)): on an affine step
+  // W J = W + sum_k k_n u_k u_k^T, with u_k = (rho_i m(n) at i, rho_j m(n) at j), is symmetric
+  // positive definite (docs/schemes.md), so the affine solve can run CG on it.
+  const law::ParticleElasticity el = elasticity_;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double* x = in + 6 * i;
+    double* y = out + 6 * i;
+    const double volume = sphere_volume(p_.radius[i]);
+    Sym3 t{x[0], x[1], x[2], x[3], x[4], x[5]};
+    if (inverse) {
+      t.xy *= 0.5, t.yz *= 0.5, t.xz *= 0.5;
+      t = (1.0 / volume) * law::strain_from_stress(t, el);
+    } else {
+      t = volume * law::stress_from_strain(t, el);
+      t.xy *= 2.0, t.yz *= 2.0, t.xz *= 2.0;
+    }
+    y[0] = t.xx, y[1] = t.yy, y[2] = t.zz, y[3] = t.xy, y[4] = t.yz, y[5] = t.xz;
   }
 }
 

@@ -99,6 +99,12 @@ struct StrainSolver::Impl {
   SNES linear = nullptr;
   bool linear_allowed = false;  // option -affine_ksponly, and no SNES type chosen by the user
   bool linear_failed = false;   // a check found the map not affine after all: Newton from now on
+  // The affine solves by CG on W J dx = -W F (option -affine_cg, contact operator, no Krylov
+  // method or preconditioner chosen by the user): `weighted` is W J, the preconditioner W^-1.
+  bool symmetric = false;
+  Mat weighted = nullptr;
+  const Weight* weight_fn = nullptr;
+  const Operator* weighted_fn = nullptr;
   int verify_every = 50;        // option -affine_verify_every: check F(x1) every K such solves
   int linear_solves = 0;        // since the last pattern change
   double linear_target = 0;
@@ -149,6 +155,47 @@ struct StrainSolver::Impl {
     (*self->apply_fn)(xa, ya);
     PetscCall(VecRestoreArray(yv, &ya));
     PetscCall(VecRestoreArrayRead(xv, &xa));
+    return 0;
+  }
+
+  // The weighted system of the symmetric affine path: W F, W J v, and the preconditioner W^-1.
+  static PetscErrorCode form_weighted_function(SNES s, Vec xv, Vec fv, void* ctx) {
+    PetscCall(form_function(s, xv, fv, ctx));
+    return static_cast<Impl*>(ctx)->apply_weight(fv, false);
+  }
+
+  static PetscErrorCode weighted_mult(Mat A, Vec xv, Vec yv) {
+    void* ctx = nullptr;
+    PetscCall(MatShellGetContext(A, &ctx));
+    auto* self = static_cast<Impl*>(ctx);
+    const PetscScalar* xa = nullptr;
+    PetscScalar* ya = nullptr;
+    PetscCall(VecGetArrayRead(xv, &xa));
+    PetscCall(VecGetArray(yv, &ya));
+    (*self->weighted_fn)(xa, ya);
+    PetscCall(VecRestoreArray(yv, &ya));
+    PetscCall(VecRestoreArrayRead(xv, &xa));
+    return 0;
+  }
+
+  static PetscErrorCode weight_inverse_pc(PC pc, Vec rv, Vec zv) {
+    void* ctx = nullptr;
+    PetscCall(PCShellGetContext(pc, &ctx));
+    const PetscScalar* ra = nullptr;
+    PetscScalar* za = nullptr;
+    PetscCall(VecGetArrayRead(rv, &ra));
+    PetscCall(VecGetArray(zv, &za));
+    (*static_cast<Impl*>(ctx)->weight_fn)(ra, za, true);
+    PetscCall(VecRestoreArray(zv, &za));
+    PetscCall(VecRestoreArrayRead(rv, &ra));
+    return 0;
+  }
+
+  PetscErrorCode apply_weight(Vec v, bool inverse) const {
+    PetscScalar* a = nullptr;
+    PetscCall(VecGetArray(v, &a));
+    (*weight_fn)(a, a, inverse);
+    PetscCall(VecRestoreArray(v, &a));
     return 0;
   }
 
@@ -270,7 +317,11 @@ struct StrainSolver::Impl {
                                           "transpose"
                                         : "") +
                       "); use gmres (the default), fgmres, lgmres, bcgs, tfqmr or gcr, or "
-                      "matrix-free Newton-Krylov (converged.jacobian: matrix_free)");
+                      "matrix-free Newton-Krylov (converged.jacobian: matrix_free). Without "
+                      "-" +
+                      prefix +
+                      "ksp_type, the steps whose map is affine use CG on a symmetric weighted "
+                      "system of their own");
   }
 
   InputError unusable_preconditioner() const {
@@ -329,12 +380,14 @@ struct StrainSolver::Impl {
     PetscReal ref = fnorm0;
     Mat A = nullptr, P = nullptr;
     PetscCall(SNESGetJacobian(s, &A, &P, nullptr, nullptr));
-    if (have_reference && P == jacobian) {
+    const bool weighted_system = symmetric && s == linear;
+    if (have_reference && (P == jacobian || weighted_system)) {
       Vec f = nullptr;
       PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
       PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
       PetscCall(MatMult(A, work, reference));         // the operator: the Jacobian itself
       PetscCall(VecAXPY(reference, 1.0, f));          // F(x0) + J (eps_prev - x0)
+      if (weighted_system) PetscCall(apply_weight(reference, true));  // W F back to F
       PetscCall(VecNorm(reference, NORM_2, &ref));
       ref = std::max(ref, fnorm0);
     }
@@ -381,6 +434,7 @@ struct StrainSolver::Impl {
     Vec f = nullptr;
     check(SNESGetFunction(linear, &f, nullptr, nullptr), "SNESGetFunction");
     check(SNESComputeFunction(linear, x, f), "SNESComputeFunction");
+    if (symmetric) check(apply_weight(f, true), "the weight");  // W F back to F
     PetscReal fnorm = 0;
     check(VecNorm(f, NORM_2, &fnorm), "VecNorm");
     res.residual_norm = static_cast<double>(fnorm);
@@ -416,6 +470,7 @@ struct StrainSolver::Impl {
     if (work) VecDestroy(&work);
     if (jacobian) MatDestroy(&jacobian);
     if (op) MatDestroy(&op);
+    if (weighted) MatDestroy(&weighted);
     if (x) VecDestroy(&x);
     if (r) VecDestroy(&r);
     if (snes) SNESDestroy(&snes);
@@ -540,23 +595,63 @@ struct StrainSolver::Impl {
 
   // The same operator, preconditioner and options as `snes`, type SNESKSPONLY, and the linear
   // solve converged to the nonlinear target.
+  // With `symmetric`: CG on W J dx = -W F(x0), preconditioned by W^-1 (a shell), the norm
+  // of the preconditioned residual W^-1 (W F) = F; set before and after the options, which
+  // choose no Krylov method or preconditioner here.
   void create_linear() {
     check(SNESCreate(comm, &linear), "SNESCreate");
-    check(SNESSetFunction(linear, r, &Impl::form_function, this), "SNESSetFunction");
+    check(SNESSetFunction(linear, r, symmetric ? &Impl::form_weighted_function : &Impl::form_function,
+                          this),
+          "SNESSetFunction");
     check(SNESSetType(linear, SNESKSPONLY), "SNESSetType");
-    check(SNESSetJacobian(linear, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
-          "SNESSetJacobian");
+    if (symmetric) {
+      const auto local = static_cast<PetscInt>(n);
+      check(MatCreateShell(comm, local, local, PETSC_DETERMINE, PETSC_DETERMINE, this, &weighted),
+            "MatCreateShell");
+      check(MatShellSetOperation(weighted, MATOP_MULT,
+                                 reinterpret_cast<void (*)(void)>(&Impl::weighted_mult)),
+            "MatShellSetOperation");
+      check(MatSetOption(weighted, MAT_SPD, PETSC_TRUE), "MatSetOption");
+      check(SNESSetJacobian(linear, weighted, weighted, &Impl::form_jacobian, this),
+            "SNESSetJacobian");
+    } else {
+      check(SNESSetJacobian(linear, shell ? op : jacobian, jacobian, &Impl::form_jacobian, this),
+            "SNESSetJacobian");
+    }
     set_defaults(linear);
     KSP ksp;
     check(SNESGetKSP(linear, &ksp), "SNESGetKSP");
+    if (symmetric) check(use_weighted_cg(ksp, true), "setting up CG on the weighted system");
     // A linear solve that needs more is failing (-ddem_ksp_max_it overrides).
     check(KSPSetTolerances(ksp, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000),
           "KSPSetTolerances");
     read_options("the PETSc options of the converged scheme",
                  [&] { return SNESSetFromOptions(linear); });
+    if (symmetric) check(use_weighted_cg(ksp, false), "setting up CG on the weighted system");
     check(SNESKSPSetUseEW(linear, PETSC_FALSE), "SNESKSPSetUseEW");
     check(KSPSetConvergenceTest(ksp, &Impl::linear_converged, this, nullptr),
           "KSPSetConvergenceTest");
+  }
+
+  // with_guess (before the options, which may choose another): the initial guess from the
+  // last solutions (Fischer's model 3, 6 of them); the operator changes little between steps.
+  PetscErrorCode use_weighted_cg(KSP ksp, bool with_guess) {
+    if (with_guess) {
+      KSPGuess guess = nullptr;
+      PetscCall(KSPGetGuess(ksp, &guess));
+      PetscCall(KSPGuessSetType(guess, KSPGUESSFISCHER));
+      PetscCall(KSPGuessFischerSetModel(guess, 3, 6));
+    }
+    PC pc = nullptr;
+    PetscCall(KSPSetType(ksp, KSPCG));
+    PetscCall(KSPSetPCSide(ksp, PC_LEFT));
+    PetscCall(KSPSetNormType(ksp, KSP_NORM_PRECONDITIONED));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCSHELL));
+    PetscCall(PCShellSetContext(pc, this));
+    PetscCall(PCShellSetApply(pc, &Impl::weight_inverse_pc));
+    PetscCall(PCShellSetName(pc, "ddem strain weight W^-1"));
+    return 0;
   }
 
   // (Re)creates the SNES, vectors and matrix when the local size or the pattern changes
@@ -629,6 +724,15 @@ void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mod
     user_method = user_method || given;
   }
   impl_->linear_allowed = assembled && shortcut && !user_method;
+  // CG on the weighted system unless the user chose the linear solver.
+  bool user_linear = false;
+  for (const char* name : {"-ksp_type", "-pc_type"}) {
+    PetscBool given = PETSC_FALSE;
+    check(PetscOptionsHasName(nullptr, impl_->prefix.c_str(), name, &given), "PetscOptionsHasName");
+    user_linear = user_linear || given;
+  }
+  const bool cg = bool_option(pre, "-affine_cg", true);  // read (and checked) in every mode
+  impl_->symmetric = impl_->linear_allowed && impl_->shell && !user_linear && cg;
   impl_->check_options();
 }
 
@@ -639,14 +743,19 @@ StrainSolver::~StrainSolver() {
 
 StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
                                          const Jacobian& jacobian, const double* previous,
-                                         const Operator& apply, bool affine) {
+                                         const Operator& apply, bool affine,
+                                         const Weight& weight, const Operator& weighted_apply) {
   const double t0 = MPI_Wtime();
   Impl& s = *impl_;
   if (s.assembled && !jacobian)
     throw std::logic_error("StrainSolver: the assembled variant needs the Jacobian callback");
   if (s.shell && !apply)
     throw std::logic_error("StrainSolver: the contact operator needs the operator callback");
+  if (s.symmetric && (!weight || !weighted_apply))
+    throw std::logic_error("StrainSolver: the symmetric affine solve needs the weight callbacks");
   s.apply_fn = &apply;
+  s.weight_fn = &weight;
+  s.weighted_fn = &weighted_apply;
   s.residual = &residual;
   s.jacobian_fn = &jacobian;
   s.evals = 0;
@@ -655,7 +764,8 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   s.setup(n);  // the pattern tells whether to recreate the matrix
   s.assembly_seconds += MPI_Wtime() - ts;
   const bool linear = affine && s.linear && !s.linear_failed;
-  if (s.assembled) s.assemble(linear ? s.linear : s.snes);
+  // The symmetric affine path's preconditioner is W^-1: nothing to assemble for it.
+  if (s.assembled && !(linear && s.symmetric)) s.assemble(linear ? s.linear : s.snes);
   PetscScalar* xa = nullptr;
   auto load = [&](Vec v, const double* from) {
     check(VecGetArray(v, &xa), "VecGetArray");
@@ -678,6 +788,8 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   s.residual = nullptr;
   s.jacobian_fn = nullptr;
   s.apply_fn = nullptr;
+  s.weight_fn = nullptr;
+  s.weighted_fn = nullptr;
   res.residual_seconds = s.residual_seconds;
   res.assembly_seconds = s.assembly_seconds;
   res.pc_setup_seconds = s.pc_setup_seconds;

@@ -118,7 +118,9 @@ void Simulation::solve_strains() {
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
       jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); },
-      affine);
+      affine,
+      [this](const double* in, double* out, bool inverse) { strain_weight(in, out, inverse); },
+      [this](const double* v, double* out) { weighted_jacobian_apply(v, out); });
   // The commit can finish the provisional pass if no trial evaluation has run since (one
   // residual evaluation: the one at the guess).
   const bool from_guess =

@@ -223,6 +223,7 @@ class Cli(unittest.TestCase):
         for option, value, fragment in [
                 ("-ddem_jacobian_lag", "abc", "PETSc option -ddem_jacobian_lag"),
                 ("-ddem_affine_ksponly", "maybe", "PETSc option -ddem_affine_ksponly"),
+                ("-ddem_affine_cg", "maybe", "PETSc option -ddem_affine_cg"),
                 ("-ddem_snes_rtol", "abc", "given: -ddem_snes_rtol abc"),
                 ("-ddem_pc_type", "gamg", "PETSc option -ddem_pc_type gamg"),
                 # needs the operator's transpose, which the contact operator has not

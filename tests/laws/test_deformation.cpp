@@ -127,6 +127,21 @@ TEST(StrainFromStress, Uniaxial) {
   EXPECT_NEAR(eps.yy, 0.5e-3, 1e-17);
 }
 
+// The inverse law: sigma = 2G eps + lambda tr(eps) I, with 2G = E / (1 + nu) and
+// lambda = E nu / ((1 + nu)(1 - 2 nu)) (Lame's constants); a round trip returns the strain.
+TEST(StressFromStrain, IsTheInverseOfTheCompliance) {
+  const ParticleElasticity m{7.0e10, 0.45};
+  const Sym3 eps{-3.1e-4, 1.2e-4, -7.5e-4, 2.2e-4, -0.9e-4, 4.4e-4};
+  const Sym3 sig = stress_from_strain(eps, m);
+  const double two_g = m.E / (1 + m.nu), lambda = m.E * m.nu / ((1 + m.nu) * (1 - 2 * m.nu));
+  const double tr = eps.xx + eps.yy + eps.zz, tol = 1e-13 * m.E * 7.5e-4;
+  expect_sym_near(sig,
+                  {two_g * eps.xx + lambda * tr, two_g * eps.yy + lambda * tr,
+                   two_g * eps.zz + lambda * tr, two_g * eps.xy, two_g * eps.yz, two_g * eps.xz},
+                  tol);
+  expect_sym_near(strain_from_stress(sig, m), eps, 1e-15 * 7.5e-4);
+}
+
 // ---------------------------------------------------------------- deformed overlap (Eq. 29-31)
 
 // docs/physics.md sign: delta_c = delta + rho_i n.eps_i.n + rho_j n.eps_j.n. A particle expanding

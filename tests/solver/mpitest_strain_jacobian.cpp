@@ -179,6 +179,86 @@ TEST(StrainJacobian, ContactOperatorAgreesWithTheAssembledJacobianUnderAPlate) {
   EXPECT_LE(its_c, its_a + its_a / 20) << its_c << " against " << its_a;
 }
 
+// CG on the weighted system W J dx = -W F (the default for affine steps) needs W J symmetric
+// positive definite: W_i = V_i T D^-1 and W J = W + sum_k k_n u_k u_k^T for intact bonds. On a
+// jittered lattice of radii varied by 5% (normals off the axes; ghosts on several ranks):
+// u.(W J v) = v.(W J u), u.(W J u) > 0, W J v = W (J v), W^-1 (W v) = v.
+TEST(StrainJacobian, TheWeightedContactOperatorIsSymmetricPositiveDefinite) {
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path("tests/data/plate_crush.yaml"),
+      {"scheme=converged", "converged.jacobian=contact_operator", "time.end=1.0e-7"});
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  sim.step();
+  sim.step();
+  ASSERT_FALSE(sim.unstable()) << sim.instability_message();
+  const ddem::ParticleStore& p = sim.particles();
+  const std::size_t n = 6 * p.n_owned;
+  // Vectors that depend on the particle's gid only: the same on any decomposition.
+  auto field = [&](double phase) {
+    std::vector<double> x(n);
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      for (int c = 0; c < 6; ++c)
+        x[6 * i + c] = 1e-6 * std::sin(phase + 1.7 * static_cast<double>(p.gid[i]) + 0.9 * c);
+    return x;
+  };
+  const std::vector<double> u = field(0.3), v = field(1.1);
+  std::vector<double> au(n), av(n), jv(n), wjv(n), back(n);
+  sim.apply_strain_jacobian(u.data(), au.data(), true);
+  sim.apply_strain_jacobian(v.data(), av.data(), true);
+  sim.apply_strain_jacobian(v.data(), jv.data(), false);
+  sim.strain_weight(jv.data(), wjv.data(), false);
+  sim.strain_weight(v.data(), back.data(), false);
+  sim.strain_weight(back.data(), back.data(), true);
+  double local[6] = {0, 0, 0, 0, 0, 0}, sum[6];
+  for (std::size_t k = 0; k < n; ++k) {
+    local[0] += u[k] * av[k];
+    local[1] += v[k] * au[k];
+    local[2] += u[k] * au[k];
+    local[3] = std::max(local[3], std::abs(wjv[k] - av[k]));
+    local[4] = std::max(local[4], std::abs(av[k]));
+    local[5] = std::max(local[5], std::abs(back[k] - v[k]));
+  }
+  MPI_Allreduce(local, sum, 3, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(local + 3, sum + 3, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  EXPECT_GT(std::abs(sum[0]), 0.0);
+  EXPECT_NEAR(sum[0], sum[1], 1e-12 * std::abs(sum[0])) << "u.(WJ v) against v.(WJ u)";
+  EXPECT_GT(sum[2], 0.0) << "u.(WJ u)";
+  EXPECT_LT(sum[3], 1e-12 * sum[4]) << "W J v fused against W (J v)";
+  EXPECT_LT(sum[5], 1e-15) << "W^-1 (W v) against v (v of order 1e-6)";
+}
+
+// The affine solves by CG on the weighted system, with the guess projected on the last
+// solutions, against GMRES on J with point-block Jacobi (-ddem_affine_cg false): the same
+// answer to the solver's tolerance, the same residual evaluations, fewer linear iterations.
+TEST(StrainJacobian, CgOnTheWeightedSystemAgreesWithGmres) {
+  struct Outcome {
+    ddem::Diagnostics d;
+    std::int64_t evals, linear, from_guess;
+    double max_residual;
+  };
+  auto run = [](const char* cg) {
+    const Options opts{{"-ddem_affine_cg", cg}};
+    ddem::Simulation sim(MPI_COMM_WORLD, column("contact_operator", 3.0));
+    double max_residual = 0;
+    while (sim.time() < sim.scenario().time.end && !sim.unstable()) {
+      sim.step();
+      max_residual = std::max(max_residual, sim.last_solve().residual_norm);
+    }
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    return Outcome{sim.diagnostics(), sim.solver_function_evals_total(),
+                   sim.solver_linear_iterations_total(), sim.commits_from_guess(), max_residual};
+  };
+  const Outcome gmres = run("false");
+  const Outcome cg = run("true");
+  EXPECT_GT(gmres.d.shortening, 0.0);
+  EXPECT_NEAR(cg.d.shortening, gmres.d.shortening, 1e-9 * gmres.d.shortening);
+  EXPECT_NEAR(cg.d.probe_u.x, gmres.d.probe_u.x, 1e-9 * std::abs(gmres.d.probe_u.x));
+  EXPECT_LT(cg.max_residual, 1e-13);
+  EXPECT_EQ(cg.evals, gmres.evals);
+  EXPECT_EQ(cg.from_guess, gmres.from_guess);
+  EXPECT_LT(cg.linear, gmres.linear) << cg.linear << " CG against " << gmres.linear << " GMRES";
+}
+
 TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {
   auto run = [](const std::string& jacobian) {
     ddem::Simulation sim(MPI_COMM_WORLD, column(jacobian, 3.0));

@@ -28,6 +28,15 @@ inline Sym3 strain_from_stress(const Sym3& s, const ParticleElasticity& m) {
           shear * s.xz};
 }
 
+/// The inverse of strain_from_stress: sigma = E / (1 + nu) (eps + nu / (1 - 2 nu) tr(eps) I),
+/// tensor shear components (sigma_xy = E / (1 + nu) eps_xy), Pa.
+inline Sym3 stress_from_strain(const Sym3& e, const ParticleElasticity& m) {
+  const double two_g = m.E / (1.0 + m.nu);
+  const double lambda_tr = two_g * m.nu / (1.0 - 2.0 * m.nu) * (e.xx + e.yy + e.zz);
+  return {two_g * e.xx + lambda_tr, two_g * e.yy + lambda_tr, two_g * e.zz + lambda_tr,
+          two_g * e.xy,             two_g * e.yz,             two_g * e.xz};
+}
+
 /// Deformed overlap of two particles, Eq. 29-31 with the sign corrected (docs/physics.md):
 /// delta_c = delta + rho_i (n.eps_i.n) + rho_j (n.eps_j.n). The contact points are taken on the
 /// undeformed spheres at rho along n (the paper's choice, which Appendix A relies on), so

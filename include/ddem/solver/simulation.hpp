@@ -122,6 +122,19 @@ class Simulation {
   /// pair_results() is empty until then).
   void keep_pair_results(bool on) { keep_results_ = on; }
   const PairResults& pair_results() const { return results_; }
+  /// The converged scheme's contact operator at the last solve's frozen state (tests,
+  /// analysis; scheme converged with converged.jacobian contact_operator, after a step):
+  /// out = J v (Eq. 32's Jacobian), or W J v with `weighted`, which is symmetric positive
+  /// definite where every spring is an intact bond; 6 values per owned particle. Collective.
+  void apply_strain_jacobian(const double* v, double* out, bool weighted) {
+    if (weighted)
+      weighted_jacobian_apply(v, out);
+    else
+      jacobian_apply(v, out);
+  }
+  /// out = W in (inverse: W^-1 in; in may be out), W_i = V_i T D^-1 of each owned particle
+  /// (T doubles the shear components): the weight under which J is symmetric. Local.
+  void strain_weight(const double* in, double* out, bool inverse) const;
 
   /// Extreme eigenvalues of the lagged scheme's iteration matrix (Eq. 38-41): the linearised
   /// strain map eps -> D : sigma(F(R, eps)) at the current positions and topology, which has the
@@ -286,6 +299,9 @@ class Simulation {
   void prepare_jacobian_operator();                   // the contact operator's springs
   void prepare_wall_springs();                        // and its touching walls
   void jacobian_apply(const double* v, double* out);  // the contact operator: out = J v
+  void weighted_jacobian_apply(const double* v, double* out);  // out = W J v
+  template <bool Weighted>
+  void apply_contact_operator(const double* v, double* out);
   void guess_strains(std::vector<double>& eps) const;
   void remember_strains(const std::vector<double>& eps);
 
@@ -381,6 +397,7 @@ class Simulation {
     std::vector<std::uint32_t> offset;  // n_owned + 1 entries into `of`
     std::vector<std::uint32_t> of;      // spring indices of each owned particle
     std::vector<double> coef;           // (rho / V) k_n of each owned particle, N/m^3
+    std::vector<double> volume;         // V of each owned particle, m^3 (the weight W)
     std::vector<double> s;              // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
     std::vector<WallSpring> walls;
     std::vector<std::int32_t> spring_of_contact;  // scratch: contact -> spring (-1: none)

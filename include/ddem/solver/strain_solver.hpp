@@ -47,6 +47,10 @@ class StrainSolver {
   using Jacobian = std::function<void(BlockJacobian& J, bool values)>;
   /// apply(v, out): out = J v for the n local unknowns (contact_operator). Collective over comm.
   using Operator = std::function<void(const double* v, double* out)>;
+  /// weight(in, out, inverse): out = W in (inverse: W^-1 in; in may be out), W symmetric
+  /// positive definite and block diagonal over the owned particles, such that W J is symmetric
+  /// positive definite wherever the residual is affine. Local (no communication).
+  using Weight = std::function<void(const double* in, double* out, bool inverse)>;
 
   struct Result {
     bool converged = false;
@@ -89,8 +93,15 @@ class StrainSolver {
   /// -<prefix>affine_ksponly false. F(x1) is checked every -<prefix>affine_verify_every such
   /// solves (default 50, 0: never) and first on each new pattern; should it miss the target,
   /// Newton finishes the step and all later ones.
+  /// weight and weighted_apply (out = W J v; contact operator): with them, the affine solves
+  /// run CG on the weighted system W J dx = -W F, preconditioned by W^-1, whose preconditioned
+  /// residual is the plain F at the iterate, so the target is the same, with an initial guess
+  /// projected on the last solutions (KSPGUESSFISCHER); -<prefix>affine_cg false, or a Krylov
+  /// method or preconditioner chosen by the user (-<prefix>ksp_type, -<prefix>pc_type), keeps
+  /// GMRES on J with point-block Jacobi.
   Result solve(std::size_t n, double* eps, const Residual& residual, const Jacobian& jacobian = {},
-               const double* previous = nullptr, const Operator& apply = {}, bool affine = false);
+               const double* previous = nullptr, const Operator& apply = {}, bool affine = false,
+               const Weight& weight = {}, const Operator& weighted_apply = {});
 
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
