@@ -3,7 +3,7 @@
 
   converged_cost.py --out DIR [--ranks 1,2] [--cases c09,c3,lattice216k,plates]
                     [--jacobians assembled,contact_operator] [--steps N] [--petsc '...']
-                    [--plates-specimen FILE] [--ddem PATH]
+                    [--plates-specimen FILE] [--repeats N] [--ddem PATH]
 
 For every case and rank count it runs the same scenario twice, `scheme=lagged` and
 `scheme=converged` once per --jacobians entry (converged.jacobian; default: the scenario's),
@@ -23,7 +23,9 @@ Cases:
                (dense, porosity 0.246, bonded) compressed between two rigid plates; with
                --plates-specimen FILE on that file instead of a packing generated per run
 
-Per-step time = the sum of the phase times without output, divided by the steps. Writes
+Per-step time = the sum of the phase times without output, divided by the steps. With
+--repeats N the lagged and converged runs of a case alternate N times and each keeps its
+fastest run (this machine is shared: compare minima of alternating runs). Writes
 DIR/converged_cost.csv and prints a Markdown table (the one in docs/schemes.md).
 """
 import argparse
@@ -152,32 +154,47 @@ def main():
     ap.add_argument("--petsc", default="", help="PETSc options of the converged runs")
     ap.add_argument("--jacobians", default="",
                     help="converged.jacobian values to compare (default: the scenario's)")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="alternating lagged/converged runs per case; the minimum of each")
     ap.add_argument("--ddem", default=os.path.join(ROOT, "build", "ddem"))
     ap.add_argument("--plates-specimen", default=None,
                     help="the plates case on this particle file (from `ddem generate "
                          "examples/specimens/specimen1_packing.yaml --out FILE`) instead of "
                          "generating the packing in every run")
     args = ap.parse_args()
+    if args.repeats < 1:
+        ap.error("--repeats: expected a whole number >= 1")
     table = cases(args.steps, args.plates_specimen)
     rows = []
     for name in args.cases.split(","):
         label, scenario, common, lagged_only = table[name]
         for ranks in [int(r) for r in args.ranks.split(",")]:
             base = os.path.join(args.out, f"{name}_np{ranks}")
-            lag = run_one(args, scenario, common + ["scheme=lagged"] + lagged_only,
-                          base + "_lagged", ranks, [])
-            for jac in args.jacobians.split(",") if args.jacobians else [""]:
-                extra = [f"converged.jacobian={jac}"] if jac else []
-                con = run_one(args, scenario, common + ["scheme=converged"] + extra,
-                              base + "_converged" + (f"_{jac}" if jac else ""), ranks,
-                              ["-log_view"] + shlex.split(args.petsc))
-                rows.append(cost_row(label + (f" [{jac}]" if jac else ""), ranks, lag, con))
+            jacobians = args.jacobians.split(",") if args.jacobians else [""]
+            fastest = lambda old, new: new if old is None or new["per_step"] < old["per_step"] \
+                else old
+            lag, con = None, {jac: None for jac in jacobians}
+            for r in range(args.repeats):
+                tag = f"_r{r}" if args.repeats > 1 else ""
+                lag = fastest(lag, run_one(args, scenario,
+                                           common + ["scheme=lagged"] + lagged_only,
+                                           base + "_lagged" + tag, ranks, []))
+                for jac in jacobians:
+                    extra = [f"converged.jacobian={jac}"] if jac else []
+                    con[jac] = fastest(con[jac], run_one(
+                        args, scenario, common + ["scheme=converged"] + extra,
+                        base + "_converged" + (f"_{jac}" if jac else "") + tag, ranks,
+                        ["-log_view"] + shlex.split(args.petsc)))
+            for jac in jacobians:
+                rows.append(cost_row(label + (f" [{jac}]" if jac else ""), ranks, lag, con[jac]))
                 print(f"{name} np={ranks} {jac}: {rows[-1]}", file=sys.stderr)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "converged_cost.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
         w.writeheader()
         w.writerows(rows)
+    if args.repeats > 1:
+        print(f"(per step: the fastest of {args.repeats} alternating runs of each scheme)")
     print("| case | ranks | steps | lagged ms/step | converged ms/step | converged / lagged | "
           "linear its/step | residual evals/step | assembly | PC set-up | Krylov | residuals |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
