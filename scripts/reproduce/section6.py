@@ -292,8 +292,13 @@ def run(ctx):
                   ["specimen.lattice.counts=[5, 5, 10]", "material.kt_over_kn=0"], 6000,
                   "simple cubic 5 x 5 x 10 (quick)")]
     else:
-        plans = [("fig28_sc", "simple_cubic", SC, NUS, ["material.kt_over_kn=0"], 30000,
-                  "Fig. 28: simple cubic 9 x 9 x 20, k_t = 0, to 1.2 ms"),
+        # With k_t = 0 the simple-cubic cuboid has no shear stiffness: deformable particles
+        # break its symmetry at round-off and it collapses at 0.41-0.45 ms for every nu_p (rigid
+        # ones keep it to the bit and never do; docs/validation.md). The lagged divergence
+        # shows within about 400 steps (18 us), so the runs stop at 0.3 ms, before the collapse.
+        plans = [("fig28_sc", "simple_cubic", SC, NUS,
+                  ["material.kt_over_kn=0", "time.end=3.0e-4"], 30000,
+                  "Fig. 28: simple cubic 9 x 9 x 20, k_t = 0, to 0.3 ms"),
                  ("fig28_sc_kt0.05", "simple_cubic", SC, [0.01], ["material.kt_over_kn=0.05"],
                   30000, "Fig. 28 at nu_p = 0.01 with k_t/k_n = 0.05"),
                  ("fig30_bcc_kt0.05", "body_centred_cubic", BCC, NUS,
