@@ -143,19 +143,29 @@ struct StrainSolver::Impl {
     return 0;
   }
 
-  // The contact operator's product (MATSHELL): the exact Jacobian, never stored.
-  static PetscErrorCode shell_mult(Mat A, Vec xv, Vec yv) {
-    void* ctx = nullptr;
-    PetscCall(MatShellGetContext(A, &ctx));
-    auto* self = static_cast<Impl*>(ctx);
+  // y = f(x) on the arrays of two PETSc vectors.
+  template <class F>
+  static PetscErrorCode on_arrays(Vec xv, Vec yv, const F& f) {
     const PetscScalar* xa = nullptr;
     PetscScalar* ya = nullptr;
     PetscCall(VecGetArrayRead(xv, &xa));
     PetscCall(VecGetArray(yv, &ya));
-    (*self->apply_fn)(xa, ya);
+    f(xa, ya);
     PetscCall(VecRestoreArray(yv, &ya));
     PetscCall(VecRestoreArrayRead(xv, &xa));
     return 0;
+  }
+
+  static Impl* of_shell(Mat A) {
+    void* ctx = nullptr;
+    MatShellGetContext(A, &ctx);
+    return static_cast<Impl*>(ctx);
+  }
+
+  // The contact operator's product (MATSHELL): the exact Jacobian, never stored.
+  static PetscErrorCode shell_mult(Mat A, Vec xv, Vec yv) {
+    const Impl* self = of_shell(A);
+    return on_arrays(xv, yv, [self](const double* x, double* y) { (*self->apply_fn)(x, y); });
   }
 
   // The weighted system of the symmetric affine path: W F, W J v, and the preconditioner W^-1.
@@ -165,30 +175,16 @@ struct StrainSolver::Impl {
   }
 
   static PetscErrorCode weighted_mult(Mat A, Vec xv, Vec yv) {
-    void* ctx = nullptr;
-    PetscCall(MatShellGetContext(A, &ctx));
-    auto* self = static_cast<Impl*>(ctx);
-    const PetscScalar* xa = nullptr;
-    PetscScalar* ya = nullptr;
-    PetscCall(VecGetArrayRead(xv, &xa));
-    PetscCall(VecGetArray(yv, &ya));
-    (*self->weighted_fn)(xa, ya);
-    PetscCall(VecRestoreArray(yv, &ya));
-    PetscCall(VecRestoreArrayRead(xv, &xa));
-    return 0;
+    const Impl* self = of_shell(A);
+    return on_arrays(xv, yv, [self](const double* x, double* y) { (*self->weighted_fn)(x, y); });
   }
 
   static PetscErrorCode weight_inverse_pc(PC pc, Vec rv, Vec zv) {
     void* ctx = nullptr;
     PetscCall(PCShellGetContext(pc, &ctx));
-    const PetscScalar* ra = nullptr;
-    PetscScalar* za = nullptr;
-    PetscCall(VecGetArrayRead(rv, &ra));
-    PetscCall(VecGetArray(zv, &za));
-    (*static_cast<Impl*>(ctx)->weight_fn)(ra, za, true);
-    PetscCall(VecRestoreArray(zv, &za));
-    PetscCall(VecRestoreArrayRead(rv, &ra));
-    return 0;
+    const auto* self = static_cast<const Impl*>(ctx);
+    return on_arrays(rv, zv,
+                     [self](const double* r, double* z) { (*self->weight_fn)(r, z, true); });
   }
 
   PetscErrorCode apply_weight(Vec v, bool inverse) const {
