@@ -35,8 +35,13 @@ double EnergyMonitor::bound(const MaterialSpec& m, const InstabilitySpec& spec,
 }
 
 bool EnergyMonitor::accept(const StepFlags& global, const MaterialSpec& m,
-                           const InstabilitySpec& spec, double rho_min) {
-  energy_runaway_ = !(global.energy <= bound(m, spec, rho_min));  // NaN counts as runaway
+                           const InstabilitySpec& spec, double rho_min, bool step) {
+  const bool over = !(global.energy <= bound(m, spec, rho_min));  // NaN counts as over
+  if (step) {
+    over_last_ = over_now_;
+    over_now_ = over;
+  }
+  energy_runaway_ = std::isnan(global.energy) || (over && over_last_);
   return !energy_runaway_ && !(global.too_fast > 0);
 }
 
@@ -102,7 +107,7 @@ std::string instability_message(MPI_Comm comm, const ParticleStore& p, const Ins
     msg << "kinetic " << (sc.material.deformable ? "+ particle strain energy " : "energy ")
         << r.energy << " J exceeds " << sc.instability.energy_factor
         << " x (initial energy + work of loads and walls = " << r.budget
-        << " J): the integration is creating energy";
+        << " J) on this step and the last: the integration is creating energy";
   if (r.energy_runaway && r.too_fast) msg << "; ";
   if (r.too_fast)
     msg << "a particle moves more than " << sc.instability.max_step_motion

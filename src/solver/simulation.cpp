@@ -144,7 +144,7 @@ bool Simulation::healthy() {
   StepFlags flags = monitor_.local_flags(dt_, rho_min_, sc_.instability);
   flags.work = 0;  // folded in by the next step, not here
   flags.reduce(comm_);
-  if (monitor_.accept(flags, sc_.material, sc_.instability, rho_min_)) return true;
+  if (monitor_.accept(flags, sc_.material, sc_.instability, rho_min_, false)) return true;
   report_instability(flags.energy, flags.too_fast > 0);
   return false;
 }

@@ -4,8 +4,10 @@
 //
 // A passive system cannot hold more kinetic (+ particle strain) energy than it started with
 // plus the work done on it; damping, friction and breakage only remove energy. A run whose
-// energy exceeds `energy_factor` times that budget is creating energy: the integration or the
-// lagged scheme has diverged.
+// energy exceeds `energy_factor` times that budget on two consecutive steps is creating energy:
+// the integration or the lagged scheme has diverged. One step is not enough: near its limit the
+// lagged scheme's start-up transient alternates from one step to the next, above the budget on
+// every other step while it decays (a divergence stays above it); NaN stops at once.
 #include <mpi.h>
 
 #include <cstddef>
@@ -57,10 +59,12 @@ class EnergyMonitor {
   /// This rank's contribution to the step's reduction (requests and list staleness are filled
   /// in by the caller).
   StepFlags local_flags(double dt, double rho_min, const InstabilitySpec& spec) const;
-  /// After the reduction: folds the work in. Returns false when the energy budget or the motion
-  /// limit is exceeded.
+  /// After the reduction of a step: folds the work in. Returns false when the motion limit is
+  /// exceeded, the energy is NaN, or the energy budget is exceeded on this step and the last.
+  /// `step` false (a check of the state between steps, before a checkpoint): the same verdict
+  /// for the current state, without counting it as a step.
   bool accept(const StepFlags& global, const MaterialSpec& m, const InstabilitySpec& spec,
-              double rho_min);
+              double rho_min, bool step = true);
   /// The largest energy a healthy run may hold, J.
   double bound(const MaterialSpec& m, const InstabilitySpec& spec, double rho_min) const;
   /// True when the last accept() failed on the energy budget (else the motion limit failed).
@@ -68,6 +72,8 @@ class EnergyMonitor {
 
  private:
   bool energy_runaway_ = false;
+  bool over_last_ = false;  // the last step's energy exceeded the budget
+  bool over_now_ = false;   // this step's
 };
 
 /// The diagnostic of a failed stability test: step, criterion, the three fastest particles over
