@@ -18,6 +18,13 @@ namespace ddem {
 
 namespace {
 
+// y = W_i x = V_i T D^-1 x for one particle (6 values, strain order; T doubles the shear
+// components): strain_weight's W, and the first term of the weighted contact operator.
+inline void weigh(const double* x, double volume, const law::ParticleElasticity& el, double* y) {
+  const Sym3 t = volume * law::stress_from_strain({x[0], x[1], x[2], x[3], x[4], x[5]}, el);
+  y[0] = t.xx, y[1] = t.yy, y[2] = t.zz, y[3] = 2.0 * t.xy, y[4] = 2.0 * t.yz, y[5] = 2.0 * t.xz;
+}
+
 // block += coef * D:(n n) (x) m(n), 6 x 6 column-major, strain order xx yy zz xy yz xz.
 void add_normal_block(double* block, double coef, const Vec3& n,
                       const law::ParticleElasticity& el) {
@@ -248,9 +255,8 @@ void Simulation::apply_contact_operator(const double* v, double* out) {
     for (int m = 0; m < 3; ++m) o[m] += a * t[m] - trace;
     for (int m = 3; m < 6; ++m) o[m] += a * t[m];
   };
-  // W J v: V T D^-1 v from the stiffness (2G, lambda), plus V T t.
-  const double two_g = elasticity_.E / (1.0 + elasticity_.nu);
-  const double lambda = two_g * elasticity_.nu / (1.0 - 2.0 * elasticity_.nu);
+  // W J v: W v (weigh), plus V T t.
+  const law::ParticleElasticity elasticity = elasticity_;  // a local: the stores cannot alias it
   auto add_t = [](double* __restrict o, const double t[6], double volume) {
     for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
     for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
@@ -268,11 +274,8 @@ void Simulation::apply_contact_operator(const double* v, double* out) {
     double* o = out + 6 * r;
     const double* x = v + 6 * r;
     if constexpr (Weighted) {
-      const double volume = op.volume[r];
-      const double tr = lambda * (x[0] + x[1] + x[2]);
-      for (int m = 0; m < 3; ++m) o[m] = volume * (two_g * x[m] + tr);
-      for (int m = 3; m < 6; ++m) o[m] = 2.0 * volume * two_g * x[m];
-      add_t(o, t, volume);
+      weigh(x, op.volume[r], elasticity, o);
+      add_t(o, t, op.volume[r]);
     } else {
       for (int m = 0; m < 6; ++m) o[m] = x[m];
       add_d(o, t);
@@ -298,14 +301,12 @@ void Simulation::strain_weight(const double* in, double* out, bool inverse) cons
     const double* x = in + 6 * i;
     double* y = out + 6 * i;
     const double volume = sphere_volume(p_.radius[i]);
-    Sym3 t{x[0], x[1], x[2], x[3], x[4], x[5]};
-    if (inverse) {
-      t.xy *= 0.5, t.yz *= 0.5, t.xz *= 0.5;
-      t = (1.0 / volume) * law::strain_from_stress(t, el);
-    } else {
-      t = volume * law::stress_from_strain(t, el);
-      t.xy *= 2.0, t.yz *= 2.0, t.xz *= 2.0;
+    if (!inverse) {
+      weigh(x, volume, el, y);
+      continue;
     }
+    const Sym3 t = (1.0 / volume) * law::strain_from_stress(
+                                        {x[0], x[1], x[2], 0.5 * x[3], 0.5 * x[4], 0.5 * x[5]}, el);
     y[0] = t.xx, y[1] = t.yy, y[2] = t.zz, y[3] = t.xy, y[4] = t.yz, y[5] = t.xz;
   }
 }

@@ -72,6 +72,16 @@ bool bool_option(const std::string& prefix, const char* name, bool fallback) {
   return value == PETSC_TRUE;
 }
 
+// Whether any of these prefixed PETSc options is given.
+bool any_given(const std::string& prefix, std::initializer_list<const char*> names) {
+  for (const char* name : names) {
+    PetscBool given = PETSC_FALSE;
+    check(PetscOptionsHasName(nullptr, prefix.c_str(), name, &given), "PetscOptionsHasName");
+    if (given) return true;
+  }
+  return false;
+}
+
 // PETSc log event of the Jacobian assembly (shown by -log_view beside PCSetUp, KSPSolve,
 // SNESFunctionEval).
 PetscLogEvent assembly_event() {
@@ -713,20 +723,10 @@ void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mod
                      "nonlinear residual; 0: never checked)");
   impl_->verify_every = static_cast<int>(every);
   // A SNES type or a matrix-free Jacobian chosen by the user is always honoured.
-  bool user_method = false;
-  for (const char* name : {"-snes_type", "-snes_mf", "-snes_mf_operator"}) {
-    PetscBool given = PETSC_FALSE;
-    check(PetscOptionsHasName(nullptr, impl_->prefix.c_str(), name, &given), "PetscOptionsHasName");
-    user_method = user_method || given;
-  }
+  const bool user_method = any_given(pre, {"-snes_type", "-snes_mf", "-snes_mf_operator"});
   impl_->linear_allowed = assembled && shortcut && !user_method;
   // CG on the weighted system unless the user chose the linear solver.
-  bool user_linear = false;
-  for (const char* name : {"-ksp_type", "-pc_type"}) {
-    PetscBool given = PETSC_FALSE;
-    check(PetscOptionsHasName(nullptr, impl_->prefix.c_str(), name, &given), "PetscOptionsHasName");
-    user_linear = user_linear || given;
-  }
+  const bool user_linear = any_given(pre, {"-ksp_type", "-pc_type"});
   const bool cg = bool_option(pre, "-affine_cg", true);  // read (and checked) in every mode
   impl_->symmetric = impl_->linear_allowed && impl_->shell && !user_linear && cg;
   impl_->check_options();
