@@ -210,6 +210,9 @@ class Simulation {
   std::int64_t step_count() const { return step_; }
   std::int64_t global_particle_count() const { return n_global_; }
   double min_radius() const { return rho_min_; }  ///< over the whole specimen, m
+  /// The Verlet skin of the neighbour search, m: neighbor.skin times the smallest radius, or
+  /// more where bond.gap_tolerance needs it (every pair it bonds is a candidate pair).
+  double neighbor_skin() const { return skin_; }
   const PhaseTimes& times() const { return times_; }
   const PartitionReport& partition_report() const { return rebalancer_.current(); }
   std::int64_t rebuild_count() const { return rebuilds_; }
@@ -296,9 +299,9 @@ class Simulation {
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
   void strain_jacobian(BlockJacobian& J, bool values);
   void jacobian_pattern(BlockJacobian& J);
-  void prepare_jacobian_operator();                   // the contact operator's springs
-  void prepare_wall_springs();                        // and its touching walls
-  void jacobian_apply(const double* v, double* out);  // the contact operator: out = J v
+  void prepare_jacobian_operator();                            // the contact operator's springs
+  void prepare_wall_springs();                                 // and its touching walls
+  void jacobian_apply(const double* v, double* out);           // the contact operator: out = J v
   void weighted_jacobian_apply(const double* v, double* out);  // out = W J v
   template <bool Weighted>
   void apply_contact_operator(const double* v, double* out);
