@@ -36,23 +36,29 @@ const char* const kStabilityHelp =
 
 namespace {
 
-// The closed-form rho(B) of the infinite lattice of the specimen's type (docs/schemes.md), NaN
-// for a specimen that is not a lattice.
+// The closed-form rho(B) of the infinite lattice of the specimen's type and bonds
+// (docs/schemes.md), NaN for a specimen that is not a lattice or a bonding without one.
 double lattice_limit(const ddem::Scenario& sc, double rho) {
-  if (!sc.specimen.lattice) return std::nan("");
-  return ddem::lattice_spectral_radius(sc.specimen.lattice->type, sc.material.kn, sc.material.E_p,
+  if (!sc.specimen.lattice || !ddem::has_closed_form(ddem::lattice_bonding(sc)))
+    return std::nan("");
+  return ddem::lattice_spectral_radius(ddem::lattice_bonding(sc), sc.material.kn, sc.material.E_p,
                                        sc.material.nu_p, rho);
 }
 
 void print_lattice_limit(const ddem::Scenario& sc, double rho, double radius) {
   if (!sc.specimen.lattice) return;
-  const auto type = sc.specimen.lattice->type;
+  const ddem::LatticeBonding b = ddem::lattice_bonding(sc);
+  if (!ddem::has_closed_form(b)) {
+    std::printf("  infinite %s lattice: no closed form tabled\n",
+                ddem::lattice_description(b).c_str());
+    return;
+  }
   const double r = lattice_limit(sc, rho);
   std::printf(
       "  infinite %s lattice of the smallest radius: rho(B) = %s = %.6f (ratio %.4f), "
       "stable for k_n / (E_p rho) < %.6f\n",
-      ddem::lattice_name(type).c_str(), ddem::lattice_limit_formula(type).c_str(), r, radius / r,
-      ddem::lattice_x_limit(type, sc.material.nu_p));
+      ddem::lattice_description(b).c_str(), ddem::lattice_limit_formula(b).c_str(), r, radius / r,
+      ddem::lattice_x_limit(b, sc.material.nu_p));
 }
 
 void write_csv(const std::string& path, const std::vector<double>& row) {

@@ -18,8 +18,12 @@
 # 36 us, then keeps deforming by inertia (docs/schemes.md, "The BCC specimen between plates").
 # That does not affect the stability limit (k_t does not enter rho(B)); with
 # --set material.kt_over_kn=0.05 the specimen stays between the plates and carries the load.
+# Bonding the second neighbours as well (--set 'material.bond={enabled: true, gap_tolerance: 0.35,
+# reference: initial}', 8297 bonds) gives C11 > C12: with k_t = 0 the specimen then stays between
+# the plates and carries the load to 1.2 ms.
 # The closed-form limit of the infinite BCC lattice is
-#   k_n / (E_p rho) < (pi / 3) / max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3).
+#   k_n / (E_p rho) < (pi / 3) / max(8 (1 + nu_p) / 9, 4 (1 - 2 nu_p) / 3),
+# and with second-neighbour bonds (pi / 3) / max(1 + nu_p, 7 (1 - 2 nu_p) / 3).
 #
 # Cost: dt is about 4.6e-8 s, so time.end = 2e-4 s is about 4400 steps (1386 particles).
 title: BCC specimen between rigid plates, lagged DDEM stability (Rojek et al. 2021, Section 6.2)

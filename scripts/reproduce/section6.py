@@ -14,7 +14,8 @@ infinite lattice against the closed form (0.5%), and stable / unstable runs at 0
 the predicted limit (short runs: a mode with rho(B) = 1.03 grows by 1e16 in about 1250 steps).
 Full mode: Fig. 28 (the 9 x 9 x 20 simple-cubic cuboid of Section 5.1, k_t = 0, six nu_p) and
 Fig. 30 (the 1386-particle BCC specimen between plates, to 1.2 ms, nu_p 0.01-0.49, with the
-paper's k_t = 0 and with k_t / k_n = 0.05, which keeps the specimen between the plates).
+paper's k_t = 0, with k_t / k_n = 0.05, which keeps the specimen between the plates, and with
+k_t = 0 and bonds to the second neighbours as well, which keep it there too).
 """
 import csv
 import math
@@ -31,6 +32,7 @@ SC = "examples/simple_cubic/deformable_E2.0e11.yaml"
 BCC = "examples/stability/bcc_plates.yaml"
 MARGIN = 0.03          # runs at (1 -+ MARGIN) x the `ddem stability` limit
 TOL_EXTRAPOLATED = 0.005
+SECOND_NEIGHBOUR_BONDS = "material.bond={enabled: true, gap_tolerance: 0.35, reference: initial}"
 EXTRA = 3             # further runs each way when the first two do not bracket the limit
 
 
@@ -42,7 +44,14 @@ def factor(lattice, nu):
         return max(8 * (1 + nu) / 9, 4 * (1 - 2 * nu) / 3)
     if lattice == "face_centred_cubic":
         return max(1 + nu, 2 * (1 - 2 * nu))
+    if lattice == "body_centred_cubic_2nd":  # bonds to the second neighbours too (<100>)
+        return max(1 + nu, 7 * (1 - 2 * nu) / 3)
     raise ValueError(lattice)
+
+
+def b16_crossing(lattice):
+    """nu_p below which Eq. B16 promises more than the lattice's closed form (None: never)."""
+    return {"body_centred_cubic": 1 / 11, "body_centred_cubic_2nd": 4 / 17}.get(lattice)
 
 
 def x_closed(lattice, nu):
@@ -195,7 +204,7 @@ def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, r
                             f"x_stab = {x_stab:.4f} (closed form {closed}, "
                             f"B16 {row['x_b16']:.4f}); runs {row['runs']}; measured limit in "
                             f"({lo}, {hi})"))
-        if lattice == "body_centred_cubic" and nu < 1 / 11:
+        if b16_crossing(lattice) and nu < b16_crossing(lattice):
             below = [x for x, c in cls.items() if c == "unstable" and x < x_b16(nu)]
             checks.append(Check(f"{key} nu_p={nu:g}: Eq. B16 is no criterion for BCC",
                                 bool(below), f"unstable runs at x = {below}, below Eq. B16's "
@@ -203,6 +212,31 @@ def curve(ctx, key, lattice, scenario, nus, sets, steps_limit, results, kn=KN, r
     results["curves"][key] = {"lattice": lattice, "scenario": scenario, "sets": list(sets),
                               "steps_limit": steps_limit, "rows": rows}
     return checks
+
+
+def between_plates(ctx, key):
+    """The stable runs of a plan carry the load to their end: after the first tenth of the run
+    both plates push on the specimen at every output, equal and opposite at the end (within 1e-6
+    relative: quasi-static)."""
+    bad, count = [], 0
+    for path in sorted((ctx.out / "maps").glob(f"{key}_nu*/stability_map.csv")):
+        with open(path) as f:
+            runs = [r for r in csv.DictReader(f) if r["classification"] == "stable"]
+        for r in runs:
+            with open(path.parent / r["run_dir"] / "series.csv") as f:
+                rows = list(csv.DictReader(f))
+            count += 1
+            top = [float(x["top_plate_fz"]) for x in rows]
+            bottom = [float(x["bottom_plate_fz"]) for x in rows]
+            late = range(len(rows) // 10, len(rows))
+            loaded = all(top[k] > 0 and bottom[k] < 0 for k in late)
+            balanced = abs(top[-1] + bottom[-1]) <= 1e-6 * abs(top[-1])
+            if not (loaded and balanced):
+                bad.append(f"nu {r['nu']} x {r['x']}: top {top[-1]:.6g} N, bottom "
+                           f"{bottom[-1]:.6g} N")
+    return Check(f"{key}: every stable run stays between the plates and carries the load",
+                 count > 0 and not bad, f"{count} stable runs" + (f"; not: {bad}" if bad else
+                                                                   ", loaded to the end"))
 
 
 def plot(ctx, key, title, data):
@@ -219,7 +253,8 @@ def plot(ctx, key, title, data):
     ax.plot([x_b16(v) for v in nu], nu, "k--", label="Eq. B16 (simple cubic)")
     if lattice not in ("simple_cubic", None):
         ax.plot([x_closed(lattice, v) for v in nu], nu, "b-",
-                label="closed form, infinite BCC lattice")
+                label="closed form, infinite BCC lattice" +
+                (" (second-neighbour bonds)" if lattice.endswith("_2nd") else ""))
     rows = data["rows"]
     ax.plot([r["x_stab"] for r in rows], [r["nu_p"] for r in rows], "g-s", ms=4,
             label="ddem stability of the specimen")
@@ -233,7 +268,9 @@ def plot(ctx, key, title, data):
     ax.set_ylabel(r"$\nu_p$")
     ax.set_ylim(0, 0.5)
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
+    # The second-neighbour curve reaches the top corners, the others the right.
+    ax.legend(fontsize=7, loc="lower right" if lattice and lattice.endswith("_2nd") else
+              "upper right")
     fig.tight_layout()
     path = ctx.figures / f"section6_{key}.png"
     fig.savefig(path, dpi=90)
@@ -306,9 +343,16 @@ def run(ctx):
                   "Fig. 30: BCC 1386 particles, k_t/k_n = 0.05, to 1.2 ms"),
                  ("fig30_bcc_kt0", "body_centred_cubic", BCC, NUS,
                   ["material.kt_over_kn=0", "time.end=1.2e-3"], None,
-                  "Fig. 30: BCC 1386 particles, k_t = 0 (paper), to 1.2 ms")]
+                  "Fig. 30: BCC 1386 particles, k_t = 0 (paper), to 1.2 ms"),
+                 # Bonds to the second neighbours (0.309 rho apart) as well: C11 > C12, so the
+                 # k_t = 0 specimen stays between the plates (docs/validation.md, Fig. 30).
+                 ("fig30_bcc_2nd", "body_centred_cubic_2nd", BCC, NUS,
+                  ["material.kt_over_kn=0", "time.end=1.2e-3", SECOND_NEIGHBOUR_BONDS], None,
+                  "Fig. 30: BCC 1386 particles, second-neighbour bonds, k_t = 0, to 1.2 ms")]
     for key, lattice, scenario, nus, sets, limit, title in plans:
         checks += curve(ctx, key, lattice, scenario, nus, sets, limit, results)
+        if key == "fig30_bcc_2nd":
+            checks.append(between_plates(ctx, key))
         plot(ctx, key, title, results["curves"][key])
         write_json(ctx.out / "results.json", results)  # partial results survive
     if not ctx.quick:

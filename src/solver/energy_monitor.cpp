@@ -77,15 +77,19 @@ std::string lagged_criterion(const Scenario& sc, double rho_min) {
   std::ostringstream msg;
   msg << "the lagged DDEM scheme beyond its convergence limit (Eq. 39: the spectral radius "
          "rho(B) of its iteration matrix must be below 1): ";
-  if (sc.specimen.lattice) {
+  if (sc.specimen.lattice && has_closed_form(lattice_bonding(sc))) {
     const LatticeSpec& l = *sc.specimen.lattice;
-    const double r = lattice_spectral_radius(l.type, m.kn, m.E_p, m.nu_p, rho_min);
-    msg << "for an infinite " << lattice_name(l.type) << " lattice of radius " << rho_min
-        << " m, rho(B) = " << lattice_limit_formula(l.type) << " = " << r << ", stable for k_n / "
-        << "(E_p rho) < " << lattice_x_limit(l.type, m.nu_p) << " at nu_p = " << m.nu_p;
+    const LatticeBonding b = lattice_bonding(sc);
+    const double r = lattice_spectral_radius(b, m.kn, m.E_p, m.nu_p, rho_min);
+    msg << "for an infinite " << lattice_description(b) << " lattice of radius " << rho_min
+        << " m, rho(B) = " << lattice_limit_formula(b) << " = " << r << ", stable for k_n / "
+        << "(E_p rho) < " << lattice_x_limit(b, m.nu_p) << " at nu_p = " << m.nu_p;
     if (l.jitter > 0 || l.radius_variation > 0) msg << " (only a guide for a randomised lattice)";
     msg << "; a finite specimen stays a little below it, walls add to it: `ddem stability " << file
         << "` computes rho(B) of this one";
+  } else if (sc.specimen.lattice) {
+    msg << "no closed form is tabled for a " << lattice_description(lattice_bonding(sc))
+        << " lattice; `ddem stability " << file << "` computes its rho(B)";
   } else {
     msg << "no closed form applies to a specimen that is not a lattice (Eq. B16 holds for a "
            "simple cubic one only); `ddem stability "

@@ -136,13 +136,15 @@ namespace {
 
 constexpr double kEc1 = 3 * kKn / (kPi * kRho);  // E_p that makes c = 1
 
-double lattice_radius(const std::string& type, double nu, int n) {
+// gap_tolerance: the bonds' reach (bcc_plates.yaml's 1e-3 bonds the nearest neighbours only).
+double lattice_radius(const std::string& type, double nu, int n, double gap_tolerance) {
   const std::string counts =
       "[" + std::to_string(n) + ", " + std::to_string(n) + ", " + std::to_string(n) + "]";
   const ddem::Scenario sc = ddem::parse_scenario(
       ddem::test::source_path("examples/stability/bcc_plates.yaml"),
       {"walls=[]", "specimen.lattice.type=" + type, "specimen.lattice.counts=" + counts,
-       "material.E_p=" + exact(kEc1), "material.nu_p=" + exact(nu)});
+       "material.E_p=" + exact(kEc1), "material.nu_p=" + exact(nu),
+       "material.bond.gap_tolerance=" + exact(gap_tolerance)});
   ddem::Simulation sim(MPI_COMM_WORLD, sc);
   const auto spec = sim.lagged_spectrum(6000);
   EXPECT_TRUE(spec.converged) << type << ", nu_p = " << nu << ", n = " << n;
@@ -154,24 +156,32 @@ struct LatticeCase {
   const char* type;
   ddem::LatticeType t;
   double nu;
+  int shells = 1;               // neighbour shells bonded
+  double gap_tolerance = 1e-3;  // that bonds them (the shells' gaps: lattice_shell_gap)
 };
 class LatticeLimit : public ::testing::TestWithParam<LatticeCase> {};
 
 TEST_P(LatticeLimit, FiniteLatticesApproachTheClosedForm) {
-  const auto [type, t, nu] = GetParam();
-  const double closed = ddem::lattice_spectral_radius(t, kKn, kEc1, nu, kRho);
-  ASSERT_NEAR(closed, ddem::lattice_radius_factor(t, nu), 1e-12) << "c = 1";
-  const double small = lattice_radius(type, nu, 6), large = lattice_radius(type, nu, 10);
+  const auto [type, t, nu, shells, tolerance] = GetParam();
+  const ddem::LatticeBonding bonding{t, shells};
+  const double closed = ddem::lattice_spectral_radius(bonding, kKn, kEc1, nu, kRho);
+  ASSERT_NEAR(closed, ddem::lattice_radius_factor(bonding, nu), 1e-12) << "c = 1";
+  const double small = lattice_radius(type, nu, 6, tolerance),
+               large = lattice_radius(type, nu, 10, tolerance);
   EXPECT_LE(large, closed * (1 + 1e-5)) << "a finite lattice cannot exceed the infinite one";
   EXPECT_LT(small, large) << "more particles, fewer missing contacts per particle";
-  EXPECT_NEAR(large, closed, 0.03 * closed) << "n = 10 within 3%";
+  // Bonds reaching further lose more of their contacts at the surface (n = 10: 3.2-3.9% below).
+  const double near = shells == 1 ? 0.03 : 0.05;
+  EXPECT_NEAR(large, closed, near * closed) << "n = 10 within " << 100 * near << "%";
   const double extrapolated = (100 * large - 36 * small) / 64;  // error ~ 1 / n^2
   EXPECT_NEAR(extrapolated, closed, 0.005 * closed) << "extrapolated to n -> infinity: 0.5%";
 }
 
 // Simple cubic (Eq. B15); body-centred cubic on both sides of nu_p = 1/8, where its volumetric
 // and shear modes cross and its stable range of k_n / (E_p rho) peaks; face-centred cubic on both
-// sides of nu_p = 1/5.
+// sides of nu_p = 1/5. Bonds that reach further: body-centred cubic with its second neighbours
+// (0.309 rho apart) on both sides of nu_p = 4/17, where its modes cross, and with its third
+// (1.266 rho); simple cubic with its second (0.828 rho) on both sides of nu_p = 1/5.
 INSTANTIATE_TEST_SUITE_P(
     ClosedForm, LatticeLimit,
     ::testing::Values(
@@ -181,7 +191,12 @@ INSTANTIATE_TEST_SUITE_P(
         LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.3},
         LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.49},
         LatticeCase{"face_centred_cubic", ddem::LatticeType::face_centred_cubic, 0.01},
-        LatticeCase{"face_centred_cubic", ddem::LatticeType::face_centred_cubic, 0.3}));
+        LatticeCase{"face_centred_cubic", ddem::LatticeType::face_centred_cubic, 0.3},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.01, 2, 0.35},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.3, 2, 0.35},
+        LatticeCase{"body_centred_cubic", ddem::LatticeType::body_centred_cubic, 0.3, 3, 1.3},
+        LatticeCase{"simple_cubic", ddem::LatticeType::simple_cubic, 0.1, 2, 0.9},
+        LatticeCase{"simple_cubic", ddem::LatticeType::simple_cubic, 0.3, 2, 0.9}));
 
 // The closed form's shape: B15 for simple cubic; for BCC the limit of x = k_n / (E_p rho) peaks
 // at nu_p = 1/8 (x = pi / 3), and Eq. B16 promises more than the BCC lattice gives below
@@ -231,6 +246,39 @@ TEST(InstabilityMessage, NamesTheCriterionOfTheLattice) {
       << msg;
   EXPECT_EQ(msg.find("B16"), std::string::npos) << "Eq. B16 is no criterion for BCC: " << msg;
   EXPECT_NE(msg.find("ddem stability"), std::string::npos) << msg;
+}
+
+// With bonds to the second neighbours as well (gap_tolerance 0.35 > 0.309) the BCC lattice's
+// volumetric mode has 7 (1 - 2 nu_p) / 3: at nu_p = 0.01 and x = 0.6 the nearest-neighbour form
+// gives rho(B) = 0.75 ("stable"), the second-neighbour one 1.31 (the 6 x 6 x 6 specimen about
+// 1.2, with the plates), and the run diverges. Its message gives the second-neighbour criterion.
+TEST(InstabilityMessage, NamesTheBondsReach) {
+  const double nu = 0.01, E = kKn / (0.6 * kRho);
+  const ddem::LatticeBonding second{ddem::LatticeType::body_centred_cubic, 2};
+  ASSERT_LT(ddem::lattice_spectral_radius(ddem::LatticeType::body_centred_cubic, kKn, E, nu, kRho),
+            1.0);
+  const double closed = ddem::lattice_spectral_radius(second, kKn, E, nu, kRho);
+  ASSERT_GT(closed, 1.0);
+  const ddem::Scenario sc = ddem::parse_scenario(
+      ddem::test::source_path("examples/stability/bcc_plates.yaml"),
+      {"specimen.lattice.counts=[6, 6, 6]", "material.E_p=" + exact(E),
+       "material.nu_p=" + exact(nu), "time.end=1.0e-3",
+       "walls=[{name: bottom_plate, point: [0, 0, -1.0e-3], normal: [0, 0, 1], kn: 1.0e7, "
+       "xi_n: 1.3}, {name: top_plate, point: [0, 0, " +
+           exact(5 * 4 * kRho / std::sqrt(3.0) + kRho) +
+           "], normal: [0, 0, -1], velocity: [0, 0, -0.05], kn: 1.0e7, xi_n: 1.3}]",
+       "material.bond={enabled: true, gap_tolerance: 0.35, reference: initial}",
+       "output.directory=" + ddem::test::scratch_dir("bcc_second_unstable")});
+  ddem::Simulation sim(MPI_COMM_WORLD, sc);
+  for (int k = 0; k < 20000 && !sim.unstable(); ++k) sim.step();
+  ASSERT_TRUE(sim.unstable()) << "rho(B) > 1: the lagged run must diverge";
+  const std::string msg = sim.instability_message();
+  std::ostringstream number;
+  number << closed;
+  EXPECT_NE(msg.find("body-centred cubic (bonds to the second neighbours)"), std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("max(1 + nu_p, 7 (1 - 2 nu_p) / 3) = " + number.str()), std::string::npos)
+      << msg;
 }
 
 }  // namespace
