@@ -201,6 +201,14 @@ add_test(NAME scripts_ddem_package
 set_tests_properties(scripts_ddem_package PROPERTIES ENVIRONMENT "${DDEM_TEST_ENV}"
                      TIMEOUT 300 PROCESSORS 2 LABELS cli)
 
+# scripts/reproduce/affine.py (the Voigt stiffness of a packing's own bonds, Section 5.2 of
+# reproduce_paper.py): its bond search against brute force, an isotropic direction set against
+# the closed form, a simple-cubic lattice against its exact stiffness. Under a second.
+add_test(NAME scripts_affine
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_affine.py
+                 --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(scripts_affine PROPERTIES TIMEOUT 120 LABELS cli)
+
 # The layer rule of docs/architecture.md: no include runs back up a layer.
 add_test(NAME architecture_layers
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_layers.py

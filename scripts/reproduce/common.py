@@ -112,6 +112,18 @@ class Context:
         return result
 
 
+def pyplot(ctx, what):
+    """matplotlib.pyplot on the Agg backend, or None (logged: no `what`) without matplotlib."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        ctx.log(f"matplotlib missing: no {what}")
+        return None
+    return plt
+
+
 def file_hash(path):
     """sha256 of a file's bytes (to key cached results on the scenario text)."""
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()[:16]

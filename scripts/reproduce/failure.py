@@ -26,8 +26,9 @@ the paper's packing.
 import csv
 import hashlib
 import json
+import pathlib
 
-from .common import Check, file_hash, write_json
+from .common import Check, file_hash, pyplot, write_json
 from . import section52
 
 NAME = "failure"
@@ -57,10 +58,30 @@ def macro_summary(path):
     if not rows:
         raise RuntimeError(f"{path}: no rows")
     peak = max(rows, key=lambda r: float(r["stress_plate"]))
-    return {"bonds_broken_at_peak": int(float(peak["bonds_broken"])),
+    return {"peak_time": float(peak["time"]),
+            "bonds_broken_at_peak": int(float(peak["bonds_broken"])),
             "bonds_broken_at_end": int(float(rows[-1]["bonds_broken"])),
             "end_over_peak_stress": float(rows[-1]["stress_plate"]) / float(peak["stress_plate"]),
             "end_time": float(rows[-1]["time"])}
+
+
+QUASI_STATIC_RATIO = 0.05  # the paper's bound on kinetic / elastic energy (Section 5.1, ref. 43-44)
+
+
+def energy_ratio_summary(path, peak_time):
+    """Fig. 15: the kinetic / elastic strain energy ratio of series.csv after the initial stage
+    (the first tenth of the time up to the peak, while the plate contacts settle), up to the peak
+    and over the whole run."""
+    with open(path) as f:
+        rows = [(float(r["time"]), float(r["energy_ratio"])) for r in csv.DictReader(f)]
+    start = 0.1 * peak_time
+    to_peak = [q for t, q in rows if start <= t <= peak_time]
+    after = [q for t, q in rows if t >= start]
+    if not to_peak:
+        raise RuntimeError(f"{path}: no rows between {start:g} s and the peak at {peak_time:g} s")
+    return {"energy_ratio_max_to_peak": max(to_peak),
+            "energy_ratio_median_to_peak": sorted(to_peak)[len(to_peak) // 2],
+            "energy_ratio_max": max(after)}
 
 
 def finished(run_dir):
@@ -92,6 +113,7 @@ def run_one(ctx, label, scenario, sets, height, t_end):
                                "peak_strain_plate")}
     out["peak_displacement_mm"] = 1e3 * got["peak_strain_plate"] * height
     out.update(macro_summary(run_dir / "macro.csv"))
+    out.update(energy_ratio_summary(run_dir / "series.csv", out["peak_time"]))
     out["bonds_broken"], out["tensile_share"] = broken_bond_modes(run_dir / "broken_bonds.h5")
     out["dir"] = str(run_dir)
     return out
@@ -121,6 +143,12 @@ def checks_for(tag, runs):
                             f"end/peak {r['end_over_peak_stress']:.3f}, peak "
                             f"{r['peak_stress'] / 1e6:.1f} MPa at "
                             f"{r['peak_displacement_mm']:.3f} mm"))
+        checks.append(Check(f"{tag} {model}: quasi-static up to the peak (Fig. 15: kinetic / "
+                            f"elastic energy below {QUASI_STATIC_RATIO:g} after the first tenth)",
+                            r["energy_ratio_max_to_peak"] < QUASI_STATIC_RATIO,
+                            f"max {r['energy_ratio_max_to_peak']:.2e}, median "
+                            f"{r['energy_ratio_median_to_peak']:.2e} up to the peak; max "
+                            f"{r['energy_ratio_max']:.2e} over the whole run"))
     checks.append(Check(f"{tag}: DDEM softer than SDEM (E lower)", ddem["E"] < rigid["E"],
                         f"E {ddem['E'] / 1e9:.2f} against {rigid['E'] / 1e9:.2f} GPa"))
     ratio = ddem["peak_displacement_mm"] / rigid["peak_displacement_mm"]
@@ -129,6 +157,33 @@ def checks_for(tag, runs):
                                      f"{rigid['peak_displacement_mm']:.3f} mm: ratio {ratio:.3f} "
                                      "(paper, specimen 1: 0.55/0.40 = 1.375)"))
     return checks
+
+
+def energy_figure(ctx, short, title, runs, velocity=0.5):
+    """Fig. 15: the kinetic / elastic strain energy ratio against the plate displacement
+    (velocity x time) of both runs, the peaks marked."""
+    plt = pyplot(ctx, "energy figure")
+    if plt is None:
+        return
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for model, label, colour in (("rigid", "SDEM (rigid)", "tab:blue"),
+                                 ("ddem", "DDEM", "tab:red")):
+        with open(pathlib.Path(runs[model]["dir"]) / "series.csv") as f:
+            rows = [(float(r["time"]), float(r["energy_ratio"])) for r in csv.DictReader(f)]
+        ax.semilogy([1e3 * velocity * t for t, _ in rows], [max(q, 1e-8) for _, q in rows],
+                    color=colour, lw=0.8, label=label)
+        ax.axvline(1e3 * velocity * runs[model]["peak_time"], color=colour, ls=":", lw=0.8)
+    ax.axhline(QUASI_STATIC_RATIO, color="k", ls="--", lw=0.8, label="0.05 (quasi-static bound)")
+    ax.set_xlabel("plate displacement (mm)")
+    ax.set_ylabel("kinetic / elastic strain energy")
+    ax.set_ylim(1e-5, 1)
+    ax.set_title(f"Fig. 15: {title} (dotted: the peaks)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = ctx.figures / f"energy_{short}.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    ctx.log(f"wrote {path}")
 
 
 FIGURE_SLAB = {"s1": 5e-3, "s2": 5e-3, "quick": None}  # m; None: a tenth of the extent
@@ -174,6 +229,7 @@ def run(ctx):
                 for m, extra in MODELS.items()}
         results["quick"] = runs
         checks += checks_for("quick (D = H = 15 mm)", runs)
+        energy_figure(ctx, "quick", "quick specimen", runs)
         figure = failure_figure(ctx, "quick", "quick specimen", runs)
         if figure:
             checks.append(figure)
@@ -187,6 +243,7 @@ def run(ctx):
                 for m, extra in MODELS.items()}
         results[short] = runs
         checks += checks_for(f"specimen {short[1]}", runs)
+        energy_figure(ctx, short, f"specimen {short[1]}", runs)
         figure = failure_figure(ctx, short, f"specimen {short[1]}", runs)
         if figure:
             checks.append(figure)

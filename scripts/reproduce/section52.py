@@ -9,10 +9,14 @@ porosity, cached in ctx.out/specimens/), then scripts/micro_macro_sweep.py three
               "very high" (the sweep's default strength): no bond breaks in the elastic range.
   similarity  specimen 1, k_t/k_n 0.1, nu_p 0.05, E_p 70/7/0.7 GPa with k_n 35/3.5/0.35 MN/m and
               the bond strength 180/18/1.8 N, as in the paper (Figs. 25-26).
+  fig19       specimen 2, k_t/k_n 0.4, nu_p 0.45 (and its rigid run): the initial loading of
+              Figs. 19-20, its linear correlation, the two stresses of Eq. 55 and 42, nu settling.
   packings    rigid runs at every k_t/k_n of the main grid on packings of both specimens from
               other seeds (specimen 1: seeds 1-4, specimen 2: seeds 2-4; the same statistics):
               the scatter of SDEM against Voigt between packings, with E from Bagi's strain
-              (Eq. 43, the paper's) and from the plates' travel (Eq. 57).
+              (Eq. 43, the paper's) and from the plates' travel (Eq. 57); and each packing's
+              affine (Voigt) bound evaluated on its own bonds (affine.py), which the plates' E
+              must stay below, against Voigt's statistical formula.
 Each sweep is resumable (a finished run is never redone) and works in a directory named after
 the specimens' content, so a changed packing starts a fresh sweep instead of mixing runs.
 The failure runs of Figs. 14-18 are the failure section's (failure.py).
@@ -24,7 +28,7 @@ trends and the similarity as checks.
 import csv
 import hashlib
 
-from .common import Check, file_hash, packing_code_hash, write_json
+from .common import Check, file_hash, packing_code_hash, pyplot, write_json
 from . import table2
 
 NAME = "section52"
@@ -53,6 +57,7 @@ def data_hash(path):
 OTHER_SEEDS = {"specimen1": (2, 3, 4), "specimen2": (3, 4)}
 # SDEM against Voigt with E from the plates' travel, k_t/k_n >= 0.1 ("agree very well").
 VOIGT_TOLERANCE = 0.05
+SWEEP_GAP_TOLERANCE = 0.05  # micro_macro_sweep.py's default --gap-tolerance, which the sweeps use
 
 
 def one_specimen(ctx, label, name, extra_sets=()):
@@ -123,6 +128,77 @@ def packing_scatter(rows):
     return out
 
 
+def affine_bounds(ctx, seeds, rows):
+    """Per family and k_t/k_n: each packing's affine (Voigt) stiffness evaluated on its own bonds
+    (affine.py) against Voigt's statistical formula and against the measured E (plates and
+    Bagi). Minimum potential energy bounds the specimen's true E by the affine one."""
+    import statistics
+    import h5py
+    from . import affine
+    paths = {short: path for entries in seeds.values() for short, path, _ in entries}
+    branches = {}
+    out = {}
+    for r in rows:
+        if r["status"] != "ok" or r["model"] != "rigid":
+            continue
+        short = r["specimen"]
+        if short not in branches:
+            with h5py.File(paths[short], "r") as f:
+                x, radius = f["position"][...], f["radius"][...]
+            # The sweep's bond rule (micro_macro_sweep.py --gap-tolerance, not given here).
+            pairs = affine.bonded_pairs(x, radius, SWEEP_GAP_TOLERANCE)
+            if len(pairs) != int(float(r["contacts"])):
+                raise RuntimeError(f"{short}: {len(pairs)} bonds within the gap tolerance "
+                                   f"{SWEEP_GAP_TOLERANCE}, {r['contacts']} in its run")
+            branches[short] = x[pairs[:, 1]] - x[pairs[:, 0]]
+        kn = float(r["kn"])
+        c = affine.affine_stiffness(branches[short], kn, float(r["kt_over_kn"]) * kn,
+                                    cylinder_volume(ctx, short))
+        e_aff, nu_aff = affine.axial_constants(c)
+        family = short.split("_")[0]
+        cell = out.setdefault(family, {}).setdefault(f"{float(r['kt_over_kn']):g}",
+                                                     {"packings": {}})
+        cell["packings"][short] = {
+            "E_affine": e_aff, "nu_affine": nu_aff, "E_plates": float(r["E_plate"]),
+            "E_bagi": float(r["E"]), "voigt_E": float(r["voigt_E"]),
+            "affine_vs_voigt": e_aff / float(r["voigt_E"]) - 1,
+            "plates_vs_affine": float(r["E_plate"]) / e_aff - 1,
+            "bagi_vs_affine": float(r["E"]) / e_aff - 1}
+    for family in out.values():
+        for cell in family.values():
+            for key in ("affine_vs_voigt", "plates_vs_affine", "bagi_vs_affine"):
+                cell[key + "_mean"] = statistics.mean(v[key] for v in cell["packings"].values())
+    return out
+
+
+def cylinder_volume(ctx, short):
+    """The specimen cylinder's volume (m^3) from its Table 2 scenario."""
+    import math
+    import yaml
+    label = "specimen1" if short.startswith("s1") else "specimen2"
+    spec = yaml.safe_load((ctx.repo / "examples" / "specimens" / table2.SCENARIOS[label])
+                          .read_text())["specimen"]["packing"]["cylinder"]
+    return math.pi * spec["diameter"] ** 2 / 4 * spec["height"]
+
+
+def affine_checks(bounds):
+    checks = []
+    for family, per_kt in sorted(bounds.items()):
+        above = [f"{name} k_t/k_n {kt}: {v['plates_vs_affine']:+.2%}"
+                 for kt, cell in per_kt.items() for name, v in cell["packings"].items()
+                 if v["plates_vs_affine"] > 0]
+        checks.append(Check(f"packings {family}: E from the plates at most the affine bound of "
+                            "each packing's own bonds (minimum potential energy)", not above,
+                            "every packing and k_t/k_n below it" if not above else
+                            "above: " + ", ".join(above)))
+        shortfall = {kt: -cell["plates_vs_affine_mean"] for kt, cell in per_kt.items()}
+        kts = sorted(shortfall, key=float)
+        checks.append(Check(f"packings {family}: the non-affine relaxation is largest at k_t = 0",
+                            shortfall[kts[0]] == max(shortfall.values()),
+                            ", ".join(f"k_t/k_n {kt}: {-shortfall[kt]:+.2%}" for kt in kts)))
+    return checks
+
+
 def scatter_checks(scatter):
     checks = []
     for family, per_kt in sorted(scatter.items()):
@@ -188,6 +264,83 @@ def summarise(rows):
     return out
 
 
+PAPER_FIG19_CORRELATION = 0.999677  # the paper's linear correlation of its Fig. 19 data
+NU_SETTLED = 0.005  # Fig. 20: nu over the last third of the fit range within this of its end value
+
+
+def fig19_20(ctx, rows, out_dir):
+    """Figs. 19-20: specimen 2, DDEM, nu_p 0.45, k_t/k_n 0.4: the stress-strain curve of the
+    initial loading and its linear correlation, the two stresses (F/A, Eq. 55; the average,
+    Eq. 42) against each other, and the evolution of nu (Bagi, Eq. 56-58) to a settled value."""
+    run = next(r for r in rows if r["model"] == "ddem" and r["status"] == "ok")
+    with open(out_dir / run["run_dir"] / "macro.csv") as f:
+        macro = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    # The fit's range, as `ddem analyze` selects it: the rows up to the peak plate stress with
+    # stress_plate within 10-50% of that peak.
+    ipk = max(range(len(macro)), key=lambda k: macro[k]["stress_plate"])
+    peak = macro[ipk]["stress_plate"]
+    fit = [r for r in macro[:ipk + 1] if 0.1 * peak <= r["stress_plate"] <= 0.5 * peak]
+    if len(fit) != int(float(run["range_samples"])):
+        raise RuntimeError(f"Fig. 19: {len(fit)} samples in the fit range, the sweep's analysis "
+                           f"had {run['range_samples']}")
+    nu_end = fit[-1]["poisson"]
+    last = fit[len(fit) * 2 // 3:]
+    nu_spread = max(abs(r["poisson"] - nu_end) for r in last)
+    # F/A carries the plate's contact oscillations, the average over the particles does not:
+    # their mean difference over the range, and the largest one.
+    stress_diff = sum(r["stress_rel_diff"] for r in fit) / len(fit)
+    stress_diff_max = max(abs(r["stress_rel_diff"]) for r in fit)
+    out = {"E": float(run["E"]), "E_correlation": float(run["E_correlation"]),
+           "nu": float(run["nu"]), "nu_end_of_range": nu_end, "nu_spread_last_third": nu_spread,
+           "average_vs_plate_stress_mean_rel_diff": stress_diff,
+           "average_vs_plate_stress_max_rel_diff": stress_diff_max,
+           "paper_correlation": PAPER_FIG19_CORRELATION, "run_dir": run["run_dir"],
+           "strain_range": [fit[0]["strain_axial"], fit[-1]["strain_axial"]]}
+    checks = [
+        Check("Fig. 19: specimen 2 (DDEM, nu_p 0.45, k_t/k_n 0.4) linear in its fit range "
+              f"(correlation >= 0.999; the paper's {PAPER_FIG19_CORRELATION})",
+              out["E_correlation"] >= 0.999,
+              f"correlation {out['E_correlation']:.6f}, E {out['E'] / 1e9:.2f} GPa over "
+              f"{len(fit)} samples"),
+        Check(f"Fig. 20: nu settles (within {NU_SETTLED} of its end value over the last third of "
+              "the fit range)", nu_spread <= NU_SETTLED,
+              f"nu {nu_end:.4f} at the end, spread {nu_spread:.4f}"),
+        Check("Eq. 55 against Eq. 42: the average stress and the plate stress F/A agree within "
+              "5% on the mean over the fit range", abs(stress_diff) <= 0.05,
+              f"mean relative difference {stress_diff:+.4f}, largest {stress_diff_max:.4f} (F/A "
+              "oscillates with the plate contacts)")]
+    figure(ctx, macro, fit, out)
+    return checks, out
+
+
+def figure(ctx, macro, fit, out):
+    plt = pyplot(ctx, "Fig. 19-20 figure")
+    if plt is None:
+        return
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.8))
+    a.plot([abs(r["strain_axial"]) for r in macro], [r["stress_plate"] / 1e6 for r in macro],
+           "b-", label="F / A (Eq. 55)")
+    a.plot([abs(r["strain_axial"]) for r in macro], [r["stress_avg"] / 1e6 for r in macro], "g--",
+           label="average stress (Eq. 42)")
+    a.axvspan(abs(fit[0]["strain_axial"]), abs(fit[-1]["strain_axial"]), color="0.9",
+              label=f"fit range, correlation {out['E_correlation']:.6f}")
+    a.set_xlabel(r"axial strain $|\varepsilon_{zz}|$ (Bagi, Eq. 58)")
+    a.set_ylabel("axial stress (MPa, compression)")
+    a.legend(fontsize=7)
+    a.set_title("Fig. 19: specimen 2, DDEM, $\\nu_p$ 0.45, $k_t/k_n$ 0.4", fontsize=9)
+    b.plot([1e3 * r["time"] for r in macro], [r["poisson"] for r in macro], "k-")
+    b.axvspan(1e3 * fit[0]["time"], 1e3 * fit[-1]["time"], color="0.9")
+    b.set_xlabel("time (ms)")
+    b.set_ylabel(r"$\nu = -\varepsilon_r / \varepsilon_a$ (Eq. 56, 58)")
+    b.set_ylim(0, 0.5)
+    b.set_title(f"Fig. 20: nu settles at {out['nu_end_of_range']:.4f}", fontsize=9)
+    fig.tight_layout()
+    path = ctx.figures / "section52_fig19_20.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    ctx.log(f"wrote {path}")
+
+
 def run_sweep(ctx, tag, sweep_dir, args):
     ctx.log(f"{tag}: scripts/micro_macro_sweep.py --out {sweep_dir} (resumes finished runs)")
     proc = ctx.script("micro_macro_sweep.py", "--out", sweep_dir, "--np", ctx.np, "--jobs",
@@ -237,6 +390,16 @@ def run(ctx):
     results["similarity"] = {"summary": summarise(rows), "dir": str(sim_dir),
                              "command": "scripts/micro_macro_sweep.py --out DIR " +
                                         " ".join(sim_args)}
+    # Figs. 19-20: the initial loading of specimen 2 at nu_p 0.45, k_t/k_n 0.4.
+    f19_dir = ctx.out / f"sweep-fig19-{tag_hash}"
+    f19_args = ["--specimen", f"s2={files['s2'][0]}", "--kt", "0.4", "--nu", "0.45", "--x",
+                str(PAPER_X), "--family-x", "", "--scales", ""]
+    c, rows = run_sweep(ctx, "fig19", f19_dir, f19_args)
+    checks += c
+    c, results["fig19_20"] = fig19_20(ctx, rows, f19_dir)
+    checks += c
+    results["fig19_20"]["command"] = ("scripts/micro_macro_sweep.py --out DIR " +
+                                      " ".join(f19_args))
     # Several packings of each specimen, rigid only: how much of SDEM against Voigt is the
     # particular packing, and how much the strain measure.
     seeds = seed_files(ctx, files)
@@ -252,7 +415,9 @@ def run(ctx):
     checks += c
     scatter = packing_scatter(rows)
     checks += scatter_checks(scatter)
-    results["packings"] = {"scatter": scatter, "dir": str(pack_dir),
+    bounds = affine_bounds(ctx, seeds, rows)
+    checks += affine_checks(bounds)
+    results["packings"] = {"scatter": scatter, "affine": bounds, "dir": str(pack_dir),
                            "command": "scripts/micro_macro_sweep.py --out DIR " +
                                       " ".join(pack_args)}
     # SDEM against Voigt per k_t/k_n (Figs. 21-22: "agree very well" in the paper).

@@ -20,7 +20,7 @@ k_t = 0 and bonds to the second neighbours as well, which keep it there too).
 import csv
 import math
 
-from .common import Check, file_hash, packing_code_hash, write_json
+from .common import Check, file_hash, packing_code_hash, pyplot, write_json
 
 NAME = "section6"
 TITLE = "Section 6, Appendix B: stability of the lagged scheme"
@@ -240,12 +240,8 @@ def between_plates(ctx, key):
 
 
 def plot(ctx, key, title, data):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        ctx.log("matplotlib missing: no figure")
+    plt = pyplot(ctx, "figure")
+    if plt is None:
         return
     lattice = data["lattice"]
     fig, ax = plt.subplots(figsize=(6, 4.5))

@@ -217,12 +217,11 @@ TEST(LatticeLimit, ShapeOfTheBodyCentredLimit) {
   EXPECT_GT(x_bcc(1.0 / 11 + 1e-3), x_b16(1.0 / 11 + 1e-3));
 }
 
-// The message of a diverging BCC run names the BCC criterion, not Eq. B16: at nu_p = 0.01 and
-// x = k_n / (E_p rho) = 0.9, Eq. B16 gives 0.868 (< 1, "stable") while the BCC lattice has
-// rho(B) = 1.12 (the 6 x 6 x 6 specimen 1.06): the lagged run diverges.
-TEST(InstabilityMessage, NamesTheCriterionOfTheLattice) {
-  const double nu = 0.01, E = kKn / (0.9 * kRho);
-  ASSERT_LT(b15(E, nu), 1.0);
+// A 6 x 6 x 6 BCC specimen between the plates of bcc_plates.yaml with the given E_p, nu_p and
+// bonds, run until it diverges (at most 20,000 steps): its instability message, empty if it did
+// not diverge.
+std::string diverging_bcc_message(double E, double nu, const std::string& bonds,
+                                  const std::string& dir) {
   const ddem::Scenario sc = ddem::parse_scenario(
       ddem::test::source_path("examples/stability/bcc_plates.yaml"),
       {"specimen.lattice.counts=[6, 6, 6]", "material.E_p=" + exact(E),
@@ -231,11 +230,21 @@ TEST(InstabilityMessage, NamesTheCriterionOfTheLattice) {
        "xi_n: 1.3}, {name: top_plate, point: [0, 0, " +
            exact(5 * 4 * kRho / std::sqrt(3.0) + kRho) +
            "], normal: [0, 0, -1], velocity: [0, 0, -0.05], kn: 1.0e7, xi_n: 1.3}]",
-       "output.directory=" + ddem::test::scratch_dir("bcc_unstable")});
+       "material.bond=" + bonds, "output.directory=" + ddem::test::scratch_dir(dir)});
   ddem::Simulation sim(MPI_COMM_WORLD, sc);
   for (int k = 0; k < 20000 && !sim.unstable(); ++k) sim.step();
-  ASSERT_TRUE(sim.unstable()) << "rho(B) > 1: the lagged run must diverge";
-  const std::string msg = sim.instability_message();
+  return sim.unstable() ? sim.instability_message() : std::string();
+}
+
+// The message of a diverging BCC run names the BCC criterion, not Eq. B16: at nu_p = 0.01 and
+// x = k_n / (E_p rho) = 0.9, Eq. B16 gives 0.868 (< 1, "stable") while the BCC lattice has
+// rho(B) = 1.12 (the 6 x 6 x 6 specimen 1.06): the lagged run diverges.
+TEST(InstabilityMessage, NamesTheCriterionOfTheLattice) {
+  const double nu = 0.01, E = kKn / (0.9 * kRho);
+  ASSERT_LT(b15(E, nu), 1.0);
+  const std::string msg =
+      diverging_bcc_message(E, nu, "{enabled: true, gap_tolerance: 1.0e-3}", "bcc_unstable");
+  ASSERT_FALSE(msg.empty()) << "rho(B) > 1: the lagged run must diverge";
   const double closed =
       ddem::lattice_spectral_radius(ddem::LatticeType::body_centred_cubic, kKn, E, nu, kRho);
   std::ostringstream number;
@@ -259,20 +268,9 @@ TEST(InstabilityMessage, NamesTheBondsReach) {
             1.0);
   const double closed = ddem::lattice_spectral_radius(second, kKn, E, nu, kRho);
   ASSERT_GT(closed, 1.0);
-  const ddem::Scenario sc = ddem::parse_scenario(
-      ddem::test::source_path("examples/stability/bcc_plates.yaml"),
-      {"specimen.lattice.counts=[6, 6, 6]", "material.E_p=" + exact(E),
-       "material.nu_p=" + exact(nu), "time.end=1.0e-3",
-       "walls=[{name: bottom_plate, point: [0, 0, -1.0e-3], normal: [0, 0, 1], kn: 1.0e7, "
-       "xi_n: 1.3}, {name: top_plate, point: [0, 0, " +
-           exact(5 * 4 * kRho / std::sqrt(3.0) + kRho) +
-           "], normal: [0, 0, -1], velocity: [0, 0, -0.05], kn: 1.0e7, xi_n: 1.3}]",
-       "material.bond={enabled: true, gap_tolerance: 0.35, reference: initial}",
-       "output.directory=" + ddem::test::scratch_dir("bcc_second_unstable")});
-  ddem::Simulation sim(MPI_COMM_WORLD, sc);
-  for (int k = 0; k < 20000 && !sim.unstable(); ++k) sim.step();
-  ASSERT_TRUE(sim.unstable()) << "rho(B) > 1: the lagged run must diverge";
-  const std::string msg = sim.instability_message();
+  const std::string msg = diverging_bcc_message(
+      E, nu, "{enabled: true, gap_tolerance: 0.35, reference: initial}", "bcc_second_unstable");
+  ASSERT_FALSE(msg.empty()) << "rho(B) > 1: the lagged run must diverge";
   std::ostringstream number;
   number << closed;
   EXPECT_NE(msg.find("body-centred cubic (bonds to the second neighbours)"), std::string::npos)
