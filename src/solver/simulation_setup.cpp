@@ -184,11 +184,12 @@ void Simulation::take_slice(const SpecimenSlice& slice, const CheckpointData* re
   rho_max_ = extremes[0];
   rho_min_ = -extremes[1];
   skin_ = sc_.neighbor.skin * rho_min_;
-  // Bonds are made among the candidate pairs only, and a bonded pair must stay a candidate: the
-  // search distance (rho_i + rho_j)(1 + margin) + skin has to reach every gap up to
-  // gap_tolerance (rho_i + rho_j) / 2, the widest at the two largest radii. A tolerance beyond
-  // the skin (second neighbours, wide gaps in a polydisperse packing) raises the skin, said at
-  // the start of the run, instead of leaving those pairs unbonded.
+  // Bonds are made among the candidate pairs only, and the ghost layer, as deep as the search
+  // distance, must hold every bonded partner: the search distance (rho_i + rho_j)(1 + margin) +
+  // skin has to reach every gap up to gap_tolerance (rho_i + rho_j) / 2, the widest at the two
+  // largest radii. A tolerance beyond the skin (second neighbours, wide gaps in a polydisperse
+  // packing) raises the skin, said at the start of the run, instead of leaving those pairs
+  // unbonded.
   if (sc_.material.bond.enabled) {
     const double margin = sc_.material.deformable ? sc_.neighbor.strain_margin : 0.0;
     const double reach = rho_max_ * (sc_.material.bond.gap_tolerance - 2 * margin);
