@@ -47,7 +47,7 @@ REQUIRED = [
     "garbage_value_clipped",
     # run-start checks name file:line: key; the candidate-pair cap
     "set_ids_out_of_range", "probe_id_out_of_range", "candidate_pairs_over_cap",
-    "macro_walls_not_facing",
+    "macro_walls_not_facing", "bond_tolerance_too_wide",
 ]
 
 
