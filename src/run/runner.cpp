@@ -576,6 +576,11 @@ int ScenarioRun::report_interruption() const {
       std::fprintf(stderr, "ddem: output up to step %lld kept in %s%s\n",
                    static_cast<long long>(last_.step), dir_.c_str(),
                    checkpoints_ > 0 || restart_ ? "; the last checkpoint is of a good state" : "");
+      // The message's `ddem stability FILE` is the file without this run's --set overrides.
+      std::fprintf(stderr,
+                   "ddem: this run's scenario with its overrides: %s/scenario.resolved.yaml "
+                   "(ddem stability reads it)\n",
+                   dir_.c_str());
     }
     return 3;
   }
