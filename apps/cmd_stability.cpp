@@ -39,10 +39,10 @@ namespace {
 // The closed-form rho(B) of the infinite lattice of the specimen's type and bonds
 // (docs/schemes.md), NaN for a specimen that is not a lattice or a bonding without one.
 double lattice_limit(const ddem::Scenario& sc, double rho) {
-  if (!sc.specimen.lattice || !ddem::has_closed_form(ddem::lattice_bonding(sc)))
-    return std::nan("");
-  return ddem::lattice_spectral_radius(ddem::lattice_bonding(sc), sc.material.kn, sc.material.E_p,
-                                       sc.material.nu_p, rho);
+  if (!sc.specimen.lattice) return std::nan("");
+  const ddem::LatticeBonding b = ddem::lattice_bonding(sc);
+  if (!ddem::has_closed_form(b)) return std::nan("");
+  return ddem::lattice_spectral_radius(b, sc.material.kn, sc.material.E_p, sc.material.nu_p, rho);
 }
 
 void print_lattice_limit(const ddem::Scenario& sc, double rho, double radius) {

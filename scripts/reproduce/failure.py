@@ -26,7 +26,8 @@ the paper's packing.
 import csv
 import hashlib
 import json
-import pathlib
+
+from ddem import Run
 
 from .common import Check, file_hash, pyplot, write_json
 from . import section52
@@ -68,20 +69,28 @@ def macro_summary(path):
 QUASI_STATIC_RATIO = 0.05  # the paper's bound on kinetic / elastic energy (Section 5.1, ref. 43-44)
 
 
-def energy_ratio_summary(path, peak_time):
-    """Fig. 15: the kinetic / elastic strain energy ratio of series.csv after the initial stage
-    (the first tenth of the time up to the peak, while the plate contacts settle), up to the peak
-    and over the whole run."""
-    with open(path) as f:
-        rows = [(float(r["time"]), float(r["energy_ratio"])) for r in csv.DictReader(f)]
+def energy_ratio(run_dir):
+    """[(time in s, kinetic / elastic strain energy)] of the run's series.csv."""
+    series = Run(run_dir).series
+    if series is None:
+        raise RuntimeError(f"{run_dir}: no series.csv")
+    return list(zip(series["time"], series["energy_ratio"]))
+
+
+def energy_ratio_summary(run_dir, peak_time):
+    """Fig. 15: the kinetic / elastic strain energy ratio after the initial stage (the first
+    tenth of the time up to the peak, while the plate contacts settle), up to the peak and over
+    the whole run."""
+    rows = energy_ratio(run_dir)
     start = 0.1 * peak_time
     to_peak = [q for t, q in rows if start <= t <= peak_time]
     after = [q for t, q in rows if t >= start]
     if not to_peak:
-        raise RuntimeError(f"{path}: no rows between {start:g} s and the peak at {peak_time:g} s")
-    return {"energy_ratio_max_to_peak": max(to_peak),
-            "energy_ratio_median_to_peak": sorted(to_peak)[len(to_peak) // 2],
-            "energy_ratio_max": max(after)}
+        raise RuntimeError(f"{run_dir}: no rows between {start:g} s and the peak at "
+                           f"{peak_time:g} s")
+    return {"energy_ratio_max_to_peak": float(max(to_peak)),
+            "energy_ratio_median_to_peak": float(sorted(to_peak)[len(to_peak) // 2]),
+            "energy_ratio_max": float(max(after))}
 
 
 def finished(run_dir):
@@ -113,7 +122,7 @@ def run_one(ctx, label, scenario, sets, height, t_end):
                                "peak_strain_plate")}
     out["peak_displacement_mm"] = 1e3 * got["peak_strain_plate"] * height
     out.update(macro_summary(run_dir / "macro.csv"))
-    out.update(energy_ratio_summary(run_dir / "series.csv", out["peak_time"]))
+    out.update(energy_ratio_summary(run_dir, out["peak_time"]))
     out["bonds_broken"], out["tensile_share"] = broken_bond_modes(run_dir / "broken_bonds.h5")
     out["dir"] = str(run_dir)
     return out
@@ -168,8 +177,7 @@ def energy_figure(ctx, short, title, runs, velocity=0.5):
     fig, ax = plt.subplots(figsize=(6, 4))
     for model, label, colour in (("rigid", "SDEM (rigid)", "tab:blue"),
                                  ("ddem", "DDEM", "tab:red")):
-        with open(pathlib.Path(runs[model]["dir"]) / "series.csv") as f:
-            rows = [(float(r["time"]), float(r["energy_ratio"])) for r in csv.DictReader(f)]
+        rows = energy_ratio(runs[model]["dir"])
         ax.semilogy([1e3 * velocity * t for t, _ in rows], [max(q, 1e-8) for _, q in rows],
                     color=colour, lw=0.8, label=label)
         ax.axvline(1e3 * velocity * runs[model]["peak_time"], color=colour, ls=":", lw=0.8)
@@ -197,7 +205,6 @@ def failure_figure(ctx, short, title, runs):
     except ImportError:
         ctx.log("matplotlib missing: no failure figure")
         return None
-    from ddem import Run
     import plot_failure
     logs = [Run(runs[m]["dir"]).broken_bonds for m in MODELS]
     path = ctx.figures / f"failure_{short}.png"

@@ -28,6 +28,8 @@ trends and the similarity as checks.
 import csv
 import hashlib
 
+from ddem import Run
+
 from .common import Check, file_hash, packing_code_hash, pyplot, write_json
 from . import table2
 
@@ -273,8 +275,10 @@ def fig19_20(ctx, rows, out_dir):
     initial loading and its linear correlation, the two stresses (F/A, Eq. 55; the average,
     Eq. 42) against each other, and the evolution of nu (Bagi, Eq. 56-58) to a settled value."""
     run = next(r for r in rows if r["model"] == "ddem" and r["status"] == "ok")
-    with open(out_dir / run["run_dir"] / "macro.csv") as f:
-        macro = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    table = Run(out_dir / run["run_dir"]).macro
+    if table is None:
+        raise RuntimeError(f"{out_dir / run['run_dir']}: no macro.csv")
+    macro = table.rows()
     # The fit's range, as `ddem analyze` selects it: the rows up to the peak plate stress with
     # stress_plate within 10-50% of that peak.
     ipk = max(range(len(macro)), key=lambda k: macro[k]["stress_plate"])

@@ -20,6 +20,8 @@ k_t = 0 and bonds to the second neighbours as well, which keep it there too).
 import csv
 import math
 
+from ddem import Run
+
 from .common import Check, file_hash, packing_code_hash, pyplot, write_json
 
 NAME = "section6"
@@ -223,12 +225,12 @@ def between_plates(ctx, key):
         with open(path) as f:
             runs = [r for r in csv.DictReader(f) if r["classification"] == "stable"]
         for r in runs:
-            with open(path.parent / r["run_dir"] / "series.csv") as f:
-                rows = list(csv.DictReader(f))
+            series = Run(path.parent / r["run_dir"]).series
+            if series is None:
+                raise RuntimeError(f"{path.parent / r['run_dir']}: no series.csv")
             count += 1
-            top = [float(x["top_plate_fz"]) for x in rows]
-            bottom = [float(x["bottom_plate_fz"]) for x in rows]
-            late = range(len(rows) // 10, len(rows))
+            top, bottom = series["top_plate_fz"], series["bottom_plate_fz"]
+            late = range(len(series) // 10, len(series))
             loaded = all(top[k] > 0 and bottom[k] < 0 for k in late)
             balanced = abs(top[-1] + bottom[-1]) <= 1e-6 * abs(top[-1])
             if not (loaded and balanced):

@@ -425,12 +425,12 @@ void ScenarioRun::print_start() const {
                   sc_.material.deformable ? "deformable (DDEM)" : "rigid (standard DEM)",
                   prov_.scheme.c_str());
       if (size_ > 1) print_partition(sim_.partition_history().front(), true);
-      const double asked = sc_.neighbor.skin * sim_.min_radius();
-      if (sim_.neighbor_skin() > asked)
+      if (sim_.neighbor_skin_raised())
         std::printf(
             "  neighbour skin %.4g m (neighbor.skin %g of the smallest radius: %.4g m) "
             "to reach every pair within bond.gap_tolerance %g\n",
-            sim_.neighbor_skin(), sc_.neighbor.skin, asked, sc_.material.bond.gap_tolerance);
+            sim_.neighbor_skin(), sc_.neighbor.skin, sc_.neighbor.skin * sim_.min_radius(),
+            sc_.material.bond.gap_tolerance);
       std::printf("  dt %.4g s (critical estimate %.4g s), %lld steps to t = %g s; setup %.2f s\n",
                   sim_.dt(), sim_.critical_dt(), static_cast<long long>(n_steps_), sc_.time.end,
                   setup_seconds_);

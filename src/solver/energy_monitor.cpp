@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -77,9 +78,11 @@ std::string lagged_criterion(const Scenario& sc, double rho_min) {
   std::ostringstream msg;
   msg << "the lagged DDEM scheme beyond its convergence limit (Eq. 39: the spectral radius "
          "rho(B) of its iteration matrix must be below 1): ";
-  if (sc.specimen.lattice && has_closed_form(lattice_bonding(sc))) {
+  const std::optional<LatticeBonding> bonding =
+      sc.specimen.lattice ? std::optional(lattice_bonding(sc)) : std::nullopt;
+  if (bonding && has_closed_form(*bonding)) {
     const LatticeSpec& l = *sc.specimen.lattice;
-    const LatticeBonding b = lattice_bonding(sc);
+    const LatticeBonding& b = *bonding;
     const double r = lattice_spectral_radius(b, m.kn, m.E_p, m.nu_p, rho_min);
     msg << "for an infinite " << lattice_description(b) << " lattice of radius " << rho_min
         << " m, rho(B) = " << lattice_limit_formula(b) << " = " << r << ", stable for k_n / "
@@ -87,8 +90,8 @@ std::string lagged_criterion(const Scenario& sc, double rho_min) {
     if (l.jitter > 0 || l.radius_variation > 0) msg << " (only a guide for a randomised lattice)";
     msg << "; a finite specimen stays a little below it, walls add to it: `ddem stability " << file
         << "` computes rho(B) of this one";
-  } else if (sc.specimen.lattice) {
-    msg << "no closed form is tabled for a " << lattice_description(lattice_bonding(sc))
+  } else if (bonding) {
+    msg << "no closed form is tabled for a " << lattice_description(*bonding)
         << " lattice; `ddem stability " << file << "` computes its rho(B)";
   } else {
     msg << "no closed form applies to a specimen that is not a lattice (Eq. B16 holds for a "

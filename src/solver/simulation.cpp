@@ -192,7 +192,7 @@ std::vector<CandidatePair> Simulation::candidate_pairs(double margin) const {
         << ", expected at most that (particles piled on each other, or radii far apart with a "
            "large skin?); raise neighbor.max_pairs_per_particle if the specimen is right "
            "(docs/scenario.md, \"Limits\")";
-    if (skin_ > sc_.neighbor.skin * rho_min_)
+    if (neighbor_skin_raised())
       msg << "; the skin is " << skin_ << " m, raised from neighbor.skin to reach key "
           << "'material.bond.gap_tolerance' " << sc_.material.bond.gap_tolerance
           << " (pairs up to that gap are bonded): a smaller tolerance keeps the list short";

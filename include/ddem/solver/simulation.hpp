@@ -213,6 +213,8 @@ class Simulation {
   /// The Verlet skin of the neighbour search, m: neighbor.skin times the smallest radius, or
   /// more where bond.gap_tolerance needs it (every pair it bonds is a candidate pair).
   double neighbor_skin() const { return skin_; }
+  /// Whether bond.gap_tolerance raised the skin above neighbor.skin times the smallest radius.
+  bool neighbor_skin_raised() const { return skin_ > sc_.neighbor.skin * rho_min_; }
   const PhaseTimes& times() const { return times_; }
   const PartitionReport& partition_report() const { return rebalancer_.current(); }
   std::int64_t rebuild_count() const { return rebuilds_; }
