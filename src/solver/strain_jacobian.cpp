@@ -188,6 +188,7 @@ void Simulation::prepare_jacobian_operator() {
   op.of.clear();
   op.coef.resize(p_.n_owned);
   op.volume.resize(p_.n_owned);
+  op.inverse_volume.resize(p_.n_owned);
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     for (auto e = adj.offset[i]; e < adj.offset[i + 1]; ++e)
       if (const std::int32_t sk = op.spring_of_contact[adj.contact[e]]; sk >= 0)
@@ -195,6 +196,7 @@ void Simulation::prepare_jacobian_operator() {
     op.offset[i + 1] = static_cast<std::uint32_t>(op.of.size());
     op.coef[i] = p_.radius[i] / sphere_volume(p_.radius[i]) * kn;
     op.volume[i] = sphere_volume(p_.radius[i]);
+    op.inverse_volume[i] = 1.0 / op.volume[i];
   }
   op.s.resize(op.springs.size());
   prepare_wall_springs();
@@ -221,17 +223,18 @@ void Simulation::jacobian_apply(const double* v, double* out) {
   apply_contact_operator<false>(v, out);
 }
 
-void Simulation::weighted_jacobian_apply(const double* v, double* out) {
-  apply_contact_operator<true>(v, out);
+double Simulation::weighted_jacobian_apply(const double* v, double* out) {
+  return apply_contact_operator<true>(v, out);
 }
 
 template <bool Weighted>
-void Simulation::apply_contact_operator(const double* v, double* out) {
+double Simulation::apply_contact_operator(const double* v, double* out) {
   // out = J v = v + D:T_a, T_a = (rho_a / V_a) k_n sum over the springs of particle a of
   // s (n n), s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never
   // stored. D:T = ((1 + nu) T - nu tr(T) I) / E_p for the isotropic particles (Eq. 25). First
   // s per spring, then each owned particle sums its springs (no scattered updates).
-  // Weighted: out = W J v = V_a T D^-1 v_a + V_a T T_a (strain_weight), in the same loop.
+  // Weighted: out = W J v = V_a T D^-1 v_a + V_a T T_a (strain_weight), in the same loop, and
+  // the local v.out returned (the fused CG's inner product; after the walls' terms if any).
   const std::size_t n_owned = p_.n_owned, n_all = p_.size();
   const double* w = v;
   if (n_all > n_owned) {  // ghost entries of v from their owners
@@ -261,6 +264,7 @@ void Simulation::apply_contact_operator(const double* v, double* out) {
     for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
     for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
   };
+  double dot = 0.0;
   for (std::size_t r = 0; r < n_owned; ++r) {
     double t[6] = {0, 0, 0, 0, 0, 0};
     for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
@@ -276,6 +280,8 @@ void Simulation::apply_contact_operator(const double* v, double* out) {
     if constexpr (Weighted) {
       weigh(x, op.volume[r], elasticity, o);
       add_t(o, t, op.volume[r]);
+      dot += ((x[0] * o[0] + x[1] * o[1]) + (x[2] * o[2] + x[3] * o[3])) +
+             (x[4] * o[4] + x[5] * o[5]);
     } else {
       for (int m = 0; m < 6; ++m) o[m] = x[m];
       add_d(o, t);
@@ -290,6 +296,58 @@ void Simulation::apply_contact_operator(const double* v, double* out) {
     else
       add_d(out + 6 * sp.i, t);
   }
+  if (!Weighted) return 0.0;
+  if (!op.walls.empty()) {  // the walls' terms came after the sums
+    dot = 0.0;
+    for (std::size_t k = 0; k < 6 * n_owned; ++k) dot += v[k] * out[k];
+  }
+  return dot;
+}
+
+namespace {
+
+// weighted_cg_update's loop, with the optional updates decided outside it.
+template <bool UpdateR, bool UpdateX>
+void cg_update_loop(std::size_t n, double alpha, const double* __restrict p,
+                    const double* __restrict q, double* __restrict x, double* __restrict r,
+                    double* __restrict z, const double* __restrict inverse_volume, double a,
+                    double b, double* sums) {
+  double rz = 0.0, zz = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double* ri = r + 6 * i;
+    if constexpr (UpdateR)
+      for (int m = 0; m < 6; ++m) ri[m] -= alpha * q[6 * i + m];
+    if constexpr (UpdateX)
+      for (int m = 0; m < 6; ++m) x[6 * i + m] += alpha * p[6 * i + m];
+    // W^-1 r: the compliance over the volume, D:s = a s - b tr(s) I, shear halved (T^-1).
+    const double c = inverse_volume[i], trace = b * (ri[0] + ri[1] + ri[2]);
+    double* zi = z + 6 * i;
+    for (int m = 0; m < 3; ++m) zi[m] = c * (a * ri[m] - trace);
+    for (int m = 3; m < 6; ++m) zi[m] = c * (0.5 * a * ri[m]);
+    rz += ((ri[0] * zi[0] + ri[1] * zi[1]) + (ri[2] * zi[2] + ri[3] * zi[3])) +
+          (ri[4] * zi[4] + ri[5] * zi[5]);
+    zz += ((zi[0] * zi[0] + zi[1] * zi[1]) + (zi[2] * zi[2] + zi[3] * zi[3])) +
+          (zi[4] * zi[4] + zi[5] * zi[5]);
+  }
+  sums[0] += rz;
+  sums[1] += zz;
+}
+
+}  // namespace
+
+void Simulation::weighted_cg_update(double alpha, const double* p, const double* q, double* x,
+                                    double* r, double* z, double* sums) const {
+  // strain_weight's W^-1 on the updated r, in the same pass as the updates and both inner
+  // products. D of Eq. 25 for the isotropic particles: ((1 + nu) s - nu tr(s) I) / E_p.
+  const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
+  const double* iv = jacobian_op_.inverse_volume.data();
+  const std::size_t n = p_.n_owned;
+  if (q && x)
+    cg_update_loop<true, true>(n, alpha, p, q, x, r, z, iv, a, b, sums);
+  else if (q)
+    cg_update_loop<true, false>(n, alpha, p, q, x, r, z, iv, a, b, sums);
+  else
+    cg_update_loop<false, false>(n, alpha, p, q, x, r, z, iv, a, b, sums);
 }
 
 void Simulation::strain_weight(const double* in, double* out, bool inverse) const {
@@ -334,7 +392,7 @@ void Simulation::guess_strains(std::vector<double>& eps) const {
   }
 }
 
-void Simulation::remember_strains(const std::vector<double>& eps) {
+void Simulation::remember_strains(std::vector<double>& eps) {
   // A migration reorders the owned particles: the history restarts.
   const bool same = history_gid_.size() == p_.n_owned &&
                     std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
@@ -345,9 +403,10 @@ void Simulation::remember_strains(const std::vector<double>& eps) {
   const std::size_t keep =
       static_cast<std::size_t>(std::max(solver_->extrapolation_order(), 0)) + 1;
   if (strain_history_.size() < keep) strain_history_.emplace_back();
-  // The oldest buffer becomes the newest: no allocation once the history is full.
+  // The oldest buffer becomes the newest and trades places with eps: no copy, and no
+  // allocation once the history is full (eps is refilled at the next solve).
   std::rotate(strain_history_.rbegin(), strain_history_.rbegin() + 1, strain_history_.rend());
-  strain_history_.front() = eps;
+  strain_history_.front().swap(eps);
 }
 
 }  // namespace ddem

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "ddem/io/scenario.hpp"
+#include "solver/fused_cg.hpp"
 
 namespace ddem {
 
@@ -112,6 +113,8 @@ struct StrainSolver::Impl {
   // The affine solves by CG on W J dx = -W F (option -affine_cg, contact operator, no Krylov
   // method or preconditioner chosen by the user): `weighted` is W J, the preconditioner W^-1.
   bool symmetric = false;
+  // With `symmetric`: CG in ddem's fused kernels (KSP type ddemcg; option -affine_fused_cg).
+  bool fused = false;
   Mat weighted = nullptr;
   const Weight* weight_fn = nullptr;
   const Operator* weighted_fn = nullptr;
@@ -132,7 +135,8 @@ struct StrainSolver::Impl {
   int jacobian_lag = 10;
   int solves_since_assembly = 1 << 30;
   bool last_needed_more = false;
-  Vec reference = nullptr, work = nullptr;  // the previous step's strains; scratch
+  // The previous step's strains (the caller's array, placed for the solve); scratch.
+  Vec reference = nullptr, work = nullptr, image = nullptr;
   bool have_reference = false;
   double target = 0;  // this solve's residual norm to reach
   int evals = 0;
@@ -391,10 +395,10 @@ struct StrainSolver::Impl {
       Vec f = nullptr;
       PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
       PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
-      PetscCall(MatMult(A, work, reference));         // the operator: the Jacobian itself
-      PetscCall(VecAXPY(reference, 1.0, f));          // F(x0) + J (eps_prev - x0)
-      if (weighted_system) PetscCall(apply_weight(reference, true));  // W F back to F
-      PetscCall(VecNorm(reference, NORM_2, &ref));
+      PetscCall(MatMult(A, work, image));             // the operator: the Jacobian itself
+      PetscCall(VecAXPY(image, 1.0, f));              // F(x0) + J (eps_prev - x0)
+      if (weighted_system) PetscCall(apply_weight(image, true));  // W F back to F
+      PetscCall(VecNorm(image, NORM_2, &ref));
       ref = std::max(ref, fnorm0);
     }
     target = std::max(atol, rtol * ref);
@@ -411,9 +415,8 @@ struct StrainSolver::Impl {
   // One linear solve to the nonlinear target (the map is affine, so its residual is F(x1)),
   // with F(x1) checked now and then and first on every new contact set. Returns true when the
   // check finds the map not affine after all: Newton must finish the step (and does every later
-  // one); reload_reference restores the previous strains that set_target overwrote.
-  template <class Reload>
-  bool solve_affine(StrainSolver::Result& res, const Reload& reload_reference) {
+  // one).
+  bool solve_affine(StrainSolver::Result& res) {
     check(SNESSolve(linear, nullptr, x), "SNESSolve");
     SNESConvergedReason reason;
     check(SNESGetConvergedReason(linear, &reason), "SNESGetConvergedReason");
@@ -446,7 +449,6 @@ struct StrainSolver::Impl {
     res.residual_norm = static_cast<double>(fnorm);
     if (fnorm <= 2.0 * linear_target) return false;
     linear_failed = true;  // a law the caller's affine test does not know of
-    if (have_reference) reload_reference();
     assemble(snes);
     return true;
   }
@@ -474,6 +476,7 @@ struct StrainSolver::Impl {
   void destroy() {
     if (reference) VecDestroy(&reference);
     if (work) VecDestroy(&work);
+    if (image) VecDestroy(&image);
     if (jacobian) MatDestroy(&jacobian);
     if (op) MatDestroy(&op);
     if (weighted) MatDestroy(&weighted);
@@ -529,6 +532,11 @@ struct StrainSolver::Impl {
       check(KSPGetType(ksp, &ksp_type), "KSPGetType");
       if (shell && needs_transpose(ksp_type))
         throw unusable_krylov("-" + prefix + "ksp_type " + ksp_type);
+      if (is_one_of(ksp_type, {kFusedCgType}))
+        throw InputError("PETSc option -" + prefix + "ksp_type " + ksp_type +
+                         ": ddem's fused CG runs only where ddem chooses it (the affine steps, "
+                         "without -" + prefix + "ksp_type); use gmres, fgmres, lgmres, bcgs, "
+                         "tfqmr or gcr, or leave the option out");
       if (assembled) probe_setup(ksp);
     } catch (...) {
       SNESDestroy(&probe);
@@ -585,6 +593,7 @@ struct StrainSolver::Impl {
             "SNESSetJacobian");
       check(VecDuplicate(x, &reference), "VecDuplicate");
       check(VecDuplicate(x, &work), "VecDuplicate");
+      check(VecDuplicate(x, &image), "VecDuplicate");
       check(SNESSetConvergenceTest(snes, &Impl::converged_test, this, nullptr),
             "SNESSetConvergenceTest");
       // Inexact Newton: loose linear solves while far from the solution, tight near it.
@@ -649,10 +658,11 @@ struct StrainSolver::Impl {
       PetscCall(KSPGuessFischerSetModel(guess, 3, 6));
     }
     PC pc = nullptr;
-    PetscCall(KSPSetType(ksp, KSPCG));
+    PetscCall(KSPSetType(ksp, fused ? kFusedCgType : KSPCG));
     PetscCall(KSPSetPCSide(ksp, PC_LEFT));
     PetscCall(KSPSetNormType(ksp, KSP_NORM_PRECONDITIONED));
     PetscCall(KSPGetPC(ksp, &pc));
+    if (fused) return PCSetType(pc, PCNONE);  // W^-1 is applied in the update kernel
     PetscCall(PCSetType(pc, PCSHELL));
     PetscCall(PCShellSetContext(pc, this));
     PetscCall(PCShellSetApply(pc, &Impl::weight_inverse_pc));
@@ -729,6 +739,9 @@ void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mod
   const bool user_linear = any_given(pre, {"-ksp_type", "-pc_type"});
   const bool cg = bool_option(pre, "-affine_cg", true);  // read (and checked) in every mode
   impl_->symmetric = impl_->linear_allowed && impl_->shell && !user_linear && cg;
+  const bool fused = bool_option(pre, "-affine_fused_cg", true);  // read in every mode too
+  impl_->fused = impl_->symmetric && fused;
+  check(register_fused_cg(), "registering the fused CG");  // known, so that options can name it
   impl_->check_options();
 }
 
@@ -740,7 +753,8 @@ StrainSolver::~StrainSolver() {
 StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
                                          const Jacobian& jacobian, const double* previous,
                                          const Operator& apply, bool affine,
-                                         const Weight& weight, const Operator& weighted_apply) {
+                                         const Weight& weight, const Operator& weighted_apply,
+                                         const FusedCgKernels* fused) {
   const double t0 = MPI_Wtime();
   Impl& s = *impl_;
   if (s.assembled && !jacobian)
@@ -749,6 +763,8 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
     throw std::logic_error("StrainSolver: the contact operator needs the operator callback");
   if (s.symmetric && (!weight || !weighted_apply))
     throw std::logic_error("StrainSolver: the symmetric affine solve needs the weight callbacks");
+  if (s.fused && (!fused || !fused->multiply || !fused->update))
+    throw std::logic_error("StrainSolver: the fused CG needs its kernels");
   s.apply_fn = &apply;
   s.weight_fn = &weight;
   s.weighted_fn = &weighted_apply;
@@ -762,25 +778,32 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   const bool linear = affine && s.linear && !s.linear_failed;
   // The symmetric affine path's preconditioner is W^-1: nothing to assemble for it.
   if (s.assembled && !(linear && s.symmetric)) s.assemble(linear ? s.linear : s.snes);
-  PetscScalar* xa = nullptr;
-  auto load = [&](Vec v, const double* from) {
-    check(VecGetArray(v, &xa), "VecGetArray");
-    std::copy(from, from + n, xa);
-    check(VecRestoreArray(v, &xa), "VecRestoreArray");
-  };
-  load(s.x, eps);
+  // The solve works in the caller's arrays: eps is the solution vector's, previous the
+  // reference's (only read), for the solve only.
+  struct Placed {
+    Vec v = nullptr;
+    ~Placed() {
+      if (v) VecResetArray(v);
+    }
+  } placed_x, placed_reference;
+  check(VecPlaceArray(s.x, eps), "VecPlaceArray");
+  placed_x.v = s.x;
   s.have_reference = previous != nullptr && s.reference != nullptr;
-  if (s.have_reference) load(s.reference, previous);
+  if (s.have_reference) {
+    check(VecPlaceArray(s.reference, const_cast<double*>(previous)), "VecPlaceArray");
+    placed_reference.v = s.reference;
+  }
 
   Result res;
   bool newton = !linear;
-  if (linear) newton = s.solve_affine(res, [&] { load(s.reference, previous); });
+  if (linear && s.fused) {
+    KSP ksp;
+    check(SNESGetKSP(s.linear, &ksp), "SNESGetKSP");
+    check(fused_cg_set_kernels(ksp, fused), "the fused CG's kernels");
+  }
+  if (linear) newton = s.solve_affine(res);
   if (newton) s.solve_newton(res);
   res.function_evals = s.evals;
-  const PetscScalar* sol = nullptr;
-  check(VecGetArrayRead(s.x, &sol), "VecGetArrayRead");
-  std::copy(sol, sol + n, eps);
-  check(VecRestoreArrayRead(s.x, &sol), "VecRestoreArrayRead");
   s.residual = nullptr;
   s.jacobian_fn = nullptr;
   s.apply_fn = nullptr;

@@ -115,12 +115,16 @@ void Simulation::solve_strains() {
   if (sc_.converged_jacobian == ConvergedJacobian::contact_operator) prepare_jacobian_operator();
   if (solver_->assembled())
     jacobian = [this](BlockJacobian& J, bool values) { strain_jacobian(J, values); };
+  if (!fused_cg_.multiply)
+    fused_cg_ = {[this](const double* v, double* out) { return weighted_jacobian_apply(v, out); },
+                 [this](double alpha, const double* p, const double* q, double* x, double* r,
+                        double* z, double* sums) { weighted_cg_update(alpha, p, q, x, r, z, sums); }};
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
       jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); },
       affine,
       [this](const double* in, double* out, bool inverse) { strain_weight(in, out, inverse); },
-      [this](const double* v, double* out) { weighted_jacobian_apply(v, out); });
+      [this](const double* v, double* out) { weighted_jacobian_apply(v, out); }, &fused_cg_);
   // The commit can finish the provisional pass if no trial evaluation has run since (one
   // residual evaluation: the one at the guess).
   const bool from_guess =
@@ -145,9 +149,12 @@ void Simulation::solve_strains() {
     instability_ = msg.str();
     return;
   }
-  remember_strains(eps);
-  if (from_guess) strain_x0_ = p_.strain;  // the guess, owned and ghosts
-  set_strains(eps.data());                 // the converged strains, for the commit pass
+  if (from_guess) {  // keep the guess, owned and ghosts (set_strains rewrites every entry)
+    strain_x0_.swap(p_.strain);
+    p_.strain.resize(strain_x0_.size());
+  }
+  set_strains(eps.data());  // the converged strains, for the commit pass
+  remember_strains(eps);    // takes eps's buffer
   commit_from_guess_ = from_guess;
 }
 

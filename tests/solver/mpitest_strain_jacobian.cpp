@@ -259,6 +259,35 @@ TEST(StrainJacobian, CgOnTheWeightedSystemAgreesWithGmres) {
   EXPECT_LT(cg.linear, gmres.linear) << cg.linear << " CG against " << gmres.linear << " GMRES";
 }
 
+// ddem's fused CG (the default) against PETSc's KSPCG with W^-1 as a shell preconditioner
+// (-ddem_affine_fused_cg false): the same method, so the same answer to round-off, the same
+// residual evaluations and commits from the guess, and the iteration counts within a few (the
+// stopping test sits on a round-off-sized residual).
+TEST(StrainJacobian, TheFusedCgAgreesWithPetscsCg) {
+  struct Outcome {
+    ddem::Diagnostics d;
+    std::int64_t evals, linear, from_guess;
+  };
+  auto run = [](const char* fused) {
+    const Options opts{{"-ddem_affine_fused_cg", fused}};
+    ddem::Simulation sim(MPI_COMM_WORLD, column("contact_operator", 3.0));
+    while (sim.time() < sim.scenario().time.end && !sim.unstable()) sim.step();
+    EXPECT_FALSE(sim.unstable()) << sim.instability_message();
+    return Outcome{sim.diagnostics(), sim.solver_function_evals_total(),
+                   sim.solver_linear_iterations_total(), sim.commits_from_guess()};
+  };
+  const Outcome petsc = run("false");
+  const Outcome fused = run("true");
+  EXPECT_GT(petsc.d.shortening, 0.0);
+  EXPECT_NEAR(fused.d.shortening, petsc.d.shortening, 1e-10 * petsc.d.shortening);
+  EXPECT_NEAR(fused.d.probe_u.x, petsc.d.probe_u.x, 1e-10 * std::abs(petsc.d.probe_u.x));
+  EXPECT_EQ(fused.evals, petsc.evals);
+  EXPECT_EQ(fused.from_guess, petsc.from_guess);
+  EXPECT_GT(petsc.linear, 0);
+  EXPECT_NEAR(static_cast<double>(fused.linear), static_cast<double>(petsc.linear),
+              0.02 * static_cast<double>(petsc.linear));
+}
+
 TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {
   auto run = [](const std::string& jacobian) {
     ddem::Simulation sim(MPI_COMM_WORLD, column(jacobian, 3.0));

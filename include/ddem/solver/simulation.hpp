@@ -304,11 +304,16 @@ class Simulation {
   void prepare_jacobian_operator();                            // the contact operator's springs
   void prepare_wall_springs();                                 // and its touching walls
   void jacobian_apply(const double* v, double* out);           // the contact operator: out = J v
-  void weighted_jacobian_apply(const double* v, double* out);  // out = W J v
+  // out = W J v; returns this rank's part of v.(W J v) (the fused CG's product)
+  double weighted_jacobian_apply(const double* v, double* out);
+  // The fused CG's update: r -= alpha q, x += alpha p, z = W^-1 r, sums += (r.z, z.z)
+  // (FusedCgKernels::update). Local.
+  void weighted_cg_update(double alpha, const double* p, const double* q, double* x, double* r,
+                          double* z, double* sums) const;
   template <bool Weighted>
-  void apply_contact_operator(const double* v, double* out);
+  double apply_contact_operator(const double* v, double* out);
   void guess_strains(std::vector<double>& eps) const;
-  void remember_strains(const std::vector<double>& eps);
+  void remember_strains(std::vector<double>& eps);  // takes eps's buffer (swap)
 
   double estimate_critical_dt();  // diagnostics.cpp
   double ghost_range(double strain_margin) const;
@@ -368,6 +373,7 @@ class Simulation {
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
+  FusedCgKernels fused_cg_;         // weighted_jacobian_apply and weighted_cg_update
   std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
   // The commit from the pass at the guess (solve_strains, ContactPass::provisional): tried
   // while steps are affine; F(x0) from that pass's stress for the solve's first residual
@@ -403,6 +409,7 @@ class Simulation {
     std::vector<std::uint32_t> of;      // spring indices of each owned particle
     std::vector<double> coef;           // (rho / V) k_n of each owned particle, N/m^3
     std::vector<double> volume;         // V of each owned particle, m^3 (the weight W)
+    std::vector<double> inverse_volume; // 1 / V, for W^-1 in the fused CG
     std::vector<double> s;              // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
     std::vector<WallSpring> walls;
     std::vector<std::int32_t> spring_of_contact;  // scratch: contact -> spring (-1: none)

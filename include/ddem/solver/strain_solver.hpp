@@ -12,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "ddem/solver/fused_cg_kernels.hpp"
+
 namespace ddem {
 
 /// Block rows of the residual's Jacobian d(eps - G)/d eps: one row of 6 x 6 blocks per owned
@@ -99,9 +101,14 @@ class StrainSolver {
   /// projected on the last solutions (KSPGUESSFISCHER); -<prefix>affine_cg false, or a Krylov
   /// method or preconditioner chosen by the user (-<prefix>ksp_type, -<prefix>pc_type), keeps
   /// GMRES on J with point-block Jacobi.
+  /// fused (optional, with weight and weighted_apply): the same CG with its vector work in
+  /// these kernels (multiply: W J v and its inner product; update: W^-1 with the CG updates and
+  /// inner products), PETSc's KSP type ddemcg (src/solver/fused_cg.hpp); -<prefix>affine_fused_cg
+  /// false keeps PETSc's KSPCG with W^-1 as a shell preconditioner.
   Result solve(std::size_t n, double* eps, const Residual& residual, const Jacobian& jacobian = {},
                const double* previous = nullptr, const Operator& apply = {}, bool affine = false,
-               const Weight& weight = {}, const Operator& weighted_apply = {});
+               const Weight& weight = {}, const Operator& weighted_apply = {},
+               const FusedCgKernels* fused = nullptr);
 
   /// The SNES type in use ("newtonls", "anderson", ...), after options were applied.
   std::string type() const;
