@@ -28,7 +28,8 @@ const char* const kRunHelp =
     "  --restart CHECKPOINT.h5  continue a checkpointed run, on any number of ranks; the\n"
     "                           scenario is the checkpoint's, output goes beside the checkpoint;\n"
     "                           --set may change time.end, output.*, checkpoint.*, partition.*,\n"
-    "                           instability.* and title\n"
+    "                           instability.*, title, and the scheme (scheme, lagged.*,\n"
+    "                           converged.*: the run goes on from the checkpoint with another)\n"
     "  --overwrite              output.directory holds another run's files: remove them first\n"
     "                           (only the files ddem writes); without it such a run is refused\n"
     "  --max-particles N        the most particles the specimen may have (default 1e8)\n"
@@ -48,8 +49,11 @@ namespace {
 // The scenario of a restart: the checkpoint's own, written beside the checkpoint unless
 // output.directory is set, with only run-control keys open to --set.
 ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args) {
-  static const char* const kOpen[] = {"time.end",   "output.",      "checkpoint.",
-                                      "partition.", "instability.", "title"};
+  // Run control, and the scheme: the lagged and the converged scheme go on from the same state
+  // (positions, velocities, strains, contact histories), so a run may switch at a restart.
+  static const char* const kOpen[] = {"time.end",    "output.", "checkpoint.", "partition.",
+                                      "instability.", "title",   "scheme",      "lagged.",
+                                      "converged."};
   for (const std::string& o : args.overrides) {
     const std::string key = o.substr(0, o.find('='));
     bool open = false;
@@ -58,7 +62,7 @@ ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args
       throw ddem::InputError("--set " + o + ": key '" + key +
                              "' cannot change on a restart (the checkpointed state was computed "
                              "with it); expected one of time.end, output.*, checkpoint.*, "
-                             "partition.*, instability.*, title");
+                             "partition.*, instability.*, title, scheme, lagged.*, converged.*");
   }
   std::filesystem::path dir = std::filesystem::path(args.restart).parent_path();
   if (dir.empty()) dir = ".";

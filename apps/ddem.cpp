@@ -36,7 +36,7 @@ const char* kUsage =
     "             (Eq. 38-41), the stable range of E_p and a relaxation factor\n"
     "  --restart  continue a checkpointed run, on any number of ranks; the scenario is the\n"
     "             checkpoint's, output goes beside the checkpoint; --set may change time.end,\n"
-    "             output.*, checkpoint.*, partition.*, instability.* and title\n"
+    "             output.*, checkpoint.*, partition.*, instability.*, title and the scheme\n"
     "  generate   build the scenario's specimen, print its statistics (Table 2) and write it\n"
     "  stats      statistics of a particle file; porosity in the given domain (m; cylinder\n"
     "             axis z, bottom centre at the origin), default the spheres' bounding box;\n"

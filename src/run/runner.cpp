@@ -164,6 +164,9 @@ namespace {
 /// The scheme that runs; for `scheme: auto` the choice, rho(B) and why.
 std::string scheme_description(const Simulation::SchemeChoice& c) {
   const std::string name = to_string(c.scheme);
+  if (!c.switched_from.empty())
+    return name + " (from step " + std::to_string(c.switched_at_step) +
+           ", the restart's; the checkpoint's run used the " + c.switched_from + " scheme)";
   if (!c.automatic) return name;
   char text[512];
   if (c.scheme == Scheme::lagged && c.relaxation != 1.0)

@@ -122,10 +122,13 @@ void Simulation::apply_stored_choice(const CheckpointData& ck) {
   if (choice_.scheme == Scheme::converged) make_converged_solver();
 }
 
-void Simulation::check_restart(const CheckpointData& ck) const {
-  if (ck.scheme != scheme_tag())
-    throw InputError("checkpoint: written by the " + ck.scheme + " scheme, the scenario asks for " +
-                     to_string(sc_.scheme));
+void Simulation::check_restart(const CheckpointData& ck) {
+  // The lagged and the converged scheme go on from the same state, so a restart may set another
+  // (`auto` continues the choice stored in the checkpoint: apply_stored_choice).
+  if (ck.scheme != scheme_tag()) {
+    choice_.switched_from = ck.scheme;
+    choice_.switched_at_step = ck.step;
+  }
   // The stored scenario must describe the stored state (a checksum catches edits; this catches
   // a scenario and a state that were put together).
   if (sc_.specimen.lattice && lattice_size(*sc_.specimen.lattice) != ck.n_particles)

@@ -92,6 +92,7 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
   halo_.refresh_values(p_, index);
   // One block per contact of the particle (open or not: the pattern lasts until the next
   // rebuild) and the diagonal block first.
+  const std::vector<std::int64_t> old_col = std::move(J.col);
   J.row_offset.assign(p_.n_owned + 1, 0);
   J.col.clear();
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
@@ -105,7 +106,12 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
     J.row_offset[i + 1] = static_cast<std::int64_t>(J.col.size());
   }
   J.values.assign(36 * J.col.size(), 0.0);
-  J.pattern = ++jacobian_patterns_;
+  // The block diagonal alone (the contact operator's) keeps its pattern, and the solver its
+  // objects and guess history, while the owned particles and their numbering stay the same
+  // (a rebuild without migration); any other pattern is new at every rebuild.
+  const bool local_same = J.diagonal_only && J.pattern != 0 && J.col == old_col;
+  const bool same = global_min(comm_, local_same ? 1.0 : 0.0) == 1.0;  // on every rank
+  if (!same) J.pattern = ++jacobian_patterns_;
   jacobian_rebuild_ = rebuilds_;
 }
 

@@ -7,6 +7,7 @@ message; an unstable run keeps its last good checkpoint.
 
 usage: test_restart.py --ddem PATH --mpiexec PATH --source DIR --work DIR
 """
+import csv
 import os
 import shutil
 import signal
@@ -263,6 +264,49 @@ class Restart(unittest.TestCase):
                   "cannot change on a restart")
         one_error(["run", path[0], "--restart", ck], "not both")
         one_error(["run", "--restart", ck, "--set", "checkpoint.every=-1"], "checkpoint.every")
+
+    def test_a_restart_may_go_on_with_the_other_scheme(self):
+        # Lagged to a checkpoint, then converged from it (into a new directory), then that run's
+        # checkpoint continued without --set: the converged scheme stays; auto is refused.
+        path, out = self.scenario("lagged_first", t_end="1.0e-5", every=100)
+        code, _, err = run(["run"] + path + ["--set", "scheme=lagged"], np=2)
+        self.assertEqual(code, 0, msg=err)
+        ck = os.path.join(out, "checkpoint.h5")
+        with h5py.File(ck, "r") as f:
+            step = int(f.attrs["step"])
+        conv = os.path.join(self.dir, "converged_after")
+        code, _, err = run(["run", "--restart", ck, "--set", "scheme=converged",
+                            "--set", "time.end=1.5e-5", "--set", "output.directory=" + conv],
+                           np=2)
+        self.assertEqual(code, 0, msg=err)
+        with open(os.path.join(conv, "summary.txt")) as f:
+            summary = f.read()
+        self.assertIn("scheme converged (from step %d, the restart's; the checkpoint's run used "
+                      "the lagged scheme)" % step, summary)
+        with open(os.path.join(conv, "scenario.resolved.yaml")) as f:
+            self.assertIn("\nscheme: converged\n", f.read())
+
+        def solver_evals(directory):
+            with open(os.path.join(directory, "series.csv")) as f:
+                rows = list(csv.DictReader(f))
+            return {int(r["step"]): float(r["solver_function_evals"]) for r in rows}
+
+        after = solver_evals(conv)
+        self.assertTrue(after and all(s > step for s in after), after)
+        self.assertTrue(all(e >= 1 for e in after.values()), "converged steps solve: %s" % after)
+        self.assertTrue(all(e == 0 for e in solver_evals(out).values()), "the lagged run")
+        code, _, err = run(["run", "--restart", os.path.join(conv, "checkpoint.h5"),
+                            "--set", "time.end=2.0e-5"], np=1)
+        self.assertEqual(code, 0, msg=err)
+        later = solver_evals(conv)
+        self.assertTrue(all(later[s] >= 1 for s in later if s > max(after)), later)
+        with open(os.path.join(conv, "summary.txt")) as f:
+            self.assertNotIn("the checkpoint's run used", f.read())
+        code, _, err = run(["run", "--restart", ck, "--set", "scheme=auto",
+                            "--set", "output.directory=" + os.path.join(self.dir, "auto")], np=2)
+        self.assertEqual(code, 2, msg=err)
+        self.assertEqual(err.count("ddem: error:"), 1, msg=err)
+        self.assertIn("the scenario asks for auto", err)
 
     def test_checksums_refuse_flipped_bytes_edits_and_nan(self):
         # Issue 16: a flipped byte in any dataset, an edited stored scenario and NaN positions

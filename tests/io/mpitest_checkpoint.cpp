@@ -6,6 +6,7 @@
 #include <mpi.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -167,11 +168,36 @@ TEST_F(Checkpoint, ConvergedSchemeRestartsToRoundOff) {
   double worst = 0;
   for (std::size_t k = 0; k < x.size(); ++k) worst = std::max(worst, std::abs(x[k] - ref_x[k]));
   EXPECT_LT(worst, 1e-12) << "m, largest position difference (radius 1e-3 m)";
-  // Restarting the converged run with the lagged scheme is refused.
+  // The converged run continued with the lagged scheme (a restart may switch): the switch is
+  // recorded, no strain solve runs, and the run goes on from the checkpoint's state, so at step
+  // 200 it lies between the two schemes' runs: nearer the converged run than the lagged run
+  // from t = 0 is, and nearer that lagged run than the converged one is.
   ddem::Scenario lagged = sc;
   lagged.scheme = ddem::Scheme::lagged;
-  EXPECT_THROW(ddem::Simulation(MPI_COMM_WORLD, lagged, ddem::read_checkpoint(ck)),
-               ddem::InputError);
+  ddem::Simulation switched(MPI_COMM_WORLD, lagged, ddem::read_checkpoint(ck));
+  EXPECT_EQ(switched.scheme_choice().switched_from, "converged");
+  EXPECT_EQ(switched.scheme_choice().switched_at_step, 90);
+  advance(switched, 200);
+  EXPECT_EQ(switched.solver_function_evals_total(), 0);
+  std::vector<double> lagged_x;
+  {
+    ddem::Simulation sim(MPI_COMM_WORLD, lagged);
+    advance(sim, 200);
+    lagged_x = positions(sim);
+  }
+  const std::vector<double> xs = positions(switched);
+  auto distance = [](const std::vector<double>& a, const std::vector<double>& b) {
+    double d = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) d = std::max(d, std::abs(a[k] - b[k]));
+    return d;
+  };
+  const double schemes = distance(lagged_x, ref_x);
+  std::printf("at step 200: lagged - converged %.3e m, switched - converged %.3e m, "
+              "switched - lagged %.3e m\n",
+              schemes, distance(xs, ref_x), distance(xs, lagged_x));
+  EXPECT_GT(schemes, 0.0);
+  EXPECT_LT(distance(xs, ref_x), schemes);
+  EXPECT_LT(distance(xs, lagged_x), schemes);
 }
 
 TEST_F(Checkpoint, DamagedForeignAndMissingFilesAreInputErrors) {

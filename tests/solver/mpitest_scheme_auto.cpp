@@ -97,7 +97,8 @@ TEST(SchemeAuto, ConvergedWhereNoRelaxationContractsEnough) {
 }
 
 // A restart continues with the choice of the run that wrote the checkpoint (no new estimate),
-// bit for bit; a checkpoint of an explicit scheme is refused for `scheme: auto`.
+// bit for bit; an explicit scheme may take over from it, but a checkpoint of an explicit scheme
+// is refused for `scheme: auto`.
 TEST(SchemeAuto, RestartKeepsTheStoredChoice) {
   const std::string dir = ddem::test::scratch_dir("scheme_auto_restart");
   const std::string ck = dir + "/auto.h5";
@@ -121,11 +122,15 @@ TEST(SchemeAuto, RestartKeepsTheStoredChoice) {
   advance(resumed, 120);
   EXPECT_EQ(positions(resumed), reference);
 
+  // An explicit scheme may take over from the stored choice; the switch is recorded.
   ddem::Scenario lagged = sc;
   lagged.scheme = Scheme::lagged;
-  EXPECT_THROW(Simulation(MPI_COMM_WORLD, lagged, ddem::read_checkpoint_slice(MPI_COMM_WORLD, ck)),
-               ddem::InputError)
-      << "an auto checkpoint continues only as auto";
+  const Simulation switched(MPI_COMM_WORLD, lagged,
+                            ddem::read_checkpoint_slice(MPI_COMM_WORLD, ck));
+  EXPECT_EQ(switched.scheme_choice().scheme, Scheme::lagged);
+  EXPECT_EQ(switched.scheme_choice().switched_from.rfind("auto:", 0), 0u)
+      << switched.scheme_choice().switched_from;
+  EXPECT_EQ(switched.scheme_choice().switched_at_step, 80);
   const std::string explicit_ck = dir + "/lagged.h5";
   {
     Simulation sim(MPI_COMM_WORLD, scenario(modulus_for(0.6), "lagged"));

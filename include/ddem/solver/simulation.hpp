@@ -174,6 +174,10 @@ class Simulation {
     double relaxed_factor = 0;       ///< auto: the convergence factor with `relaxation`
     double seconds = 0;              ///< auto: wall time of the estimate, s
     std::string reason;              ///< auto: one sentence
+    /// A restart that set another scheme: the checkpoint's (its tag, e.g. "lagged" or
+    /// "auto:converged:1") and the step it was written at; empty otherwise.
+    std::string switched_from;
+    std::int64_t switched_at_step = 0;
   };
   /// auto: plain lagged (w = 1) when rho(B) <= kAutoLaggedLimit, relaxed lagged when its
   /// factor is <= kAutoRelaxedLimit, converged otherwise.
@@ -265,7 +269,7 @@ class Simulation {
   void start();
   void choose_time_step();
   void resume(const CheckpointData& ck);
-  void check_restart(const CheckpointData& ck) const;  // the scheme and the stored scenario
+  void check_restart(const CheckpointData& ck);  // the scheme and the stored scenario
   TravellingHistories restart_histories(const CheckpointData& ck) const;  // collective
   void check_initial_overlaps() const;  // collective; InputError beyond specimen.max_overlap
   void locate_sets();                   // owned local indices of the load and monitor sets
