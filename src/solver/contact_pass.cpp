@@ -1,6 +1,8 @@
 #include "ddem/solver/contact_pass.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "ddem/laws/deformation.hpp"
 
@@ -346,9 +348,37 @@ void ContactPass::reevaluate(ParticleStore& p, ContactStore& c, std::size_t k,
   r.active[k] = t.active ? 1 : 0;
 }
 
+namespace {
+
+// finish_provisional's first loop: per pair the change of the deformed overlap, and per intact
+// bond the normal force correction k_n change, or NaN where the corrected force breaks the bond
+// (the tangential part, spring and dashpot, does not depend on the strains). AVX2 and the
+// build's, as the pass's bond kernel.
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void correction_terms(
+    const std::uint32_t* __restrict a, const std::uint32_t* __restrict b,
+    const BondState* __restrict state, const Vec3* __restrict normal,
+    const Sym3* __restrict dd, const Vec3* __restrict pair_force, double kn,
+    law::BondStrength strength, std::size_t count, double* __restrict change,
+    double* __restrict dfn) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t k = 0; k < count; ++k) {
+    const Vec3 n = normal[k];
+    const double ch = law::deformation_dot_nn(dd[a[k]] + dd[b[k]], n);
+    change[k] = ch;
+    const Vec3 f0 = pair_force[k];
+    const double fn0 = -dot(f0, n);  // compression positive
+    const Vec3 f_t = f0 + fn0 * n;   // the spring and dashpot: independent of the strains
+    const double correction = kn * ch;
+    const double fails = law::bond_failure_code(strength, fn0 + correction, f_t);
+    dfn[k] = state[k] == BondState::intact && fails == 0.0 ? correction : nan;
+  }
+}
+
+}  // namespace
+
 void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
                                      BondBreakLog& log, const std::vector<Sym3>& strain_x0,
-                                     PassRecords records) {
+                                     const ContactAdjacency& adjacency, PassRecords records) {
   const std::size_t n_all = p.size();
   delta_deformation_.resize(n_all);
   for (std::size_t i = 0; i < n_all; ++i)
@@ -369,34 +399,56 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
   double* __restrict delta_c = results_x0_.delta_c.data();
   Vec3* __restrict force = p.force.data();
   Sym3* __restrict stress = p.stress.data();
+  // Per pair, in one vectorised loop (correction_terms): the change of the deformed overlap
+  // (Eq. 29-30) and, for an intact bond, its normal force correction k_n change, or NaN where
+  // the corrected force breaks it (Eq. 20-21). Then the pairs' own records, and the list of
+  // those to evaluate afresh.
+  change_.resize(c.size());
+  dfn_.resize(c.size());
+  correction_terms(a, b, state, normal, dd, pair_force, kn, strength_, c.size(), change_.data(),
+                   dfn_.data());
+  double* __restrict dfn = dfn_.data();
+  const double* __restrict change = change_.data();
   changed_.clear();
   for (std::size_t k = 0; k < c.size(); ++k) {
-    const std::uint32_t i = a[k], j = b[k];
-    const Vec3 n = normal[k];
-    // The change of the deformed overlap, Eq. 29-30.
-    const double change = law::deformation_dot_nn(dd[i] + dd[j], n);
     if (state[k] == BondState::intact) {
-      const Vec3 f0 = pair_force[k];
-      const double fn0 = -dot(f0, n);  // compression positive
-      const double dfn = kn * change;
-      const Vec3 f_t = f0 + fn0 * n;  // the spring and dashpot: independent of the strains
-      if (!law::bond_failure(strength_, fn0 + dfn, f_t)) {  // Eq. 20-21, corrected force
-        const Vec3 df = -dfn * n;
-        pair_force[k] = f0 + df;
-        delta_c[k] += change;
-        force[i] += df;
-        force[j] += -df;
-        // arm (x) df for both ends: (rho_i n) (x) df and (-rho_j n) (x) (-df); no moment.
-        const Sym3 nn = sym_outer(n, n);
-        stress[i] += (-dfn * radius[i]) * nn;
-        stress[j] += (-dfn * radius[j]) * nn;
+      if (!std::isnan(dfn[k])) {  // the bond holds
+        pair_force[k] = pair_force[k] - dfn[k] * normal[k];
+        delta_c[k] += change[k];
         continue;
       }
-    } else if (!active[k] && delta_c[k] + change <= 0.0) {
-      delta_c[k] += change;  // an open pair stays open
-      continue;
+      dfn[k] = 0.0;  // it breaks: evaluated afresh below
+    } else {
+      dfn[k] = 0.0;
+      if (!active[k] && delta_c[k] + change[k] <= 0.0) {
+        delta_c[k] += change[k];  // an open pair stays open
+        continue;
+      }
     }
     changed_.push_back(k);  // a bond breaks, or an unbonded pair touches (or touched)
+  }
+  // The corrections' sums, per owned particle over its pairs in partner-gid order, which is the
+  // order a pass adds them in (ContactAdjacency): -dfn n on a and +dfn n on b, and the stress
+  // arm (x) force (rho n) (x) (-dfn n) on both ends, no moment. A gather, not a scatter: no
+  // chains of stores and reloads from one pair to the next. Ghosts' sums are not formed (the
+  // step reads the owned particles' only).
+  const std::uint32_t* __restrict entry_offset = adjacency.offset.data();
+  const std::uint32_t* __restrict entry_pair = adjacency.contact.data();
+  const std::uint8_t* __restrict entry_is_a = adjacency.is_a.data();
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    Vec3 f = force[i];
+    Sym3 st = stress[i];
+    const double rho = radius[i];
+    for (std::uint32_t e = entry_offset[i]; e < entry_offset[i + 1]; ++e) {
+      const std::uint32_t k = entry_pair[e];
+      const double d = dfn[k];
+      const Vec3 n = normal[k];
+      const Vec3 df = -d * n;  // on a
+      f += entry_is_a[e] ? df : -df;
+      st += (-d * rho) * sym_outer(n, n);
+    }
+    force[i] = f;
+    stress[i] = st;
   }
   // In increasing k, as a pass logs its breakages.
   for (const std::size_t k : changed_) reevaluate(p, c, k, clock, log);

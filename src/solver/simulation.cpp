@@ -267,7 +267,7 @@ void Simulation::contact_forces() {
   const PassRecords records{tally ? &tally_ : nullptr, keep_results_ ? &results_ : nullptr};
   if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
     commit_from_guess_ = false;
-    pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_, records);
+    pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_, adjacency(), records);
     ++commits_from_guess_;
     return;
   }

@@ -112,6 +112,7 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
   const bool local_same = J.diagonal_only && J.pattern != 0 && J.col == old_col;
   const bool same = global_min(comm_, local_same ? 1.0 : 0.0) == 1.0;  // on every rank
   if (!same) J.pattern = ++jacobian_patterns_;
+  J.contact_set = static_cast<std::uint64_t>(rebuilds_) + 1;
   jacobian_rebuild_ = rebuilds_;
 }
 

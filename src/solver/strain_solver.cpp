@@ -115,6 +115,7 @@ struct StrainSolver::Impl {
   bool symmetric = false;
   // With `symmetric`: CG in ddem's fused kernels (KSP type ddemcg; option -affine_fused_cg).
   bool fused = false;
+  const FusedCgKernels* fused_kernels = nullptr;  // this solve's
   Mat weighted = nullptr;
   const Weight* weight_fn = nullptr;
   const Operator* weighted_fn = nullptr;
@@ -127,6 +128,7 @@ struct StrainSolver::Impl {
   Vec x = nullptr, r = nullptr;
   std::size_t n = static_cast<std::size_t>(-1);
   std::uint64_t pattern = ~std::uint64_t{0};
+  std::uint64_t contact_set = ~std::uint64_t{0};
   const Residual* residual = nullptr;
   const Jacobian* jacobian_fn = nullptr;
   BlockJacobian blocks;
@@ -396,9 +398,26 @@ struct StrainSolver::Impl {
       PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
       PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
       PetscCall(MatMult(A, work, image));             // the operator: the Jacobian itself
-      PetscCall(VecAXPY(image, 1.0, f));              // F(x0) + J (eps_prev - x0)
-      if (weighted_system) PetscCall(apply_weight(image, true));  // W F back to F
-      PetscCall(VecNorm(image, NORM_2, &ref));
+      if (weighted_system && fused && fused_kernels) {
+        // W^-1 (W F(x0) + W J (eps_prev - x0)) and its squared norm in one pass: the fused
+        // CG's update kernel with r = image, q = f, alpha = -1.
+        PetscScalar *ia = nullptr, *wa = nullptr;
+        const PetscScalar* fa = nullptr;
+        PetscCall(VecGetArray(image, &ia));
+        PetscCall(VecGetArray(work, &wa));
+        PetscCall(VecGetArrayRead(f, &fa));
+        double sums[2] = {0.0, 0.0};
+        fused_kernels->update(-1.0, nullptr, fa, nullptr, ia, wa, sums);
+        PetscCall(VecRestoreArrayRead(f, &fa));
+        PetscCall(VecRestoreArray(work, &wa));
+        PetscCall(VecRestoreArray(image, &ia));
+        PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &sums[1], 1, MPI_DOUBLE, MPI_SUM, comm));
+        ref = std::sqrt(sums[1]);
+      } else {
+        PetscCall(VecAXPY(image, 1.0, f));  // F(x0) + J (eps_prev - x0)
+        if (weighted_system) PetscCall(apply_weight(image, true));  // W F back to F
+        PetscCall(VecNorm(image, NORM_2, &ref));
+      }
       ref = std::max(ref, fnorm0);
     }
     target = std::max(atol, rtol * ref);
@@ -675,9 +694,12 @@ struct StrainSolver::Impl {
   void setup(std::size_t n_local) {
     if (assembled) {
       (*jacobian_fn)(blocks, false);
+      if (blocks.contact_set != contact_set) {
+        contact_set = blocks.contact_set;
+        linear_solves = 0;  // check the shortcut again on the new contact set
+      }
       if (n_local == n && snes && blocks.pattern == pattern) return;
       solves_since_assembly = 1 << 30;
-      linear_solves = 0;  // check the shortcut again on the new contact set
       pattern = blocks.pattern;
     } else if (n_local == n && snes) {
       return;
@@ -765,6 +787,7 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
     throw std::logic_error("StrainSolver: the symmetric affine solve needs the weight callbacks");
   if (s.fused && (!fused || !fused->multiply || !fused->update))
     throw std::logic_error("StrainSolver: the fused CG needs its kernels");
+  s.fused_kernels = fused;
   s.apply_fn = &apply;
   s.weight_fn = &weight;
   s.weighted_fn = &weighted_apply;
@@ -809,6 +832,7 @@ StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Resid
   s.apply_fn = nullptr;
   s.weight_fn = nullptr;
   s.weighted_fn = nullptr;
+  s.fused_kernels = nullptr;
   res.residual_seconds = s.residual_seconds;
   res.assembly_seconds = s.assembly_seconds;
   res.pc_setup_seconds = s.pc_setup_seconds;

@@ -361,7 +361,8 @@ TEST(ContactPass, ProvisionalCommitAndCorrectionEqualTheCommitAtTheNewStrains) {
   two_part.p.strain = eps1;
   BondBreakLog log;
   PairTally tally;
-  pass.finish_provisional(two_part.p, two_part.c, clock, log, eps0, {&tally, &two_part.r});
+  pass.finish_provisional(two_part.p, two_part.c, clock, log, eps0,
+                          ContactAdjacency(two_part.p, two_part.c), {&tally, &two_part.r});
   // The provisional pass's own activity: a pass at the guess's strains, recorded.
   std::vector<std::uint8_t> active_at_guess;
   {

@@ -108,9 +108,12 @@ class ContactPass {
   /// touch (or out of it), is evaluated afresh by the laws. The result is
   /// that of compute<true, true> at the new strains up to round-off, with its writes; the stress
   /// is the contacts' part, as compute leaves it; `records` as for compute.
+  /// `adjacency`: the owned particles' pairs (ContactAdjacency of p and c); the corrections'
+  /// sums are formed per owned particle, so ghosts' forces and stresses are left as the
+  /// provisional pass made them.
   void finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
                           BondBreakLog& log, const std::vector<Sym3>& strain_x0,
-                          PassRecords records = {});
+                          const ContactAdjacency& adjacency, PassRecords records = {});
 
   /// Freezes which unbonded pairs touch at the current strains: during the trial evaluations of
   /// the converged scheme exactly those may carry force, so the map being solved is smooth.
@@ -144,6 +147,7 @@ class ContactPass {
   PairResults results_x0_;
   std::vector<Sym3> delta_deformation_;  // finish_provisional's scratch, per stored particle
   std::vector<std::size_t> changed_;     // and the pairs it evaluates afresh
+  std::vector<double> change_, dfn_;     // per pair: change of delta_c, bond force correction
 
   // One pair's terms for its two particles (force on i; arms from each centre) and its deformed
   // overlap (from touching for a pair that is not an intact bond).

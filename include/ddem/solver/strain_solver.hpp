@@ -27,6 +27,7 @@ struct BlockJacobian {
   std::vector<std::int64_t> col;         ///< global block column of each block
   std::vector<double> values;            ///< 36 per block, column-major
   std::uint64_t pattern = 0;             ///< changes whenever row_offset or col may change
+  std::uint64_t contact_set = 0;         ///< changes whenever the contact list is rebuilt
   /// Set by the solver: only the diagonal blocks are wanted (the preconditioner of the contact
   /// operator), one block per row.
   bool diagonal_only = false;
