@@ -13,6 +13,8 @@ namespace {
 
 struct FusedCgData {
   const FusedCgKernels* kernels = nullptr;
+  const double* companion = nullptr;  // fused_cg_set_companion's p2 and q2, for one solve
+  double* companion_image = nullptr;
 };
 
 // The arrays of the method's vectors, held only between the calls that hand control back to
@@ -63,7 +65,7 @@ PetscErrorCode sum_over_ranks(KSP ksp, double* values, int count) {
 }
 
 PetscErrorCode solve_fused_cg(KSP ksp) {
-  const auto* data = static_cast<const FusedCgData*>(ksp->data);
+  auto* data = static_cast<FusedCgData*>(ksp->data);
   PetscCheck(data->kernels, PetscObjectComm(reinterpret_cast<PetscObject>(ksp)), PETSC_ERR_ORDER,
              "KSP type %s solves with ddem's kernels: call fused_cg_set_kernels first",
              kFusedCgType);
@@ -75,13 +77,22 @@ PetscErrorCode solve_fused_cg(KSP ksp) {
   // r = b - A x (x = 0: r = b), z = M^-1 r.
   for (PetscInt i = 0; i < n; ++i) a.r[i] = a.b[i];
   double sums[2] = {0.0, 0.0};  // r.z, z.z
+  const double* companion = data->companion;
+  double* companion_image = data->companion_image;
+  data->companion = nullptr;
+  data->companion_image = nullptr;
   if (!ksp->guess_zero) {
-    k.multiply(a.x, a.q);
+    if (companion && k.multiply_pair)
+      k.multiply_pair(a.x, a.q, companion, companion_image);
+    else
+      k.multiply(a.x, a.q);
     k.update(1.0, nullptr, a.q, nullptr, a.r, a.z, sums);
   } else {
     for (PetscInt i = 0; i < n; ++i) a.x[i] = 0.0;
     k.update(0.0, nullptr, nullptr, nullptr, a.r, a.z, sums);
   }
+  if (companion && (ksp->guess_zero || !k.multiply_pair))
+    k.multiply(companion, companion_image);
   PetscCall(sum_over_ranks(ksp, sums, 2));
   ksp->reason = KSP_CONVERGED_ITERATING;
   PetscCall(report(ksp, a, 0, std::sqrt(sums[1])));
@@ -148,6 +159,17 @@ PetscErrorCode register_fused_cg() {
   static bool registered = false;
   if (!registered) PetscCall(KSPRegister(kFusedCgType, create_fused_cg));
   registered = true;
+  return 0;
+}
+
+PetscErrorCode fused_cg_set_companion(KSP ksp, const double* p2, double* q2) {
+  PetscBool same = PETSC_FALSE;
+  PetscCall(PetscObjectTypeCompare(reinterpret_cast<PetscObject>(ksp), kFusedCgType, &same));
+  PetscCheck(same, PetscObjectComm(reinterpret_cast<PetscObject>(ksp)), PETSC_ERR_ARG_WRONG,
+             "fused_cg_set_companion: the KSP is not of type %s", kFusedCgType);
+  auto* data = static_cast<FusedCgData*>(ksp->data);
+  data->companion = p2;
+  data->companion_image = q2;
   return 0;
 }
 

@@ -21,6 +21,11 @@ inline constexpr const char* kFusedCgType = "ddemcg";
 /// Registers the type with PETSc (once per process; PETSc must be initialised).
 PetscErrorCode register_fused_cg();
 
+/// For the next solve only: also q2 = A p2 (n local values each, valid until the solve ends),
+/// in the same pass as the initial residual's product when the kernels have multiply_pair and
+/// the initial guess is nonzero, else by multiply; done before the first convergence test.
+PetscErrorCode fused_cg_set_companion(KSP ksp, const double* p2, double* q2);
+
 /// The kernels a KSP of type ddemcg solves with; they must outlive its solves. A solve without
 /// them fails with PETSc's error PETSC_ERR_ORDER.
 PetscErrorCode fused_cg_set_kernels(KSP ksp, const FusedCgKernels* kernels);

@@ -64,6 +64,28 @@ void set_outer(double* q, const Vec3& n) {
   }
 }
 
+// spring_projections for two vectors at once (the springs read once): s holds the pairs
+// (s_k(v), s_k(v2)).
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projection_pairs(
+    const std::uint32_t* __restrict i, const std::uint32_t* __restrict j,
+    const double* __restrict rho_i, const double* __restrict rho_j, const Vec3* __restrict n,
+    std::size_t count, const Sym3* __restrict v, const Sym3* __restrict v2,
+    double* __restrict s) {
+  const auto qv = [](double q0, double q1, double q2, double q3, double q4, double q5,
+                     const Sym3& x) {
+    return q0 * x.xx + q1 * x.yy + q2 * x.zz + 2.0 * (q3 * x.xy + q4 * x.yz + q5 * x.xz);
+  };
+  for (std::size_t k = 0; k < count; ++k) {
+    const Vec3 e = n[k];
+    const double q0 = e.x * e.x, q1 = e.y * e.y, q2 = e.z * e.z;  // set_outer's order
+    const double q3 = e.x * e.y, q4 = e.y * e.z, q5 = e.x * e.z;
+    s[2 * k] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v[i[k]]) +
+               rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v[j[k]]);
+    s[2 * k + 1] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v2[i[k]]) +
+                   rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v2[j[k]]);
+  }
+}
+
 }  // namespace
 
 const ContactAdjacency& Simulation::adjacency() {
@@ -341,6 +363,77 @@ void cg_update_loop(std::size_t n, double alpha, const double* __restrict p,
 }
 
 }  // namespace
+
+double Simulation::weighted_jacobian_apply_pair(const double* v, double* out, const double* v2,
+                                                double* out2) {
+  // weighted_jacobian_apply for v and v2 in one pass over the springs and the particles' lists
+  // (the fused CG's initial residual and the target's product, StrainSolver); the same
+  // operations per vector, so each result has the bits of its own product.
+  const std::size_t n_owned = p_.n_owned, n_all = p_.size();
+  const double* w = v;
+  const double* w2 = v2;
+  if (n_all > n_owned) {  // ghost entries of both from their owners
+    jacobian_v_.resize(6 * n_all);
+    jacobian_v2_.resize(6 * n_all);
+    std::copy(v, v + 6 * n_owned, jacobian_v_.begin());
+    std::copy(v2, v2 + 6 * n_owned, jacobian_v2_.begin());
+    halo_.refresh_blocks(p_, jacobian_v_, 6);
+    halo_.refresh_blocks(p_, jacobian_v2_, 6);
+    w = jacobian_v_.data();
+    w2 = jacobian_v2_.data();
+  }
+  const JacobianOperator& op = jacobian_op_;
+  const JacobianOperator::Springs& sp = op.springs;
+  jacobian_s2_.resize(2 * sp.size());
+  spring_projection_pairs(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
+                          sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w),
+                          reinterpret_cast<const Sym3*>(w2), jacobian_s2_.data());
+  const double* s = jacobian_s2_.data();
+  const law::ParticleElasticity elasticity = elasticity_;
+  auto add_t = [](double* __restrict o, const double t[6], double volume) {
+    for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
+    for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
+  };
+  double dot = 0.0;
+  for (std::size_t r = 0; r < n_owned; ++r) {
+    double t[6] = {0, 0, 0, 0, 0, 0}, t2[6] = {0, 0, 0, 0, 0, 0};
+    for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
+      const std::uint32_t k = op.of[e];
+      double q[6];
+      set_outer(q, op.springs.n[k]);
+      const double sk = s[2 * k], sk2 = s[2 * k + 1];
+      for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
+      for (int m = 0; m < 6; ++m) t2[m] += sk2 * q[m];
+    }
+    for (double& x : t) x *= op.coef[r];
+    for (double& x : t2) x *= op.coef[r];
+    double* o = out + 6 * r;
+    const double* x = v + 6 * r;
+    weigh(x, op.volume[r], elasticity, o);
+    add_t(o, t, op.volume[r]);
+    dot += ((x[0] * o[0] + x[1] * o[1]) + (x[2] * o[2] + x[3] * o[3])) +
+           (x[4] * o[4] + x[5] * o[5]);
+    double* o2 = out2 + 6 * r;
+    weigh(v2 + 6 * r, op.volume[r], elasticity, o2);
+    add_t(o2, t2, op.volume[r]);
+  }
+  if (!op.walls.empty()) {  // the walls' terms, then the inner product after them
+    auto qv = [](const double* q, const double* y) {
+      return q[0] * y[0] + q[1] * y[1] + q[2] * y[2] +
+             2.0 * (q[3] * y[3] + q[4] * y[4] + q[5] * y[5]);
+    };
+    for (const auto& ws : op.walls) {
+      double t[6], t2[6];
+      const double c = ws.coef * qv(ws.q, w + 6 * ws.i), c2 = ws.coef * qv(ws.q, w2 + 6 * ws.i);
+      for (int m = 0; m < 6; ++m) t[m] = c * ws.q[m], t2[m] = c2 * ws.q[m];
+      add_t(out + 6 * ws.i, t, op.volume[ws.i]);
+      add_t(out2 + 6 * ws.i, t2, op.volume[ws.i]);
+    }
+    dot = 0.0;
+    for (std::size_t k = 0; k < 6 * n_owned; ++k) dot += v[k] * out[k];
+  }
+  return dot;
+}
 
 void Simulation::weighted_cg_update(double alpha, const double* p, const double* q, double* x,
                                     double* r, double* z, double* sums) const {

@@ -385,6 +385,25 @@ struct StrainSolver::Impl {
     return 0;
   }
 
+  // The fused path's companion product (fused_cg_set_companion): eps_prev - x0, and room for
+  // its image under W J.
+  std::vector<double> companion, companion_image;
+  bool companion_set = false;
+  PetscErrorCode prepare_companion() {
+    PetscInt local = 0;
+    PetscCall(VecGetLocalSize(x, &local));
+    const auto m = static_cast<std::size_t>(local);
+    companion.resize(m);
+    companion_image.resize(m);
+    const PetscScalar *xa = nullptr, *ra = nullptr;
+    PetscCall(VecGetArrayRead(x, &xa));
+    PetscCall(VecGetArrayRead(reference, &ra));
+    for (std::size_t i = 0; i < m; ++i) companion[i] = ra[i] - xa[i];
+    PetscCall(VecRestoreArrayRead(reference, &ra));
+    PetscCall(VecRestoreArrayRead(x, &xa));
+    return 0;
+  }
+
   PetscErrorCode set_target(SNES s, PetscReal fnorm0) {
     PetscReal atol = 0, rtol = 0, stol = 0;
     PetscInt maxit = 0, maxf = 0;
@@ -396,25 +415,29 @@ struct StrainSolver::Impl {
     if (have_reference && (P == jacobian || weighted_system)) {
       Vec f = nullptr;
       PetscCall(SNESGetFunction(s, &f, nullptr, nullptr));
-      PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
-      PetscCall(MatMult(A, work, image));             // the operator: the Jacobian itself
       if (weighted_system && fused && fused_kernels) {
-        // W^-1 (W F(x0) + W J (eps_prev - x0)) and its squared norm in one pass: the fused
-        // CG's update kernel with r = image, q = f, alpha = -1.
-        PetscScalar *ia = nullptr, *wa = nullptr;
+        // W J (eps_prev - x0): the fused CG formed it with its first product (companion_set,
+        // prepare_companion), else it is formed here. Then W^-1 (W F(x0) + W J (eps_prev -
+        // x0)) and its squared norm in one pass: the update kernel with r = the image, q = f,
+        // alpha = -1.
+        if (!companion_set) {
+          PetscCall(prepare_companion());
+          fused_kernels->multiply(companion.data(), companion_image.data());
+        }
+        companion_set = false;
         const PetscScalar* fa = nullptr;
-        PetscCall(VecGetArray(image, &ia));
-        PetscCall(VecGetArray(work, &wa));
         PetscCall(VecGetArrayRead(f, &fa));
         double sums[2] = {0.0, 0.0};
-        fused_kernels->update(-1.0, nullptr, fa, nullptr, ia, wa, sums);
+        companion.resize(companion_image.size());  // scratch for W^-1 (...)
+        fused_kernels->update(-1.0, nullptr, fa, nullptr, companion_image.data(),
+                              companion.data(), sums);
         PetscCall(VecRestoreArrayRead(f, &fa));
-        PetscCall(VecRestoreArray(work, &wa));
-        PetscCall(VecRestoreArray(image, &ia));
         PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &sums[1], 1, MPI_DOUBLE, MPI_SUM, comm));
         ref = std::sqrt(sums[1]);
       } else {
-        PetscCall(VecAXPY(image, 1.0, f));  // F(x0) + J (eps_prev - x0)
+        PetscCall(VecWAXPY(work, -1.0, x, reference));  // eps_prev - x0
+        PetscCall(MatMult(A, work, image));             // the operator: the Jacobian itself
+        PetscCall(VecAXPY(image, 1.0, f));              // F(x0) + J (eps_prev - x0)
         if (weighted_system) PetscCall(apply_weight(image, true));  // W F back to F
         PetscCall(VecNorm(image, NORM_2, &ref));
       }
@@ -436,6 +459,15 @@ struct StrainSolver::Impl {
   // check finds the map not affine after all: Newton must finish the step (and does every later
   // one).
   bool solve_affine(StrainSolver::Result& res) {
+    companion_set = false;
+    if (symmetric && fused && have_reference) {  // the target's product with the first one
+      KSP ksp;
+      check(SNESGetKSP(linear, &ksp), "SNESGetKSP");
+      check(prepare_companion(), "the target's product");
+      check(fused_cg_set_companion(ksp, companion.data(), companion_image.data()),
+            "the target's product");
+      companion_set = true;
+    }
     check(SNESSolve(linear, nullptr, x), "SNESSolve");
     SNESConvergedReason reason;
     check(SNESGetConvergedReason(linear, &reason), "SNESGetConvergedReason");

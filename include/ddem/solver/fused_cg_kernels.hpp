@@ -14,6 +14,9 @@ struct FusedCgKernels {
   std::function<void(double alpha, const double* p, const double* q, double* x, double* r,
                      double* z, double* sums)>
       update;
+  /// Optional: q = A p and q2 = A p2 in one pass (collective); returns this rank's p.q. Used
+  /// for a companion product (fused_cg_set_companion) at the initial residual.
+  std::function<double(const double* p, double* q, const double* p2, double* q2)> multiply_pair;
 };
 
 }  // namespace ddem

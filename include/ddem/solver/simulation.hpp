@@ -310,6 +310,9 @@ class Simulation {
   void jacobian_apply(const double* v, double* out);           // the contact operator: out = J v
   // out = W J v; returns this rank's part of v.(W J v) (the fused CG's product)
   double weighted_jacobian_apply(const double* v, double* out);
+  // The same for v and v2 in one pass (FusedCgKernels::multiply_pair); returns v.(W J v).
+  double weighted_jacobian_apply_pair(const double* v, double* out, const double* v2,
+                                      double* out2);
   // The fused CG's update: r -= alpha q, x += alpha p, z = W^-1 r, sums += (r.z, z.z)
   // (FusedCgKernels::update). Local.
   void weighted_cg_update(double alpha, const double* p, const double* q, double* x, double* r,
@@ -377,6 +380,7 @@ class Simulation {
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
+  std::vector<double> jacobian_v2_, jacobian_s2_;  // weighted_jacobian_apply_pair's second
   FusedCgKernels fused_cg_;         // weighted_jacobian_apply and weighted_cg_update
   std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
   // The commit from the pass at the guess (solve_strains, ContactPass::provisional): tried
