@@ -1,16 +1,19 @@
 #!/usr/bin/python3
 """Cost of a converged step against a lagged step, measured side by side in one run.
 
-  converged_cost.py --out DIR [--ranks 1,2] [--cases c09,c3,lattice216k,plates]
+  converged_cost.py --out DIR [--ranks 1,2]
+                    [--cases c09,c3,lattice216k,plates,plates_loaded]
                     [--jacobians assembled,contact_operator] [--steps N] [--petsc '...']
-                    [--plates-specimen FILE] [--repeats N] [--ddem PATH]
+                    [--plates-specimen FILE] [--repeats N] [--series-every N] [--ddem PATH]
 
 For every case and rank count it runs the same scenario twice, `scheme=lagged` and
 `scheme=converged` once per --jacobians entry (converged.jacobian; default: the scenario's),
 each with PETSc's -log_view and --petsc, one after the other, and
-reads summary.txt (phase times, max over ranks), series.csv (written every step: the solver's
-linear iterations and function evaluations of each step) and the -log_view table (time in the
-Jacobian assembly, preconditioner set-up, Krylov solves and residual evaluations).
+reads summary.txt (phase times, max over ranks, and the converged runs' residual evaluations
+and linear iterations per step) and the -log_view table (time in the Jacobian assembly,
+preconditioner set-up, Krylov solves and residual evaluations). The series gets a row every
+--series-every steps (default 100, as a long run's output would: a row's diagnostics cost a
+pass over the pairs in either scheme).
 
 Cases:
   c09          Section 5.1 specimen (examples/simple_cubic/deformable_E2.0e11.yaml, 1,620
@@ -22,6 +25,10 @@ Cases:
   plates       examples/specimens/specimen1_packing.yaml: the Section 5.2 specimen 1 packing
                (dense, porosity 0.246, bonded) compressed between two rigid plates; with
                --plates-specimen FILE on that file instead of a packing generated per run
+  plates_loaded  the same specimen under load: run lagged to t = 0.1 ms once (a checkpoint
+               kept in DIR/plates_loaded_start), then both schemes restarted from there for
+               the steps measured (the first steps from rest carry the plates' start-up wave);
+               needs --plates-specimen
 
 Per-step time = the sum of the phase times without output, divided by the steps. With
 --repeats N the lagged and converged runs of a case alternate N times and each keeps its
@@ -62,18 +69,26 @@ def cases(steps, specimen=None):
                ["lagged.relaxation=0.4"]),
         "lattice216k": ("lattice 216k, 216,000 particles",
                         os.path.join(ROOT, "examples/scaling/lattice_216k.yaml"),
-                        [f"time.end={(steps or 30) * dt51:.4e}"], []),
+                        [f"time.end={(steps or 200) * dt51:.4e}"], []),
         "plates": ("specimen 1 dense packing (11,243 particles) between plates",
                    os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"),
                    [f"time.end={(steps or 200) * 2.0e-8:.4e}"]
                    + ([f"specimen={{file: {os.path.abspath(specimen)}}}"] if specimen else []),
                    []),  # dt about 2e-8 s
+        # Restarted from LOADED_START (main() makes it): time.end is the start's plus the steps.
+        "plates_loaded": ("specimen 1 dense packing between plates, loaded (from 0.1 ms)",
+                          os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"),
+                          [f"time.end={LOADED_START + (steps or 445) * 8.988e-9:.6e}"], []),
     }
 
 
+LOADED_START = 1.0e-4  # s: the plates_loaded case's checkpoint time
+
+
 def read_summary(path):
-    """(steps, per-phase seconds dict) from summary.txt."""
-    steps, phases = None, {}
+    """(steps, per-phase seconds dict, (residual evaluations, linear iterations) per step of
+    the strain solves, NaN for the lagged scheme) from summary.txt."""
+    steps, phases, solves = None, {}, (float("nan"), float("nan"))
     with open(path) as f:
         for line in f:
             line = line.strip()
@@ -82,18 +97,10 @@ def read_summary(path):
             if line.startswith("phase times"):
                 words = line.split(":", 1)[1].split()
                 phases = {words[k]: float(words[k + 1]) for k in range(0, len(words) - 1, 2)}
-    return steps, phases
-
-
-def read_series_means(path):
-    """Mean linear iterations and function evaluations per step (rows after step 0)."""
-    with open(path) as f:
-        rows = [r for r in csv.DictReader(f) if int(r["step"]) > 0]
-    if not rows:
-        return float("nan"), float("nan")
-    lin = sum(float(r["solver_linear_iterations"]) for r in rows) / len(rows)
-    fev = sum(float(r["solver_function_evals"]) for r in rows) / len(rows)
-    return lin, fev
+            if line.startswith("strain solves:"):
+                words = line.split(":", 1)[1].replace(",", " ").split()
+                solves = (float(words[0]), float(words[3]))
+    return steps, phases, solves
 
 
 def read_log_view(text):
@@ -110,10 +117,34 @@ def read_log_view(text):
     return events
 
 
-def run_one(args, scenario, overrides, out_dir, ranks, petsc):
-    cmd = ["mpirun", "-n", str(ranks), "--oversubscribe", "--bind-to", "none", args.ddem, "run",
-           scenario, "--quiet", "--set", f"output.directory={out_dir}",
-           "--set", "output.series_every=1", "--set", "output.snapshot_every=100000000"]
+def loaded_checkpoint(args):
+    """The plates_loaded case's start: specimen 1 run lagged to LOADED_START (made once)."""
+    out = os.path.join(args.out, "plates_loaded_start")
+    ck = os.path.join(out, "checkpoint.h5")
+    if os.path.exists(ck):
+        return ck
+    if not args.plates_specimen:
+        sys.exit("converged_cost.py: the plates_loaded case needs --plates-specimen FILE")
+    cmd = ["mpirun", "-n", "1", args.ddem, "run",
+           os.path.join(ROOT, "examples/specimens/specimen1_packing.yaml"), "--quiet",
+           "--set", f"output.directory={out}", "--set", "output.snapshot_every=100000000",
+           "--set", f"specimen={{file: {os.path.abspath(args.plates_specimen)}}}",
+           "--set", "scheme=lagged", "--set", f"time.end={LOADED_START:.6e}",
+           "--set", "checkpoint.every=100000000"]
+    proc = subprocess.run(cmd, env=mpi_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    if proc.returncode != 0 or not os.path.exists(ck):
+        sys.exit(f"converged_cost.py: the loaded start failed ({proc.returncode}): "
+                 f"{' '.join(cmd)}\n{proc.stderr[-3000:]}")
+    return ck
+
+
+def run_one(args, scenario, overrides, out_dir, ranks, petsc, restart=None):
+    source = ["--restart", restart] if restart else [scenario]
+    cmd = (["mpirun", "-n", str(ranks), "--oversubscribe", "--bind-to", "none", args.ddem, "run"]
+           + source + ["--quiet", "--set", f"output.directory={out_dir}",
+                       "--set", f"output.series_every={args.series_every}",
+                       "--set", "output.snapshot_every=100000000"])
     for o in overrides:
         cmd += ["--set", o]
     if petsc:
@@ -124,15 +155,14 @@ def run_one(args, scenario, overrides, out_dir, ranks, petsc):
     if proc.returncode != 0:
         sys.exit(f"converged_cost.py: run failed ({proc.returncode}): {' '.join(cmd)}\n"
                  f"{proc.stderr[-3000:]}")
-    steps, phases = read_summary(os.path.join(out_dir, "summary.txt"))
+    steps, phases, solves = read_summary(os.path.join(out_dir, "summary.txt"))
     compute = sum(v for k, v in phases.items() if k != "output")
     return {"steps": steps, "per_step": compute / steps, "phases": phases,
-            "log": read_log_view(proc.stdout), "wall": time.monotonic() - t0,
-            "series": os.path.join(out_dir, "series.csv")}
+            "log": read_log_view(proc.stdout), "wall": time.monotonic() - t0, "solves": solves}
 
 
 def cost_row(label, ranks, lag, con):
-    lin, fev = read_series_means(con["series"])
+    fev, lin = con["solves"]
     solve = con["phases"].get("solve", float("nan"))
     log = con["log"]
     # An event -log_view does not list never ran (the weighted CG path assembles nothing).
@@ -156,6 +186,8 @@ def main():
                     help="converged.jacobian values to compare (default: the scenario's)")
     ap.add_argument("--repeats", type=int, default=1,
                     help="alternating lagged/converged runs per case; the minimum of each")
+    ap.add_argument("--series-every", type=int, default=100,
+                    help="steps between series rows (default 100)")
     ap.add_argument("--ddem", default=os.path.join(ROOT, "build", "ddem"))
     ap.add_argument("--plates-specimen", default=None,
                     help="the plates case on this particle file (from `ddem generate "
@@ -168,6 +200,7 @@ def main():
     rows = []
     for name in args.cases.split(","):
         label, scenario, common, lagged_only = table[name]
+        restart = loaded_checkpoint(args) if name == "plates_loaded" else None
         for ranks in [int(r) for r in args.ranks.split(",")]:
             base = os.path.join(args.out, f"{name}_np{ranks}")
             jacobians = args.jacobians.split(",") if args.jacobians else [""]
@@ -178,13 +211,13 @@ def main():
                 tag = f"_r{r}" if args.repeats > 1 else ""
                 lag = fastest(lag, run_one(args, scenario,
                                            common + ["scheme=lagged"] + lagged_only,
-                                           base + "_lagged" + tag, ranks, []))
+                                           base + "_lagged" + tag, ranks, [], restart))
                 for jac in jacobians:
                     extra = [f"converged.jacobian={jac}"] if jac else []
                     con[jac] = fastest(con[jac], run_one(
                         args, scenario, common + ["scheme=converged"] + extra,
                         base + "_converged" + (f"_{jac}" if jac else "") + tag, ranks,
-                        ["-log_view"] + shlex.split(args.petsc)))
+                        ["-log_view"] + shlex.split(args.petsc), restart))
             for jac in jacobians:
                 rows.append(cost_row(label + (f" [{jac}]" if jac else ""), ranks, lag, con[jac]))
                 print(f"{name} np={ranks} {jac}: {rows[-1]}", file=sys.stderr)

@@ -649,6 +649,22 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
   if (checkpoints_ > 0)
     out << "  checkpoints written: " << checkpoints_ << " (" << ck_path_ << ")\n";
   out << line;
+  if (sim_.scheme_choice().scheme == Scheme::converged) {
+    // The strain solves of these steps (the same on every rank): per step, and in all.
+    const double n = static_cast<double>(std::max<std::int64_t>(steps_run, 1));
+    std::snprintf(line, sizeof line,
+                  "  strain solves: %.2f residual evaluations, %.2f linear iterations, %.2f "
+                  "nonlinear iterations per step (%lld, %lld, %lld in all); %lld commits from "
+                  "the guess\n",
+                  static_cast<double>(sim_.solver_function_evals_total()) / n,
+                  static_cast<double>(sim_.solver_linear_iterations_total()) / n,
+                  static_cast<double>(sim_.solver_iterations_total()) / n,
+                  static_cast<long long>(sim_.solver_function_evals_total()),
+                  static_cast<long long>(sim_.solver_linear_iterations_total()),
+                  static_cast<long long>(sim_.solver_iterations_total()),
+                  static_cast<long long>(sim_.commits_from_guess()));
+    out << line;
+  }
   out << "  phase times (max over ranks, s):";
   for (int k = 0; k < kPhases; ++k) {
     std::snprintf(line, sizeof line, " %s %.3f", kPhaseNames[k], maxt[k]);
