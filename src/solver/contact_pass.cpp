@@ -374,6 +374,36 @@ namespace {
   }
 }
 
+// finish_provisional's sums of the corrections, per owned particle over its pairs in
+// partner-gid order, which is the order a pass adds them in (ContactAdjacency): -dfn n on a and
+// +dfn n on b, and the stress arm (x) force (rho n) (x) (-dfn n) on both ends, no moment. A
+// gather, not a scatter: no chains of stores and reloads from one pair to the next, and the
+// same bits. Ghosts' sums are not formed (the step reads the owned particles' only).
+void add_corrections(ParticleStore& p, const ContactAdjacency& adjacency,
+                     const double* __restrict dfn, const Vec3* __restrict normal) {
+  const std::uint32_t* __restrict entry_offset = adjacency.offset.data();
+  const std::uint32_t* __restrict entry_pair = adjacency.contact.data();
+  const std::uint8_t* __restrict entry_is_a = adjacency.is_a.data();
+  Vec3* __restrict force = p.force.data();
+  Sym3* __restrict stress = p.stress.data();
+  const double* __restrict radius = p.radius.data();
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    Vec3 f = force[i];
+    Sym3 st = stress[i];
+    const double rho = radius[i];
+    for (std::uint32_t e = entry_offset[i]; e < entry_offset[i + 1]; ++e) {
+      const std::uint32_t k = entry_pair[e];
+      const double d = dfn[k];
+      const Vec3 n = normal[k];
+      const Vec3 df = -d * n;  // on a
+      f += entry_is_a[e] ? df : -df;
+      st += (-d * rho) * sym_outer(n, n);
+    }
+    force[i] = f;
+    stress[i] = st;
+  }
+}
+
 }  // namespace
 
 void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const PassClock& clock,
@@ -394,11 +424,8 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
   const std::uint8_t* __restrict active = results_x0_.active.data();
   const Vec3* __restrict normal = normal_.data();
   const Sym3* __restrict dd = delta_deformation_.data();
-  const double* __restrict radius = p.radius.data();
   Vec3* __restrict pair_force = results_x0_.force.data();
   double* __restrict delta_c = results_x0_.delta_c.data();
-  Vec3* __restrict force = p.force.data();
-  Sym3* __restrict stress = p.stress.data();
   // Per pair, in one vectorised loop (correction_terms): the change of the deformed overlap
   // (Eq. 29-30) and, for an intact bond, its normal force correction k_n change, or NaN where
   // the corrected force breaks it (Eq. 20-21). Then the pairs' own records, and the list of
@@ -427,29 +454,7 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
     }
     changed_.push_back(k);  // a bond breaks, or an unbonded pair touches (or touched)
   }
-  // The corrections' sums, per owned particle over its pairs in partner-gid order, which is the
-  // order a pass adds them in (ContactAdjacency): -dfn n on a and +dfn n on b, and the stress
-  // arm (x) force (rho n) (x) (-dfn n) on both ends, no moment. A gather, not a scatter: no
-  // chains of stores and reloads from one pair to the next. Ghosts' sums are not formed (the
-  // step reads the owned particles' only).
-  const std::uint32_t* __restrict entry_offset = adjacency.offset.data();
-  const std::uint32_t* __restrict entry_pair = adjacency.contact.data();
-  const std::uint8_t* __restrict entry_is_a = adjacency.is_a.data();
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    Vec3 f = force[i];
-    Sym3 st = stress[i];
-    const double rho = radius[i];
-    for (std::uint32_t e = entry_offset[i]; e < entry_offset[i + 1]; ++e) {
-      const std::uint32_t k = entry_pair[e];
-      const double d = dfn[k];
-      const Vec3 n = normal[k];
-      const Vec3 df = -d * n;  // on a
-      f += entry_is_a[e] ? df : -df;
-      st += (-d * rho) * sym_outer(n, n);
-    }
-    force[i] = f;
-    stress[i] = st;
-  }
+  add_corrections(p, adjacency, dfn, normal);
   // In increasing k, as a pass logs its breakages.
   for (const std::size_t k : changed_) reevaluate(p, c, k, clock, log);
   finish_stress(p);
