@@ -43,46 +43,36 @@ void set_outer(double* q, const Vec3& n) {
   q[3] = n.x * n.y, q[4] = n.y * n.z, q[5] = n.x * n.z;
 }
 
-// The contact operator's first loop: per spring s = (n n):(rho_i v_i + rho_j v_j), the shear
-// terms doubled (tensor components; v as six doubles per particle, read as a Sym3 of the same
-// order). Restrict parameters and two targets, as the contact pass's bond kernel (AVX2 and the
-// build's, no FMA): the loop vectorises.
-[[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projections(
-    const std::uint32_t* __restrict i, const std::uint32_t* __restrict j,
-    const double* __restrict rho_i, const double* __restrict rho_j, const Vec3* __restrict n,
-    std::size_t count, const Sym3* __restrict v, double* __restrict s) {
-  const auto qv = [](double q0, double q1, double q2, double q3, double q4, double q5,
-                     const Sym3& x) {
+// n n of a spring in the strain order xx yy zz xy yz xz (set_outer's), and its projection
+// (n n):x of a tensor stored as six values, the shear terms doubled (tensor components).
+struct SpringOuter {
+  double q0, q1, q2, q3, q4, q5;
+  explicit SpringOuter(const Vec3& e)
+      : q0(e.x * e.x), q1(e.y * e.y), q2(e.z * e.z), q3(e.x * e.y), q4(e.y * e.z),
+        q5(e.x * e.z) {}
+  double operator()(const Sym3& x) const {
     return q0 * x.xx + q1 * x.yy + q2 * x.zz + 2.0 * (q3 * x.xy + q4 * x.yz + q5 * x.xz);
-  };
-  for (std::size_t k = 0; k < count; ++k) {
-    const Vec3 e = n[k];
-    const double q0 = e.x * e.x, q1 = e.y * e.y, q2 = e.z * e.z;  // set_outer's order
-    const double q3 = e.x * e.y, q4 = e.y * e.z, q5 = e.x * e.z;
-    s[k] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v[i[k]]) +
-           rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v[j[k]]);
   }
-}
+};
 
-// spring_projections for two vectors at once (the springs read once): s holds the pairs
-// (s_k(v), s_k(v2)).
-[[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projection_pairs(
+// The contact operator's first loop: per spring s = (n n):(rho_i v_i + rho_j v_j) (v as six
+// doubles per particle, read as a Sym3 of the same order); with v2, the same for it in s's odd
+// entries (the springs read once for both). Restrict parameters and two targets, as the contact
+// pass's bond kernel (AVX2 and the build's, no FMA): the loop vectorises.
+template <bool Pair>
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projections(
     const std::uint32_t* __restrict i, const std::uint32_t* __restrict j,
     const double* __restrict rho_i, const double* __restrict rho_j, const Vec3* __restrict n,
     std::size_t count, const Sym3* __restrict v, const Sym3* __restrict v2,
     double* __restrict s) {
-  const auto qv = [](double q0, double q1, double q2, double q3, double q4, double q5,
-                     const Sym3& x) {
-    return q0 * x.xx + q1 * x.yy + q2 * x.zz + 2.0 * (q3 * x.xy + q4 * x.yz + q5 * x.xz);
-  };
   for (std::size_t k = 0; k < count; ++k) {
-    const Vec3 e = n[k];
-    const double q0 = e.x * e.x, q1 = e.y * e.y, q2 = e.z * e.z;  // set_outer's order
-    const double q3 = e.x * e.y, q4 = e.y * e.z, q5 = e.x * e.z;
-    s[2 * k] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v[i[k]]) +
-               rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v[j[k]]);
-    s[2 * k + 1] = rho_i[k] * qv(q0, q1, q2, q3, q4, q5, v2[i[k]]) +
-                   rho_j[k] * qv(q0, q1, q2, q3, q4, q5, v2[j[k]]);
+    const SpringOuter q(n[k]);
+    if constexpr (Pair) {
+      s[2 * k] = rho_i[k] * q(v[i[k]]) + rho_j[k] * q(v[j[k]]);
+      s[2 * k + 1] = rho_i[k] * q(v2[i[k]]) + rho_j[k] * q(v2[j[k]]);
+    } else {
+      s[k] = rho_i[k] * q(v[i[k]]) + rho_j[k] * q(v[j[k]]);
+    }
   }
 }
 
@@ -278,8 +268,9 @@ double Simulation::apply_contact_operator(const double* v, double* out) {
            2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
   };
   const JacobianOperator::Springs& sp = op.springs;
-  spring_projections(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(), sp.n.data(),
-                     sp.size(), reinterpret_cast<const Sym3*>(w), jacobian_op_.s.data());
+  spring_projections<false>(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
+                            sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w), nullptr,
+                            jacobian_op_.s.data());
   const double* s = jacobian_op_.s.data();
   const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
   auto add_d = [a, b](double* __restrict o, const double t[6]) {
@@ -385,9 +376,9 @@ double Simulation::weighted_jacobian_apply_pair(const double* v, double* out, co
   const JacobianOperator& op = jacobian_op_;
   const JacobianOperator::Springs& sp = op.springs;
   jacobian_s2_.resize(2 * sp.size());
-  spring_projection_pairs(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
-                          sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w),
-                          reinterpret_cast<const Sym3*>(w2), jacobian_s2_.data());
+  spring_projections<true>(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
+                           sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w),
+                           reinterpret_cast<const Sym3*>(w2), jacobian_s2_.data());
   const double* s = jacobian_s2_.data();
   const law::ParticleElasticity elasticity = elasticity_;
   auto add_t = [](double* __restrict o, const double t[6], double volume) {
