@@ -113,8 +113,8 @@ void Simulation::apply_stored_choice(const CheckpointData& ck) {
                   end && *end == '\0' && w > 0 && w <= 1;
   if (!ok)
     throw InputError("checkpoint: written by the " + tag +
-                     " scheme, the scenario asks for auto (a restart continues with the scheme "
-                     "of the run that wrote the checkpoint: set that scheme)");
+                     " scheme, the scenario asks for auto (auto chooses once, at t = 0: a "
+                     "restart continues that choice, or sets scheme lagged or converged)");
   choice_.scheme = chosen == "lagged" ? Scheme::lagged : Scheme::converged;
   choice_.relaxation = w;
   choice_.reason = "chosen at t = 0 by the run that wrote the checkpoint";
