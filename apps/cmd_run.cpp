@@ -51,9 +51,9 @@ namespace {
 ddem::Scenario restart_scenario(const ddem::CheckpointData& ck, const Args& args) {
   // Run control, and the scheme: the lagged and the converged scheme go on from the same state
   // (positions, velocities, strains, contact histories), so a run may switch at a restart.
-  static const char* const kOpen[] = {"time.end",    "output.", "checkpoint.", "partition.",
-                                      "instability.", "title",   "scheme",      "lagged.",
-                                      "converged."};
+  static const char* const kOpen[] = {"time.end",   "output.",      "checkpoint.",
+                                      "partition.", "instability.", "title",
+                                      "scheme",     "lagged.",      "converged."};
   for (const std::string& o : args.overrides) {
     const std::string key = o.substr(0, o.find('='));
     bool open = false;

@@ -356,10 +356,9 @@ namespace {
 // build's, as the pass's bond kernel.
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void correction_terms(
     const std::uint32_t* __restrict a, const std::uint32_t* __restrict b,
-    const BondState* __restrict state, const Vec3* __restrict normal,
-    const Sym3* __restrict dd, const Vec3* __restrict pair_force, double kn,
-    law::BondStrength strength, std::size_t count, double* __restrict change,
-    double* __restrict dfn) {
+    const BondState* __restrict state, const Vec3* __restrict normal, const Sym3* __restrict dd,
+    const Vec3* __restrict pair_force, double kn, law::BondStrength strength, std::size_t count,
+    double* __restrict change, double* __restrict dfn) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t k = 0; k < count; ++k) {
     const Vec3 n = normal[k];

@@ -91,8 +91,7 @@ PetscErrorCode solve_fused_cg(KSP ksp) {
     for (PetscInt i = 0; i < n; ++i) a.x[i] = 0.0;
     k.update(0.0, nullptr, nullptr, nullptr, a.r, a.z, sums);
   }
-  if (companion && (ksp->guess_zero || !k.multiply_pair))
-    k.multiply(companion, companion_image);
+  if (companion && (ksp->guess_zero || !k.multiply_pair)) k.multiply(companion, companion_image);
   PetscCall(sum_over_ranks(ksp, sums, 2));
   ksp->reason = KSP_CONVERGED_ITERATING;
   PetscCall(report(ksp, a, 0, std::sqrt(sums[1])));
@@ -130,12 +129,13 @@ PetscErrorCode set_up_fused_cg(KSP ksp) { return KSPSetWorkVecs(ksp, 4); }
 
 PetscErrorCode view_fused_cg(KSP, PetscViewer viewer) {
   PetscBool ascii = PETSC_FALSE;
-  PetscCall(PetscObjectTypeCompare(reinterpret_cast<PetscObject>(viewer), PETSCVIEWERASCII,
-                                   &ascii));
+  PetscCall(
+      PetscObjectTypeCompare(reinterpret_cast<PetscObject>(viewer), PETSCVIEWERASCII, &ascii));
   if (ascii)
     PetscCall(PetscViewerASCIIPrintf(
-        viewer, "  conjugate gradients with the product, the preconditioner and the inner "
-                "products in ddem's fused kernels (the PC object is not applied)\n"));
+        viewer,
+        "  conjugate gradients with the product, the preconditioner and the inner "
+        "products in ddem's fused kernels (the PC object is not applied)\n"));
   return 0;
 }
 

@@ -48,8 +48,7 @@ void set_outer(double* q, const Vec3& n) {
 struct SpringOuter {
   double q0, q1, q2, q3, q4, q5;
   explicit SpringOuter(const Vec3& e)
-      : q0(e.x * e.x), q1(e.y * e.y), q2(e.z * e.z), q3(e.x * e.y), q4(e.y * e.z),
-        q5(e.x * e.z) {}
+      : q0(e.x * e.x), q1(e.y * e.y), q2(e.z * e.z), q3(e.x * e.y), q4(e.y * e.z), q5(e.x * e.z) {}
   double operator()(const Sym3& x) const {
     return q0 * x.xx + q1 * x.yy + q2 * x.zz + 2.0 * (q3 * x.xy + q4 * x.yz + q5 * x.xz);
   }
@@ -63,8 +62,7 @@ template <bool Pair>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void spring_projections(
     const std::uint32_t* __restrict i, const std::uint32_t* __restrict j,
     const double* __restrict rho_i, const double* __restrict rho_j, const Vec3* __restrict n,
-    std::size_t count, const Sym3* __restrict v, const Sym3* __restrict v2,
-    double* __restrict s) {
+    std::size_t count, const Sym3* __restrict v, const Sym3* __restrict v2, double* __restrict s) {
   for (std::size_t k = 0; k < count; ++k) {
     const SpringOuter q(n[k]);
     if constexpr (Pair) {
@@ -239,83 +237,123 @@ void Simulation::prepare_wall_springs() {
 }
 
 void Simulation::jacobian_apply(const double* v, double* out) {
-  apply_contact_operator<false>(v, out);
+  apply_contact_operator<false, false>(v, out, nullptr, nullptr);
 }
 
 double Simulation::weighted_jacobian_apply(const double* v, double* out) {
-  return apply_contact_operator<true>(v, out);
+  return apply_contact_operator<true, false>(v, out, nullptr, nullptr);
+}
+
+double Simulation::weighted_jacobian_apply_pair(const double* v, double* out, const double* v2,
+                                                double* out2) {
+  return apply_contact_operator<true, true>(v, out, v2, out2);
+}
+
+namespace {
+
+// o += D:t, D:t = a t - b tr(t) I (a = (1 + nu) / E_p, b = nu / E_p, Eq. 25): J v's term.
+inline void add_compliance(double* __restrict o, const double t[6], double a, double b) {
+  const double trace = b * (t[0] + t[1] + t[2]);
+  for (int m = 0; m < 3; ++m) o[m] += a * t[m] - trace;
+  for (int m = 3; m < 6; ++m) o[m] += a * t[m];
+}
+
+// o += V T t (T doubles the shear components): W J v's term.
+inline void add_weighted(double* __restrict o, const double t[6], double volume) {
+  for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
+  for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
+}
+
+}  // namespace
+
+const double* Simulation::with_ghosts(const double* v, std::vector<double>& buffer) {
+  if (p_.size() == p_.n_owned) return v;  // no ghosts
+  buffer.resize(6 * p_.size());
+  std::copy(v, v + 6 * p_.n_owned, buffer.begin());
+  halo_.refresh_blocks(p_, buffer, 6);
+  return buffer.data();
 }
 
 template <bool Weighted>
-double Simulation::apply_contact_operator(const double* v, double* out) {
+void Simulation::add_wall_terms(const double* in, double* out) const {
+  // The touching walls with the deformed overlap: a spring of the wall's normal each.
+  const JacobianOperator& op = jacobian_op_;
+  const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
+  auto qv = [](const double* q, const double* x) {
+    return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
+           2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
+  };
+  for (const auto& ws : op.walls) {
+    double t[6];
+    const double c = ws.coef * qv(ws.q, in + 6 * ws.i);
+    for (int m = 0; m < 6; ++m) t[m] = c * ws.q[m];
+    if constexpr (Weighted)
+      add_weighted(out + 6 * ws.i, t, op.volume[ws.i]);
+    else
+      add_compliance(out + 6 * ws.i, t, a, b);
+  }
+}
+
+template <bool Weighted, bool Pair>
+double Simulation::apply_contact_operator(const double* v, double* out, const double* v2,
+                                          double* out2) {
   // out = J v = v + D:T_a, T_a = (rho_a / V_a) k_n sum over the springs of particle a of
   // s (n n), s = (n n):(rho_i v_i + rho_j v_j): the rank-one blocks of strain_jacobian, never
   // stored. D:T = ((1 + nu) T - nu tr(T) I) / E_p for the isotropic particles (Eq. 25). First
   // s per spring, then each owned particle sums its springs (no scattered updates).
   // Weighted: out = W J v = V_a T D^-1 v_a + V_a T T_a (strain_weight), in the same loop, and
   // the local v.out returned (the fused CG's inner product; after the walls' terms if any).
-  const std::size_t n_owned = p_.n_owned, n_all = p_.size();
-  const double* w = v;
-  if (n_all > n_owned) {  // ghost entries of v from their owners
-    jacobian_v_.resize(6 * n_all);
-    std::copy(v, v + 6 * n_owned, jacobian_v_.begin());
-    halo_.refresh_blocks(p_, jacobian_v_, 6);
-    w = jacobian_v_.data();
-  }
+  // Pair: out2 = W J v2 as well, in the same passes over the springs and the particles' lists
+  // (the fused CG's initial residual and the stopping test's product); the same operations per
+  // vector, so each result has the bits of its own product.
+  static_assert(Weighted || !Pair, "the pair product is the weighted one");
+  const std::size_t n_owned = p_.n_owned;
+  const double* w = with_ghosts(v, jacobian_v_);
+  const double* w2 = Pair ? with_ghosts(v2, jacobian_v2_) : nullptr;
   const JacobianOperator& op = jacobian_op_;
-  auto qv = [](const double* q, const double* x) {
-    return q[0] * x[0] + q[1] * x[1] + q[2] * x[2] +
-           2.0 * (q[3] * x[3] + q[4] * x[4] + q[5] * x[5]);
-  };
   const JacobianOperator::Springs& sp = op.springs;
-  spring_projections<false>(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
-                            sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w), nullptr,
-                            jacobian_op_.s.data());
-  const double* s = jacobian_op_.s.data();
+  std::vector<double>& s_store = Pair ? jacobian_s2_ : jacobian_op_.s;
+  s_store.resize((Pair ? 2 : 1) * sp.size());
+  spring_projections<Pair>(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(), sp.n.data(),
+                           sp.size(), reinterpret_cast<const Sym3*>(w),
+                           reinterpret_cast<const Sym3*>(w2), s_store.data());
+  const double* s = s_store.data();
   const double a = (1.0 + elasticity_.nu) / elasticity_.E, b = elasticity_.nu / elasticity_.E;
-  auto add_d = [a, b](double* __restrict o, const double t[6]) {
-    const double trace = b * (t[0] + t[1] + t[2]);
-    for (int m = 0; m < 3; ++m) o[m] += a * t[m] - trace;
-    for (int m = 3; m < 6; ++m) o[m] += a * t[m];
-  };
-  // W J v: W v (weigh), plus V T t.
   const law::ParticleElasticity elasticity = elasticity_;  // a local: the stores cannot alias it
-  auto add_t = [](double* __restrict o, const double t[6], double volume) {
-    for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
-    for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
-  };
   double dot = 0.0;
   for (std::size_t r = 0; r < n_owned; ++r) {
-    double t[6] = {0, 0, 0, 0, 0, 0};
+    double t[6] = {0, 0, 0, 0, 0, 0}, t2[6] = {0, 0, 0, 0, 0, 0};
     for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
       const std::uint32_t k = op.of[e];
       double q[6];
       set_outer(q, op.springs.n[k]);
-      const double sk = s[k];
+      const double sk = s[Pair ? 2 * k : k];
       for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
+      if constexpr (Pair) {
+        const double sk2 = s[2 * k + 1];
+        for (int m = 0; m < 6; ++m) t2[m] += sk2 * q[m];
+      }
     }
     for (double& x : t) x *= op.coef[r];
     double* o = out + 6 * r;
     const double* x = v + 6 * r;
-    if constexpr (Weighted) {
+    if constexpr (Weighted) {  // W J v: W v (weigh), plus V T t
       weigh(x, op.volume[r], elasticity, o);
-      add_t(o, t, op.volume[r]);
-      dot += ((x[0] * o[0] + x[1] * o[1]) + (x[2] * o[2] + x[3] * o[3])) +
-             (x[4] * o[4] + x[5] * o[5]);
+      add_weighted(o, t, op.volume[r]);
+      dot +=
+          ((x[0] * o[0] + x[1] * o[1]) + (x[2] * o[2] + x[3] * o[3])) + (x[4] * o[4] + x[5] * o[5]);
     } else {
       for (int m = 0; m < 6; ++m) o[m] = x[m];
-      add_d(o, t);
+      add_compliance(o, t, a, b);
+    }
+    if constexpr (Pair) {
+      for (double& y : t2) y *= op.coef[r];
+      weigh(v2 + 6 * r, op.volume[r], elasticity, out2 + 6 * r);
+      add_weighted(out2 + 6 * r, t2, op.volume[r]);
     }
   }
-  for (const auto& sp : op.walls) {
-    double t[6];
-    const double c = sp.coef * qv(sp.q, w + 6 * sp.i);
-    for (int m = 0; m < 6; ++m) t[m] = c * sp.q[m];
-    if constexpr (Weighted)
-      add_t(out + 6 * sp.i, t, op.volume[sp.i]);
-    else
-      add_d(out + 6 * sp.i, t);
-  }
+  add_wall_terms<Weighted>(w, out);
+  if constexpr (Pair) add_wall_terms<true>(w2, out2);
   if (!Weighted) return 0.0;
   if (!op.walls.empty()) {  // the walls' terms came after the sums
     dot = 0.0;
@@ -354,77 +392,6 @@ void cg_update_loop(std::size_t n, double alpha, const double* __restrict p,
 }
 
 }  // namespace
-
-double Simulation::weighted_jacobian_apply_pair(const double* v, double* out, const double* v2,
-                                                double* out2) {
-  // weighted_jacobian_apply for v and v2 in one pass over the springs and the particles' lists
-  // (the fused CG's initial residual and the target's product, StrainSolver); the same
-  // operations per vector, so each result has the bits of its own product.
-  const std::size_t n_owned = p_.n_owned, n_all = p_.size();
-  const double* w = v;
-  const double* w2 = v2;
-  if (n_all > n_owned) {  // ghost entries of both from their owners
-    jacobian_v_.resize(6 * n_all);
-    jacobian_v2_.resize(6 * n_all);
-    std::copy(v, v + 6 * n_owned, jacobian_v_.begin());
-    std::copy(v2, v2 + 6 * n_owned, jacobian_v2_.begin());
-    halo_.refresh_blocks(p_, jacobian_v_, 6);
-    halo_.refresh_blocks(p_, jacobian_v2_, 6);
-    w = jacobian_v_.data();
-    w2 = jacobian_v2_.data();
-  }
-  const JacobianOperator& op = jacobian_op_;
-  const JacobianOperator::Springs& sp = op.springs;
-  jacobian_s2_.resize(2 * sp.size());
-  spring_projections<true>(sp.i.data(), sp.j.data(), sp.rho_i.data(), sp.rho_j.data(),
-                           sp.n.data(), sp.size(), reinterpret_cast<const Sym3*>(w),
-                           reinterpret_cast<const Sym3*>(w2), jacobian_s2_.data());
-  const double* s = jacobian_s2_.data();
-  const law::ParticleElasticity elasticity = elasticity_;
-  auto add_t = [](double* __restrict o, const double t[6], double volume) {
-    for (int m = 0; m < 3; ++m) o[m] += volume * t[m];
-    for (int m = 3; m < 6; ++m) o[m] += 2.0 * volume * t[m];
-  };
-  double dot = 0.0;
-  for (std::size_t r = 0; r < n_owned; ++r) {
-    double t[6] = {0, 0, 0, 0, 0, 0}, t2[6] = {0, 0, 0, 0, 0, 0};
-    for (std::uint32_t e = op.offset[r]; e < op.offset[r + 1]; ++e) {
-      const std::uint32_t k = op.of[e];
-      double q[6];
-      set_outer(q, op.springs.n[k]);
-      const double sk = s[2 * k], sk2 = s[2 * k + 1];
-      for (int m = 0; m < 6; ++m) t[m] += sk * q[m];
-      for (int m = 0; m < 6; ++m) t2[m] += sk2 * q[m];
-    }
-    for (double& x : t) x *= op.coef[r];
-    for (double& x : t2) x *= op.coef[r];
-    double* o = out + 6 * r;
-    const double* x = v + 6 * r;
-    weigh(x, op.volume[r], elasticity, o);
-    add_t(o, t, op.volume[r]);
-    dot += ((x[0] * o[0] + x[1] * o[1]) + (x[2] * o[2] + x[3] * o[3])) +
-           (x[4] * o[4] + x[5] * o[5]);
-    double* o2 = out2 + 6 * r;
-    weigh(v2 + 6 * r, op.volume[r], elasticity, o2);
-    add_t(o2, t2, op.volume[r]);
-  }
-  if (!op.walls.empty()) {  // the walls' terms, then the inner product after them
-    auto qv = [](const double* q, const double* y) {
-      return q[0] * y[0] + q[1] * y[1] + q[2] * y[2] +
-             2.0 * (q[3] * y[3] + q[4] * y[4] + q[5] * y[5]);
-    };
-    for (const auto& ws : op.walls) {
-      double t[6], t2[6];
-      const double c = ws.coef * qv(ws.q, w + 6 * ws.i), c2 = ws.coef * qv(ws.q, w2 + 6 * ws.i);
-      for (int m = 0; m < 6; ++m) t[m] = c * ws.q[m], t2[m] = c2 * ws.q[m];
-      add_t(out + 6 * ws.i, t, op.volume[ws.i]);
-      add_t(out2 + 6 * ws.i, t2, op.volume[ws.i]);
-    }
-    dot = 0.0;
-    for (std::size_t k = 0; k < 6 * n_owned; ++k) dot += v[k] * out[k];
-  }
-  return dot;
-}
 
 void Simulation::weighted_cg_update(double alpha, const double* p, const double* q, double* x,
                                     double* r, double* z, double* sums) const {

@@ -119,8 +119,8 @@ struct StrainSolver::Impl {
   Mat weighted = nullptr;
   const Weight* weight_fn = nullptr;
   const Operator* weighted_fn = nullptr;
-  int verify_every = 50;        // option -affine_verify_every: check F(x1) every K such solves
-  int linear_solves = 0;        // since the last pattern change
+  int verify_every = 50;  // option -affine_verify_every: check F(x1) every K such solves
+  int linear_solves = 0;  // since the last pattern change
   double linear_target = 0;
   Mat jacobian = nullptr;
   Mat op = nullptr;
@@ -427,10 +427,9 @@ struct StrainSolver::Impl {
         companion_set = false;
         const PetscScalar* fa = nullptr;
         PetscCall(VecGetArrayRead(f, &fa));
-        double sums[2] = {0.0, 0.0};
-        companion.resize(companion_image.size());  // scratch for W^-1 (...)
-        fused_kernels->update(-1.0, nullptr, fa, nullptr, companion_image.data(),
-                              companion.data(), sums);
+        double sums[2] = {0.0, 0.0};  // companion, no longer needed, takes W^-1 (...)
+        fused_kernels->update(-1.0, nullptr, fa, nullptr, companion_image.data(), companion.data(),
+                              sums);
         PetscCall(VecRestoreArrayRead(f, &fa));
         PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &sums[1], 1, MPI_DOUBLE, MPI_SUM, comm));
         ref = std::sqrt(sums[1]);
@@ -586,7 +585,9 @@ struct StrainSolver::Impl {
       if (is_one_of(ksp_type, {kFusedCgType}))
         throw InputError("PETSc option -" + prefix + "ksp_type " + ksp_type +
                          ": ddem's fused CG runs only where ddem chooses it (the affine steps, "
-                         "without -" + prefix + "ksp_type); use gmres, fgmres, lgmres, bcgs, "
+                         "without -" +
+                         prefix +
+                         "ksp_type); use gmres, fgmres, lgmres, bcgs, "
                          "tfqmr or gcr, or leave the option out");
       if (assembled) probe_setup(ksp);
     } catch (...) {
@@ -666,8 +667,8 @@ struct StrainSolver::Impl {
   // choose no Krylov method or preconditioner here.
   void create_linear() {
     check(SNESCreate(comm, &linear), "SNESCreate");
-    check(SNESSetFunction(linear, r, symmetric ? &Impl::form_weighted_function : &Impl::form_function,
-                          this),
+    check(SNESSetFunction(linear, r,
+                          symmetric ? &Impl::form_weighted_function : &Impl::form_function, this),
           "SNESSetFunction");
     check(SNESSetType(linear, SNESKSPONLY), "SNESSetType");
     if (symmetric) {
@@ -806,8 +807,8 @@ StrainSolver::~StrainSolver() {
 
 StrainSolver::Result StrainSolver::solve(std::size_t n, double* eps, const Residual& residual,
                                          const Jacobian& jacobian, const double* previous,
-                                         const Operator& apply, bool affine,
-                                         const Weight& weight, const Operator& weighted_apply,
+                                         const Operator& apply, bool affine, const Weight& weight,
+                                         const Operator& weighted_apply,
                                          const FusedCgKernels* fused) {
   const double t0 = MPI_Wtime();
   Impl& s = *impl_;

@@ -116,12 +116,13 @@ void Simulation::solve_strains() {
   if (solver_->assembled())
     jacobian = [this](BlockJacobian& J, bool values) { strain_jacobian(J, values); };
   if (!fused_cg_.multiply)
-    fused_cg_ = {[this](const double* v, double* out) { return weighted_jacobian_apply(v, out); },
-                 [this](double alpha, const double* p, const double* q, double* x, double* r,
-                        double* z, double* sums) { weighted_cg_update(alpha, p, q, x, r, z, sums); },
-                 [this](const double* v, double* out, const double* v2, double* out2) {
-                   return weighted_jacobian_apply_pair(v, out, v2, out2);
-                 }};
+    fused_cg_ = {
+        [this](const double* v, double* out) { return weighted_jacobian_apply(v, out); },
+        [this](double alpha, const double* p, const double* q, double* x, double* r, double* z,
+               double* sums) { weighted_cg_update(alpha, p, q, x, r, z, sums); },
+        [this](const double* v, double* out, const double* v2, double* out2) {
+          return weighted_jacobian_apply_pair(v, out, v2, out2);
+        }};
   const StrainSolver::Result res = solver_->solve(
       eps.size(), eps.data(), [this](const double* x, double* r) { strain_residual(x, r); },
       jacobian, previous.data(), [this](const double* v, double* out) { jacobian_apply(v, out); },

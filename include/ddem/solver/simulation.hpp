@@ -305,20 +305,25 @@ class Simulation {
   // The converged scheme's assembled Jacobian and initial guess (strain_jacobian.cpp).
   void strain_jacobian(BlockJacobian& J, bool values);
   void jacobian_pattern(BlockJacobian& J);
-  void prepare_jacobian_operator();                            // the contact operator's springs
-  void prepare_wall_springs();                                 // and its touching walls
-  void jacobian_apply(const double* v, double* out);           // the contact operator: out = J v
+  void prepare_jacobian_operator();                   // the contact operator's springs
+  void prepare_wall_springs();                        // and its touching walls
+  void jacobian_apply(const double* v, double* out);  // the contact operator: out = J v
   // out = W J v; returns this rank's part of v.(W J v) (the fused CG's product)
   double weighted_jacobian_apply(const double* v, double* out);
   // The same for v and v2 in one pass (FusedCgKernels::multiply_pair); returns v.(W J v).
-  double weighted_jacobian_apply_pair(const double* v, double* out, const double* v2,
-                                      double* out2);
+  double weighted_jacobian_apply_pair(const double* v, double* out, const double* v2, double* out2);
   // The fused CG's update: r -= alpha q, x += alpha p, z = W^-1 r, sums += (r.z, z.z)
   // (FusedCgKernels::update). Local.
   void weighted_cg_update(double alpha, const double* p, const double* q, double* x, double* r,
                           double* z, double* sums) const;
+  // v's owned entries and its ghosts' from their owners, in `buffer` (or v itself, no ghosts).
+  const double* with_ghosts(const double* v, std::vector<double>& buffer);
+  // The touching walls' terms of J v (or of W J v) for the deformed overlap.
   template <bool Weighted>
-  double apply_contact_operator(const double* v, double* out);
+  void add_wall_terms(const double* in, double* out) const;
+  // The three above in one (Pair: v2 and out2 too; weighted only).
+  template <bool Weighted, bool Pair>
+  double apply_contact_operator(const double* v, double* out, const double* v2, double* out2);
   void guess_strains(std::vector<double>& eps) const;
   void remember_strains(std::vector<double>& eps);  // takes eps's buffer (swap)
 
@@ -380,8 +385,8 @@ class Simulation {
   std::uint64_t jacobian_patterns_ = 0;              // patterns made so far
   std::vector<std::vector<double>> strain_history_;  // converged strains, newest first
   std::vector<double> jacobian_v_;  // jacobian_apply's input with ghosts (6 per particle)
-  std::vector<double> jacobian_v2_, jacobian_s2_;  // weighted_jacobian_apply_pair's second
-  FusedCgKernels fused_cg_;         // weighted_jacobian_apply and weighted_cg_update
+  std::vector<double> jacobian_v2_, jacobian_s2_;  // the pair product's second vector, its s
+  FusedCgKernels fused_cg_;                        // weighted_jacobian_apply and weighted_cg_update
   std::vector<double> solve_eps_, solve_previous_;  // solve_strains' guess and previous strains
   // The commit from the pass at the guess (solve_strains, ContactPass::provisional): tried
   // while steps are affine; F(x0) from that pass's stress for the solve's first residual
@@ -413,12 +418,12 @@ class Simulation {
       double q[6];      // n n of the wall's normal
     };
     Springs springs;
-    std::vector<std::uint32_t> offset;  // n_owned + 1 entries into `of`
-    std::vector<std::uint32_t> of;      // spring indices of each owned particle
-    std::vector<double> coef;           // (rho / V) k_n of each owned particle, N/m^3
-    std::vector<double> volume;         // V of each owned particle, m^3 (the weight W)
-    std::vector<double> inverse_volume; // 1 / V, for W^-1 in the fused CG
-    std::vector<double> s;              // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
+    std::vector<std::uint32_t> offset;   // n_owned + 1 entries into `of`
+    std::vector<std::uint32_t> of;       // spring indices of each owned particle
+    std::vector<double> coef;            // (rho / V) k_n of each owned particle, N/m^3
+    std::vector<double> volume;          // V of each owned particle, m^3 (the weight W)
+    std::vector<double> inverse_volume;  // 1 / V, for W^-1 in the fused CG
+    std::vector<double> s;               // per spring: (n n):(rho_i v_i + rho_j v_j), scratch
     std::vector<WallSpring> walls;
     std::vector<std::int32_t> spring_of_contact;  // scratch: contact -> spring (-1: none)
     // The contact set the springs are of: the rebuild, and which contacts carry a spring.
