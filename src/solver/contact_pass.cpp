@@ -435,19 +435,25 @@ void ContactPass::finish_provisional(ParticleStore& p, ContactStore& c, const Pa
                    dfn_.data());
   double* __restrict dfn = dfn_.data();
   const double* __restrict change = change_.data();
+  // The corrected per-pair results are read only by this commit's records (the next pass
+  // writes them afresh; a pair evaluated afresh below gets its own): without records the loop
+  // only finds those pairs.
+  const bool keep = records.any();
   changed_.clear();
   for (std::size_t k = 0; k < c.size(); ++k) {
     if (state[k] == BondState::intact) {
       if (!std::isnan(dfn[k])) {  // the bond holds
-        pair_force[k] = pair_force[k] - dfn[k] * normal[k];
-        delta_c[k] += change[k];
+        if (keep) {
+          pair_force[k] = pair_force[k] - dfn[k] * normal[k];
+          delta_c[k] += change[k];
+        }
         continue;
       }
       dfn[k] = 0.0;  // it breaks: evaluated afresh below
     } else {
       dfn[k] = 0.0;
       if (!active[k] && delta_c[k] + change[k] <= 0.0) {
-        delta_c[k] += change[k];  // an open pair stays open
+        if (keep) delta_c[k] += change[k];  // an open pair stays open
         continue;
       }
     }

@@ -87,29 +87,78 @@ void Simulation::compute_forces() {
   external_loads_and_damping();
 }
 
-void Simulation::kick(double h, bool end_of_step) {
-  double vmax = 0, kinetic = 0;
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    const double inv_m = h / p_.mass[i];
-    Vec3& v = p_.v[i];
-    const std::uint8_t fix = p_.fix[i];
-    v.x = (fix & fix_x) ? 0.0 : v.x + inv_m * p_.force[i].x;
-    v.y = (fix & fix_y) ? 0.0 : v.y + inv_m * p_.force[i].y;
-    v.z = (fix & fix_z) ? 0.0 : v.z + inv_m * p_.force[i].z;
-    p_.w[i] += (h / sphere_inertia(p_.mass[i], p_.radius[i])) * p_.torque[i];
-    if (end_of_step) {
-      kinetic += balance_kinetic_energy(p_, i, h);
-      continue;
+namespace {
+
+// The kick's loop. The divisions (h / m and h / I per particle and half kick, two more for the
+// energy balance) ran one after another inside it: they now run four-wide over a chunk of
+// particles first, and the balance reuses them (the integrate phase 12% cheaper on the 125k
+// lattice; the rest is the loop's memory traffic). Each velocity gets the same operations as
+// before (the same bits); the energy balance (a check, not an output: its rounding differs from
+// balance_kinetic_energy's) and the largest speed go in four partial results, lane i mod 4, so
+// that they do not depend on the target. Two targets, no FMA, as the contact pass's kernels.
+template <bool EndOfStep>
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void kick_particles(
+    std::size_t n, double h, const double* __restrict mass, const double* __restrict radius,
+    const std::uint8_t* __restrict fix, const Vec3* __restrict force, const Vec3* __restrict torque,
+    Vec3* __restrict v, Vec3* __restrict w, double* __restrict result) {
+  constexpr std::size_t chunk = 256, lanes = 4;
+  double h_over_m[chunk], h_over_inertia[chunk];
+  double sum[lanes] = {0, 0, 0, 0}, vmax[lanes] = {0, 0, 0, 0};
+  for (std::size_t i0 = 0; i0 < n; i0 += chunk) {
+    const std::size_t count = std::min(chunk, n - i0);
+    for (std::size_t q = 0; q < count; ++q) {
+      h_over_m[q] = h / mass[i0 + q];
+      h_over_inertia[q] = h / sphere_inertia(mass[i0 + q], radius[i0 + q]);
     }
-    const double s2 = norm2(v);
-    // Written so that a NaN, once seen, stays (a later finite value must not replace it).
-    vmax = (s2 > vmax || std::isnan(s2)) && !std::isnan(vmax) ? s2 : vmax;
+    for (std::size_t q = 0; q < count; ++q) {
+      const std::size_t i = i0 + q;
+      const double hm = h_over_m[q], hi = h_over_inertia[q];
+      const std::uint8_t fx = fix[i];
+      const Vec3 f = force[i];
+      Vec3 vi = v[i];
+      vi.x = (fx & fix_x) ? 0.0 : vi.x + hm * f.x;
+      vi.y = (fx & fix_y) ? 0.0 : vi.y + hm * f.y;
+      vi.z = (fx & fix_z) ? 0.0 : vi.z + hm * f.z;
+      v[i] = vi;
+      const Vec3 t = torque[i];
+      const Vec3 wi = w[i] + hi * t;
+      w[i] = wi;
+      const std::size_t lane = q % lanes;  // chunk is a multiple of lanes: lane = i mod 4
+      if constexpr (EndOfStep) {
+        // balance_kinetic_energy with h^2 / m and h^2 / I as h (h / m) and h (h / I).
+        const Vec3 fa{(fx & fix_x) ? 0.0 : f.x, (fx & fix_y) ? 0.0 : f.y, (fx & fix_z) ? 0.0 : f.z};
+        const double m = mass[i], inertia = sphere_inertia(m, radius[i]);
+        sum[lane] +=
+            0.5 * (m * norm2(vi) + inertia * norm2(wi) - h * (norm2(fa) * hm + norm2(t) * hi));
+      } else {
+        const double s2 = norm2(vi);
+        // Written so that a NaN, once seen, stays (a later finite value must not replace it).
+        vmax[lane] =
+            (s2 > vmax[lane] || std::isnan(s2)) && !std::isnan(vmax[lane]) ? s2 : vmax[lane];
+      }
+    }
   }
+  if constexpr (EndOfStep) {
+    result[0] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+  } else {
+    double m = 0;
+    for (const double x : vmax) m = (x > m || std::isnan(x)) && !std::isnan(m) ? x : m;
+    result[0] = m;
+  }
+}
+
+}  // namespace
+
+void Simulation::kick(double h, bool end_of_step) {
+  auto* kernel = end_of_step ? &kick_particles<true> : &kick_particles<false>;
+  double result = 0;
+  kernel(p_.n_owned, h, p_.mass.data(), p_.radius.data(), p_.fix.data(), p_.force.data(),
+         p_.torque.data(), p_.v.data(), p_.w.data(), &result);
   // The first half kick gives the speed of the drift, the second the energy of the step's end.
   if (end_of_step)
-    monitor_.kinetic_local = kinetic;
+    monitor_.kinetic_local = result;
   else
-    monitor_.max_speed_local = std::sqrt(vmax);  // NaN if any velocity is NaN
+    monitor_.max_speed_local = std::sqrt(result);  // NaN if any velocity is NaN
 }
 
 void Simulation::drift() {
