@@ -537,7 +537,12 @@ void ScenarioRun::time_loop() {
     const bool last_step = s == n_steps_;
     const bool series_due = s % series_every_ == 0 || last_step;
     const bool macro_due = macro_ && (s % macro_->every() == 0 || last_step);
-    if (series_due || macro_due) sim_.request_tally();
+    const bool snapshot_due = s % snap_every_ == 0 || last_step;
+    const bool checkpoint_due =
+        (cks.every > 0 && s % cks.every == 0) || (last_step && checkpointing && cks.at_end);
+    // The steps whose outputs read the pair tally or the particles' stress and contact count
+    // (a checkpoint decided during the step, by a signal or the interval, the step forms itself).
+    if (series_due || macro_due || snapshot_due || checkpoint_due) sim_.request_tally();
     sim_.step();
     if (sim_.unstable()) break;
     if (talk_ && sim_.partition_history().size() > partitions) {
@@ -550,11 +555,9 @@ void ScenarioRun::time_loop() {
         if (series_due) record(last_);
         if (macro_due) macro_->record(sim_, last_);
       });
-    if (s % snap_every_ == 0 || last_step) timed_output([&] { write_snapshot(); });
+    if (snapshot_due) timed_output([&] { write_snapshot(); });
     const bool stop = (sim_.requests() & Simulation::request_stop) != 0;
-    if (stop || (cks.every > 0 && s % cks.every == 0) ||
-        (sim_.requests() & Simulation::request_checkpoint) ||
-        (last_step && checkpointing && cks.at_end)) {
+    if (stop || checkpoint_due || (sim_.requests() & Simulation::request_checkpoint)) {
       if (!write_checkpoint_now()) break;
       last_checkpoint = MPI_Wtime();
     }

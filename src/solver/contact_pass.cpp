@@ -27,14 +27,15 @@ void ContactPass::prepare(const ParticleStore& p, const ContactStore& c) {
 namespace {
 
 // Per-particle sums of the pass: zeroed for owned and ghost entries (ghost entries of these
-// [owned] fields are unspecified, and accumulating into them costs less than a branch).
-void clear_sums(ParticleStore& p, bool commit) {
+// [owned] fields are unspecified, and accumulating into them costs less than a branch). The
+// stress and the contact count only where the pass forms them (PairSums).
+void clear_sums(ParticleStore& p, bool commit, bool stress, bool count) {
   const std::size_t n = p.size();
-  std::fill_n(p.stress.begin(), n, Sym3{});
+  if (stress) std::fill_n(p.stress.begin(), n, Sym3{});
   if (!commit) return;
   std::fill_n(p.force.begin(), n, Vec3{});
   std::fill_n(p.torque.begin(), n, Vec3{});
-  std::fill_n(p.n_contacts.begin(), n, 0);
+  if (count) std::fill_n(p.n_contacts.begin(), n, 0);
 }
 
 // Centre distance and unit normal from a to b, written once: the block loop, the correction's
@@ -133,8 +134,11 @@ struct PairSums {
         n_contacts(p.n_contacts.data()) {}
 
   // One active pair's terms added to both of its particles (Eq. 4, 5, 22); s_i, s_j are the
-  // arms from each centre to the contact point. A trial needs the stress only.
-  template <bool Commit>
+  // arms from each centre to the contact point. A trial needs the stress only. A commit on a
+  // step whose outputs do not read them leaves out the contact count (Count false) and, for
+  // rigid particles, whose motion does not depend on it, the stress (Stress false): half of
+  // the doubles a pair scatters.
+  template <bool Commit, bool Stress = true, bool Count = true>
   void add(std::uint32_t i, std::uint32_t j, const Vec3& s_i, const Vec3& s_j, const Vec3& fi) {
     if constexpr (Commit) {
       const Vec3 fj = -fi;
@@ -142,10 +146,14 @@ struct PairSums {
       force[j] += fj;
       torque[i] += cross(s_i, fi);
       torque[j] += cross(s_j, fj);
-      stress[i] += law::stress_contribution(s_i, fi);
-      stress[j] += law::stress_contribution(s_j, fj);
-      ++n_contacts[i];
-      ++n_contacts[j];
+      if constexpr (Stress) {
+        stress[i] += law::stress_contribution(s_i, fi);
+        stress[j] += law::stress_contribution(s_j, fj);
+      }
+      if constexpr (Count) {
+        ++n_contacts[i];
+        ++n_contacts[j];
+      }
     } else {
       // arm (x) f is the same for both ends' signs: (-arm) (x) (-f).
       stress[i] += law::stress_contribution(s_i, fi);
@@ -230,8 +238,13 @@ template <bool Deformable, PassMode M, bool Record>
                                        BondBreakLog& log, PassRecords records) {
   constexpr bool Provisional = M == PassMode::provisional;
   constexpr bool Trial = M == PassMode::trial;
+  // The particles' stress: every pass of deformable particles needs it, a rigid commit only
+  // where its records are asked for (the steps whose outputs read it); the contact count, a
+  // commit where its records are asked for (the provisional pass's finish corrects it).
+  constexpr bool Stress = Deformable || M != PassMode::commit || Record;
+  constexpr bool Count = M != PassMode::commit || Record;
   BondBlock blk;
-  clear_sums(p, !Trial);
+  clear_sums(p, !Trial, Stress, Count);
   if constexpr (Provisional) {
     f_te_x0_.resize(c.size());
     frozen_.resize(c.size());
@@ -276,14 +289,14 @@ template <bool Deformable, PassMode M, bool Record>
       if (state[k] == BondState::intact && blk.fails[q] == 0.0) {
         if constexpr (!Trial) springs[k] = blk.new_spring(q);
         const Vec3 f = blk.force(q);
-        sums.add<!Trial>(i, j, radius[i] * n, -radius[j] * n, f);
+        sums.add<!Trial, Stress, Count>(i, j, radius[i] * n, -radius[j] * n, f);
         if constexpr (Record) record(k, true, f, blk.delta[q]);
         continue;
       }
       Vec3& spring_out = Trial ? unused : springs[k];
       const PairTerms t =
           evaluate<Deformable, M>(p, c, k, blk.dist[q], n, blk.spring(q), spring_out, clock, log);
-      if (t.active) sums.add<!Trial>(i, j, t.s_i, t.s_j, t.force_i);
+      if (t.active) sums.add<!Trial, Stress, Count>(i, j, t.s_i, t.s_j, t.force_i);
       if constexpr (Record) record(k, t.active, t.force_i, t.delta_c);
     }
   }
@@ -294,7 +307,7 @@ template <bool Deformable, PassMode M, bool Record>
     // The sums before the division by the volumes, for finish_provisional.
     stress_x0_.assign(p.stress.begin(), p.stress.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
   }
-  finish_stress(p);
+  if constexpr (Stress) finish_stress(p);
 }
 
 void ContactPass::tally_pair(PairTally& t, const ParticleStore& p, const ContactStore& c,

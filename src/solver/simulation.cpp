@@ -310,9 +310,13 @@ void Simulation::migrate_to(const std::vector<int>& destination) {
 }
 
 void Simulation::contact_forces() {
-  const bool tally = tally_every_step_ || tally_requested_;
+  // A checkpoint or a stop decided at this step's reduction writes the particle sums too.
+  const bool tally = tally_every_step_ || tally_requested_ || requests_ != 0;
   tally_requested_ = false;
   tally_fresh_ = tally;
+  // What this step's pass forms besides forces and moments (ContactPass::run's Stress, Count).
+  count_sums_ = tally || keep_results_;
+  stress_sums_ = sc_.material.deformable || count_sums_;
   const PassRecords records{tally ? &tally_ : nullptr, keep_results_ ? &results_ : nullptr};
   if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
     commit_from_guess_ = false;
@@ -334,7 +338,9 @@ void Simulation::require_tally(const char* what) const {
                            "tally_on_request(), call request_tally() before that step");
 }
 
-void Simulation::wall_pass() { wall_forces<true>(walls_, p_, dt_, sc_.material.deformable); }
+void Simulation::wall_pass() {
+  wall_forces<true>(walls_, p_, dt_, sc_.material.deformable, stress_sums_, count_sums_);
+}
 
 void Simulation::external_loads_and_damping() {
   // Work over the drift just made, x^{n+1} - x^n = dt v^{n+1/2}, with the mean of the loads at

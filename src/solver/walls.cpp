@@ -16,7 +16,8 @@ double wall_overlap(const WallState& w, const ParticleStore& p, std::size_t i, b
 }
 
 template <bool Commit>
-void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, bool deformable) {
+void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, bool deformable,
+                 bool stress, bool count) {
   for (auto& w : walls) {
     w.force_on_wall = {};
     const WallSpec& ws = w.spec;
@@ -50,18 +51,19 @@ void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, boo
       }
       Vec3& spring = Commit ? w.spring[p.gid[i]] : trial;
       const law::ContactForce f = law::frictional_contact(prm, kin, spring);
-      p.stress[i] += (1.0 / sphere_volume(rho)) * law::stress_contribution(arm, f.force_i);
+      if (stress)
+        p.stress[i] += (1.0 / sphere_volume(rho)) * law::stress_contribution(arm, f.force_i);
       w.force_on_wall -= f.force_i;
       if constexpr (!Commit) continue;  // a trial (converged scheme) needs the stress only
       p.force[i] += f.force_i;
       p.torque[i] += cross(arm, f.force_i);
-      ++p.n_contacts[i];
+      if (count) ++p.n_contacts[i];
     }
   }
 }
 
-template void wall_forces<true>(std::vector<WallState>&, ParticleStore&, double, bool);
-template void wall_forces<false>(std::vector<WallState>&, ParticleStore&, double, bool);
+template void wall_forces<true>(std::vector<WallState>&, ParticleStore&, double, bool, bool, bool);
+template void wall_forces<false>(std::vector<WallState>&, ParticleStore&, double, bool, bool, bool);
 
 void freeze_wall_contacts(std::vector<WallState>& walls, const ParticleStore& p, bool deformable) {
   for (auto& w : walls) {

@@ -50,12 +50,16 @@ struct ParticleStore {
   /// shear components doubled (law::deformation_of) where they need it rather than storing it:
   /// six products per end against 48 B per particle.
   std::vector<Sym3> strain;
-  std::vector<Vec3> force;               ///< [owned] resultant force of the current step, N
-  std::vector<Vec3> torque;              ///< [owned] resultant moment, N m
-  std::vector<Sym3> stress;              ///< [owned] average stress (Eq. 22), Pa
-  std::vector<std::uint8_t> fix;         ///< [owned] FixMask of prescribed displacement components
-  std::vector<std::int32_t> n_contacts;  ///< [owned] active contacts (particles and walls)
-  std::vector<std::int32_t> n_broken;    ///< [owned] bonds of this particle broken so far
+  std::vector<Vec3> force;   ///< [owned] resultant force of the current step, N
+  std::vector<Vec3> torque;  ///< [owned] resultant moment, N m
+  /// [owned] average stress (Eq. 22), Pa. Rigid particles: formed only on the steps whose
+  /// outputs read it (Simulation::tally_on_request()); the motion does not depend on it.
+  std::vector<Sym3> stress;
+  std::vector<std::uint8_t> fix;  ///< [owned] FixMask of prescribed displacement components
+  /// [owned] active contacts (particles and walls); formed only on the steps whose outputs read
+  /// it (Simulation::tally_on_request()).
+  std::vector<std::int32_t> n_contacts;
+  std::vector<std::int32_t> n_broken;  ///< [owned] bonds of this particle broken so far
 
   std::size_t size() const { return gid.size(); }
   std::size_t n_ghost() const { return size() - n_owned; }

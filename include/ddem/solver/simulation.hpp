@@ -113,9 +113,12 @@ class Simulation {
   /// The pair tally that diagnostics() and average_stress() read (the contacts' elastic energy,
   /// their count, Eq. 42's branch-vector sum) is formed by a step's contact pass. By default
   /// every step forms it. A driver that knows its output steps calls tally_on_request() once and
-  /// then request_tally() before each step whose diagnostics it reads (the runner, the
-  /// benchmark); the other steps skip the sums. Reading them after a step that did not form
-  /// them throws std::logic_error.
+  /// then request_tally() before each step whose outputs it reads (diagnostics, the average
+  /// stress, snapshots, checkpoints: the runner, the benchmark); the other steps skip the sums,
+  /// the particles' contact count and, for rigid particles, their stress (ParticleStore), which
+  /// the motion does not need. A step whose reduction decides a checkpoint or a stop forms
+  /// them as well. Reading the tally after a step that did not form it throws
+  /// std::logic_error.
   void tally_on_request() { tally_every_step_ = false; }
   void request_tally() { tally_requested_ = true; }
   /// Keeps every pair's force, overlap and activity from each committed contact pass (tests;
@@ -349,6 +352,9 @@ class Simulation {
   // The last committed pass's records (contact_forces): its tally, valid if tally_fresh_.
   PairTally tally_;
   bool tally_fresh_ = false, tally_every_step_ = true, tally_requested_ = false;
+  // Whether the last contact pass formed the particles' stress (always for deformable ones)
+  // and contact count (with the tally, see tally_on_request()).
+  bool stress_sums_ = true, count_sums_ = true;
   bool keep_results_ = false;
   PairResults results_;
   EnergyMonitor monitor_;

@@ -29,9 +29,11 @@ double wall_overlap(const WallState& w, const ParticleStore& p, std::size_t i, b
 ///   Reads: owned x, v, w, radius, mass, strain; the springs.
 ///   Writes: owned force, torque, stress, n_contacts (added to); force_on_wall.
 /// Commit = false (a trial of the converged scheme): only the frozen contacts act, on copies of
-/// their springs, and only stress and force_on_wall are written.
+/// their springs, and only stress and force_on_wall are written. stress, count false (a step
+/// whose outputs do not read them, as the contact pass's): stress, n_contacts not written.
 template <bool Commit>
-void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, bool deformable);
+void wall_forces(std::vector<WallState>& walls, ParticleStore& p, double dt, bool deformable,
+                 bool stress = true, bool count = true);
 
 /// Freezes which owned particles touch each wall at the current strains (converged scheme).
 void freeze_wall_contacts(std::vector<WallState>& walls, const ParticleStore& p, bool deformable);
