@@ -364,30 +364,29 @@ double Simulation::apply_contact_operator(const double* v, double* out, const do
 
 namespace {
 
-// weighted_cg_update's loops, with the optional updates decided outside them. The updates of
-// x and r run over the flat arrays; W^-1 r and both inner products then go particle by
-// particle, each inner product in six partial sums, one per component, so that neither the
-// loop's vector lanes nor a single chain of additions holds it up. Two targets, no FMA, as the
-// contact pass's kernels.
+// weighted_cg_update's loop, with the optional updates decided outside it: one pass over the
+// particles (the vectors of a large specimen do not fit in the caches, and a second pass would
+// read r again), each inner product in six partial sums, one per component, so that no single
+// chain of additions holds the loop up. Two targets, no FMA, as the contact pass's kernels.
 template <bool UpdateR, bool UpdateX>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void cg_update_loop(
     std::size_t n, double alpha, const double* __restrict p, const double* __restrict q,
     double* __restrict x, double* __restrict r, double* __restrict z,
     const double* __restrict inverse_volume, double a, double b, double* __restrict sums) {
-  if constexpr (UpdateR)
-    for (std::size_t e = 0; e < 6 * n; ++e) r[e] -= alpha * q[e];
-  if constexpr (UpdateX)
-    for (std::size_t e = 0; e < 6 * n; ++e) x[e] += alpha * p[e];
   double rz[6] = {0, 0, 0, 0, 0, 0}, zz[6] = {0, 0, 0, 0, 0, 0};
   const double half_a = 0.5 * a;
   for (std::size_t i = 0; i < n; ++i) {
+    double* ri = r + 6 * i;
+    if constexpr (UpdateR)
+      for (int m = 0; m < 6; ++m) ri[m] -= alpha * q[6 * i + m];
+    if constexpr (UpdateX)
+      for (int m = 0; m < 6; ++m) x[6 * i + m] += alpha * p[6 * i + m];
     // W^-1 r: the compliance over the volume, D:s = a s - b tr(s) I, shear halved (T^-1).
-    const double* ri = r + 6 * i;
-    double* zi = z + 6 * i;
     const double c = inverse_volume[i], trace = b * (ri[0] + ri[1] + ri[2]);
     double zl[6];
     for (int m = 0; m < 3; ++m) zl[m] = c * (a * ri[m] - trace);
     for (int m = 3; m < 6; ++m) zl[m] = c * (half_a * ri[m]);
+    double* zi = z + 6 * i;
     for (int m = 0; m < 6; ++m) {
       zi[m] = zl[m];
       rz[m] += ri[m] * zl[m];
