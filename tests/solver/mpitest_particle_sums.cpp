@@ -4,7 +4,6 @@
 // every step has, bit for bit: through the Simulation (on request, and on a step whose reduction
 // decides a checkpoint), and through the runner's snapshots and checkpoints.
 #include <gtest/gtest.h>
-#include <hdf5.h>
 #include <mpi.h>
 
 #include <cstring>
@@ -15,6 +14,7 @@
 
 #include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "hdf5_rows.hpp"
 #include "mpi_support.hpp"
 #include "test_paths.hpp"
 #include "test_scenarios.hpp"
@@ -120,39 +120,6 @@ TEST(ParticleSums, RigidSumsOnRequestEqualThoseOfEveryStep) { expect_sums_on_req
 
 TEST(ParticleSums, DeformableSumsOnRequestEqualThoseOfEveryStep) { expect_sums_on_request(true); }
 
-// Raw bytes of dataset `name` of an HDF5 file by particle id (the `id` dataset of its group).
-std::map<long long, std::vector<unsigned char>> rows(const std::string& file,
-                                                     const std::string& group, const char* name) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  EXPECT_GE(f, 0) << file;
-  auto read = [&](const char* dataset, std::vector<unsigned char>& bytes) {
-    const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
-    EXPECT_GE(d, 0) << dataset << " in " << file;
-    const hid_t space = H5Dget_space(d), type = H5Dget_type(d);
-    hsize_t dims[2] = {0, 1};
-    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
-    bytes.resize(dims[0] * (rank == 2 ? dims[1] : 1) * H5Tget_size(type));
-    H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
-    H5Tclose(type);
-    H5Sclose(space);
-    H5Dclose(d);
-    return dims[0];
-  };
-  std::vector<unsigned char> ids, data;
-  const hsize_t n = read((group + "id").c_str(), ids), m = read((group + name).c_str(), data);
-  H5Fclose(f);
-  EXPECT_EQ(n, m) << name << " in " << file;
-  std::map<long long, std::vector<unsigned char>> out;
-  const std::size_t row = n ? data.size() / n : 0;
-  for (hsize_t k = 0; k < n && k < m; ++k) {
-    long long g;
-    std::memcpy(&g, ids.data() + k * sizeof g, sizeof g);
-    out[g].assign(data.begin() + static_cast<std::ptrdiff_t>(k * row),
-                  data.begin() + static_cast<std::ptrdiff_t>((k + 1) * row));
-  }
-  return out;
-}
-
 // Through the runner: series rows every step (the sums formed at every step) against a row at
 // the end only; the snapshots (every 7 steps) and the last checkpoint (every 25 steps, none at
 // the end: step 150 of 154) hold the same stress and contact counts.
@@ -178,13 +145,15 @@ void expect_runner_outputs_hold_their_steps_sums(bool deformable) {
     const std::string other = dir + "/at_the_end/snapshots/" + file;
     ASSERT_TRUE(std::filesystem::exists(other)) << other;
     for (const char* name : {"stress", "contacts", "position", "velocity"})
-      EXPECT_EQ(rows(e.path().string(), "", name), rows(other, "", name)) << name << " in " << file;
+      EXPECT_EQ(ddem::test::rows_by_id(e.path().string(), "", name),
+                ddem::test::rows_by_id(other, "", name))
+          << name << " in " << file;
     ++compared;
   }
   EXPECT_GE(compared, 3) << "snapshots to compare";
   for (const char* name : {"stress", "n_contacts", "x", "v"})
-    EXPECT_EQ(rows(dir + "/every_step/checkpoint.h5", "particles/", name),
-              rows(dir + "/at_the_end/checkpoint.h5", "particles/", name))
+    EXPECT_EQ(ddem::test::rows_by_id(dir + "/every_step/checkpoint.h5", "particles/", name),
+              ddem::test::rows_by_id(dir + "/at_the_end/checkpoint.h5", "particles/", name))
         << name << " in the checkpoint";
 }
 

@@ -4,19 +4,18 @@
 // positions, velocities and strains. (Pairs are computed in canonical orientation and each
 // particle's sums run in partner-id order, so nothing depends on the decomposition.)
 #include <gtest/gtest.h>
-#include <hdf5.h>
 #include <mpi.h>
 
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <map>
-#include <numeric>
 #include <string>
 #include <vector>
 
 #include "ddem/run/runner.hpp"
 #include "ddem/solver/simulation.hpp"
+#include "hdf5_rows.hpp"
 #include "mpi_support.hpp"
 #include "test_paths.hpp"
 #include "test_scenarios.hpp"
@@ -100,41 +99,6 @@ TEST(RankInvariance, SimpleCubicBitwiseEqualToOneRank) {
       1620, false);
 }
 
-// Raw bytes of every row of `name`, rows ordered by particle id.
-std::vector<std::vector<unsigned char>> rows_by_id(const std::string& file, const char* name) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  EXPECT_GE(f, 0) << file;
-  auto read_all = [&](const char* dataset, std::vector<unsigned char>& bytes, hsize_t& rows) {
-    const hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
-    const hid_t space = H5Dget_space(d);
-    hsize_t dims[2] = {0, 1};
-    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
-    const hid_t type = H5Dget_type(d);
-    const std::size_t elem = H5Tget_size(type);
-    rows = dims[0];
-    bytes.resize(dims[0] * (rank == 2 ? dims[1] : 1) * elem);
-    H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
-    H5Tclose(type);
-    H5Sclose(space);
-    H5Dclose(d);
-  };
-  std::vector<unsigned char> id_bytes, data;
-  hsize_t n = 0, m = 0;
-  read_all("id", id_bytes, n);
-  read_all(name, data, m);
-  H5Fclose(f);
-  EXPECT_EQ(n, m);
-  std::vector<std::int64_t> ids(n);
-  std::memcpy(ids.data(), id_bytes.data(), n * sizeof(std::int64_t));
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return ids[a] < ids[b]; });
-  const std::size_t row = n ? data.size() / n : 0;
-  std::vector<std::vector<unsigned char>> out;
-  for (auto k : order) out.emplace_back(data.begin() + k * row, data.begin() + (k + 1) * row);
-  return out;
-}
-
 // HDF5 snapshots hold the same data whatever the rank count, once sorted by id.
 TEST(RankInvariance, SnapshotsEqualToOneRankSortedById) {
   const std::string dir_n = ddem::test::scratch_dir("invariance_snapshots");
@@ -152,7 +116,8 @@ TEST(RankInvariance, SnapshotsEqualToOneRankSortedById) {
                     many = dir_n + "/many/snapshots/" + last;
   for (const char* name : {"id", "position", "displacement", "velocity", "angular_velocity",
                            "radius", "stress", "strain", "contacts", "broken_bonds"})
-    EXPECT_EQ(rows_by_id(one, name), rows_by_id(many, name)) << name << " in " << last;
+    EXPECT_EQ(ddem::test::rows_by_id(one, "", name), ddem::test::rows_by_id(many, "", name))
+        << name << " in " << last;
 }
 
 // More ranks than particles: ranks without particles take part in every collective.
