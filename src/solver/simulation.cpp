@@ -93,15 +93,16 @@ namespace {
 // energy balance) ran one after another inside it: they now run four-wide over a chunk of
 // particles first, and the balance reuses them (the integrate phase 12% cheaper on the 125k
 // lattice; the rest is the loop's memory traffic). Each velocity gets the same operations as
-// before (the same bits); the energy balance (a check, not an output: its rounding differs from
-// balance_kinetic_energy's) and the largest speed go in four partial results, lane i mod 4, so
-// that they do not depend on the target. Two targets, no FMA, as the contact pass's kernels.
+// before (the same bits); the energy balance goes in balance_kinetic_energy's partial sums
+// (lane i mod 4: its bits, so a restart recomputes them), the largest speed likewise, so that
+// neither depends on the target. Two targets, no FMA, as the contact pass's kernels.
 template <bool EndOfStep>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void kick_particles(
     std::size_t n, double h, const double* __restrict mass, const double* __restrict radius,
     const std::uint8_t* __restrict fix, const Vec3* __restrict force, const Vec3* __restrict torque,
     Vec3* __restrict v, Vec3* __restrict w, double* __restrict result) {
-  constexpr std::size_t chunk = 256, lanes = 4;
+  constexpr std::size_t chunk = 256, lanes = kBalanceLanes;
+  static_assert(chunk % lanes == 0 && lanes == 4);
   double h_over_m[chunk], h_over_inertia[chunk];
   double sum[lanes] = {0, 0, 0, 0}, vmax[lanes] = {0, 0, 0, 0};
   for (std::size_t i0 = 0; i0 < n; i0 += chunk) {
@@ -125,11 +126,9 @@ template <bool EndOfStep>
       w[i] = wi;
       const std::size_t lane = q % lanes;  // chunk is a multiple of lanes: lane = i mod 4
       if constexpr (EndOfStep) {
-        // balance_kinetic_energy with h^2 / m and h^2 / I as h (h / m) and h (h / I).
-        const Vec3 fa{(fx & fix_x) ? 0.0 : f.x, (fx & fix_y) ? 0.0 : f.y, (fx & fix_z) ? 0.0 : f.z};
-        const double m = mass[i], inertia = sphere_inertia(m, radius[i]);
-        sum[lane] +=
-            0.5 * (m * norm2(vi) + inertia * norm2(wi) - h * (norm2(fa) * hm + norm2(t) * hi));
+        const double m = mass[i];
+        sum[lane] += balance_kinetic_energy_term(m, sphere_inertia(m, radius[i]), vi, wi,
+                                                 free_force(fx, f), t, h, hm, hi);
       } else {
         const double s2 = norm2(vi);
         // Written so that a NaN, once seen, stays (a later finite value must not replace it).
@@ -314,10 +313,11 @@ void Simulation::contact_forces() {
   const bool tally = tally_every_step_ || tally_requested_ || requests_ != 0;
   tally_requested_ = false;
   tally_fresh_ = tally;
-  // What this step's pass forms besides forces and moments (ContactPass::run's Stress, Count).
-  count_sums_ = tally || keep_results_;
-  stress_sums_ = sc_.material.deformable || count_sums_;
   const PassRecords records{tally ? &tally_ : nullptr, keep_results_ ? &results_ : nullptr};
+  // What this step's pass forms besides forces and moments (ContactPass::run's Count and Stress,
+  // decided by the same records), for the wall pass.
+  count_sums_ = records.any();
+  stress_sums_ = sc_.material.deformable || count_sums_;
   if (commit_from_guess_) {  // the converged scheme's affine steps (solve_strains)
     commit_from_guess_ = false;
     pass_.finish_provisional(p_, contacts_, clock(), breaks_, strain_x0_, adjacency(), records);

@@ -287,8 +287,7 @@ void Simulation::start() {
   compute_forces();
   monitor_.work_local = 0;  // the set-up force pass did no work
   const Diagnostics d0 = diagnostics();
-  for (std::size_t i = 0; i < p_.n_owned; ++i)
-    monitor_.kinetic_local += balance_kinetic_energy(p_, i, 0.5 * dt_);
+  monitor_.kinetic_local += balance_kinetic_energy(p_, 0.5 * dt_);
   const double kinetic = global_sum(comm_, monitor_.kinetic_local);
   monitor_.energy_initial = kinetic + d0.elastic;  // the balance's left side at t = 0, plus springs
 }
@@ -347,14 +346,12 @@ void Simulation::resume(const CheckpointData& ck) {
   rebalancer_.report(comm_, p_, contacts_, step_);
   rebalancer_.set_reference_imbalance(Rebalancer::load_imbalance(comm_, p_, contacts_));
   // As the last kick of the checkpointed step left it (the next step's stability test reads it).
-  monitor_.kinetic_local = 0;
+  monitor_.kinetic_local = balance_kinetic_energy(p_, 0.5 * dt_);
   monitor_.strain_energy_local = 0;
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    monitor_.kinetic_local += balance_kinetic_energy(p_, i, 0.5 * dt_);
-    if (sc_.material.deformable)
+  if (sc_.material.deformable)
+    for (std::size_t i = 0; i < p_.n_owned; ++i)
       monitor_.strain_energy_local +=
           law::particle_strain_energy(sphere_volume(p_.radius[i]), p_.stress[i], p_.strain[i]);
-  }
 }
 
 CheckpointData Simulation::checkpoint_state() const {

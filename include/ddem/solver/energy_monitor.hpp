@@ -31,18 +31,38 @@ struct StepFlags {
 };
 static_assert(sizeof(StepFlags) == 6 * sizeof(double));
 
-/// Leapfrog's discrete energy balance of owned particle i, J: KE^{n+1} - h^2 |F^{n+1}|^2 / (2 m)
+/// Leapfrog's discrete energy balance of one particle, J: KE^{n+1} - h^2 |F^{n+1}|^2 / (2 m)
 /// = KE^0 - h^2 |F^0|^2 / (2 m) + the trapezoidal work of the forces over the drifts. The last
 /// half kick's share is paid by the next drift, so it is left out (else a run starting from
-/// rest under a load would seem to create energy in its first step).
-/// Inline: the second half kick calls it for every particle.
-inline double balance_kinetic_energy(const ParticleStore& p, std::size_t i, double h) {
-  const std::uint8_t fix = p.fix[i];
-  const Vec3 f{(fix & fix_x) ? 0.0 : p.force[i].x, (fix & fix_y) ? 0.0 : p.force[i].y,
-               (fix & fix_z) ? 0.0 : p.force[i].z};
-  const double inertia = sphere_inertia(p.mass[i], p.radius[i]);
-  return 0.5 * (p.mass[i] * norm2(p.v[i]) + inertia * norm2(p.w[i]) -
-                h * h * (norm2(f) / p.mass[i] + norm2(p.torque[i]) / inertia));
+/// rest under a load would seem to create energy in its first step). free_force: the force
+/// without its fixed components; h_over_m = h / m, h_over_inertia = h / I, which the kick has.
+inline double balance_kinetic_energy_term(double m, double inertia, const Vec3& v, const Vec3& w,
+                                          const Vec3& free_force, const Vec3& torque, double h,
+                                          double h_over_m, double h_over_inertia) {
+  return 0.5 * (m * norm2(v) + inertia * norm2(w) -
+                h * (norm2(free_force) * h_over_m + norm2(torque) * h_over_inertia));
+}
+
+/// The force without its components that `fix` (FixMask) holds at zero.
+inline Vec3 free_force(std::uint8_t fix, const Vec3& f) {
+  return {(fix & fix_x) ? 0.0 : f.x, (fix & fix_y) ? 0.0 : f.y, (fix & fix_z) ? 0.0 : f.z};
+}
+
+/// The owned particles' balance terms are summed in this many partial sums, particle i in
+/// sum i mod kBalanceLanes, then ((s0 + s1) + (s2 + s3)): the kick's order, whatever its target.
+constexpr std::size_t kBalanceLanes = 4;
+
+/// The balance summed over the owned particles, J, in the kick's order (a restart recomputes
+/// what the last kick left, bit for bit).
+inline double balance_kinetic_energy(const ParticleStore& p, double h) {
+  double sum[kBalanceLanes] = {0, 0, 0, 0};
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const double m = p.mass[i], inertia = sphere_inertia(m, p.radius[i]);
+    sum[i % kBalanceLanes] +=
+        balance_kinetic_energy_term(m, inertia, p.v[i], p.w[i], free_force(p.fix[i], p.force[i]),
+                                    p.torque[i], h, h / m, h / inertia);
+  }
+  return (sum[0] + sum[1]) + (sum[2] + sum[3]);
 }
 
 class EnergyMonitor {
