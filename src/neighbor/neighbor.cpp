@@ -156,21 +156,36 @@ std::vector<CandidatePair> find_candidate_pairs_brute_force(const ParticleStore&
   return out;
 }
 
-void VerletTracker::record(const ParticleStore& p, double skin, double strain_margin) {
+void VerletTracker::record(const ParticleStore& p, double skin, double strain_margin,
+                           bool strains_change) {
   x_build_ = p.x;
   half_skin2_ = 0.25 * skin * skin;
   strain_margin_ = strain_margin;
   strain_margin2_ = strain_margin * strain_margin;
+  strains_change_ = strains_change;
 }
 
 bool VerletTracker::stale(const ParticleStore& p) const {
   // Owned particles only: each rank answers for its own, ghosts are someone's owned.
-  if (x_build_.size() < p.n_owned) return true;
+  const Vec3* x_build = build_positions(p.n_owned);
+  if (!x_build) return true;
+  double max_move2 = 0;
   for (std::size_t i = 0; i < p.n_owned; ++i) {
-    if (norm2(p.x[i] - x_build_[i]) > half_skin2_) return true;
-    if (ddot(p.strain[i], p.strain[i]) > strain_margin2_) return true;  // |eps| > margin
+    const double move2 = norm2(p.x[i] - x_build[i]);
+    max_move2 = move2 > max_move2 ? move2 : max_move2;  // a NaN move is left to the energy check
   }
-  return false;
+  return stale_after(max_move2, p);
+}
+
+bool VerletTracker::stale_after(double max_move2, const ParticleStore& p) const {
+  if (!build_positions(p.n_owned) || max_move2 > half_skin2_) return true;
+  if (!strains_change_) return false;
+  // Every particle's test, no early exit: the loop vectorises (an exit per particle did not).
+  int beyond = 0;
+  const Sym3* strain = p.strain.data();
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    beyond |= ddot(strain[i], strain[i]) > strain_margin2_ ? 1 : 0;  // |eps| > margin
+  return beyond != 0;
 }
 
 }  // namespace ddem

@@ -35,8 +35,7 @@ void Simulation::step() {
   if (unstable()) return;
   {
     ScopedTimer t(times_.integrate);
-    kick(0.5 * dt_, false);  // v^{n+1/2} from the forces of step n
-    drift();                 // x^{n+1}
+    kick_and_drift();  // v^{n+1/2} from the forces of step n, then x^{n+1}
   }
   {
     ScopedTimer t(times_.halo);
@@ -74,7 +73,7 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.integrate);
-    kick(0.5 * dt_, true);  // v^{n+1}
+    kick_end_of_step();  // v^{n+1}
   }
   ++step_;
 }
@@ -96,15 +95,19 @@ namespace {
 // before (the same bits); the energy balance goes in balance_kinetic_energy's partial sums
 // (lane i mod 4: its bits, so a restart recomputes them), the largest speed likewise, so that
 // neither depends on the target. Two targets, no FMA, as the contact pass's kernels.
+// The first half kick drifts each particle in the same loop (x += dt v, the drift's bits) and
+// measures its move since the list's build (the Verlet test's, which then reads no position):
+// one pass over the particles instead of three.
 template <bool EndOfStep>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void kick_particles(
     std::size_t n, double h, const double* __restrict mass, const double* __restrict radius,
     const std::uint8_t* __restrict fix, const Vec3* __restrict force, const Vec3* __restrict torque,
-    Vec3* __restrict v, Vec3* __restrict w, double* __restrict result) {
+    Vec3* __restrict v, Vec3* __restrict w, double* __restrict result, double dt = 0,
+    Vec3* __restrict x = nullptr, const Vec3* __restrict x_build = nullptr) {
   constexpr std::size_t chunk = 256, lanes = kBalanceLanes;
   static_assert(chunk % lanes == 0 && lanes == 4);
   double h_over_m[chunk], h_over_inertia[chunk];
-  double sum[lanes] = {0, 0, 0, 0}, vmax[lanes] = {0, 0, 0, 0};
+  double sum[lanes] = {0, 0, 0, 0}, vmax[lanes] = {0, 0, 0, 0}, move[lanes] = {0, 0, 0, 0};
   for (std::size_t i0 = 0; i0 < n; i0 += chunk) {
     const std::size_t count = std::min(chunk, n - i0);
     for (std::size_t q = 0; q < count; ++q) {
@@ -134,43 +137,55 @@ template <bool EndOfStep>
         // Written so that a NaN, once seen, stays (a later finite value must not replace it).
         vmax[lane] =
             (s2 > vmax[lane] || std::isnan(s2)) && !std::isnan(vmax[lane]) ? s2 : vmax[lane];
+        const Vec3 xi = x[i] + dt * vi;
+        x[i] = xi;
+        const double m2 = norm2(xi - x_build[i]);
+        move[lane] = m2 > move[lane] ? m2 : move[lane];  // a NaN is left to the speed test
       }
     }
   }
   if constexpr (EndOfStep) {
     result[0] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
   } else {
-    double m = 0;
-    for (const double x : vmax) m = (x > m || std::isnan(x)) && !std::isnan(m) ? x : m;
+    double m = 0, d = 0;
+    for (const double s : vmax) m = (s > m || std::isnan(s)) && !std::isnan(m) ? s : m;
+    for (const double s : move) d = s > d ? s : d;
     result[0] = m;
+    result[1] = d;
   }
 }
 
 }  // namespace
 
-void Simulation::kick(double h, bool end_of_step) {
-  auto* kernel = end_of_step ? &kick_particles<true> : &kick_particles<false>;
-  double result = 0;
-  kernel(p_.n_owned, h, p_.mass.data(), p_.radius.data(), p_.fix.data(), p_.force.data(),
-         p_.torque.data(), p_.v.data(), p_.w.data(), &result);
-  // The first half kick gives the speed of the drift, the second the energy of the step's end.
-  if (end_of_step)
-    monitor_.kinetic_local = result;
-  else
-    monitor_.max_speed_local = std::sqrt(result);  // NaN if any velocity is NaN
-}
-
-void Simulation::drift() {
-  for (std::size_t i = 0; i < p_.n_owned; ++i) p_.x[i] += dt_ * p_.v[i];
+void Simulation::kick_and_drift() {
+  const double h = 0.5 * dt_;
+  // A list built for fewer particles has no build position for some: it is stale whatever they
+  // moved (VerletTracker::stale_after), and the moves are measured against zeros.
+  const Vec3* x_build = tracker_.build_positions(p_.n_owned);
+  std::vector<Vec3> none;
+  if (!x_build) x_build = (none = std::vector<Vec3>(p_.n_owned)).data();
+  double result[2] = {0, 0};
+  kick_particles<false>(p_.n_owned, h, p_.mass.data(), p_.radius.data(), p_.fix.data(),
+                        p_.force.data(), p_.torque.data(), p_.v.data(), p_.w.data(), result, dt_,
+                        p_.x.data(), x_build);
+  monitor_.max_speed_local = std::sqrt(result[0]);  // NaN if any velocity is NaN
+  max_move2_ = result[1];
   time_ += dt_;
   for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
+}
+
+void Simulation::kick_end_of_step() {
+  double energy = 0;
+  kick_particles<true>(p_.n_owned, 0.5 * dt_, p_.mass.data(), p_.radius.data(), p_.fix.data(),
+                       p_.force.data(), p_.torque.data(), p_.v.data(), p_.w.data(), &energy);
+  monitor_.kinetic_local = energy;  // the second half kick gives the energy of the step's end
 }
 
 bool Simulation::reduce_and_check() {
   // One small reduction per step: list staleness, the previous step's speed flag and energy,
   // external work, and the run-control requests posted since the last step.
   StepFlags flags = monitor_.local_flags(dt_, rho_min_, sc_.instability);
-  flags.list_stale = tracker_.stale(p_) ? 1.0 : 0.0;
+  flags.list_stale = tracker_.stale_after(max_move2_, p_) ? 1.0 : 0.0;
   flags.stop = (posted_ & request_stop) ? 1.0 : 0.0;
   flags.checkpoint = (posted_ & request_checkpoint) ? 1.0 : 0.0;
   flags.reduce(comm_);
@@ -259,7 +274,7 @@ void Simulation::rebuild(std::vector<ContactRecord> carried) {
   }
   halo_.build(p_, ghost_range(margin));
   contacts_.rebuild(p_, candidate_pairs(margin), std::move(carried));
-  tracker_.record(p_, skin_, margin);
+  tracker_.record(p_, skin_, margin, sc_.material.deformable);
   pass_.prepare(p_, contacts_);  // damping coefficients depend only on the pair's masses
   ++rebuilds_;
 }

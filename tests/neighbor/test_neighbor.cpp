@@ -247,5 +247,29 @@ TEST(VerletTracker, StaleRules) {
   EXPECT_TRUE(t.stale(q));
 }
 
+// The time loop measures the moves in its drift and asks stale_after(): the same rules, the
+// largest squared move given; a record for rigid particles (strains never change) leaves the
+// strains out; build_positions() is null when the build had fewer particles.
+TEST(VerletTracker, StaleAfterAMeasuredMove) {
+  ParticleStore p = random_store(20, 15, 8e-3, 3);
+  VerletTracker t;
+  t.record(p, kSkin, kMargin);
+  ASSERT_NE(t.build_positions(p.n_owned), nullptr);
+  EXPECT_EQ(t.build_positions(p.n_owned)[4], p.x[4]);
+  EXPECT_FALSE(t.stale_after(0.24 * kSkin * kSkin, p));
+  EXPECT_TRUE(t.stale_after(0.26 * kSkin * kSkin, p));
+  ParticleStore q = p;
+  q.strain[3] = {0.9 * kMargin, -0.5 * kMargin, 0, 0, 0, 0};  // beyond the margin
+  EXPECT_TRUE(t.stale_after(0.0, q));
+  VerletTracker rigid;
+  rigid.record(p, kSkin, 0.0, false);
+  EXPECT_FALSE(rigid.stale_after(0.0, q));
+  EXPECT_TRUE(rigid.stale_after(0.26 * kSkin * kSkin, q));
+  q.push_back(99, {0, 0, 0}, 1e-3, 1.0);
+  q.n_owned = q.size();
+  EXPECT_EQ(t.build_positions(q.n_owned), nullptr);
+  EXPECT_TRUE(t.stale_after(0.0, q));
+}
+
 }  // namespace
 }  // namespace ddem

@@ -34,11 +34,22 @@ std::vector<CandidatePair> find_candidate_pairs_brute_force(const ParticleStore&
 /// Remembers where the particles were at the last build; tells when the list is stale.
 class VerletTracker {
  public:
-  /// Records the build state. `strain_margin` is the margin the list was built with.
-  void record(const ParticleStore& p, double skin, double strain_margin);
+  /// Records the build state. `strain_margin` is the margin the list was built with;
+  /// `strains_change` false (rigid particles: every strain stays zero) leaves the strains out of
+  /// the per-step test.
+  void record(const ParticleStore& p, double skin, double strain_margin,
+              bool strains_change = true);
   /// True when an owned particle moved more than skin/2 or its strain exceeds the margin
   /// (local answer: the caller combines it over ranks).
   bool stale(const ParticleStore& p) const;
+  /// stale() for a caller that measured the moves as it made them (the time loop's drift):
+  /// `max_move2` is the largest |x - x_build|^2 of an owned particle.
+  bool stale_after(double max_move2, const ParticleStore& p) const;
+  /// Where the first `n_owned` particles were at the build; null if the build had fewer
+  /// particles (the list is then stale).
+  const Vec3* build_positions(std::size_t n_owned) const {
+    return x_build_.size() < n_owned ? nullptr : x_build_.data();
+  }
   double strain_margin() const { return strain_margin_; }
   /// Bytes it holds per owned particle (for the benchmark).
   static constexpr std::size_t bytes_per_particle() { return sizeof(Vec3); }
@@ -48,6 +59,7 @@ class VerletTracker {
   double half_skin2_ = 0;
   double strain_margin_ = 0;
   double strain_margin2_ = 0;  // its square: the per-step test needs no square root
+  bool strains_change_ = true;
 };
 
 }  // namespace ddem

@@ -278,8 +278,8 @@ class Simulation {
   void locate_sets();                   // owned local indices of the load and monitor sets
 
   // The time loop's phases (simulation.cpp).
-  void kick(double half_dt, bool end_of_step);
-  void drift();
+  void kick_and_drift();    // half kick and drift in one pass; measures max_move2_
+  void kick_end_of_step();  // the second half kick; the kinetic energy of the step's end
   bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
   // Ghost layer, contacts and their scratch anew; `carried` as for ContactStore::rebuild.
@@ -347,6 +347,7 @@ class Simulation {
   // Infrastructure.
   Halo halo_;
   VerletTracker tracker_;
+  double max_move2_ = 0;  // largest squared move of an owned particle since the build, m^2
   // Parts with one job each.
   ContactPass pass_;
   // The last committed pass's records (contact_forces): its tally, valid if tally_fresh_.
