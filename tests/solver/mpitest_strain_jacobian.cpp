@@ -288,6 +288,45 @@ TEST(StrainJacobian, TheFusedCgAgreesWithPetscsCg) {
               0.02 * static_cast<double>(petsc.linear));
 }
 
+// A migration that keeps every rank's particle count keeps the global numbering of the
+// Jacobian's rows, but not the particles behind them: the pattern must be new (else the solver
+// keeps the stored solutions of other particles for its Fischer guess), and only then. The
+// owners are permuted cyclically over the global ids, so every rank keeps its count; at one rank
+// nothing moves and the pattern stays.
+TEST(StrainJacobian, AMigrationThatKeepsTheCountsStartsTheSolverAfresh) {
+  MPI_Comm comm = MPI_COMM_WORLD;
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  ddem::Simulation sim(comm, column("contact_operator", 3.0));
+  for (int s = 0; s < 5; ++s) sim.step();
+  const auto owned_gids = [&sim] {
+    const ddem::ParticleStore& p = sim.particles();
+    return std::vector<std::int64_t>(p.gid.begin(),
+                                     p.gid.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  };
+  const std::vector<std::int64_t> gids_before = owned_gids();
+  const auto n = static_cast<std::size_t>(sim.global_particle_count());
+  std::vector<int> owner(n, 0);
+  for (const std::int64_t g : gids_before) owner[static_cast<std::size_t>(g)] = rank;
+  MPI_Allreduce(MPI_IN_PLACE, owner.data(), static_cast<int>(n), MPI_INT, MPI_SUM, comm);
+  std::vector<int> moved(n);
+  for (std::size_t g = 0; g < n; ++g) moved[g] = owner[(g + 7) % n];
+  const std::uint64_t patterns_before = sim.jacobian_patterns();
+  sim.migrate(moved);
+  sim.step();
+  ASSERT_FALSE(sim.unstable()) << sim.instability_message();
+  EXPECT_EQ(sim.particles().n_owned, gids_before.size());  // the counts kept
+  int changed = owned_gids() != gids_before ? 1 : 0;
+  MPI_Allreduce(MPI_IN_PLACE, &changed, 1, MPI_INT, MPI_MAX, comm);
+  if (changed)
+    EXPECT_GT(sim.jacobian_patterns(), patterns_before);
+  else
+    EXPECT_EQ(sim.jacobian_patterns(), patterns_before);
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  if (size > 1) EXPECT_EQ(changed, 1);
+}
+
 TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {
   auto run = [](const std::string& jacobian) {
     ddem::Simulation sim(MPI_COMM_WORLD, column(jacobian, 3.0));

@@ -194,6 +194,9 @@ class Simulation {
   std::int64_t solver_linear_iterations_total() const { return solver_linear_total_; }
   /// Converged steps whose commit finished the pass at the initial guess (affine steps).
   std::int64_t commits_from_guess() const { return commits_from_guess_; }
+  /// How many Jacobian patterns the converged scheme has made (tests): a new one makes the
+  /// solver start afresh (its objects and stored solutions).
+  std::uint64_t jacobian_patterns() const { return jacobian_patterns_; }
   /// Converged scheme, this rank's wall-clock seconds over all solves so far: residual
   /// evaluations, Jacobian assembly, preconditioner set-up and the whole solves.
   struct SolverSeconds {
