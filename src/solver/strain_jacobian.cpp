@@ -122,9 +122,8 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
   // alone can stay after a migration that keeps every rank's count: the owned particles are
   // then compared with those of the last solve (the strain history's), so that the solver's
   // stored solutions (the Fischer guess) are not those of other particles.
-  const bool same_particles =
-      history_gid_.size() == p_.n_owned &&
-      std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
+  const bool same_particles = history_gid_.size() == p_.n_owned &&
+                              std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
   const bool local_same = J.diagonal_only && J.pattern != 0 && J.col == old_col && same_particles;
   const bool same = global_min(comm_, local_same ? 1.0 : 0.0) == 1.0;  // on every rank
   if (!same) J.pattern = ++jacobian_patterns_;

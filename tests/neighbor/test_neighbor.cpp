@@ -1,6 +1,6 @@
-// Neighbor search (include/ddem/neighbor/neighbor.hpp): the cell-list candidate list equals the O(N^2)
-// reference and an independent pair criterion (search_distance), in canonical sorted order, with
-// ghosts and shuffled ids; degenerate geometries; the Verlet staleness test.
+// Neighbor search (include/ddem/neighbor/neighbor.hpp): the cell-list candidate list equals the
+// O(N^2) reference and an independent pair criterion (search_distance), in canonical sorted order,
+// with ghosts and shuffled ids; degenerate geometries; the Verlet staleness test.
 #include <gtest/gtest.h>
 
 #include <algorithm>
