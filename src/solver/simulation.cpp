@@ -73,12 +73,13 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.integrate);
-    kick_end_of_step();  // v^{n+1}
+    end_step();  // v^{n+1} (or with the next step's first half kick)
   }
   ++step_;
 }
 
 void Simulation::compute_forces() {
+  complete_step();
   contact_forces();
   wall_pass();
   update_strains();
@@ -97,13 +98,21 @@ namespace {
 // neither depends on the target. Two targets, no FMA, as the contact pass's kernels.
 // The first half kick drifts each particle in the same loop (x += dt v, the drift's bits) and
 // measures its move since the list's build (the Verlet test's, which then reads no position):
-// one pass over the particles instead of three.
-template <bool EndOfStep>
+// one pass over the particles instead of three. A step's second half kick left to the next
+// step (Simulation::tally_on_request()) runs in that step's pass, before its first half kick:
+// both from the same force, v^{n+1} formed in registers with the energy of step n's end, so
+// each velocity and the energy have the bits of the two passes.
+// result: [0] the energy balance (EndOfStep), [1] the largest squared speed and [2] squared
+// move (FirstHalf).
+enum class Kick { first_half, end_of_step, end_then_first_half };
+
+template <Kick K>
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void kick_particles(
     std::size_t n, double h, const double* __restrict mass, const double* __restrict radius,
     const std::uint8_t* __restrict fix, const Vec3* __restrict force, const Vec3* __restrict torque,
     Vec3* __restrict v, Vec3* __restrict w, double* __restrict result, double dt = 0,
     Vec3* __restrict x = nullptr, const Vec3* __restrict x_build = nullptr) {
+  constexpr bool EndOfStep = K != Kick::first_half, FirstHalf = K != Kick::end_of_step;
   constexpr std::size_t chunk = 256, lanes = kBalanceLanes;
   static_assert(chunk % lanes == 0 && lanes == 4);
   double h_over_m[chunk], h_over_inertia[chunk];
@@ -118,21 +127,23 @@ template <bool EndOfStep>
       const std::size_t i = i0 + q;
       const double hm = h_over_m[q], hi = h_over_inertia[q];
       const std::uint8_t fx = fix[i];
-      const Vec3 f = force[i];
-      Vec3 vi = v[i];
-      vi.x = (fx & fix_x) ? 0.0 : vi.x + hm * f.x;
-      vi.y = (fx & fix_y) ? 0.0 : vi.y + hm * f.y;
-      vi.z = (fx & fix_z) ? 0.0 : vi.z + hm * f.z;
-      v[i] = vi;
-      const Vec3 t = torque[i];
-      const Vec3 wi = w[i] + hi * t;
-      w[i] = wi;
+      const Vec3 f = force[i], t = torque[i];
+      Vec3 vi = v[i], wi = w[i];
+      const auto half_kick = [&] {
+        vi.x = (fx & fix_x) ? 0.0 : vi.x + hm * f.x;
+        vi.y = (fx & fix_y) ? 0.0 : vi.y + hm * f.y;
+        vi.z = (fx & fix_z) ? 0.0 : vi.z + hm * f.z;
+        wi = wi + hi * t;
+      };
       const std::size_t lane = q % lanes;  // chunk is a multiple of lanes: lane = i mod 4
       if constexpr (EndOfStep) {
+        half_kick();
         const double m = mass[i];
         sum[lane] += balance_kinetic_energy_term(m, sphere_inertia(m, radius[i]), vi, wi,
                                                  free_force(fx, f), t, h, hm, hi);
-      } else {
+      }
+      if constexpr (FirstHalf) {
+        half_kick();
         const double s2 = norm2(vi);
         // Written so that a NaN, once seen, stays (a later finite value must not replace it).
         vmax[lane] =
@@ -142,16 +153,17 @@ template <bool EndOfStep>
         const double m2 = norm2(xi - x_build[i]);
         move[lane] = m2 > move[lane] ? m2 : move[lane];  // a NaN is left to the speed test
       }
+      v[i] = vi;
+      w[i] = wi;
     }
   }
-  if constexpr (EndOfStep) {
-    result[0] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
-  } else {
+  if constexpr (EndOfStep) result[0] = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+  if constexpr (FirstHalf) {
     double m = 0, d = 0;
     for (const double s : vmax) m = (s > m || std::isnan(s)) && !std::isnan(m) ? s : m;
     for (const double s : move) d = s > d ? s : d;
-    result[0] = m;
-    result[1] = d;
+    result[1] = m;
+    result[2] = d;
   }
 }
 
@@ -164,21 +176,48 @@ void Simulation::kick_and_drift() {
   const Vec3* x_build = tracker_.build_positions(p_.n_owned);
   std::vector<Vec3> none;
   if (!x_build) x_build = (none = std::vector<Vec3>(p_.n_owned)).data();
-  double result[2] = {0, 0};
-  kick_particles<false>(p_.n_owned, h, p_.mass.data(), p_.radius.data(), p_.fix.data(),
-                        p_.force.data(), p_.torque.data(), p_.v.data(), p_.w.data(), result, dt_,
-                        p_.x.data(), x_build);
-  monitor_.max_speed_local = std::sqrt(result[0]);  // NaN if any velocity is NaN
-  max_move2_ = result[1];
+  double result[3] = {0, 0, 0};
+  auto* kernel = end_kick_pending_ ? &kick_particles<Kick::end_then_first_half>
+                                   : &kick_particles<Kick::first_half>;
+  kernel(p_.n_owned, h, p_.mass.data(), p_.radius.data(), p_.fix.data(), p_.force.data(),
+         p_.torque.data(), p_.v.data(), p_.w.data(), result, dt_, p_.x.data(), x_build);
+  if (end_kick_pending_) monitor_.kinetic_local = result[0];  // the energy of the last step's end
+  end_kick_pending_ = false;
+  monitor_.max_speed_local = std::sqrt(result[1]);  // NaN if any velocity is NaN
+  max_move2_ = result[2];
   time_ += dt_;
   for (auto& w : walls_) w.point = w.spec.point + time_ * w.spec.velocity;
 }
 
 void Simulation::kick_end_of_step() {
-  double energy = 0;
-  kick_particles<true>(p_.n_owned, 0.5 * dt_, p_.mass.data(), p_.radius.data(), p_.fix.data(),
-                       p_.force.data(), p_.torque.data(), p_.v.data(), p_.w.data(), &energy);
-  monitor_.kinetic_local = energy;  // the second half kick gives the energy of the step's end
+  double result[3] = {0, 0, 0};
+  kick_particles<Kick::end_of_step>(p_.n_owned, 0.5 * dt_, p_.mass.data(), p_.radius.data(),
+                                    p_.fix.data(), p_.force.data(), p_.torque.data(), p_.v.data(),
+                                    p_.w.data(), result);
+  monitor_.kinetic_local = result[0];  // the second half kick gives the energy of the step's end
+  end_kick_pending_ = false;
+}
+
+void Simulation::end_step() {
+  // Under tally_on_request() a step whose outputs nobody reads (no tally formed) leaves its
+  // second half kick to the next step's pass (kick_and_drift): one pass over the particles
+  // instead of two.
+  if (tally_fresh_)
+    kick_end_of_step();
+  else
+    end_kick_pending_ = true;
+}
+
+void Simulation::complete_step() {
+  if (end_kick_pending_) kick_end_of_step();
+}
+
+void Simulation::require_complete_step(const char* what) const {
+  if (end_kick_pending_)
+    throw std::logic_error(std::string("Simulation::") + what +
+                           ": the last step left its second half kick to the next one (no "
+                           "tally was requested for it); with tally_on_request(), call "
+                           "request_tally() before the steps whose state is read");
 }
 
 bool Simulation::reduce_and_check() {
@@ -204,6 +243,7 @@ bool Simulation::reduce_and_check() {
 
 bool Simulation::healthy() {
   if (unstable()) return false;
+  complete_step();
   StepFlags flags = monitor_.local_flags(dt_, rho_min_, sc_.instability);
   flags.work = 0;  // folded in by the next step, not here
   flags.reduce(comm_);
@@ -284,11 +324,13 @@ double Simulation::load_imbalance() const {
 }
 
 void Simulation::repartition() {
+  complete_step();
   migrate_to(rebalancer_.destinations(comm_, p_, contacts_, n_global_, halo_));
   rebalancer_.mark_partitioned();
 }
 
 void Simulation::migrate(const std::vector<int>& new_owner) {
+  complete_step();
   std::vector<int> destination(p_.n_owned);
   for (std::size_t i = 0; i < p_.n_owned; ++i)
     destination[i] = new_owner[static_cast<std::size_t>(p_.gid[i])];

@@ -355,6 +355,7 @@ void Simulation::resume(const CheckpointData& ck) {
 }
 
 CheckpointData Simulation::checkpoint_state() const {
+  require_complete_step("checkpoint_state");
   CheckpointData d;
   d.step = step_;
   d.time = time_;

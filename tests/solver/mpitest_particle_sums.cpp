@@ -31,9 +31,9 @@ ddem::Scenario lattice(bool deformable, const std::vector<std::string>& extra = 
                                    "particle_sums.yaml", overrides);
 }
 
-// gid -> the raw bits of (x, v, w), the stress or the contact count of every owned particle,
+// gid -> the raw bits of x, (x, v, w), the stress or the contact count of every owned particle,
 // on rank 0 (the other ranks' maps are empty).
-enum class Fields { motion, stress, count };
+enum class Fields { position, motion, stress, count };
 std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, Fields f) {
   const ddem::ParticleStore& p = sim.particles();
   constexpr std::size_t width = 10;  // gid and up to nine values
@@ -42,7 +42,11 @@ std::map<long long, std::vector<double>> collect(const ddem::Simulation& sim, Fi
     double row[width] = {};
     const long long g = p.gid[i];
     std::memcpy(&row[0], &g, sizeof g);
-    if (f == Fields::motion) {
+    if (f == Fields::position) {
+      const ddem::Vec3 x = p.x[i];
+      const double values[3] = {x.x, x.y, x.z};
+      std::copy(values, values + 3, row + 1);
+    } else if (f == Fields::motion) {
       const ddem::Vec3 x = p.x[i], v = p.v[i], w = p.w[i];
       const double values[9] = {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z};
       std::copy(values, values + 9, row + 1);
@@ -78,10 +82,12 @@ bool bitwise_equal(const std::map<long long, std::vector<double>>& a,
   return true;
 }
 
-// Every step on request against every step always: the motion is the same at every step, the
-// sums on the steps that ask (some by a checkpoint request, which the step's reduction decides),
-// a deformable run's stress at every step; a rigid run's steps that do not ask leave its stress
-// stale. To the scenario's end, where bonds have broken.
+// Every step on request against every step always: the positions are the same at every step,
+// the velocities and the sums on the steps that ask (some by a checkpoint request, which the
+// step's reduction decides; the other steps leave their second half kick to the next step), a
+// deformable run's stress at every step; a rigid run's steps that do not ask leave its stress
+// stale. To the scenario's end, where bonds have broken. The verdicts are rank 0's, shared, so
+// that a failed assertion stops every rank.
 void expect_sums_on_request(bool deformable) {
   const ddem::Scenario sc = lattice(deformable);
   ddem::Simulation always(MPI_COMM_WORLD, sc), on_request(MPI_COMM_WORLD, sc);
@@ -94,8 +100,10 @@ void expect_sums_on_request(bool deformable) {
     always.step();
     on_request.step();
     ASSERT_FALSE(always.unstable()) << always.instability_message();
-    ASSERT_TRUE(bitwise_equal(collect(always, Fields::motion), collect(on_request, Fields::motion)))
-        << "the motion changed at step " << s;
+    const Fields moved = asked || checkpoint ? Fields::motion : Fields::position;
+    int same_motion = bitwise_equal(collect(always, moved), collect(on_request, moved)) ? 1 : 0;
+    MPI_Bcast(&same_motion, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    ASSERT_TRUE(same_motion) << "the motion changed at step " << s;
     const bool same_stress =
         bitwise_equal(collect(always, Fields::stress), collect(on_request, Fields::stress));
     const bool same_count =
@@ -114,6 +122,28 @@ void expect_sums_on_request(bool deformable) {
     EXPECT_TRUE(stale_seen) << "the steps without a request should skip the rigid stress";
   }
   EXPECT_GT(always.diagnostics().bonds_broken, 0) << "the load is meant to break bonds";
+}
+
+// The energy check of a step left without its second half kick is made from the energy the next
+// step's pass forms: a lagged run beyond its limit (the Section 5.1 specimen at c (1 + nu_p) =
+// 3) must stop at the same step, with the same message (its energy and budget), either way.
+TEST(ParticleSums, ADivergingRunStopsAtTheSameStepOnRequest) {
+  constexpr double kPi = 3.14159265358979323846, kn = 1e8, rho = 1e-3;
+  const ddem::Scenario sc =
+      ddem::parse_scenario(ddem::test::source_path("examples/simple_cubic/deformable_E2.0e11.yaml"),
+                           {"material.E_p=" + ddem::test::exact(3 * kn * 1.33 / (kPi * rho * 3.0)),
+                            "specimen.lattice.counts=[3, 3, 6]"});
+  ddem::Simulation always(MPI_COMM_WORLD, sc), on_request(MPI_COMM_WORLD, sc);
+  on_request.tally_on_request();
+  for (int s = 1; s < 20000 && !always.unstable(); ++s) {
+    if (s % 37 == 0) on_request.request_tally();
+    always.step();
+    on_request.step();
+    ASSERT_EQ(on_request.unstable(), always.unstable()) << "step " << s;
+  }
+  ASSERT_TRUE(always.unstable()) << "beyond the lagged limit the run is meant to diverge";
+  EXPECT_EQ(on_request.step_count(), always.step_count());
+  EXPECT_EQ(on_request.instability_message(), always.instability_message());
 }
 
 TEST(ParticleSums, RigidSumsOnRequestEqualThoseOfEveryStep) { expect_sums_on_request(false); }

@@ -318,13 +318,16 @@ TEST(StrainJacobian, AMigrationThatKeepsTheCountsStartsTheSolverAfresh) {
   EXPECT_EQ(sim.particles().n_owned, gids_before.size());  // the counts kept
   int changed = owned_gids() != gids_before ? 1 : 0;
   MPI_Allreduce(MPI_IN_PLACE, &changed, 1, MPI_INT, MPI_MAX, comm);
-  if (changed)
+  if (changed) {
     EXPECT_GT(sim.jacobian_patterns(), patterns_before);
-  else
+  } else {
     EXPECT_EQ(sim.jacobian_patterns(), patterns_before);
+  }
   int size = 1;
   MPI_Comm_size(comm, &size);
-  if (size > 1) EXPECT_EQ(changed, 1);
+  if (size > 1) {
+    EXPECT_EQ(changed, 1);
+  }
 }
 
 TEST(StrainJacobian, MatrixFreeNewtonKrylovStaysSelectableAndAgrees) {

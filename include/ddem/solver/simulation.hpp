@@ -86,7 +86,8 @@ class Simulation {
   Simulation(MPI_Comm comm, const Scenario& scenario, const CheckpointData& restart);
 
   /// This rank's share of the complete state (see checkpoint.hpp), for write_checkpoint.
-  /// Collective (one reduction).
+  /// Collective (one reduction). std::logic_error after a step that left its second half kick
+  /// to the next one (see tally_on_request()).
   CheckpointData checkpoint_state() const;
 
   /// Run control from outside the time loop (signals, wall-clock timers), made collective
@@ -99,6 +100,7 @@ class Simulation {
   /// Collective: tests the current state against the instability criteria (as step() does at
   /// the start of the next step). Sets the instability message and returns false if it fails;
   /// used before writing a checkpoint, so that a checkpoint is never of a diverged state.
+  /// Completes a step left without its second half kick first (see tally_on_request()).
   bool healthy();
 
   /// Advances one time step. Collective.
@@ -119,6 +121,11 @@ class Simulation {
   /// the motion does not need. A step whose reduction decides a checkpoint or a stop forms
   /// them as well. Reading the tally after a step that did not form it throws
   /// std::logic_error.
+  /// Such a step also leaves its second half kick (v^{n+1}, and the energy of its end for the
+  /// next step's check) to the next step's first pass over the particles, which makes both half
+  /// kicks from the same force: one pass instead of two, the same bits. Until then particles()
+  /// holds the velocities of the half step, checkpoint_state() throws std::logic_error, and
+  /// healthy(), compute_forces(), migrate() and repartition() complete the kick first.
   void tally_on_request() { tally_every_step_ = false; }
   void request_tally() { tally_requested_ = true; }
   /// Keeps every pair's force, overlap and activity from each committed contact pass (tests;
@@ -283,6 +290,9 @@ class Simulation {
   // The time loop's phases (simulation.cpp).
   void kick_and_drift();    // half kick and drift in one pass; measures max_move2_
   void kick_end_of_step();  // the second half kick; the kinetic energy of the step's end
+  void end_step();          // that kick, or under tally_on_request() left to kick_and_drift
+  void complete_step();     // the kick end_step() left, if any
+  void require_complete_step(const char* what) const;  // std::logic_error if one is left
   bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
   // Ghost layer, contacts and their scratch anew; `carried` as for ContactStore::rebuild.
@@ -350,7 +360,8 @@ class Simulation {
   // Infrastructure.
   Halo halo_;
   VerletTracker tracker_;
-  double max_move2_ = 0;  // largest squared move of an owned particle since the build, m^2
+  double max_move2_ = 0;           // largest squared move of an owned particle since the build, m^2
+  bool end_kick_pending_ = false;  // v holds v^{n+1/2}: the last step's second half kick is left
   // Parts with one job each.
   ContactPass pass_;
   // The last committed pass's records (contact_forces): its tally, valid if tally_fresh_.
