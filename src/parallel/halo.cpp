@@ -228,4 +228,8 @@ void Halo::refresh_strain(ParticleStore& p) {
   if (!peers_.empty()) exchange_fields<static_cast<SyncMask>(GhostSync::strain)>(p, 103);
 }
 
+void Halo::refresh_motion_and_strain(ParticleStore& p) {
+  if (!peers_.empty()) exchange_fields<GhostSync::motion | GhostSync::strain>(p, 108);
+}
+
 }  // namespace ddem

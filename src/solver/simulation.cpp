@@ -39,7 +39,7 @@ void Simulation::step() {
   }
   {
     ScopedTimer t(times_.halo);
-    halo_.refresh_motion(p_);  // ghost x, v, w
+    refresh_ghost_motion();  // ghost x, v, w (and the strains of the last update, if left)
   }
   {
     ScopedTimer t(times_.neighbor);
@@ -63,10 +63,9 @@ void Simulation::step() {
     ScopedTimer t(times_.strain);
     update_strains();  // Eq. 24-26, used by the next step's contacts
   }
-  {
-    ScopedTimer t(times_.halo);
-    if (sc_.material.deformable) halo_.refresh_strain(p_);  // ghost strains
-  }
+  // Ghost strains: nothing reads them before the next step's contact pass, so they travel with
+  // the next step's motion (one message per neighbour rank and step instead of two).
+  ghost_strains_stale_ = sc_.material.deformable;
   {
     ScopedTimer t(times_.loads);
     external_loads_and_damping();  // point loads, Eq. 6-7
@@ -78,8 +77,22 @@ void Simulation::step() {
   ++step_;
 }
 
+void Simulation::refresh_ghost_motion() {
+  if (ghost_strains_stale_)
+    halo_.refresh_motion_and_strain(p_);
+  else
+    halo_.refresh_motion(p_);
+  ghost_strains_stale_ = false;
+}
+
+void Simulation::refresh_ghost_strains() {
+  if (ghost_strains_stale_) halo_.refresh_strain(p_);
+  ghost_strains_stale_ = false;
+}
+
 void Simulation::compute_forces() {
   complete_step();
+  refresh_ghost_strains();
   contact_forces();
   wall_pass();
   update_strains();
@@ -313,6 +326,7 @@ void Simulation::rebuild(std::vector<ContactRecord> carried) {
     margin = std::max(sc_.neighbor.strain_margin, 1.5 * global_max(comm_, eps));
   }
   halo_.build(p_, ghost_range(margin));
+  ghost_strains_stale_ = false;  // the build copies them
   contacts_.rebuild(p_, candidate_pairs(margin), std::move(carried));
   tracker_.record(p_, skin_, margin, sc_.material.deformable);
   pass_.prepare(p_, contacts_);  // damping coefficients depend only on the pair's masses

@@ -180,6 +180,7 @@ bool Simulation::frozen_map_is_affine() const {
 Simulation::LaggedSpectrum Simulation::lagged_spectrum(int max_iterations, double tolerance,
                                                        double wall_reach) {
   if (!sc_.material.deformable) return {};
+  refresh_ghost_strains();  // between steps they may be those of the update before the last
   const std::size_t n = 6 * p_.n_owned;
   // Saved state: the evaluations below overwrite strains, stresses and forces.
   const ParticleStore saved = p_;

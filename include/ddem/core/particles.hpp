@@ -21,7 +21,8 @@ enum FixMask : std::uint8_t { fix_none = 0, fix_x = 1, fix_y = 2, fix_z = 4 };
 enum class GhostSync : std::uint8_t {
   at_build = 1,  ///< [static] copied when the ghost layer is built, never changes after
   motion = 2,    ///< [motion] refreshed every step by Halo::refresh_motion (after the drift)
-  strain = 4,    ///< [strain] refreshed by Halo::refresh_strain (after each strain update)
+  strain = 4,    ///< [strain] refreshed after each strain update (Halo::refresh_strain), or
+                 ///< with the next step's motion (Halo::refresh_motion_and_strain)
   owned = 8,     ///< [owned]  meaningful for owned particles only; ghost entries unspecified
 };
 /// A set of GhostSync classes (bitwise or of their values).
@@ -44,8 +45,10 @@ struct ParticleStore {
   std::vector<double> mass;       ///< [static] kg
   std::vector<Vec3> x0;           ///< [static] position at t = 0, m
   std::vector<Vec3> x;            ///< [motion] position, m
-  std::vector<Vec3> v;            ///< [motion] velocity, m/s
-  std::vector<Vec3> w;            ///< [motion] angular velocity, rad/s
+  /// [motion] velocity, m/s. Between two steps that of the step's end, except after a step
+  /// whose outputs nobody reads under Simulation::tally_on_request(): that of the half step.
+  std::vector<Vec3> v;
+  std::vector<Vec3> w;  ///< [motion] angular velocity, rad/s (as v)
   /// [strain] DDEM uniform strain (Eq. 24), -. The contact kernels form rho * strain with the
   /// shear components doubled (law::deformation_of) where they need it rather than storing it:
   /// six products per end against 48 B per particle.

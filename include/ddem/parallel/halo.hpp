@@ -8,6 +8,7 @@
 //                   order.
 //   refresh_motion  neighbor ranks only; post: ghost x, v, w equal their owners'.
 //   refresh_strain  neighbor ranks only; post: ghost strains equal their owners'.
+//   refresh_motion_and_strain  both in one message per neighbor rank.
 //   refresh_values  neighbor ranks only; post: ghost entries of a per-particle array equal
 //                   their owners' (refresh_blocks: several values per particle).
 // On one rank there are no ghosts and every verb returns at once.
@@ -26,6 +27,7 @@ class Halo {
   void build(ParticleStore& p, double range);
   void refresh_motion(ParticleStore& p);
   void refresh_strain(ParticleStore& p);
+  void refresh_motion_and_strain(ParticleStore& p);
   /// Neighbor ranks only; `values` has one entry per local particle: post: ghost entries equal
   /// their owners'. For per-particle quantities the physics needs on ghosts only now and then.
   void refresh_values(ParticleStore& p, std::vector<double>& values);

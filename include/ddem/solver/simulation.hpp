@@ -293,7 +293,9 @@ class Simulation {
   void end_step();          // that kick, or under tally_on_request() left to kick_and_drift
   void complete_step();     // the kick end_step() left, if any
   void require_complete_step(const char* what) const;  // std::logic_error if one is left
-  bool reduce_and_check();  // the step's one reduction: requests, stability; false if unstable
+  void refresh_ghost_motion();   // the halo's motion refresh, with the ghost strains if stale
+  void refresh_ghost_strains();  // the ghost strains if stale (before a pass between steps)
+  bool reduce_and_check();       // the step's one reduction: requests, stability; false if unstable
   void update_neighbors(bool list_stale);
   // Ghost layer, contacts and their scratch anew; `carried` as for ContactStore::rebuild.
   void rebuild(std::vector<ContactRecord> carried);
@@ -362,6 +364,7 @@ class Simulation {
   VerletTracker tracker_;
   double max_move2_ = 0;           // largest squared move of an owned particle since the build, m^2
   bool end_kick_pending_ = false;  // v holds v^{n+1/2}: the last step's second half kick is left
+  bool ghost_strains_stale_ = false;  // the last strain update's ghost strains not yet sent
   // Parts with one job each.
   ContactPass pass_;
   // The last committed pass's records (contact_forces): its tally, valid if tally_fresh_.
