@@ -122,9 +122,8 @@ void Simulation::jacobian_pattern(BlockJacobian& J) {
   // alone can stay after a migration that keeps every rank's count: the owned particles are
   // then compared with those of the last solve (the strain history's), so that the solver's
   // stored solutions (the Fischer guess) are not those of other particles.
-  const bool same_particles = history_gid_.size() == p_.n_owned &&
-                              std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
-  const bool local_same = J.diagonal_only && J.pattern != 0 && J.col == old_col && same_particles;
+  const bool local_same =
+      J.diagonal_only && J.pattern != 0 && J.col == old_col && history_is_of_owned();
   const bool same = global_min(comm_, local_same ? 1.0 : 0.0) == 1.0;  // on every rank
   if (!same) J.pattern = ++jacobian_patterns_;
   J.contact_set = static_cast<std::uint64_t>(rebuilds_) + 1;
@@ -446,9 +445,7 @@ void Simulation::guess_strains(std::vector<double>& eps) const {
                             strain_history_.empty() ? 0 : strain_history_.size() - 1);
   // Order 0, no history, or of particles since migrated: the strains at hand (the previous
   // step's, as the commit pass left them).
-  if (order == 0 || strain_history_.empty() || history_gid_.size() != p_.n_owned ||
-      !std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin()))
-    return;
+  if (order == 0 || strain_history_.empty() || !history_is_of_owned()) return;
   const std::vector<double>& e0 = strain_history_[0];
   for (std::size_t k = 0; k < eps.size(); ++k) {
     if (order == 1)
@@ -461,11 +458,14 @@ void Simulation::guess_strains(std::vector<double>& eps) const {
   }
 }
 
+bool Simulation::history_is_of_owned() const {
+  return history_gid_.size() == p_.n_owned &&
+         std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
+}
+
 void Simulation::remember_strains(std::vector<double>& eps) {
   // A migration reorders the owned particles: the history restarts.
-  const bool same = history_gid_.size() == p_.n_owned &&
-                    std::equal(history_gid_.begin(), history_gid_.end(), p_.gid.begin());
-  if (!same) {
+  if (!history_is_of_owned()) {
     strain_history_.clear();
     history_gid_.assign(p_.gid.begin(), p_.gid.begin() + static_cast<std::ptrdiff_t>(p_.n_owned));
   }

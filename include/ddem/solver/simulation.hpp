@@ -344,6 +344,8 @@ class Simulation {
   double apply_contact_operator(const double* v, double* out, const double* v2, double* out2);
   void guess_strains(std::vector<double>& eps) const;
   void remember_strains(std::vector<double>& eps);  // takes eps's buffer (swap)
+  // Whether the owned particles are those (and in the order) of the last solve's strains.
+  bool history_is_of_owned() const;
 
   double estimate_critical_dt();  // diagnostics.cpp
   double ghost_range(double strain_margin) const;
