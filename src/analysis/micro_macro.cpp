@@ -1,13 +1,13 @@
 #include "ddem/analysis/micro_macro.hpp"
 
-#include "ddem/parallel/collective.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+
+#include "ddem/parallel/collective.hpp"
 
 namespace ddem::micro {
 

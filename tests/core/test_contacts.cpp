@@ -18,7 +18,6 @@
 namespace ddem {
 namespace {
 
-
 using Key = std::pair<std::int64_t, std::int64_t>;
 
 // Row of particles along x at the given positions, gids as given, all owned unless stated.

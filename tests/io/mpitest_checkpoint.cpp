@@ -192,9 +192,10 @@ TEST_F(Checkpoint, ConvergedSchemeRestartsToRoundOff) {
     return d;
   };
   const double schemes = distance(lagged_x, ref_x);
-  std::printf("at step 200: lagged - converged %.3e m, switched - converged %.3e m, "
-              "switched - lagged %.3e m\n",
-              schemes, distance(xs, ref_x), distance(xs, lagged_x));
+  std::printf(
+      "at step 200: lagged - converged %.3e m, switched - converged %.3e m, "
+      "switched - lagged %.3e m\n",
+      schemes, distance(xs, ref_x), distance(xs, lagged_x));
   EXPECT_GT(schemes, 0.0);
   EXPECT_LT(distance(xs, ref_x), schemes);
   EXPECT_LT(distance(xs, lagged_x), schemes);

@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "ddem/laws/deformation.hpp"
 #include "ddem/core/particles.hpp"
+#include "ddem/laws/deformation.hpp"
 
 namespace ddem::law {
 namespace {

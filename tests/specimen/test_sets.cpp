@@ -1,6 +1,6 @@
-// Particle sets (include/ddem/specimen/sets.hpp): layer max/min with explicit and default tolerance,
-// plane, box, ids, all, against brute-force selections written out by hand; empty selections
-// and bad ids are InputErrors naming the set.
+// Particle sets (include/ddem/specimen/sets.hpp): layer max/min with explicit and default
+// tolerance, plane, box, ids, all, against brute-force selections written out by hand; empty
+// selections and bad ids are InputErrors naming the set.
 #include <gtest/gtest.h>
 
 #include <cstdint>

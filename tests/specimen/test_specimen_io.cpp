@@ -1,5 +1,5 @@
-// Specimen files (include/ddem/specimen/specimen_io.hpp): CSV and HDF5 round trips bit for bit, the HDF5
-// layouts accepted, and the messages for bad files.
+// Specimen files (include/ddem/specimen/specimen_io.hpp): CSV and HDF5 round trips bit for bit, the
+// HDF5 layouts accepted, and the messages for bad files.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 

@@ -1,7 +1,7 @@
-// Particle deformation creates contacts (paper Sections 1 and 3.5; docs/physics.md): a bonded column
-// compressed along z expands laterally (particle Poisson effect, Eq. 26), closing a small gap to
-// an unbonded neighbor. The column is squeezed from both ends and its middle particle is held,
-// so the pair stays level. Detection must use the deformed overlap (Eq. 29-31): with rigid
+// Particle deformation creates contacts (paper Sections 1 and 3.5; docs/physics.md): a bonded
+// column compressed along z expands laterally (particle Poisson effect, Eq. 26), closing a small
+// gap to an unbonded neighbor. The column is squeezed from both ends and its middle particle is
+// held, so the pair stays level. Detection must use the deformed overlap (Eq. 29-31): with rigid
 // particles the same gap stays open.
 #include <gtest/gtest.h>
 #include <mpi.h>

@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <string>
 
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 #include "test_paths.hpp"
 
 namespace {

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <string>
 
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 #include "test_paths.hpp"
 
 namespace {

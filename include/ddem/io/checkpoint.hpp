@@ -5,11 +5,10 @@
 // Layout (format "ddem checkpoint", version 2). Root attributes: format, version, step, time (s),
 // dt, dt_critical (s), n_particles, ranks (that wrote it), scheme, bonds_broken, rebuilds,
 // energy_initial, energy_input (J, the instability check's budget), max_energy_ratio (the
-// runner's running maximum), run_id (the run's id, docs/running.md), header_checksum (uint64 over the
-// twelve numbers, the scheme and the run id).
-// Datasets: scenario (bytes: the resolved scenario YAML); particles/{id, radius, mass,
-// fix, n_contacts, n_broken, x0, x, v, w, force, torque, strain, stress};
-// contacts/{ids (N x 2), state, d0, f_te} (every pair with a history, once);
+// runner's running maximum), run_id (the run's id, docs/running.md), header_checksum (uint64 over
+// the twelve numbers, the scheme and the run id). Datasets: scenario (bytes: the resolved scenario
+// YAML); particles/{id, radius, mass, fix, n_contacts, n_broken, x0, x, v, w, force, torque,
+// strain, stress}; contacts/{ids (N x 2), state, d0, f_te} (every pair with a history, once);
 // wall_springs/{wall, id, spring}. Every dataset has a uint64 attribute `checksum`
 // (h5::rows_checksum: per-row hashes keyed by the global row index, combined by XOR, so that
 // ranks verify it from their slices with one reduction). Rows are in the writers' rank order;

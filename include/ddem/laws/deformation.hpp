@@ -33,8 +33,12 @@ inline Sym3 strain_from_stress(const Sym3& s, const ParticleElasticity& m) {
 inline Sym3 stress_from_strain(const Sym3& e, const ParticleElasticity& m) {
   const double two_g = m.E / (1.0 + m.nu);
   const double lambda_tr = two_g * m.nu / (1.0 - 2.0 * m.nu) * (e.xx + e.yy + e.zz);
-  return {two_g * e.xx + lambda_tr, two_g * e.yy + lambda_tr, two_g * e.zz + lambda_tr,
-          two_g * e.xy,             two_g * e.yz,             two_g * e.xz};
+  return {two_g * e.xx + lambda_tr,
+          two_g * e.yy + lambda_tr,
+          two_g * e.zz + lambda_tr,
+          two_g * e.xy,
+          two_g * e.yz,
+          two_g * e.xz};
 }
 
 /// Deformed overlap of two particles, Eq. 29-31 with the sign corrected (docs/physics.md):

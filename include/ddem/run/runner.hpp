@@ -37,12 +37,12 @@ struct RunOptions {
 
 /// Runs the scenario to time.end. Collective. Rank 0 prints unless `quiet`.
 /// Writes into scenario.output.directory: scenario.resolved.yaml, series.csv, particles.xdmf,
-/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint; each carries the provenance (the resolved scenario's is rewritten with the
-/// end time when the run ends). Everything that can
-/// be checked before the first byte is written is checked first (the scenario's specimen, sets,
-/// probe, overlaps and time step, the step count, the output paths, the directory's lock and
-/// owner, a restart's run id and time left): a refused run throws InputError on every rank and
-/// leaves no file behind (run_directory.hpp). The directory is locked while the run goes.
+/// snapshots/*.h5, summary.txt, timings.csv and, if enabled, the checkpoint; each carries the
+/// provenance (the resolved scenario's is rewritten with the end time when the run ends).
+/// Everything that can be checked before the first byte is written is checked first (the scenario's
+/// specimen, sets, probe, overlaps and time step, the step count, the output paths, the directory's
+/// lock and owner, a restart's run id and time left): a refused run throws InputError on every rank
+/// and leaves no file behind (run_directory.hpp). The directory is locked while the run goes.
 RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, const RunOptions& options);
 inline RunResult run_scenario(MPI_Comm comm, const Scenario& scenario, bool quiet) {
   RunOptions o;

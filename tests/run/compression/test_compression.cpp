@@ -10,8 +10,8 @@
 #include <string>
 
 #include "compression_support.hpp"
-#include "ddem/run/runner.hpp"
 #include "ddem/io/scenario.hpp"
+#include "ddem/run/runner.hpp"
 
 namespace {
 
