@@ -221,6 +221,12 @@ add_test(NAME architecture_functions
                  --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(architecture_functions PROPERTIES LABELS architecture TIMEOUT 60)
 
+# Every C++ source formatted as .clang-format says (clang-format 14, scripts/install-deps.sh).
+add_test(NAME architecture_format
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_format.py
+                 --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(architecture_format PROPERTIES LABELS architecture TIMEOUT 120)
+
 # scripts/weak_scaling.py --quick (about 20,000 particles per rank on 1 and 2 ranks, 20 steps):
 # weak_scaling.csv, the set-up and peak-RSS line of summary.txt and timings.csv, resume, the
 # memory refusal and exit statuses. About 20 s in Release.
