@@ -4,11 +4,13 @@
   converged_cost.py --out DIR [--ranks 1,2]
                     [--cases c09,c3,lattice216k,plates,plates_loaded]
                     [--jacobians assembled,contact_operator] [--steps N] [--petsc '...']
-                    [--plates-specimen FILE] [--repeats N] [--series-every N] [--ddem PATH]
+                    [--tolerance RTOL] [--plates-specimen FILE] [--repeats N]
+                    [--series-every N] [--ddem PATH]
 
 For every case and rank count it runs the same scenario twice, `scheme=lagged` and
 `scheme=converged` once per --jacobians entry (converged.jacobian; default: the scenario's),
-each with PETSc's -log_view and --petsc, one after the other, and
+each with PETSc's -log_view and --petsc (and --tolerance as converged.tolerance), one after
+the other, and
 reads summary.txt (phase times, max over ranks, and the converged runs' residual evaluations
 and linear iterations per step) and the -log_view table (time in the Jacobian assembly,
 preconditioner set-up, Krylov solves and residual evaluations). The series gets a row every
@@ -182,6 +184,8 @@ def main():
     ap.add_argument("--cases", default="c09,c3,lattice216k,plates")
     ap.add_argument("--steps", type=int, default=0, help="steps per run (default per case)")
     ap.add_argument("--petsc", default="", help="PETSc options of the converged runs")
+    ap.add_argument("--tolerance", type=float, default=None,
+                    help="converged.tolerance of the converged runs (default: the scenario's, 1e-10)")
     ap.add_argument("--jacobians", default="",
                     help="converged.jacobian values to compare (default: the scenario's)")
     ap.add_argument("--repeats", type=int, default=1,
@@ -196,6 +200,9 @@ def main():
     args = ap.parse_args()
     if args.repeats < 1:
         ap.error("--repeats: expected a whole number >= 1")
+    if args.tolerance is not None and not 0 < args.tolerance < 1:
+        ap.error("--tolerance: expected a number in (0, 1)")
+    tolerance = [f"converged.tolerance={args.tolerance!r}"] if args.tolerance is not None else []
     table = cases(args.steps, args.plates_specimen)
     rows = []
     for name in args.cases.split(","):
@@ -213,7 +220,7 @@ def main():
                                            common + ["scheme=lagged"] + lagged_only,
                                            base + "_lagged" + tag, ranks, [], restart))
                 for jac in jacobians:
-                    extra = [f"converged.jacobian={jac}"] if jac else []
+                    extra = ([f"converged.jacobian={jac}"] if jac else []) + tolerance
                     con[jac] = fastest(con[jac], run_one(
                         args, scenario, common + ["scheme=converged"] + extra,
                         base + "_converged" + (f"_{jac}" if jac else "") + tag, ranks,

@@ -248,6 +248,9 @@ const Check kAboveOne{"a number > 1 or inf", [](double x) { return x > 1; },
                       bounds({}, 1, {}, {}, true)};
 const Check kPorosity{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; },
                       bounds({}, 0, {}, 1)};
+/// The converged scheme's relative tolerance: 1 or more would accept the guess as it is.
+const Check kRelativeTolerance{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; },
+                               bounds({}, 0, {}, 1)};
 const Check kMaxOverlap{"a number in [0, 2]", [](double x) { return x >= 0 && x <= 2; },
                         bounds(0, {}, 2, {})};
 
@@ -1083,6 +1086,7 @@ const Fields<Scenario>& lagged_fields() {
 const Fields<Scenario>& converged_fields() {
   static const Fields<Scenario> fields = {
       choice("jacobian", &Scenario::converged_jacobian),
+      number("tolerance", &Scenario::converged_tolerance, kRelativeTolerance),
   };
   return fields;
 }

@@ -602,6 +602,30 @@ int ScenarioRun::report_interruption() const {
   return 0;
 }
 
+/// summary.txt's lines on the converged scheme's strain solves of the steps run (the same on
+/// every rank): per step and in all, and the tolerance they used.
+std::string strain_solve_summary(const Simulation& sim, const Scenario& sc,
+                                 std::int64_t steps_run) {
+  char line[256];
+  const double n = static_cast<double>(std::max<std::int64_t>(steps_run, 1));
+  std::snprintf(line, sizeof line,
+                "  strain solves: %.2f residual evaluations, %.2f linear iterations, %.2f "
+                "nonlinear iterations per step (%lld, %lld, %lld in all); %lld commits from "
+                "the guess\n",
+                static_cast<double>(sim.solver_function_evals_total()) / n,
+                static_cast<double>(sim.solver_linear_iterations_total()) / n,
+                static_cast<double>(sim.solver_iterations_total()) / n,
+                static_cast<long long>(sim.solver_function_evals_total()),
+                static_cast<long long>(sim.solver_linear_iterations_total()),
+                static_cast<long long>(sim.solver_iterations_total()),
+                static_cast<long long>(sim.commits_from_guess()));
+  std::string out = line;
+  const double tol = sim.solver_tolerance();
+  std::snprintf(line, sizeof line, "  strain solve tolerance: %.3g of ||F(eps_prev)|| (%s)\n", tol,
+                tol == sc.converged_tolerance ? "converged.tolerance" : "-ddem_snes_rtol");
+  return out + line;
+}
+
 /// summary.txt: the final state beside the reference values, bonds, timing per phase.
 std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_t steps_run,
                                       double loop_seconds, const ResourceUse& use) const {
@@ -652,22 +676,8 @@ std::string ScenarioRun::summary_text(const double (&maxt)[kPhases], std::int64_
   if (checkpoints_ > 0)
     out << "  checkpoints written: " << checkpoints_ << " (" << ck_path_ << ")\n";
   out << line;
-  if (sim_.scheme_choice().scheme == Scheme::converged) {
-    // The strain solves of these steps (the same on every rank): per step, and in all.
-    const double n = static_cast<double>(std::max<std::int64_t>(steps_run, 1));
-    std::snprintf(line, sizeof line,
-                  "  strain solves: %.2f residual evaluations, %.2f linear iterations, %.2f "
-                  "nonlinear iterations per step (%lld, %lld, %lld in all); %lld commits from "
-                  "the guess\n",
-                  static_cast<double>(sim_.solver_function_evals_total()) / n,
-                  static_cast<double>(sim_.solver_linear_iterations_total()) / n,
-                  static_cast<double>(sim_.solver_iterations_total()) / n,
-                  static_cast<long long>(sim_.solver_function_evals_total()),
-                  static_cast<long long>(sim_.solver_linear_iterations_total()),
-                  static_cast<long long>(sim_.solver_iterations_total()),
-                  static_cast<long long>(sim_.commits_from_guess()));
-    out << line;
-  }
+  if (sim_.scheme_choice().scheme == Scheme::converged)
+    out << strain_solve_summary(sim_, sc_, steps_run);
   out << "  phase times (max over ranks, s):";
   for (int k = 0; k < kPhases; ++k) {
     std::snprintf(line, sizeof line, " %s %.3f", kPhaseNames[k], maxt[k]);

@@ -93,7 +93,7 @@ void Simulation::make_converged_solver() {
                             : sc_.converged_jacobian == ConvergedJacobian::contact_operator
                                 ? JacobianMode::contact_operator
                                 : JacobianMode::matrix_free;
-  solver_ = std::make_unique<StrainSolver>(comm_, "ddem_", mode);
+  solver_ = std::make_unique<StrainSolver>(comm_, "ddem_", mode, sc_.converged_tolerance);
 }
 
 std::string Simulation::scheme_tag() const {

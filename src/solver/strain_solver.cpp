@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <initializer_list>
+#include <sstream>
 #include <stdexcept>
 
 #include "ddem/io/scenario.hpp"
@@ -119,8 +120,10 @@ struct StrainSolver::Impl {
   Mat weighted = nullptr;
   const Weight* weight_fn = nullptr;
   const Operator* weighted_fn = nullptr;
-  int verify_every = 50;  // option -affine_verify_every: check F(x1) every K such solves
-  int linear_solves = 0;  // since the last pattern change
+  int verify_every = 50;          // option -affine_verify_every: check F(x1) every K such solves
+  double rtol = 1e-10;            // the relative tolerance's default (converged.tolerance)
+  double effective_rtol = 1e-10;  // after the options (-snes_rtol), read from the probe
+  int linear_solves = 0;          // since the last pattern change
   double linear_target = 0;
   Mat jacobian = nullptr;
   Mat op = nullptr;
@@ -282,7 +285,8 @@ struct StrainSolver::Impl {
   // The defaults every SNES of this solver starts from, before the options: GMRES; for the
   // assembled variants point-block Jacobi with right preconditioning (the Krylov residual is
   // then the true linear one, which is the next nonlinear residual where the map is affine),
-  // else no preconditioner; rtol 1e-10, atol 1e-14, 50 iterations.
+  // else no preconditioner; rtol (converged.tolerance, 1e-10 unless set), atol 1e-14, 50
+  // iterations.
   void set_defaults(SNES s) {
     KSP ksp;
     PC pc;
@@ -292,7 +296,7 @@ struct StrainSolver::Impl {
     check(KSPGetPC(ksp, &pc), "KSPGetPC");
     check(PCSetType(pc, assembled ? PCPBJACOBI : PCNONE), "PCSetType");
     if (assembled) check(KSPSetPCSide(ksp, PC_RIGHT), "KSPSetPCSide");
-    check(SNESSetTolerances(s, 1e-14, 1e-10, 0.0, 50, 10000), "SNESSetTolerances");
+    check(SNESSetTolerances(s, 1e-14, rtol, 0.0, 50, 10000), "SNESSetTolerances");
   }
 
   // The first set-up runs with PETSc's errors returned rather than printed: a preconditioner
@@ -571,6 +575,15 @@ struct StrainSolver::Impl {
       set_defaults(probe);
       read_options("the PETSc options of the converged scheme",
                    [&] { return SNESSetFromOptions(probe); });
+      check(SNESGetTolerances(probe, nullptr, &effective_rtol, nullptr, nullptr, nullptr),
+            "SNESGetTolerances");
+      if (!(effective_rtol >= 0 && effective_rtol < 1)) {  // PETSc's range (0: atol only)
+        std::ostringstream got;
+        got << effective_rtol;
+        throw InputError("PETSc option -" + prefix + "snes_rtol " + got.str() +
+                         ": expected a number in [0, 1) (the converged scheme's relative "
+                         "tolerance; converged.tolerance in the scenario)");
+      }
       KSP ksp;
       PC pc;
       PCType type = nullptr;
@@ -743,10 +756,12 @@ struct StrainSolver::Impl {
   }
 };
 
-StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode) : impl_(new Impl) {
+StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode,
+                           double relative_tolerance)
+    : impl_(new Impl) {
   // A refused option throws from here, where no destructor runs: the Impl goes with it.
   try {
-    configure(comm, std::move(prefix), mode);
+    configure(comm, std::move(prefix), mode, relative_tolerance);
   } catch (...) {
     impl_->destroy();
     delete impl_;
@@ -754,7 +769,7 @@ StrainSolver::StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode)
   }
 }
 
-void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mode) {
+void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mode, double rtol) {
   const bool assembled = mode != JacobianMode::matrix_free;
   PetscBool initialised = PETSC_FALSE;
   PetscInitialized(&initialised);
@@ -764,6 +779,7 @@ void StrainSolver::configure(MPI_Comm comm, std::string prefix, JacobianMode mod
   }
   impl_->comm = comm;
   impl_->prefix = std::move(prefix);
+  impl_->rtol = rtol;
   impl_->assembled = assembled;
   impl_->shell = mode == JacobianMode::contact_operator;
   impl_->blocks.diagonal_only = impl_->shell;
@@ -887,5 +903,7 @@ bool StrainSolver::affine_shortcut() const {
 }
 
 int StrainSolver::extrapolation_order() const { return impl_->extrapolation; }
+
+double StrainSolver::relative_tolerance() const { return impl_->effective_rtol; }
 
 }  // namespace ddem

@@ -212,6 +212,10 @@ class Cli(unittest.TestCase):
                                 "[1e-30, 1e30]")
         self.assert_input_error(["run", path, "--set", "lagged.relaxation=0"],
                                 "lagged.relaxation", "(0, 1]")
+        for bad in ["0", "1", "-1e-8", "tight"]:
+            self.assert_input_error(["run", path, "--set", "scheme=converged", "--set",
+                                     f"converged.tolerance={bad}"],
+                                    "converged.tolerance", "expected a number in (0, 1)")
 
     def test_converged_scheme(self):
         path = self.scenario()
@@ -225,6 +229,8 @@ class Cli(unittest.TestCase):
                 ("-ddem_affine_ksponly", "maybe", "PETSc option -ddem_affine_ksponly"),
                 ("-ddem_affine_cg", "maybe", "PETSc option -ddem_affine_cg"),
                 ("-ddem_snes_rtol", "abc", "given: -ddem_snes_rtol abc"),
+                ("-ddem_snes_rtol", "2", "PETSc option -ddem_snes_rtol 2: expected a number in "
+                 "[0, 1)"),
                 ("-ddem_pc_type", "gamg", "PETSc option -ddem_pc_type gamg"),
                 # needs the operator's transpose, which the contact operator has not
                 ("-ddem_ksp_type", "ibcgs", "PETSc option -ddem_ksp_type ibcgs: the Krylov"),
@@ -242,6 +248,35 @@ class Cli(unittest.TestCase):
         with open(os.path.join(self.dir, "out", "series.csv")) as f:
             rows = list(csv.DictReader(f))
         self.assertGreater(max(float(r["solver_function_evals"]) for r in rows), 0)
+        # converged.tolerance is the solves' rtol, -ddem_snes_rtol overrides it; summary.txt
+        # says which is in use, and a looser one takes fewer linear iterations.
+        def solves(extra, name):
+            out_dir = os.path.join(self.dir, name)
+            code, out, err = run(["run", path, "--set", "scheme=converged", "--quiet",
+                                  "--set", f"output.directory={out_dir}"] + extra, np=2)
+            self.assertEqual(code, 0, msg=err)
+            with open(os.path.join(out_dir, "summary.txt")) as f:
+                text = f.read()
+            its = float(re.search(r"strain solves: \S+ residual evaluations, (\S+) linear", text)
+                        .group(1))
+            used = re.search(r"strain solve tolerance: (\S+) of \|\|F\(eps_prev\)\|\| \((\S+)\)",
+                             text)
+            with open(os.path.join(out_dir, "scenario.resolved.yaml")) as f:
+                resolved = f.read()
+            return its, used.group(1), used.group(2), resolved
+        its_default, tol, source, resolved = solves([], "tolerance_default")
+        self.assertEqual((tol, source), ("1e-10", "converged.tolerance"))
+        def resolved_tolerance(text):
+            return float(re.search(r"\nconverged:\n(?:  .*\n)*?  tolerance: (\S+)\n", text).group(1))
+        self.assertEqual(resolved_tolerance(resolved), 1e-10)
+        its_loose, tol, source, resolved = solves(["--set", "converged.tolerance=1e-4"],
+                                                  "tolerance_loose")
+        self.assertEqual((tol, source), ("0.0001", "converged.tolerance"))
+        self.assertEqual(resolved_tolerance(resolved), 1e-4)
+        self.assertLess(its_loose, its_default)
+        its_petsc, tol, source, _ = solves(["--", "-ddem_snes_rtol", "1e-4"], "tolerance_petsc")
+        self.assertEqual((tol, source), ("0.0001", "-ddem_snes_rtol"))
+        self.assertEqual(its_petsc, its_loose)
         # A solve that cannot converge stops the run with SNES's reason and advice: Newton
         # (the affine shortcut off) stops at its iteration limit...
         unreachable = ["-ddem_snes_atol", "1e-300", "-ddem_snes_rtol", "1e-300",

@@ -401,6 +401,9 @@ struct Scenario {
   /// Converged scheme: the contact operator (the default), the assembled Jacobian or
   /// matrix-free Newton-Krylov.
   ConvergedJacobian converged_jacobian = ConvergedJacobian::contact_operator;
+  /// Converged scheme: each step's solve stops at ||F|| <= tolerance ||F(eps_prev)|| (F the
+  /// residual of Eq. 32, eps_prev the previous step's strains); -ddem_snes_rtol overrides it.
+  double converged_tolerance = 1e-10;
   std::string resolved_yaml;  ///< the fully resolved scenario as YAML, written beside the output
 };
 

@@ -201,6 +201,9 @@ class Simulation {
   std::int64_t solver_linear_iterations_total() const { return solver_linear_total_; }
   /// Converged steps whose commit finished the pass at the initial guess (affine steps).
   std::int64_t commits_from_guess() const { return commits_from_guess_; }
+  /// The converged scheme's relative tolerance in use (converged.tolerance, or -ddem_snes_rtol
+  /// if given); 0 without the converged scheme.
+  double solver_tolerance() const { return solver_ ? solver_->relative_tolerance() : 0.0; }
   /// How many Jacobian patterns the converged scheme has made (tests): a new one makes the
   /// solver start afresh (its objects and stored solutions).
   std::uint64_t jacobian_patterns() const { return jacobian_patterns_; }

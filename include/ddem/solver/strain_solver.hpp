@@ -72,12 +72,15 @@ class StrainSolver {
   /// 6), GMRES with point-block Jacobi, Eisenstat-Walker forcing terms. assembled = false:
   /// matrix-free (finite-difference) Jacobian, GMRES without preconditioner. Both: rtol 1e-10,
   /// atol 1e-14, 50 iterations at most. PETSc must be initialised by the program.
+  /// relative_tolerance (the scenario's converged.tolerance) is rtol, the default that
+  /// -<prefix>snes_rtol overrides.
   StrainSolver(MPI_Comm comm, std::string prefix, bool assembled = false)
       : StrainSolver(comm, std::move(prefix),
                      assembled ? JacobianMode::assembled : JacobianMode::matrix_free) {}
   /// contact_operator: as assembled, but GMRES applies the exact Jacobian through `apply` (see
   /// solve), and only the block diagonal is assembled, for point-block Jacobi.
-  StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode);
+  StrainSolver(MPI_Comm comm, std::string prefix, JacobianMode mode,
+               double relative_tolerance = 1e-10);
   ~StrainSolver();
   StrainSolver(const StrainSolver&) = delete;
   StrainSolver& operator=(const StrainSolver&) = delete;
@@ -122,6 +125,9 @@ class StrainSolver {
   /// step's strains, 1: linear, 2: quadratic, 3: cubic), option -<prefix>extrapolation N; default
   /// 3 for the assembled and contact-operator variants, 0 for the matrix-free one.
   int extrapolation_order() const;
+  /// The relative tolerance the solves use (rtol: ||F|| <= rtol ||F(previous)||), after the
+  /// options: the constructor's, or -<prefix>snes_rtol's if given.
+  double relative_tolerance() const;
   /// The assembled Jacobian is kept for up to K solves (option -<prefix>jacobian_lag K, default
   /// 10, 50 for the contact operator, where only the preconditioner lags; 1 assembles at every
   /// solve): positions change little per step, and the convergence test
@@ -130,7 +136,7 @@ class StrainSolver {
   /// than one Newton iteration.
 
  private:
-  void configure(MPI_Comm comm, std::string prefix, JacobianMode mode);
+  void configure(MPI_Comm comm, std::string prefix, JacobianMode mode, double rtol);
   struct Impl;
   Impl* impl_;
 };
