@@ -44,3 +44,4 @@ monitor:
 reference: {shortening: 1e-6, probe_ux: .inf, source: seed}
 partition: {enabled: true, imbalance_threshold: .inf, every: 10}
 lagged: {relaxation: 0.75}
+converged: {jacobian: contact_operator, tolerance: 1.0e-8}
