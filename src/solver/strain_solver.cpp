@@ -120,10 +120,10 @@ struct StrainSolver::Impl {
   Mat weighted = nullptr;
   const Weight* weight_fn = nullptr;
   const Operator* weighted_fn = nullptr;
-  int verify_every = 50;          // option -affine_verify_every: check F(x1) every K such solves
-  double rtol = 1e-10;            // the relative tolerance's default (converged.tolerance)
-  double effective_rtol = 1e-10;  // after the options (-snes_rtol), read from the probe
-  int linear_solves = 0;          // since the last pattern change
+  int verify_every = 50;      // option -affine_verify_every: check F(x1) every K such solves
+  double rtol = 0;            // configure(): the constructor's (converged.tolerance)
+  double effective_rtol = 0;  // check_options(): rtol after the options (-snes_rtol)
+  int linear_solves = 0;      // since the last pattern change
   double linear_target = 0;
   Mat jacobian = nullptr;
   Mat op = nullptr;

@@ -30,7 +30,7 @@ def main():
         return 2
     bad = []
     for f in files:
-        proc = subprocess.run([exe, "--dry-run", "--Werror", f"--style=file", str(f)],
+        proc = subprocess.run([exe, "--dry-run", "--Werror", "--style=file", str(f)],
                               cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if proc.returncode != 0:
             first = next((l for l in proc.stderr.splitlines() if "warning" in l or "error" in l), "")
